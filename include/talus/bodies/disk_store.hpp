@@ -1,0 +1,57 @@
+// DiskStore: the disks of one rank, struct of arrays, owned disks first then ghosts.
+// Units: positions m, velocities m/s, angles rad, angular velocities rad/s, radii m,
+// masses kg/m, inertia kg m^2/m, forces N/m, torques N.
+#pragma once
+
+#include <vector>
+
+#include "talus/core/types.hpp"
+
+namespace talus::bodies {
+
+class DiskStore {
+ public:
+  /// Appends an owned disk (before any ghost is added) and returns its local index.
+  Index add(GlobalId global_id, const Vec2& position, Real radius, Real density, int material,
+            Real angle = 0.0, const Vec2& velocity = Vec2::Zero(), Real omega = 0.0);
+
+  /// Owned disks (indices [0, n_local)).
+  Index n_local() const { return n_local_; }
+  /// Owned plus ghost disks.
+  Index size() const { return static_cast<Index>(radius_.size()); }
+
+  // Per-disk arrays; size() entries each. Ghost entries are written only by the exchange.
+  std::vector<Vec2>& position() { return position_; }
+  const std::vector<Vec2>& position() const { return position_; }
+  std::vector<Vec2>& velocity() { return velocity_; }
+  const std::vector<Vec2>& velocity() const { return velocity_; }
+  std::vector<Real>& angle() { return angle_; }
+  const std::vector<Real>& angle() const { return angle_; }
+  std::vector<Real>& omega() { return omega_; }
+  const std::vector<Real>& omega() const { return omega_; }
+  const std::vector<Real>& radius() const { return radius_; }
+  const std::vector<Real>& mass() const { return mass_; }
+  const std::vector<Real>& inertia() const { return inertia_; }
+  const std::vector<int>& material() const { return material_; }
+  const std::vector<GlobalId>& global_id() const { return global_id_; }
+  /// Imposed external force (N/m) and torque (N), constant over the run unless changed.
+  std::vector<Vec2>& external_force() { return external_force_; }
+  const std::vector<Vec2>& external_force() const { return external_force_; }
+  std::vector<Real>& external_torque() { return external_torque_; }
+  const std::vector<Real>& external_torque() const { return external_torque_; }
+
+  /// Smallest and largest radius of the owned disks (0 when empty).
+  Real min_radius() const;
+  Real max_radius() const;
+  /// Kinetic energy of the owned disks (J/m).
+  Real kinetic_energy() const;
+
+ private:
+  Index n_local_ = 0;
+  std::vector<Vec2> position_, velocity_, external_force_;
+  std::vector<Real> angle_, omega_, radius_, mass_, inertia_, external_torque_;
+  std::vector<int> material_;
+  std::vector<GlobalId> global_id_;
+};
+
+}  // namespace talus::bodies

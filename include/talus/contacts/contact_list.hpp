@@ -1,0 +1,96 @@
+// The contact list: candidates within the alert distance, persistent across steps by body
+// pair (warm start, bonds). Two arrays in the same order: `solve` holds what the NLGS sweep
+// reads and writes (hot), `info` the rest (key, gap, bond, ...).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "talus/core/types.hpp"
+
+namespace talus::contacts {
+
+/// Key of a contact, the same on every rank: for two disks (min gid, max gid); for a disk
+/// and a wall piece (disk gid, -1 - (wall * 2^20 + piece)). Ordered lexicographically.
+struct ContactKey {
+  std::int64_t a = 0, b = 0;
+  friend bool operator<(const ContactKey& x, const ContactKey& y) {
+    return x.a < y.a || (x.a == y.a && x.b < y.b);
+  }
+  friend bool operator==(const ContactKey& x, const ContactKey& y) {
+    return x.a == y.a && x.b == y.b;
+  }
+};
+
+inline std::int64_t wall_key(int wall, int piece) {
+  return -1 - (static_cast<std::int64_t>(wall) * (std::int64_t{1} << 20) + piece);
+}
+
+/// State of a contact's cement bond.
+enum class BondState : std::uint8_t {
+  none = 0,            ///< never bonded (or bonds not created yet)
+  intact = 1,          ///< bonded
+  broken_tension = 2,  ///< broken, normal separation dominated
+  broken_sliding = 3,  ///< broken, tangential separation dominated by sliding
+  broken_rolling = 4,  ///< broken, tangential separation dominated by rolling
+};
+
+inline bool is_broken(BondState s) {
+  return static_cast<int>(s) >= 2;
+}
+
+/// What one NLGS update reads and writes. Body indices are solver indices (disks, then walls).
+struct ContactSolve {
+  Index i = 0, j = 0;     ///< n points from j to i
+  Vec2 n = Vec2::Zero();  ///< unit normal; tangent t = perp_cw(n)
+  Real ri = 0, rj = 0;    ///< lever arms of the tangential velocity (rj = 0 on a wall)
+  Real wnn = 0, wnt = 0, wtt = 0, wtr = 0, wrr = 0;  ///< local Delassus block (W_nr = 0)
+  Real shift_n = 0, shift_t = 0, shift_r = 0;  ///< restitution and gap terms of the formal velocity
+  Real mu = 0;                                 ///< mu_s
+  Real mu_r_l = 0;                             ///< mu_r * l (m)
+  Real na = 0;                                 ///< adhesion impulse Na = f_a dt (N s/m)
+  Real rn = 0, rt = 0, rs = 0;                 ///< impulses N, T (N s/m), S (N s)
+};
+
+/// Bond data: the initial contact point as a material point of each body.
+struct Bond {
+  Vec2 point_i = Vec2::Zero();  ///< in i's body frame (m)
+  Vec2 point_j = Vec2::Zero();  ///< in j's body frame (m); absolute initial point for a wall
+  Real slide = 0;               ///< accumulated sliding displacement int u_t dt (m)
+  Real roll = 0;                ///< accumulated relative rotation int w dt (rad)
+};
+
+/// The rest of a contact: identity, geometry, law and bond.
+struct ContactInfo {
+  ContactKey key;
+  Index wall = -1;             ///< wall index when j is a wall, else -1
+  Index piece = 0;             ///< wall piece
+  Real gap = 0;                ///< gap at the start of the step (m), < 0 when overlapping
+  Real lever = 0;              ///< l: r_i + r_j for two disks, r_i on a wall (m)
+  Vec2 branch = Vec2::Zero();  ///< from the centre of j (its periodic image) to the centre of i (m)
+  Vec2 point = Vec2::Zero();   ///< contact point (m): middle of the gap on the line of centres
+  int law = 0;                 ///< index into the LawTable
+  BondState bond = BondState::none;
+  Bond bond_data;
+};
+
+class ContactList {
+ public:
+  std::vector<ContactSolve>& solve() { return solve_; }
+  const std::vector<ContactSolve>& solve() const { return solve_; }
+  std::vector<ContactInfo>& info() { return info_; }
+  const std::vector<ContactInfo>& info() const { return info_; }
+  std::size_t size() const { return solve_.size(); }
+  void clear() {
+    solve_.clear();
+    info_.clear();
+  }
+  /// Applies the same permutation to both arrays: new k-th = old perm[k].
+  void permute(const std::vector<std::size_t>& perm);
+
+ private:
+  std::vector<ContactSolve> solve_;
+  std::vector<ContactInfo> info_;
+};
+
+}  // namespace talus::contacts

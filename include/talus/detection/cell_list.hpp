@@ -1,0 +1,57 @@
+// Contact detection with a cell list: every pair of disks whose gap is below the alert
+// distance, periodic images along x included, in time linear in the number of disks; and
+// every (disk, wall piece) pair within the alert distance.
+#pragma once
+
+#include <vector>
+
+#include "talus/bodies/disk_store.hpp"
+#include "talus/bodies/wall.hpp"
+#include "talus/geometry/periodic_box.hpp"
+
+namespace talus::detection {
+
+/// A candidate pair of disks (local indices, i < j) with its minimum-image branch
+/// vector x_i - x_j (m).
+struct DiskPair {
+  Index i, j;
+  Vec2 branch;
+};
+
+/// A candidate (disk, wall piece) with the closest point on the piece (m).
+struct WallPair {
+  Index disk;
+  Index wall;
+  Index piece;
+  Vec2 closest;   ///< closest point of the piece, in the frame of the disk's (image) position
+  Vec2 normal;    ///< unit normal from the wall to the disk
+  Real distance;  ///< centre-to-wall distance (m)
+};
+
+class CellList {
+ public:
+  /// Finds the disk pairs among disks [0, n) with gap < alert (m). Output sorted by (i, j).
+  void find_pairs(const bodies::DiskStore& disks, Index n, const geometry::PeriodicBox& box,
+                  Real alert, std::vector<DiskPair>& out);
+  /// Finds (disk, wall piece) pairs with gap < alert, using the cells of the last find_pairs.
+  /// A polyline's interior vertex belongs to the piece that starts there.
+  void find_wall_pairs(const bodies::DiskStore& disks, Index n,
+                       const std::vector<bodies::Wall>& walls, const geometry::PeriodicBox& box,
+                       Real alert, std::vector<WallPair>& out) const;
+
+  /// Brute-force references (O(n^2) and O(n * pieces)), for tests.
+  static void find_pairs_brute(const bodies::DiskStore& disks, Index n,
+                               const geometry::PeriodicBox& box, Real alert,
+                               std::vector<DiskPair>& out);
+
+ private:
+  void cells_of(const Vec2& lo, const Vec2& hi, int& cx0, int& cx1, int& cy0, int& cy1) const;
+  Real cell_size_ = 1;
+  Real r_max_ = 0;
+  Real x0_ = 0, y0_ = 0;
+  int nx_ = 1, ny_ = 1;
+  bool periodic_ = false;
+  std::vector<Index> cell_start_, cell_items_;
+};
+
+}  // namespace talus::detection

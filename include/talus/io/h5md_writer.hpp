@@ -1,0 +1,64 @@
+// The run's HDF5 output in the H5MD 1.1 layout, written through the parallel HDF5 API
+// (MPI-IO driver) even on one rank, plus an XDMF companion file so ParaView opens the frames.
+// All member functions are collective: every rank calls them in the same order.
+// The file is written as "<path>.tmp" and renamed to <path> by close(); a writer destroyed
+// without close() (an error path) removes the temporary file, so no half-written output
+// remains and an existing file at <path> is never touched before a run completes.
+#pragma once
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "talus/bodies/disk_store.hpp"
+#include "talus/bodies/wall.hpp"
+#include "talus/contacts/contact_list.hpp"
+#include "talus/solver/simulation.hpp"
+
+namespace talus::io {
+
+struct OutputInfo {
+  std::string path;          ///< final file path (…/name.h5)
+  std::string scene_text;    ///< resolved scene (TOML), stored under parameters/
+  std::string scene_file;    ///< path of the scene file
+  std::string command_line;  ///< how talus was called
+  std::string kernel;        ///< sweep kernel name
+  std::vector<std::string> wall_names;
+  std::vector<std::string> material_names;
+  Real dt = 0;                ///< s, to turn impulses into forces
+  bool periodic_x = false;    ///< periodic along x (particles/disks/box boundary)
+  Real x_min = 0, x_max = 0;  ///< m, the periodic interval along x (when periodic_x)
+};
+
+class H5mdWriter {
+ public:
+  /// Collective over `comm`. Creates "<path>.tmp" with h5md/ metadata and parameters/.
+  H5mdWriter(const OutputInfo& info, MPI_Comm comm);
+  ~H5mdWriter();
+  H5mdWriter(const H5mdWriter&) = delete;
+  H5mdWriter& operator=(const H5mdWriter&) = delete;
+
+  /// Radii, materials and global ids of the owned disks, once (fixed in time).
+  void write_static(const bodies::DiskStore& disks);
+  /// A frame: positions, angles, velocities, angular velocities of the owned disks, in
+  /// global-id order, at (step, time).
+  void write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks);
+  /// The contacts owned by this rank: body global ids (wall: -1 - wall index), contact point,
+  /// normal, impulses N T S, forces, gap, bond state, at (step, time).
+  void write_contacts(std::int64_t step, Real time, const contacts::ContactList& contacts,
+                      const bodies::DiskStore& disks);
+  /// One row of observables: the step report and each wall's position and reaction.
+  void append_observables(const solver::StepReport& report, const std::vector<bodies::Wall>& walls);
+  /// Flushes, closes, renames the file into place and writes the XDMF companion
+  /// ("<path without .h5>.xdmf"). Collective.
+  void close();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace talus::io

@@ -1,0 +1,25 @@
+// The `talus run` loop: builds the scene, steps it, writes the output and progress lines.
+#pragma once
+
+#include <mpi.h>
+
+#include <string>
+#include <vector>
+
+namespace talus::io {
+
+struct RunOptions {
+  std::string scene_path;
+  std::vector<std::string> overrides;  ///< --set key=value
+  std::string output_dir;              ///< -o; default "out/<scene stem>"
+  bool overwrite = false;              ///< replace an existing output file
+  std::string command_line;
+};
+
+/// Runs a scene; returns the process exit status (0 ok, 1 run-time failure, 2 bad input).
+/// Collective over `comm`. Messages go to the log.
+int run_scene(const RunOptions& options, MPI_Comm comm);
+/// Validates a scene (reads it, builds it) without running or writing anything.
+int check_scene(const RunOptions& options, MPI_Comm comm);
+
+}  // namespace talus::io

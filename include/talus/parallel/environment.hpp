@@ -1,0 +1,36 @@
+// The MPI environment: initialised once by the executable (RAII), it tells the logger this
+// rank's number. Tests and tools that need MPI create one too.
+#pragma once
+
+#include <mpi.h>
+
+namespace talus::parallel {
+
+class Environment {
+ public:
+  /// Initialises MPI if nobody has; finalises it in the destructor only if it initialised it.
+  Environment(int* argc, char*** argv);
+  ~Environment();
+  Environment(const Environment&) = delete;
+  Environment& operator=(const Environment&) = delete;
+
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+  MPI_Comm comm() const { return MPI_COMM_WORLD; }
+  /// Ends every rank of the job at once (a failure only this rank saw). Never returns.
+  [[noreturn]] static void abort(int status);
+
+ private:
+  bool owns_ = false;
+  int rank_ = 0, size_ = 1;
+};
+
+/// Logical AND of `ok` over all ranks (collective).
+bool all_ok(bool ok, MPI_Comm comm);
+/// Sum over ranks (collective).
+double sum(double value, MPI_Comm comm);
+long long sum(long long value, MPI_Comm comm);
+/// Maximum over ranks (collective).
+double max(double value, MPI_Comm comm);
+
+}  // namespace talus::parallel

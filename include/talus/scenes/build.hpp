@@ -1,0 +1,32 @@
+// Turning a SceneSpec into a runnable simulation: disks (explicit, from files, generated),
+// walls, the law table and the solver settings.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "talus/scenes/scene_spec.hpp"
+#include "talus/solver/simulation.hpp"
+
+namespace talus::scenes {
+
+/// Everything a run needs beyond the simulation state.
+struct RunPlan {
+  std::unique_ptr<solver::Simulation> simulation;
+  std::int64_t n_steps = 0;   ///< steps to run
+  bool create_bonds = false;  ///< create bonds once, before step `bond_step` + 1
+  std::int64_t bond_step = 0;
+  OutputSpec output;
+};
+
+/// Diameters for a generator: `count` values in [d_min, d_max] from the seeded generator,
+/// uniform by volume fraction ("uniform_volume": density of d proportional to 1/d^2) or
+/// uniform in d ("uniform").
+std::vector<Real> sample_diameters(const DiskGeneratorSpec& gen);
+
+/// Builds the run. Disks get global ids in this order: explicit disks, file disks,
+/// generated disks (generator by generator). Throws InputError for a generator that cannot
+/// place its disks, naming its line.
+RunPlan build_run(const SceneSpec& spec);
+
+}  // namespace talus::scenes

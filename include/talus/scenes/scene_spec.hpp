@@ -1,0 +1,161 @@
+// SceneSpec: a scene as the user described it, fully resolved (defaults filled in),
+// independent of the file format it came from. io::read_scene fills it from TOML;
+// scenes::build_simulation turns it into bodies, walls and solver settings.
+// Units: SI, 2D (lengths m, forces per unit thickness N/m, "density" kg/m^2).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "talus/core/types.hpp"
+
+namespace talus::scenes {
+
+/// A material: a name that pair laws refer to, and a surface density.
+struct MaterialSpec {
+  std::string name;
+  Real density = 2600.0;  ///< kg/m^2 (disk mass m = density * pi r^2)
+};
+
+/// The contact law between two materials (order does not matter).
+struct PairLawSpec {
+  std::string material_a, material_b;
+  Real friction = 0.0;           ///< mu_s, Coulomb coefficient (-)
+  Real rolling_friction = 0.0;   ///< mu_r, rolling coefficient (-); S_max = mu_r * l * (N + Na)
+  Real restitution_n = 0.0;      ///< rho_n (-), formal velocity u_n+ + rho_n u_n-
+  Real restitution_t = 0.0;      ///< rho_t (-)
+  Real restitution_r = 0.0;      ///< rho_r (-)
+  Real bond_strength = 0.0;      ///< sigma_a of cement bonds (N/m^2 in 2D: f_a = l sigma_a, N/m)
+  Real residual_adhesion = 0.0;  ///< sigma_a for unbonded touching contacts (same units)
+  Real bond_create_gap = 0.02;   ///< delta_cre (-): bond if gap < delta_cre * l
+  Real bond_eps_n = 0.02;        ///< epsilon_n (-): ellipse half-axis eps_n * l (normal)
+  Real bond_eps_t = 0.02;        ///< epsilon_t (-): ellipse half-axis eps_t * l (tangential)
+  int line = 0;                  ///< source line, for messages
+};
+
+/// One disk given explicitly.
+struct DiskSpec {
+  Vec2 position = Vec2::Zero();  ///< m
+  Real radius = 0.0;             ///< m
+  Real angle = 0.0;              ///< rad
+  Vec2 velocity = Vec2::Zero();  ///< m/s
+  Real omega = 0.0;              ///< rad/s
+  std::string material;
+  int line = 0;
+};
+
+/// Disks generated in a box from a seed (random sequential addition, no overlap).
+struct DiskGeneratorSpec {
+  Real x_min = 0, x_max = 0, y_min = 0, y_max = 0;  ///< box (m)
+  std::int64_t count = 0;
+  Real d_min = 0, d_max = 0;  ///< diameter range (m)
+  /// "uniform_volume": diameters uniform by volume fraction (thesis); "uniform": uniform in d.
+  std::string distribution = "uniform_volume";
+  std::string material;
+  std::uint64_t seed = 1;
+  int max_attempts = 1000;  ///< per disk, before giving up with an error
+  int line = 0;
+};
+
+/// Disks read from a text file: one disk per line "x y radius [material]"; '#' comments.
+struct DiskFileSpec {
+  std::string path;      ///< resolved relative to the scene file's folder
+  std::string material;  ///< default material when the line has none
+  int line = 0;
+};
+
+/// How one axis of a wall moves.
+struct AxisDriveSpec {
+  enum class Kind { fixed, velocity, force, pressure };
+  Kind kind = Kind::fixed;
+  /// velocity: m/s; force: N/m; pressure: N/m^2 (force = value * wall length * normal component)
+  Real value = 0.0;
+  Real ramp_time = 0.0;  ///< s: value grows linearly from 0 over [0, ramp_time] (0: no ramp)
+};
+
+/// A wall: an infinite line, a segment or a polyline, moving as one rigid body (translation).
+struct WallSpec {
+  enum class Shape { line, segment, polyline };
+  std::string name;
+  Shape shape = Shape::segment;
+  /// line: a point on it; segment: the two ends; polyline: the vertices in order (m).
+  std::vector<Vec2> points;
+  /// line only: the unit normal pointing to the side where the disks are.
+  Vec2 normal = Vec2(0, 1);
+  std::string material;
+  AxisDriveSpec drive_x, drive_y;
+  Real mass = 0.0;  ///< kg/m; required (> 0) when an axis is force- or pressure-driven
+  int line = 0;
+};
+
+/// An external force applied to a set of disks, for the whole run (N/m, N).
+struct DiskLoadSpec {
+  std::int64_t first = 0,
+               last = 0;      ///< range of disk ids (inclusive), in the order disks are created
+  Vec2 force = Vec2::Zero();  ///< N/m
+  Real torque = 0.0;          ///< N (N m/m)
+  int line = 0;
+};
+
+/// Periodicity along x: a disk at x touches disks near x + (x_max - x_min).
+struct PeriodicSpec {
+  bool enabled = false;
+  Real x_min = 0, x_max = 0;
+};
+
+/// Settings of the time stepping and the NLGS solver. Defaults are documented in docs/input.md.
+struct SolverSpec {
+  Real dt = 1e-4;                   ///< s
+  Real theta = 0.5;                 ///< theta of the Moreau-Jean scheme, in [0.5, 1]
+  std::int64_t steps = 0;           ///< number of steps (0: use duration)
+  Real duration = 0.0;              ///< s (used when steps == 0)
+  Real tolerance = 1e-4;            ///< stopping tolerance of the chosen criterion
+  std::string criterion = "sum_n";  ///< "sum_n" (thesis), "quad" (LMGC90-like), "residual"
+  int max_sweeps = 10000;           ///< iteration cap per step (a warning when reached)
+  int min_sweeps = 1;               ///< never stop before this many sweeps
+  int check_every = 1;              ///< check convergence every k sweeps
+  std::string order = "fixed";      ///< "fixed" or "shuffled" (seeded, reshuffled each step)
+  std::uint64_t seed = 12345;       ///< seed of the shuffled order
+  Real relaxation = 1.0;            ///< omega in (0, 2): r <- (1-omega) r_old + omega r_local
+  Real alert_distance = -1.0;       ///< m; < 0: default 0.1 * smallest disk radius
+  std::string kernel = "auto";      ///< "auto" (specialised to the scene's features) or "full"
+};
+
+/// When cement bonds are created (once).
+struct BondCreationSpec {
+  bool enabled = false;
+  std::int64_t at_step = 0;  ///< step index at which bonds are created (0: before the first step)
+};
+
+/// What is written, and how often.
+struct OutputSpec {
+  std::string file = "talus.h5";  ///< HDF5 file name inside the output folder
+  std::int64_t frame_every =
+      100;  ///< steps between frames (positions, velocities); 0: first/last only
+  std::int64_t contacts_every = 0;     ///< steps between contact snapshots; 0: with every frame
+  std::int64_t observables_every = 1;  ///< steps between observable rows
+  Real progress_seconds = 10.0;        ///< wall-clock seconds between progress lines (rank 0)
+};
+
+/// The whole scene.
+struct SceneSpec {
+  std::string title;
+  std::string source_file;    ///< path of the scene file, for messages
+  std::string resolved_text;  ///< the resolved scene (TOML text), stored in the output file
+  std::vector<MaterialSpec> materials;
+  std::vector<PairLawSpec> pair_laws;
+  std::vector<DiskSpec> disks;
+  std::vector<DiskGeneratorSpec> disk_generators;
+  std::vector<DiskFileSpec> disk_files;
+  std::vector<WallSpec> walls;
+  std::vector<DiskLoadSpec> loads;
+  PeriodicSpec periodic;
+  Vec2 gravity = Vec2::Zero();  ///< m/s^2
+  SolverSpec solver;
+  BondCreationSpec bonds;
+  OutputSpec output;
+};
+
+}  // namespace talus::scenes

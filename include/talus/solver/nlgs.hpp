@@ -1,0 +1,94 @@
+// Nonlinear Gauss-Seidel (NLGS) over a contact list: sweeps that solve each contact's local
+// problem exactly with the others frozen and update the bodies' velocities at once.
+// The sweep kernel is specialised at construction to the features the scene uses (rolling
+// friction, cohesion, anisotropic dynamic walls); a scene without them pays nothing for them.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "talus/contacts/contact_list.hpp"
+#include "talus/core/types.hpp"
+
+namespace talus::solver {
+
+/// Velocities and inverse masses of the bodies the solver sees: disks first, then walls.
+struct SolverBodies {
+  std::vector<Vec2> v;            ///< m/s
+  std::vector<Real> w;            ///< rad/s
+  std::vector<Vec2> inv_mass;     ///< per axis, 1/(kg/m); 0 for an imposed axis
+  std::vector<Real> inv_inertia;  ///< 1/(kg m^2/m); 0 for walls
+  void resize(std::size_t n) {
+    v.resize(n);
+    w.resize(n);
+    inv_mass.resize(n);
+    inv_inertia.resize(n);
+  }
+  std::size_t size() const { return v.size(); }
+};
+
+/// Convergence criterion used to stop the sweeps.
+enum class Criterion {
+  sum_n,     ///< thesis: |sum N - sum N_prev| / |sum N| over one sweep
+  quad,      ///< sqrt(sum dr^T W dr / sum r^T W r) over one sweep (LMGC90 "Quad"-like)
+  residual,  ///< relative contact-law residual (natural map, W-norm); 0 exactly at a solution
+};
+
+/// Which features the sweep kernel must handle.
+struct KernelFeatures {
+  bool rolling = false;   ///< some law has mu_r > 0
+  bool cohesion = false;  ///< bonds or residual adhesion
+  bool coupled = false;   ///< a dynamic wall with unequal axis masses (W_nt != 0)
+};
+
+struct NlgsSettings {
+  Criterion criterion = Criterion::sum_n;
+  Real tolerance = 1e-4;
+  int max_sweeps = 10000;
+  int min_sweeps = 1;
+  int check_every = 1;
+  bool shuffled = false;
+  std::uint64_t seed = 12345;
+  Real relaxation = 1.0;
+  bool force_full_kernel = false;  ///< use the all-features kernel whatever the scene needs
+};
+
+/// The outcome of one solve.
+struct SolveReport {
+  int sweeps = 0;
+  bool converged = false;
+  Real crit_sum_n = 0;                   ///< thesis criterion at the last sweep
+  Real crit_quad = 0;                    ///< quad measure at the last check
+  Real residual = 0;                     ///< contact-law residual at the end
+  std::int64_t not_converged_steps = 0;  ///< running count over the run
+};
+
+class Nlgs {
+ public:
+  Nlgs(NlgsSettings settings, KernelFeatures features);
+  const NlgsSettings& settings() const { return settings_; }
+  const KernelFeatures& features() const { return features_; }
+  std::string kernel_name() const;
+
+  /// Solves the contact problem in place: impulses in `contacts`, velocities in `bodies`
+  /// (which must hold the free velocities plus the current impulses' contribution).
+  /// `step` seeds the shuffled order. Logs a warning when the cap is reached.
+  SolveReport solve(contacts::ContactList& contacts, SolverBodies& bodies, std::int64_t step);
+
+  /// One sweep over all contacts (used by solve, tests and benchmarks). Returns sum N.
+  Real sweep(std::vector<contacts::ContactSolve>& contacts, SolverBodies& bodies);
+  /// Relative contact-law residual of the current iterate (no update).
+  static Real residual(const std::vector<contacts::ContactSolve>& contacts,
+                       const SolverBodies& bodies, bool rolling);
+  /// Adds the contribution of the impulses to the velocities: v += M^-1 H^T r.
+  static void apply_impulses(const std::vector<contacts::ContactSolve>& contacts,
+                             SolverBodies& bodies);
+
+ private:
+  NlgsSettings settings_;
+  KernelFeatures features_;
+  std::int64_t not_converged_ = 0;
+};
+
+}  // namespace talus::solver

@@ -1,0 +1,101 @@
+// Simulation: the state of one rank (disks, walls, contacts) and the Moreau-Jean time step
+// with its NLGS solve. One object per run; not copyable. In a parallel run each rank holds
+// its own share (owned disks first, then ghosts).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "talus/bodies/disk_store.hpp"
+#include "talus/bodies/wall.hpp"
+#include "talus/contacts/contact_list.hpp"
+#include "talus/contacts/law_table.hpp"
+#include "talus/detection/cell_list.hpp"
+#include "talus/geometry/periodic_box.hpp"
+#include "talus/solver/nlgs.hpp"
+
+namespace talus::solver {
+
+/// Settings of the time stepping (solver settings are in NlgsSettings).
+struct StepSettings {
+  Real dt = 1e-4;               ///< s
+  Real theta = 0.5;             ///< theta in [0.5, 1]
+  Real alert_distance = 0;      ///< m, > 0
+  Vec2 gravity = Vec2::Zero();  ///< m/s^2
+};
+
+/// What happened in one step; a row of the observables.
+struct StepReport {
+  std::int64_t step = 0;        ///< index of the step just completed (1 for the first)
+  Real time = 0;                ///< s, at the end of the step
+  std::int64_t n_contacts = 0;  ///< contacts in the problem (within alert distance)
+  std::int64_t n_active = 0;    ///< contacts with a non-zero impulse
+  SolveReport solve;            ///< sweeps, convergence measures
+  Real kinetic_energy = 0;      ///< J/m, disks and dynamic walls, end of step
+  std::int64_t bonds_intact = 0;
+  std::int64_t bonds_broken_tension = 0, bonds_broken_sliding = 0, bonds_broken_rolling = 0;
+  Real max_penetration = 0;  ///< m, largest overlap at the end of the step (>= 0)
+};
+
+class Simulation {
+ public:
+  Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls, contacts::LawTable laws,
+             geometry::PeriodicBox box, StepSettings step, NlgsSettings nlgs);
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  /// Advances one time step. Throws RuntimeError on a NaN or a lost contact.
+  const StepReport& step();
+
+  /// Creates cement bonds now for every contact with gap < delta_cre * l (whose law has
+  /// sigma_a > 0); returns the number created. Needs up-to-date contacts: detects first.
+  std::int64_t create_bonds();
+
+  std::int64_t step_index() const { return step_index_; }
+  Real time() const { return time_; }
+  const StepReport& last_report() const { return report_; }
+
+  bodies::DiskStore& disks() { return disks_; }
+  const bodies::DiskStore& disks() const { return disks_; }
+  std::vector<bodies::Wall>& walls() { return walls_; }
+  const std::vector<bodies::Wall>& walls() const { return walls_; }
+  const contacts::ContactList& contacts() const { return contacts_; }
+  const contacts::LawTable& laws() const { return laws_; }
+  const geometry::PeriodicBox& box() const { return box_; }
+  const StepSettings& step_settings() const { return step_settings_; }
+  const NlgsSettings& nlgs_settings() const { return nlgs_.settings(); }
+  /// Name of the sweep kernel picked for this scene, e.g. "frictional", "full".
+  std::string kernel_name() const { return nlgs_.kernel_name(); }
+
+  /// Contact force of contact k over the last step (N/m, in the global frame, on body i).
+  Vec2 contact_force(std::size_t k) const;
+
+ private:
+  void prepare_bodies();
+  void detect_and_update();
+  void rupture_bonds();
+  void integrate();
+  void check_finite() const;
+
+  bodies::DiskStore disks_;
+  std::vector<bodies::Wall> walls_;
+  contacts::LawTable laws_;
+  geometry::PeriodicBox box_;
+  StepSettings step_settings_;
+  Nlgs nlgs_;
+  contacts::ContactList contacts_;
+  detection::CellList cells_;
+  std::vector<detection::DiskPair> pairs_;
+  std::vector<detection::WallPair> wall_pairs_;
+  SolverBodies bodies_;        // velocities and inverse masses, disks then walls
+  std::vector<Vec2> v_minus_;  // start-of-step velocities, same indexing
+  std::vector<Real> w_minus_;
+  std::int64_t step_index_ = 0;
+  Real time_ = 0;
+  StepReport report_;
+  std::int64_t broken_tension_ = 0, broken_sliding_ = 0, broken_rolling_ = 0;
+};
+
+}  // namespace talus::solver

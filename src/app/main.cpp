@@ -1,0 +1,111 @@
+// talus: contact dynamics (NSCD, Moreau-Jean) of cohesive granular geomaterials.
+//   talus run SCENE.toml [--set key=value ...] [-o OUTDIR] [--overwrite]
+//   talus check SCENE.toml [--set key=value ...]
+//   talus --help | --version
+// Exit status: 0 success, 2 bad input, 1 run-time failure.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "talus/core/build_info.hpp"
+#include "talus/core/log.hpp"
+#include "talus/io/run_driver.hpp"
+#include "talus/parallel/environment.hpp"
+
+namespace {
+
+const char* kHelp =
+    "talus - contact dynamics (NSCD, Moreau-Jean) of cohesive granular geomaterials\n"
+    "\n"
+    "usage:\n"
+    "  talus run SCENE.toml [--set key=value ...] [-o OUTDIR] [--overwrite]\n"
+    "      run a scene; writes OUTDIR/<output.file> (HDF5, H5MD layout) and an .xdmf\n"
+    "      companion for ParaView. OUTDIR defaults to out/<scene name>.\n"
+    "  talus check SCENE.toml [--set key=value ...]\n"
+    "      validate a scene (every problem listed with file, line and key); runs nothing\n"
+    "  talus --help       this text\n"
+    "  talus --version    version and git hash\n"
+    "\n"
+    "options:\n"
+    "  --set key=value    override a scene key, value in TOML syntax, e.g.\n"
+    "                     --set solver.dt=5e-5 --set 'output.file=\"a.h5\"' --set "
+    "laws.0.friction=0.4\n"
+    "  -o, --output DIR   output folder\n"
+    "  --overwrite        replace an existing output file (default: refuse)\n"
+    "  -q, --quiet        warnings and errors only\n"
+    "\n"
+    "exit status: 0 success, 2 bad input, 1 run-time failure\n"
+    "documentation: docs/input.md (scene keys), docs/output.md (file layout)\n";
+
+int usage_error(const std::string& message) {
+  talus::log::error(message);
+  std::fprintf(stderr, "run 'talus --help' for usage\n");
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  talus::parallel::Environment env(&argc, &argv);
+  std::vector<std::string> args(argv + 1, argv + argc);
+  std::string command_line;
+  for (int k = 0; k < argc; ++k) command_line += (k ? " " : "") + std::string(argv[k]);
+
+  if (args.empty()) return usage_error("no command given");
+  if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
+    if (env.rank() == 0) std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (args[0] == "--version") {
+    if (env.rank() == 0)
+      std::printf("talus %s (git %s, %s, %s, PETSc %s)\n", talus::version(), talus::git_hash(),
+                  talus::build_type(), talus::compiler(), talus::have_petsc() ? "on" : "off");
+    return 0;
+  }
+  const std::string command = args[0];
+  if (command != "run" && command != "check")
+    return usage_error("unknown command '" + command + "'");
+
+  talus::io::RunOptions options;
+  options.command_line = command_line;
+  for (std::size_t k = 1; k < args.size(); ++k) {
+    const std::string& a = args[k];
+    auto value = [&](const char* name) -> const std::string* {
+      if (k + 1 >= args.size()) return nullptr;
+      (void)name;
+      return &args[++k];
+    };
+    if (a == "--set") {
+      const std::string* v = value("--set");
+      if (!v) return usage_error("--set needs key=value");
+      options.overrides.push_back(*v);
+    } else if (a.rfind("--set=", 0) == 0) {
+      options.overrides.push_back(a.substr(6));
+    } else if (a == "-o" || a == "--output") {
+      const std::string* v = value("-o");
+      if (!v) return usage_error(a + " needs a folder");
+      options.output_dir = *v;
+    } else if (a == "--overwrite") {
+      options.overwrite = true;
+    } else if (a == "-q" || a == "--quiet") {
+      talus::log::set_level(talus::log::Level::warning);
+    } else if (!a.empty() && a[0] == '-') {
+      return usage_error("unknown option '" + a + "'");
+    } else if (options.scene_path.empty()) {
+      options.scene_path = a;
+    } else {
+      return usage_error("more than one scene file given ('" + options.scene_path + "', '" + a +
+                         "')");
+    }
+  }
+  if (options.scene_path.empty()) return usage_error(command + " needs a scene file");
+  try {
+    if (command == "check") return talus::io::check_scene(options, env.comm());
+    return talus::io::run_scene(options, env.comm());
+  } catch (const std::exception& e) {
+    talus::log::error(e.what());
+    return 1;
+  }
+}

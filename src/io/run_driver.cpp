@@ -1,0 +1,193 @@
+#include "talus/io/run_driver.hpp"
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iomanip>
+#include <sstream>
+
+#include "talus/core/error.hpp"
+#include "talus/core/log.hpp"
+#include "talus/core/timer.hpp"
+#include "talus/io/h5md_writer.hpp"
+#include "talus/io/scene_reader.hpp"
+#include "talus/parallel/environment.hpp"
+#include "talus/scenes/build.hpp"
+
+namespace talus::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::atomic<int> g_stop_signal{0};
+extern "C" void on_stop_signal(int sig) {
+  g_stop_signal.store(sig);
+}
+
+std::string format_seconds(double s) {
+  std::ostringstream os;
+  if (s < 0 || !std::isfinite(s)) return "?";
+  const long t = static_cast<long>(s + 0.5);
+  if (t >= 3600)
+    os << t / 3600 << "h" << std::setw(2) << std::setfill('0') << (t % 3600) / 60 << "m";
+  else if (t >= 60)
+    os << t / 60 << "m" << std::setw(2) << std::setfill('0') << t % 60 << "s";
+  else
+    os << std::fixed << std::setprecision(1) << s << "s";
+  return os.str();
+}
+
+void report_input_error(const InputError& e) {
+  for (const auto& d : e.diagnostics()) log::error(d.format());
+  std::ostringstream os;
+  os << e.diagnostics().size() << " problem(s) in the input; nothing was run or written";
+  log::error(os.str());
+}
+
+std::string default_output_dir(const std::string& scene) {
+  return (fs::path("out") / fs::path(scene).stem()).string();
+}
+
+}  // namespace
+
+int check_scene(const RunOptions& options, MPI_Comm comm) {
+  (void)comm;
+  try {
+    const scenes::SceneSpec spec = read_scene(options.scene_path, options.overrides);
+    const scenes::RunPlan plan = scenes::build_run(spec);
+    const auto& sim = *plan.simulation;
+    std::ostringstream os;
+    os << options.scene_path << ": ok: " << sim.disks().n_local() << " disks, "
+       << sim.walls().size() << " walls, " << plan.n_steps << " steps of " << sim.step_settings().dt
+       << " s, kernel '" << sim.kernel_name() << "'";
+    log::info(os.str());
+    return 0;
+  } catch (const InputError& e) {
+    report_input_error(e);
+    return 2;
+  }
+}
+
+int run_scene(const RunOptions& options, MPI_Comm comm) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  scenes::SceneSpec spec;
+  scenes::RunPlan plan;
+  fs::path out_file;
+  try {
+    if (size != 1) {
+      throw InputError(
+          "this talus build runs a scene on 1 rank only (the domain decomposition is not in "
+          "this version); run it without mpirun or with -np 1 (got " +
+          std::to_string(size) + " ranks)");
+    }
+    spec = read_scene(options.scene_path, options.overrides);
+    plan = scenes::build_run(spec);
+    const std::string dir =
+        options.output_dir.empty() ? default_output_dir(options.scene_path) : options.output_dir;
+    out_file = fs::path(dir) / plan.output.file;
+    if (fs::exists(out_file) && !options.overwrite)
+      throw InputError("output file " + out_file.string() +
+                       " exists; talus does not replace results: pass --overwrite or choose "
+                       "another folder with -o");
+  } catch (const InputError& e) {
+    report_input_error(e);
+    return 2;
+  }
+
+  solver::Simulation& sim = *plan.simulation;
+  try {
+    std::error_code ec;
+    fs::create_directories(out_file.parent_path(), ec);
+    if (ec)
+      throw RuntimeError("cannot create output folder " + out_file.parent_path().string() + ": " +
+                         ec.message());
+
+    OutputInfo info;
+    info.path = out_file.string();
+    info.scene_text = spec.resolved_text;
+    info.scene_file = options.scene_path;
+    info.command_line = options.command_line;
+    info.kernel = sim.kernel_name();
+    for (const auto& w : sim.walls()) info.wall_names.push_back(w.name());
+    for (const auto& m : spec.materials) info.material_names.push_back(m.name);
+    info.dt = sim.step_settings().dt;
+    H5mdWriter writer(info, comm);
+    writer.write_static(sim.disks());
+    writer.write_frame(0, 0.0, sim.disks());
+
+    {
+      std::ostringstream os;
+      os << "running " << options.scene_path << ": " << sim.disks().n_local() << " disks, "
+         << sim.walls().size() << " walls, " << plan.n_steps << " steps of "
+         << sim.step_settings().dt << " s, kernel '" << sim.kernel_name() << "', output "
+         << out_file.string();
+      log::info(os.str());
+    }
+    std::signal(SIGINT, on_stop_signal);
+    std::signal(SIGTERM, on_stop_signal);
+
+    const auto& out = plan.output;
+    const std::int64_t frame_every = out.frame_every;
+    const std::int64_t contacts_every = out.contacts_every > 0 ? out.contacts_every : frame_every;
+    Stopwatch clock;
+    double last_progress = 0;
+    std::int64_t total_sweeps = 0;
+    for (std::int64_t s = 0; s < plan.n_steps; ++s) {
+      if (plan.create_bonds && sim.step_index() == plan.bond_step) {
+        const std::int64_t n = sim.create_bonds();
+        log::info("created " + std::to_string(n) + " cement bonds at step " + std::to_string(s));
+      }
+      const solver::StepReport& rep = sim.step();
+      total_sweeps += rep.solve.sweeps;
+      const bool last = s + 1 == plan.n_steps;
+      const std::int64_t k = sim.step_index();
+      if (out.observables_every > 0 && (k % out.observables_every == 0 || last))
+        writer.append_observables(rep, sim.walls());
+      if ((frame_every > 0 && k % frame_every == 0) || last)
+        writer.write_frame(k, sim.time(), sim.disks());
+      if ((contacts_every > 0 && k % contacts_every == 0) || last)
+        writer.write_contacts(k, sim.time(), sim.contacts(), sim.disks());
+      const double elapsed = clock.seconds();
+      if (elapsed - last_progress >= out.progress_seconds || last) {
+        last_progress = elapsed;
+        const double eta =
+            elapsed / static_cast<double>(s + 1) * static_cast<double>(plan.n_steps - s - 1);
+        std::ostringstream os;
+        os << "step " << k << "/" << plan.n_steps << "  t " << std::setprecision(4) << sim.time()
+           << " s  contacts " << rep.n_contacts << "  sweeps " << rep.solve.sweeps << "  residual "
+           << std::scientific << std::setprecision(2) << rep.solve.residual << std::defaultfloat
+           << "  elapsed " << format_seconds(elapsed) << "  left " << format_seconds(eta);
+        log::info(os.str());
+      }
+      if (g_stop_signal.load() != 0) {
+        log::warning("signal " + std::to_string(g_stop_signal.load()) +
+                     " received: stopping after step " + std::to_string(k) +
+                     "; the output file holds the run up to this step");
+        writer.write_frame(k, sim.time(), sim.disks());
+        writer.close();
+        return 1;
+      }
+    }
+    writer.close();
+    std::ostringstream os;
+    os << "done: " << plan.n_steps << " steps, " << total_sweeps << " sweeps, "
+       << sim.last_report().solve.not_converged_steps << " non-converged step(s), "
+       << format_seconds(clock.seconds()) << "; wrote " << out_file.string();
+    log::info(os.str());
+    return 0;
+  } catch (const InputError& e) {
+    report_input_error(e);
+    return 2;
+  } catch (const std::exception& e) {
+    log::error(std::string("run failed at step ") + std::to_string(sim.step_index()) + ": " +
+               e.what());
+    log::error("no output file was written (an existing one is untouched)");
+    return 1;
+  }
+}
+
+}  // namespace talus::io

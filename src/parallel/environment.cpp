@@ -1,0 +1,54 @@
+#include "talus/parallel/environment.hpp"
+
+#include "talus/core/log.hpp"
+
+namespace talus::parallel {
+
+Environment::Environment(int* argc, char*** argv) {
+  int initialised = 0;
+  MPI_Initialized(&initialised);
+  if (!initialised) {
+    MPI_Init(argc, argv);
+    owns_ = true;
+  }
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  log::set_rank(rank_, size_);
+}
+
+Environment::~Environment() {
+  int finalised = 0;
+  MPI_Finalized(&finalised);
+  if (owns_ && !finalised) MPI_Finalize();
+}
+
+void Environment::abort(int status) {
+  MPI_Abort(MPI_COMM_WORLD, status);
+  __builtin_unreachable();
+}
+
+bool all_ok(bool ok, MPI_Comm comm) {
+  int local = ok ? 1 : 0, global = 0;
+  MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MIN, comm);
+  return global == 1;
+}
+
+double sum(double value, MPI_Comm comm) {
+  double out = 0;
+  MPI_Allreduce(&value, &out, 1, MPI_DOUBLE, MPI_SUM, comm);
+  return out;
+}
+
+long long sum(long long value, MPI_Comm comm) {
+  long long out = 0;
+  MPI_Allreduce(&value, &out, 1, MPI_LONG_LONG, MPI_SUM, comm);
+  return out;
+}
+
+double max(double value, MPI_Comm comm) {
+  double out = 0;
+  MPI_Allreduce(&value, &out, 1, MPI_DOUBLE, MPI_MAX, comm);
+  return out;
+}
+
+}  // namespace talus::parallel

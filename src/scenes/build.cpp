@@ -1,0 +1,253 @@
+#include "talus/scenes/build.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <unordered_map>
+
+#include "talus/core/error.hpp"
+
+namespace talus::scenes {
+
+namespace {
+
+int material_index(const SceneSpec& spec, const std::string& name, int line, const char* key) {
+  for (std::size_t k = 0; k < spec.materials.size(); ++k)
+    if (spec.materials[k].name == name) return static_cast<int>(k);
+  throw InputError({Diagnostic{spec.source_file, line, key, "unknown material '" + name + "'"}});
+}
+
+bodies::AxisDrive drive_of(const AxisDriveSpec& s) {
+  bodies::AxisDrive d;
+  switch (s.kind) {
+    case AxisDriveSpec::Kind::fixed:
+      d.kind = bodies::AxisDrive::Kind::fixed;
+      break;
+    case AxisDriveSpec::Kind::velocity:
+      d.kind = bodies::AxisDrive::Kind::velocity;
+      break;
+    case AxisDriveSpec::Kind::force:
+      d.kind = bodies::AxisDrive::Kind::force;
+      break;
+    case AxisDriveSpec::Kind::pressure:
+      d.kind = bodies::AxisDrive::Kind::pressure;
+      break;
+  }
+  d.value = s.value;
+  d.ramp_time = s.ramp_time;
+  return d;
+}
+
+/// Random sequential addition into a box, largest disks first, with a uniform grid to test
+/// overlaps against the disks already placed (explicit ones included).
+void place_generated(const SceneSpec& spec, const DiskGeneratorSpec& gen,
+                     std::vector<std::pair<Vec2, Real>>& placed, std::vector<DiskSpec>& out) {
+  std::vector<Real> d = sample_diameters(gen);
+  std::sort(d.begin(), d.end(), std::greater<>());
+  std::mt19937_64 rng(gen.seed * 0x9E3779B97F4A7C15ull + 1);
+  Real d_max = gen.d_max;
+  for (const auto& p : placed) d_max = std::max(d_max, 2 * p.second);
+  const Real h = d_max;
+  std::unordered_map<std::int64_t, std::vector<int>> grid;
+  auto cell_key = [&](const Vec2& x) {
+    const std::int64_t cx = static_cast<std::int64_t>(std::floor(x.x() / h));
+    const std::int64_t cy = static_cast<std::int64_t>(std::floor(x.y() / h));
+    return (cx << 32) ^ (cy & 0xffffffff);
+  };
+  for (std::size_t k = 0; k < placed.size(); ++k)
+    grid[cell_key(placed[k].first)].push_back(static_cast<int>(k));
+  const bool periodic = spec.periodic.enabled;
+  const Real lx = spec.periodic.x_max - spec.periodic.x_min;
+  auto overlaps = [&](const Vec2& x, Real r) {
+    const std::int64_t cx = static_cast<std::int64_t>(std::floor(x.x() / h));
+    const std::int64_t cy = static_cast<std::int64_t>(std::floor(x.y() / h));
+    for (int shift = -1; shift <= 1; ++shift) {
+      if (!periodic && shift != 0) continue;
+      const Vec2 xs = x + Vec2(shift * lx, 0);
+      const std::int64_t sx = static_cast<std::int64_t>(std::floor(xs.x() / h));
+      for (std::int64_t a = sx - 1; a <= sx + 1; ++a)
+        for (std::int64_t b = cy - 1; b <= cy + 1; ++b) {
+          auto it = grid.find((a << 32) ^ (b & 0xffffffff));
+          if (it == grid.end()) continue;
+          for (int k : it->second) {
+            const Real rr = r + placed[k].second;
+            if ((placed[k].first - xs).squaredNorm() < rr * rr) return true;
+          }
+        }
+      (void)cx;
+    }
+    return false;
+  };
+  std::uniform_real_distribution<Real> u(0.0, 1.0);
+  for (std::size_t k = 0; k < d.size(); ++k) {
+    const Real r = 0.5 * d[k];
+    const Real x0 = periodic ? gen.x_min : gen.x_min + r, x1 = periodic ? gen.x_max : gen.x_max - r;
+    const Real y0 = gen.y_min + r, y1 = gen.y_max - r;
+    bool ok = false;
+    for (int attempt = 0; attempt < gen.max_attempts && !ok; ++attempt) {
+      Vec2 x(x0 + (x1 - x0) * u(rng), y0 + (y1 - y0) * u(rng));
+      if (x1 < x0 || y1 < y0) break;
+      if (periodic && x.x() >= gen.x_max) x.x() = gen.x_min;
+      if (overlaps(x, r)) continue;
+      ok = true;
+      grid[cell_key(x)].push_back(static_cast<int>(placed.size()));
+      placed.emplace_back(x, r);
+      DiskSpec ds;
+      ds.position = x;
+      ds.radius = r;
+      ds.material = gen.material;
+      ds.line = gen.line;
+      out.push_back(ds);
+    }
+    if (!ok) {
+      std::ostringstream os;
+      os << "could place only " << k << " of " << gen.count << " disks after " << gen.max_attempts
+         << " attempts for the next one (d = " << d[k]
+         << " m): the box is too small for this count; enlarge the box, lower count or raise "
+            "max_attempts";
+      throw InputError({Diagnostic{spec.source_file, gen.line, "generate.count", os.str()}});
+    }
+  }
+}
+
+std::vector<DiskSpec> read_disk_file(const SceneSpec& spec, const DiskFileSpec& f) {
+  std::ifstream in(f.path);
+  if (!in)
+    throw InputError({Diagnostic{spec.source_file, f.line, "disk_file.path",
+                                 "cannot open disk file '" + f.path + "'"}});
+  std::vector<DiskSpec> out;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream ls(line);
+    DiskSpec d;
+    if (!(ls >> d.position.x())) continue;
+    if (!(ls >> d.position.y() >> d.radius) || !(d.radius > 0))
+      throw InputError(
+          {Diagnostic{f.path, number, "", "expected 'x y radius [material]' with radius > 0"}});
+    std::string mat;
+    d.material = (ls >> mat) ? mat : f.material;
+    d.line = number;
+    out.push_back(d);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<Real> sample_diameters(const DiskGeneratorSpec& gen) {
+  std::mt19937_64 rng(gen.seed);
+  std::uniform_real_distribution<Real> u(0.0, 1.0);
+  std::vector<Real> d(static_cast<std::size_t>(gen.count));
+  const Real a = 1.0 / gen.d_min, b = 1.0 / gen.d_max;
+  for (auto& v : d) {
+    const Real s = u(rng);
+    if (gen.d_max == gen.d_min)
+      v = gen.d_min;
+    else if (gen.distribution == "uniform")
+      v = gen.d_min + s * (gen.d_max - gen.d_min);
+    else  // uniform by volume (area) fraction: p(d) ~ 1/d^2, inverse CDF
+      v = 1.0 / (a - s * (a - b));
+  }
+  return d;
+}
+
+RunPlan build_run(const SceneSpec& spec) {
+  // Disks in id order: explicit, files, generated.
+  std::vector<DiskSpec> all = spec.disks;
+  for (const auto& f : spec.disk_files) {
+    auto v = read_disk_file(spec, f);
+    all.insert(all.end(), v.begin(), v.end());
+  }
+  std::vector<std::pair<Vec2, Real>> placed;
+  for (const auto& d : all) placed.emplace_back(d.position, d.radius);
+  for (const auto& g : spec.disk_generators) place_generated(spec, g, placed, all);
+
+  bodies::DiskStore disks;
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    const DiskSpec& d = all[k];
+    const int m = material_index(spec, d.material, d.line, "material");
+    disks.add(static_cast<GlobalId>(k), d.position, d.radius, spec.materials[m].density, m, d.angle,
+              d.velocity, d.omega);
+  }
+  for (const auto& l : spec.loads) {
+    for (std::int64_t k = l.first; k <= l.last; ++k) {
+      if (k < 0 || k >= disks.n_local())
+        throw InputError({Diagnostic{spec.source_file, l.line, "loads",
+                                     "disk id " + std::to_string(k) + " out of range"}});
+      disks.external_force()[k] += l.force;
+      disks.external_torque()[k] += l.torque;
+    }
+  }
+
+  std::vector<bodies::Wall> walls;
+  for (const auto& w : spec.walls) {
+    const int m = material_index(spec, w.material, w.line, "walls.material");
+    const auto shape = w.shape == WallSpec::Shape::line      ? bodies::Wall::Shape::line
+                       : w.shape == WallSpec::Shape::segment ? bodies::Wall::Shape::segment
+                                                             : bodies::Wall::Shape::polyline;
+    walls.emplace_back(w.name, shape, w.points, w.normal, m, drive_of(w.drive_x),
+                       drive_of(w.drive_y), w.mass);
+  }
+
+  contacts::LawTable laws(static_cast<int>(spec.materials.size()));
+  for (const auto& l : spec.pair_laws) {
+    contacts::PairLaw p;
+    p.friction = l.friction;
+    p.rolling_friction = l.rolling_friction;
+    p.restitution_n = l.restitution_n;
+    p.restitution_t = l.restitution_t;
+    p.restitution_r = l.restitution_r;
+    p.bond_strength = l.bond_strength;
+    p.residual_adhesion = l.residual_adhesion;
+    p.bond_create_gap = l.bond_create_gap;
+    p.bond_eps_n = l.bond_eps_n;
+    p.bond_eps_t = l.bond_eps_t;
+    laws.set(material_index(spec, l.material_a, l.line, "laws.a"),
+             material_index(spec, l.material_b, l.line, "laws.b"), p);
+  }
+
+  geometry::PeriodicBox box;
+  if (spec.periodic.enabled) box = geometry::PeriodicBox(spec.periodic.x_min, spec.periodic.x_max);
+
+  solver::StepSettings step;
+  step.dt = spec.solver.dt;
+  step.theta = spec.solver.theta;
+  step.gravity = spec.gravity;
+  step.alert_distance = spec.solver.alert_distance;
+  if (step.alert_distance <= 0) {
+    const Real r_min = disks.n_local() > 0 ? disks.min_radius() : 1.0;
+    step.alert_distance = 0.1 * r_min;
+  }
+
+  solver::NlgsSettings nlgs;
+  const auto& s = spec.solver;
+  nlgs.criterion = s.criterion == "quad"       ? solver::Criterion::quad
+                   : s.criterion == "residual" ? solver::Criterion::residual
+                                               : solver::Criterion::sum_n;
+  nlgs.tolerance = s.tolerance;
+  nlgs.max_sweeps = s.max_sweeps;
+  nlgs.min_sweeps = s.min_sweeps;
+  nlgs.check_every = s.check_every;
+  nlgs.shuffled = s.order == "shuffled";
+  nlgs.seed = s.seed;
+  nlgs.relaxation = s.relaxation;
+  nlgs.force_full_kernel = s.kernel == "full";
+
+  RunPlan plan;
+  plan.simulation = std::make_unique<solver::Simulation>(std::move(disks), std::move(walls),
+                                                         std::move(laws), box, step, nlgs);
+  plan.n_steps =
+      s.steps > 0 ? s.steps : static_cast<std::int64_t>(std::ceil(s.duration / s.dt - 1e-9));
+  plan.create_bonds = spec.bonds.enabled;
+  plan.bond_step = spec.bonds.at_step;
+  plan.output = spec.output;
+  return plan;
+}
+
+}  // namespace talus::scenes

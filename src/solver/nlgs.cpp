@@ -1,0 +1,255 @@
+#include "talus/solver/nlgs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include "talus/core/error.hpp"
+#include "talus/core/log.hpp"
+#include "talus/laws/local_solve.hpp"
+
+namespace talus::solver {
+
+using contacts::ContactSolve;
+
+namespace {
+
+/// Measures accumulated over one sweep (only on check sweeps).
+struct SweepMeasures {
+  Real sum_n = 0;
+  Real dr_w_dr = 0;  // sum dr^T W dr
+  Real r_w_r = 0;    // sum r^T W r
+};
+
+inline Real w_norm2(const ContactSolve& c, Real dn, Real dt, Real ds) {
+  return c.wnn * dn * dn + 2 * c.wnt * dn * dt + c.wtt * dt * dt + 2 * c.wtr * dt * ds +
+         c.wrr * ds * ds;
+}
+
+/// The sweep kernel. Template parameters are the scene's features, so that a frictional,
+/// non-cohesive scene runs the shortest loop (no rolling row, no adhesion loads).
+template <bool Rolling, bool Cohesion, bool Coupled, bool Measure>
+SweepMeasures sweep_kernel(std::vector<ContactSolve>& contacts, SolverBodies& bodies,
+                           Real relaxation) {
+  SweepMeasures m;
+  Vec2* __restrict v = bodies.v.data();
+  Real* __restrict w = bodies.w.data();
+  const Vec2* __restrict im = bodies.inv_mass.data();
+  const Real* __restrict ii = bodies.inv_inertia.data();
+  const bool relax = relaxation != 1.0;
+  for (ContactSolve& c : contacts) {
+    const Index i = c.i, j = c.j;
+    const Vec2 t = perp_cw(c.n);
+    const Vec2 dv = v[i] - v[j];
+    // Current local velocities, then the free part (without this contact's impulse).
+    laws::LocalProblem p;
+    p.wnn = c.wnn;
+    p.wtt = c.wtt;
+    if constexpr (Coupled) p.wnt = c.wnt;
+    p.un = dv.dot(c.n) - c.wnn * c.rn - (Coupled ? c.wnt * c.rt : 0.0) + c.shift_n;
+    p.ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] - c.wtt * c.rt - (Coupled ? c.wnt * c.rn : 0.0) +
+           c.shift_t;
+    if constexpr (Rolling) {
+      p.wtr = c.wtr;
+      p.wrr = c.wrr;
+      p.ut -= c.wtr * c.rs;
+      p.ur = w[i] - w[j] - c.wtr * c.rt - c.wrr * c.rs + c.shift_r;
+      p.mu_r_l = c.mu_r_l;
+    }
+    p.mu = c.mu;
+    if constexpr (Cohesion) p.na = c.na;
+    laws::LocalImpulse r = laws::solve_local<Rolling, Coupled>(p);
+    if (relax) {
+      r.n = (1 - relaxation) * c.rn + relaxation * r.n;
+      r.t = (1 - relaxation) * c.rt + relaxation * r.t;
+      r.s = (1 - relaxation) * c.rs + relaxation * r.s;
+    }
+    const Real dn = r.n - c.rn, dt = r.t - c.rt;
+    const Real ds = Rolling ? r.s - c.rs : 0.0;
+    const Vec2 f = dn * c.n + dt * t;
+    v[i] += im[i].cwiseProduct(f);
+    v[j] -= im[j].cwiseProduct(f);
+    if constexpr (Rolling) {
+      w[i] += ii[i] * (c.ri * dt + ds);
+      w[j] += ii[j] * (c.rj * dt - ds);
+    } else {
+      w[i] += ii[i] * (c.ri * dt);
+      w[j] += ii[j] * (c.rj * dt);
+    }
+    c.rn = r.n;
+    c.rt = r.t;
+    if constexpr (Rolling) c.rs = r.s;
+    m.sum_n += r.n;
+    if constexpr (Measure) {
+      m.dr_w_dr += w_norm2(c, dn, dt, ds);
+      m.r_w_r += w_norm2(c, c.rn, c.rt, c.rs);
+    }
+  }
+  return m;
+}
+
+using KernelFn = SweepMeasures (*)(std::vector<ContactSolve>&, SolverBodies&, Real);
+
+template <bool Measure>
+KernelFn pick_kernel(const KernelFeatures& f) {
+  // One dispatch per sweep; every combination is instantiated.
+  const int code = (f.rolling ? 4 : 0) | (f.cohesion ? 2 : 0) | (f.coupled ? 1 : 0);
+  switch (code) {
+    case 0:
+      return &sweep_kernel<false, false, false, Measure>;
+    case 1:
+      return &sweep_kernel<false, false, true, Measure>;
+    case 2:
+      return &sweep_kernel<false, true, false, Measure>;
+    case 3:
+      return &sweep_kernel<false, true, true, Measure>;
+    case 4:
+      return &sweep_kernel<true, false, false, Measure>;
+    case 5:
+      return &sweep_kernel<true, false, true, Measure>;
+    case 6:
+      return &sweep_kernel<true, true, false, Measure>;
+    default:
+      return &sweep_kernel<true, true, true, Measure>;
+  }
+}
+
+KernelFeatures effective(const NlgsSettings& s, const KernelFeatures& f) {
+  if (s.force_full_kernel) return KernelFeatures{true, true, true};
+  return f;
+}
+
+}  // namespace
+
+Nlgs::Nlgs(NlgsSettings settings, KernelFeatures features)
+    : settings_(settings), features_(features) {
+  TALUS_REQUIRE(settings_.tolerance > 0, "NLGS tolerance must be > 0");
+  TALUS_REQUIRE(settings_.max_sweeps >= 1 && settings_.check_every >= 1, "bad NLGS sweep counts");
+  TALUS_REQUIRE(settings_.relaxation > 0 && settings_.relaxation < 2, "relaxation outside (0, 2)");
+}
+
+std::string Nlgs::kernel_name() const {
+  const KernelFeatures f = effective(settings_, features_);
+  if (f.rolling && f.cohesion && f.coupled) return "full";
+  std::string name = "frictional";
+  if (f.rolling) name += "+rolling";
+  if (f.cohesion) name += "+cohesion";
+  if (f.coupled) name += "+coupled";
+  return name;
+}
+
+void Nlgs::apply_impulses(const std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
+  for (const ContactSolve& c : contacts) {
+    const Vec2 f = c.rn * c.n + c.rt * perp_cw(c.n);
+    bodies.v[c.i] += bodies.inv_mass[c.i].cwiseProduct(f);
+    bodies.v[c.j] -= bodies.inv_mass[c.j].cwiseProduct(f);
+    bodies.w[c.i] += bodies.inv_inertia[c.i] * (c.ri * c.rt + c.rs);
+    bodies.w[c.j] += bodies.inv_inertia[c.j] * (c.rj * c.rt - c.rs);
+  }
+}
+
+Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
+  return pick_kernel<false>(effective(settings_, features_))(contacts, bodies, settings_.relaxation)
+      .sum_n;
+}
+
+Real Nlgs::residual(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+                    bool rolling) {
+  // Natural-map residual in the local W-norm: for each contact, the exact local solution
+  // r* with the other contacts frozen; the residual is zero exactly when r = r* everywhere.
+  Real num = 0, den = 0;
+  for (const ContactSolve& c : contacts) {
+    const Vec2 t = perp_cw(c.n);
+    const Vec2 dv = bodies.v[c.i] - bodies.v[c.j];
+    laws::LocalProblem p;
+    p.wnn = c.wnn;
+    p.wnt = c.wnt;
+    p.wtt = c.wtt;
+    p.wtr = c.wtr;
+    p.wrr = c.wrr;
+    p.un = dv.dot(c.n) - c.wnn * c.rn - c.wnt * c.rt + c.shift_n;
+    p.ut = dv.dot(t) + c.ri * bodies.w[c.i] + c.rj * bodies.w[c.j] - c.wtt * c.rt - c.wnt * c.rn -
+           c.wtr * c.rs + c.shift_t;
+    p.ur = bodies.w[c.i] - bodies.w[c.j] - c.wtr * c.rt - c.wrr * c.rs + c.shift_r;
+    p.mu = c.mu;
+    p.mu_r_l = c.mu_r_l;
+    p.na = c.na;
+    const bool roll = rolling && c.mu_r_l > 0;
+    const laws::LocalImpulse r = laws::solve_local(p, roll);
+    const Real dn = r.n - c.rn, dtt = r.t - c.rt, ds = (roll ? r.s : 0.0) - c.rs;
+    num += w_norm2(c, dn, dtt, ds);
+    den += w_norm2(c, c.rn, c.rt, c.rs);
+  }
+  if (num == 0) return 0;
+  return den > 0 ? std::sqrt(num / den) : std::sqrt(num);
+}
+
+SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::int64_t step) {
+  SolveReport report;
+  auto& contacts = list.solve();
+  if (settings_.shuffled && contacts.size() > 1) {
+    std::vector<std::size_t> perm(contacts.size());
+    std::iota(perm.begin(), perm.end(), std::size_t{0});
+    std::mt19937_64 rng(settings_.seed ^
+                        (0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(step + 1)));
+    std::shuffle(perm.begin(), perm.end(), rng);
+    list.permute(perm);
+  }
+  const KernelFeatures f = effective(settings_, features_);
+  const KernelFn plain = pick_kernel<false>(f);
+  const KernelFn measured = pick_kernel<true>(f);
+
+  if (contacts.empty()) {
+    report.converged = true;
+    report.not_converged_steps = not_converged_;
+    return report;
+  }
+  Real sum_prev = 0;
+  for (const auto& c : contacts) sum_prev += c.rn;
+  for (int s = 1; s <= settings_.max_sweeps; ++s) {
+    const bool check = (s % settings_.check_every == 0) || s == settings_.max_sweeps;
+    const SweepMeasures m = check ? measured(contacts, bodies, settings_.relaxation)
+                                  : plain(contacts, bodies, settings_.relaxation);
+    report.sweeps = s;
+    const Real change = std::abs(m.sum_n - sum_prev);
+    report.crit_sum_n = m.sum_n != 0 ? change / std::abs(m.sum_n) : (change == 0 ? 0.0 : 1.0);
+    sum_prev = m.sum_n;
+    if (!check) continue;
+    report.crit_quad = m.r_w_r > 0 ? std::sqrt(m.dr_w_dr / m.r_w_r) : std::sqrt(m.dr_w_dr);
+    if (s < settings_.min_sweeps) continue;
+    Real measure = 0;
+    switch (settings_.criterion) {
+      case Criterion::sum_n:
+        measure = report.crit_sum_n;
+        break;
+      case Criterion::quad:
+        measure = report.crit_quad;
+        break;
+      case Criterion::residual:
+        report.residual = residual(contacts, bodies, f.rolling);
+        measure = report.residual;
+        break;
+    }
+    if (measure < settings_.tolerance) {
+      report.converged = true;
+      break;
+    }
+  }
+  if (settings_.criterion != Criterion::residual || !report.converged)
+    report.residual = residual(contacts, bodies, f.rolling);
+  if (!report.converged) {
+    ++not_converged_;
+    std::ostringstream os;
+    os << "step " << step << ": NLGS did not converge in " << settings_.max_sweeps
+       << " sweeps (sum_n " << report.crit_sum_n << ", quad " << report.crit_quad << ", residual "
+       << report.residual << ", tolerance " << settings_.tolerance << "); " << not_converged_
+       << " non-converged step(s) so far";
+    log::warning(os.str());
+  }
+  report.not_converged_steps = not_converged_;
+  return report;
+}
+
+}  // namespace talus::solver

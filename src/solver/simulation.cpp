@@ -1,0 +1,451 @@
+#include "talus/solver/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "talus/core/error.hpp"
+#include "talus/core/log.hpp"
+#include "talus/detection/cell_list.hpp"
+
+namespace talus::solver {
+
+using contacts::BondState;
+using contacts::ContactInfo;
+using contacts::ContactKey;
+using contacts::ContactSolve;
+
+namespace {
+
+KernelFeatures features_of(const contacts::LawTable& laws, const std::vector<bodies::Wall>& walls) {
+  KernelFeatures f;
+  f.rolling = laws.any_rolling();
+  f.cohesion = laws.any_bonds() || laws.any_residual_adhesion();
+  for (const auto& w : walls) {
+    const Vec2 im = w.inverse_mass();
+    if (im.x() != im.y()) f.coupled = true;
+  }
+  return f;
+}
+
+/// Position of disk j's image nearest to disk i: x_i - branch.
+struct Geometry {
+  Vec2 n;       // unit normal from j to i
+  Real gap;     // m
+  Vec2 branch;  // x_i - x_j (image), m; for walls x_i - closest point
+  Vec2 point;   // contact point, m
+};
+
+}  // namespace
+
+Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
+                       contacts::LawTable laws, geometry::PeriodicBox box, StepSettings step,
+                       NlgsSettings nlgs)
+    : disks_(std::move(disks)),
+      walls_(std::move(walls)),
+      laws_(std::move(laws)),
+      box_(box),
+      step_settings_(step),
+      nlgs_(nlgs, features_of(laws_, walls_)) {
+  TALUS_REQUIRE(step_settings_.dt > 0, "time step must be > 0");
+  TALUS_REQUIRE(step_settings_.theta >= 0.5 && step_settings_.theta <= 1.0,
+                "theta must be in [0.5, 1]");
+  TALUS_REQUIRE(step_settings_.alert_distance > 0, "alert distance must be > 0");
+  for (Index k = 0; k < disks_.n_local(); ++k) box_.wrap(disks_.position()[k]);
+}
+
+std::int64_t Simulation::create_bonds() {
+  prepare_bodies();
+  detect_and_update();
+  std::int64_t created = 0;
+  auto& info = contacts_.info();
+  auto& solve = contacts_.solve();
+  for (std::size_t k = 0; k < info.size(); ++k) {
+    ContactInfo& c = info[k];
+    const contacts::PairLaw& law = laws_.at_index(c.law);
+    if (law.bond_strength <= 0 || c.bond != BondState::none) continue;
+    if (c.gap >= law.bond_create_gap * c.lever) continue;
+    c.bond = BondState::intact;
+    const Index i = solve[k].i;
+    c.bond_data = contacts::Bond{};
+    c.bond_data.point_i = rotate(c.point - disks_.position()[i], -disks_.angle()[i]);
+    if (c.wall >= 0) {
+      c.bond_data.point_j = c.point - walls_[c.wall].displacement();
+    } else {
+      const Index j = solve[k].j;
+      const Vec2 xj = disks_.position()[i] - c.branch;
+      c.bond_data.point_j = rotate(c.point - xj, -disks_.angle()[j]);
+    }
+    ++created;
+  }
+  return created;
+}
+
+void Simulation::detect_and_update() {
+  const Index n_disks = disks_.size();
+  const Real dt = step_settings_.dt, theta = step_settings_.theta;
+  const Real alert = step_settings_.alert_distance;
+  cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
+  cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);
+
+  // Previous contacts, indexed by key for the warm start and the bonds.
+  contacts::ContactList prev;
+  std::swap(prev, contacts_);
+  std::vector<std::size_t> prev_order(prev.size());
+  for (std::size_t k = 0; k < prev_order.size(); ++k) prev_order[k] = k;
+  std::sort(prev_order.begin(), prev_order.end(),
+            [&](std::size_t a, std::size_t b) { return prev.info()[a].key < prev.info()[b].key; });
+  std::vector<char> matched(prev.size(), 0);
+  auto find_prev = [&](const ContactKey& key) -> std::ptrdiff_t {
+    auto it = std::lower_bound(
+        prev_order.begin(), prev_order.end(), key,
+        [&](std::size_t a, const ContactKey& k) { return prev.info()[a].key < k; });
+    if (it != prev_order.end() && prev.info()[*it].key == key)
+      return static_cast<std::ptrdiff_t>(*it);
+    return -1;
+  };
+
+  const auto& gid = disks_.global_id();
+  const auto& x = disks_.position();
+  const auto& r = disks_.radius();
+  auto& solve = contacts_.solve();
+  auto& info = contacts_.info();
+  solve.reserve(pairs_.size() + wall_pairs_.size());
+  info.reserve(pairs_.size() + wall_pairs_.size());
+
+  auto add = [&](Index i, Index j_body, Index wall, Index piece, const Geometry& g) {
+    ContactInfo ci;
+    ContactSolve cs;
+    const Index di = i;
+    ci.wall = wall;
+    ci.piece = piece;
+    ci.gap = g.gap;
+    ci.branch = g.branch;
+    ci.point = g.point;
+    cs.i = di;
+    cs.j = j_body;
+    cs.n = g.n;
+    cs.ri = r[di];
+    int mat_j;
+    if (wall >= 0) {
+      ci.key = ContactKey{gid[di], contacts::wall_key(wall, piece)};
+      cs.rj = 0;
+      ci.lever = r[di];
+      mat_j = walls_[wall].material();
+    } else {
+      ci.key = ContactKey{gid[di], gid[j_body]};
+      cs.rj = r[j_body];
+      ci.lever = r[di] + r[j_body];
+      mat_j = disks_.material()[j_body];
+    }
+    ci.law = laws_.index(disks_.material()[di], mat_j);
+    const std::ptrdiff_t p = find_prev(ci.key);
+    if (p >= 0) {
+      matched[p] = 1;
+      const ContactSolve& ps = prev.solve()[p];
+      cs.rn = ps.rn;
+      cs.rt = ps.rt;
+      cs.rs = ps.rs;
+      ci.bond = prev.info()[p].bond;
+      ci.bond_data = prev.info()[p].bond_data;
+    }
+    solve.push_back(cs);
+    info.push_back(ci);
+  };
+
+  for (const auto& p : pairs_) {
+    // Orient by global id so that the key and the sign conventions do not depend on the rank.
+    Index i = p.i, j = p.j;
+    Vec2 branch = p.branch;
+    if (gid[i] > gid[j]) {
+      std::swap(i, j);
+      branch = -branch;
+    }
+    const Real dist = branch.norm();
+    Geometry g;
+    g.n = branch / dist;
+    g.gap = dist - r[i] - r[j];
+    g.branch = branch;
+    g.point = x[i] - branch + (r[j] + 0.5 * g.gap) * g.n;
+    add(i, j, -1, 0, g);
+  }
+  for (const auto& p : wall_pairs_) {
+    Geometry g;
+    g.n = p.normal;
+    g.gap = p.distance - r[p.disk];
+    g.branch = x[p.disk] - p.closest;
+    g.point = p.closest + 0.5 * g.gap * g.n;
+    add(p.disk, n_disks + p.wall, p.wall, p.piece, g);
+  }
+  // Intact bonds beyond the alert distance stay in the problem until they break.
+  for (std::size_t k = 0; k < prev.size(); ++k) {
+    if (matched[k] || prev.info()[k].bond != BondState::intact) continue;
+    const ContactInfo& pi = prev.info()[k];
+    const ContactSolve& ps = prev.solve()[k];
+    Geometry g;
+    if (pi.wall >= 0) {
+      const bodies::Wall& w = walls_[pi.wall];
+      Vec2 q;
+      if (w.shape() == bodies::Wall::Shape::line) {
+        q = x[ps.i] - (x[ps.i] - w.line_point()).dot(w.line_normal()) * w.line_normal();
+      } else {
+        const bodies::Segment s = w.segment(pi.piece);
+        Real t;
+        q = geometry::closest_point_on_segment(x[ps.i], s.a, s.b, t);
+      }
+      g.branch = x[ps.i] - q;
+      const Real dist = g.branch.norm();
+      g.n = g.branch / dist;
+      g.gap = dist - r[ps.i];
+      g.point = q + 0.5 * g.gap * g.n;
+      // Keep the old (disk, wall) orientation; j is the wall body.
+      add(ps.i, n_disks + pi.wall, pi.wall, pi.piece, g);
+    } else {
+      const Vec2 branch = box_.minimum_image(x[ps.i] - x[ps.j]);
+      const Real dist = branch.norm();
+      g.n = branch / dist;
+      g.gap = dist - r[ps.i] - r[ps.j];
+      g.branch = branch;
+      g.point = x[ps.i] - branch + (r[ps.j] + 0.5 * g.gap) * g.n;
+      add(ps.i, ps.j, -1, 0, g);
+    }
+  }
+
+  // Local Delassus blocks, formal-velocity shifts and thresholds (need v at the step start).
+  for (std::size_t k = 0; k < solve.size(); ++k) {
+    ContactSolve& c = solve[k];
+    ContactInfo& ci = info[k];
+    const contacts::PairLaw& law = laws_.at_index(ci.law);
+    const Vec2 t = perp_cw(c.n);
+    const Vec2 ai = bodies_.inv_mass[c.i], aj = bodies_.inv_mass[c.j];
+    const Real ii = bodies_.inv_inertia[c.i], ij = bodies_.inv_inertia[c.j];
+    const Vec2 nn = c.n.cwiseProduct(c.n), tt = t.cwiseProduct(t);
+    c.wnn = nn.dot(ai + aj);
+    c.wnt = c.n.x() * c.n.y() * ((ai.x() - ai.y()) + (aj.x() - aj.y()));
+    c.wtt = tt.dot(ai + aj) + c.ri * c.ri * ii + c.rj * c.rj * ij;
+    c.wtr = c.ri * ii - c.rj * ij;
+    c.wrr = ii + ij;
+    // Velocities at the start of the step (v_minus_ holds them).
+    const Vec2 dv = v_minus_[c.i] - v_minus_[c.j];
+    const Real un = dv.dot(c.n);
+    const Real ut = dv.dot(t) + c.ri * w_minus_[c.i] + c.rj * w_minus_[c.j];
+    const Real ur = w_minus_[c.i] - w_minus_[c.j];
+    const Real g_star = ci.gap + (1 - theta) * dt * un;
+    const bool bonded = ci.bond == BondState::intact;
+    c.shift_n = law.restitution_n * un;
+    if (!bonded && g_star > 0) c.shift_n += g_star / (theta * dt);
+    c.shift_t = law.restitution_t * ut;
+    c.shift_r = law.restitution_r * ur;
+    c.mu = law.friction;
+    c.mu_r_l = law.rolling_friction * ci.lever;
+    if (bonded)
+      c.na = ci.lever * law.bond_strength * dt;
+    else if (g_star <= 0)
+      c.na = ci.lever * law.residual_adhesion * dt;
+    else
+      c.na = 0;
+    if (!(c.wnn > 0)) {
+      std::ostringstream os;
+      os << "contact " << ci.key.a << "-" << ci.key.b
+         << " joins two bodies that cannot move (W_nn = 0)";
+      throw RuntimeError(os.str());
+    }
+  }
+}
+
+void Simulation::prepare_bodies() {
+  const Index n_disks = disks_.size();
+  const Index n_bodies = n_disks + static_cast<Index>(walls_.size());
+  // Start-of-step velocities and inverse masses of all bodies.
+  bodies_.resize(n_bodies);
+  v_minus_.resize(n_bodies);
+  w_minus_.resize(n_bodies);
+  for (Index k = 0; k < n_disks; ++k) {
+    v_minus_[k] = disks_.velocity()[k];
+    w_minus_[k] = disks_.omega()[k];
+    bodies_.inv_mass[k] = Vec2::Constant(1.0 / disks_.mass()[k]);
+    bodies_.inv_inertia[k] = 1.0 / disks_.inertia()[k];
+  }
+  for (Index w = 0; w < static_cast<Index>(walls_.size()); ++w) {
+    v_minus_[n_disks + w] = walls_[w].velocity();
+    w_minus_[n_disks + w] = 0;
+    bodies_.inv_mass[n_disks + w] = walls_[w].inverse_mass();
+    bodies_.inv_inertia[n_disks + w] = 0;
+  }
+}
+
+const StepReport& Simulation::step() {
+  const Real dt = step_settings_.dt, theta = step_settings_.theta;
+  const Index n_disks = disks_.size();
+  const Real t_mid = time_ + theta * dt, t_end = time_ + dt;
+
+  prepare_bodies();
+  detect_and_update();
+
+  // Free velocities: v_free = v- + dt M^-1 F_ext(t + theta dt).
+  const Vec2 g = step_settings_.gravity;
+  for (Index k = 0; k < n_disks; ++k) {
+    bodies_.v[k] = v_minus_[k] + dt * (g + disks_.external_force()[k] / disks_.mass()[k]);
+    bodies_.w[k] = w_minus_[k] + dt * disks_.external_torque()[k] / disks_.inertia()[k];
+  }
+  for (Index w = 0; w < static_cast<Index>(walls_.size()); ++w) {
+    const bodies::Wall& wall = walls_[w];
+    Vec2 v =
+        v_minus_[n_disks + w] + dt * wall.inverse_mass().cwiseProduct(wall.external_force(t_mid));
+    bodies_.v[n_disks + w] = wall.imposed_velocity(t_end, v);
+    bodies_.w[n_disks + w] = 0;
+  }
+  Nlgs::apply_impulses(contacts_.solve(), bodies_);
+
+  report_ = StepReport{};
+  report_.solve = nlgs_.solve(contacts_, bodies_, step_index_ + 1);
+
+  // Wall reactions: what the disks exert on each wall over the step (N/m).
+  for (auto& w : walls_) w.reaction() = Vec2::Zero();
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const ContactInfo& ci = contacts_.info()[k];
+    if (ci.wall < 0) continue;
+    walls_[ci.wall].reaction() -= contact_force(k);
+  }
+
+  integrate();
+  rupture_bonds();
+  time_ = t_end;
+  ++step_index_;
+
+  // Observables of the step.
+  report_.step = step_index_;
+  report_.time = time_;
+  report_.n_contacts = static_cast<std::int64_t>(contacts_.size());
+  report_.kinetic_energy = disks_.kinetic_energy();
+  for (const auto& w : walls_) {
+    const Vec2 im = w.inverse_mass();
+    for (int a = 0; a < 2; ++a)
+      if (im[a] > 0) report_.kinetic_energy += 0.5 * w.mass() * w.velocity()[a] * w.velocity()[a];
+  }
+  Real max_pen = 0;
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const ContactSolve& c = contacts_.solve()[k];
+    const ContactInfo& ci = contacts_.info()[k];
+    if (c.rn != 0 || c.rt != 0 || c.rs != 0) ++report_.n_active;
+    switch (ci.bond) {
+      case BondState::intact:
+        ++report_.bonds_intact;
+        break;
+      default:
+        break;
+    }
+    // End-of-step gap from the new positions.
+    Real gap;
+    if (ci.wall >= 0) {
+      const bodies::Wall& w = walls_[ci.wall];
+      const Vec2 xi = disks_.position()[c.i];
+      if (w.shape() == bodies::Wall::Shape::line) {
+        gap = (xi - w.line_point()).dot(w.line_normal()) - c.ri;
+      } else {
+        const bodies::Segment s = w.segment(ci.piece);
+        Vec2 xk = xi;
+        if (box_.periodic()) {
+          const Vec2 mid = 0.5 * (s.a + s.b);
+          xk = mid + box_.minimum_image(xi - mid);
+        }
+        Real t;
+        gap = (xk - geometry::closest_point_on_segment(xk, s.a, s.b, t)).norm() - c.ri;
+      }
+    } else {
+      gap =
+          box_.minimum_image(disks_.position()[c.i] - disks_.position()[c.j]).norm() - c.ri - c.rj;
+    }
+    max_pen = std::max(max_pen, -gap);
+  }
+  report_.max_penetration = max_pen;
+  report_.bonds_broken_tension = broken_tension_;
+  report_.bonds_broken_sliding = broken_sliding_;
+  report_.bonds_broken_rolling = broken_rolling_;
+  check_finite();
+  return report_;
+}
+
+void Simulation::integrate() {
+  const Real dt = step_settings_.dt, theta = step_settings_.theta;
+  const Index n_disks = disks_.size();
+  for (Index k = 0; k < disks_.n_local(); ++k) {
+    Vec2& x = disks_.position()[k];
+    x += dt * ((1 - theta) * v_minus_[k] + theta * bodies_.v[k]);
+    box_.wrap(x);
+    disks_.angle()[k] += dt * ((1 - theta) * w_minus_[k] + theta * bodies_.w[k]);
+    disks_.velocity()[k] = bodies_.v[k];
+    disks_.omega()[k] = bodies_.w[k];
+  }
+  for (Index w = 0; w < static_cast<Index>(walls_.size()); ++w) {
+    bodies::Wall& wall = walls_[w];
+    wall.displacement() +=
+        dt * ((1 - theta) * v_minus_[n_disks + w] + theta * bodies_.v[n_disks + w]);
+    wall.velocity() = bodies_.v[n_disks + w];
+  }
+}
+
+void Simulation::rupture_bonds() {
+  const Real dt = step_settings_.dt;
+  auto& info = contacts_.info();
+  const auto& solve = contacts_.solve();
+  const auto& x = disks_.position();
+  const auto& angle = disks_.angle();
+  for (std::size_t k = 0; k < info.size(); ++k) {
+    ContactInfo& ci = info[k];
+    if (ci.bond != BondState::intact) continue;
+    const ContactSolve& c = solve[k];
+    const Vec2 t = perp_cw(c.n);
+    // Accumulated sliding and rolling (end-of-step velocities), for the rupture mode.
+    const Vec2 dv = bodies_.v[c.i] - bodies_.v[c.j];
+    ci.bond_data.slide += dt * (dv.dot(t) + c.ri * bodies_.w[c.i] + c.rj * bodies_.w[c.j]);
+    ci.bond_data.roll += dt * (bodies_.w[c.i] - bodies_.w[c.j]);
+    const Vec2 pi = x[c.i] + rotate(ci.bond_data.point_i, angle[c.i]);
+    Vec2 pj;
+    if (ci.wall >= 0) {
+      pj = ci.bond_data.point_j + walls_[ci.wall].displacement();
+      pj = pi - box_.minimum_image(pi - pj);
+    } else {
+      const Vec2 xj = x[c.i] - box_.minimum_image(x[c.i] - x[c.j]);
+      pj = xj + rotate(ci.bond_data.point_j, angle[c.j]);
+    }
+    const Vec2 d = pi - pj;
+    const contacts::PairLaw& law = laws_.at_index(ci.law);
+    const Real en = d.dot(c.n) / (law.bond_eps_n * ci.lever);
+    const Real et = d.dot(t) / (law.bond_eps_t * ci.lever);
+    if (en * en + et * et <= 1) continue;
+    if (en * en >= et * et) {
+      ci.bond = BondState::broken_tension;
+      ++broken_tension_;
+    } else if (std::abs(ci.bond_data.slide) >= 0.5 * ci.lever * std::abs(ci.bond_data.roll)) {
+      ci.bond = BondState::broken_sliding;
+      ++broken_sliding_;
+    } else {
+      ci.bond = BondState::broken_rolling;
+      ++broken_rolling_;
+    }
+  }
+}
+
+Vec2 Simulation::contact_force(std::size_t k) const {
+  const ContactSolve& c = contacts_.solve()[k];
+  return (c.rn * c.n + c.rt * perp_cw(c.n)) / step_settings_.dt;
+}
+
+void Simulation::check_finite() const {
+  for (Index k = 0; k < disks_.n_local(); ++k) {
+    if (!disks_.position()[k].allFinite() || !disks_.velocity()[k].allFinite() ||
+        !std::isfinite(disks_.omega()[k])) {
+      std::ostringstream os;
+      os << "step " << step_index_ << ": disk " << disks_.global_id()[k]
+         << " has a non-finite position or velocity (NaN or Inf); the run is stopped";
+      throw RuntimeError(os.str());
+    }
+  }
+  for (const auto& w : walls_)
+    if (!w.displacement().allFinite() || !w.velocity().allFinite())
+      throw RuntimeError("step " + std::to_string(step_index_) + ": wall " + w.name() +
+                         " has a non-finite position or velocity");
+}
+
+}  // namespace talus::solver

@@ -1,0 +1,29 @@
+# Test suites. Each folder's *.cpp files form one GoogleTest program:
+#   unit/        serial unit tests
+#   validation/  physics against exact answers, stiff and extreme cases
+#   scenes/      small end-to-end runs of the talus executable
+#   mpi/         run under mpiexec at 1, 2 and 4 ranks (added by the parallel engine)
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(TALUS_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+
+foreach(suite unit validation scenes)
+  file(GLOB suite_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/*.cpp)
+  if(suite_sources)
+    add_executable(talus_${suite}_tests ${suite_sources})
+    target_link_libraries(talus_${suite}_tests PRIVATE talus_lib talus_warnings GTest::gtest
+                          GTest::gtest_main)
+    target_compile_definitions(talus_${suite}_tests PRIVATE
+      TALUS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+      TALUS_BINARY="$<TARGET_FILE:talus>"
+      TALUS_PYTHON="/usr/bin/python3")
+    add_dependencies(talus_${suite}_tests talus)
+    gtest_discover_tests(talus_${suite}_tests DISCOVERY_TIMEOUT 60
+                         PROPERTIES LABELS ${suite} TIMEOUT 600)
+  endif()
+endforeach()
+
+if(TALUS_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
