@@ -51,7 +51,10 @@ int main(int argc, char** argv) {
   talus::parallel::Environment env(&argc, &argv);
   std::vector<std::string> args(argv + 1, argv + argc);
   std::string command_line;
-  for (int k = 0; k < argc; ++k) command_line += (k ? " " : "") + std::string(argv[k]);
+  for (int k = 0; k < argc; ++k) {
+    if (k) command_line += ' ';
+    command_line += argv[k];
+  }
 
   if (args.empty()) return usage_error("no command given");
   if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") {

@@ -115,6 +115,9 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     for (const auto& w : sim.walls()) info.wall_names.push_back(w.name());
     for (const auto& m : spec.materials) info.material_names.push_back(m.name);
     info.dt = sim.step_settings().dt;
+    info.periodic_x = sim.box().periodic();
+    info.x_min = sim.box().x_min();
+    info.x_max = sim.box().x_min() + sim.box().length();
     H5mdWriter writer(info, comm);
     writer.write_static(sim.disks());
     writer.write_frame(0, 0.0, sim.disks());
@@ -159,8 +162,10 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         std::ostringstream os;
         os << "step " << k << "/" << plan.n_steps << "  t " << std::setprecision(4) << sim.time()
            << " s  contacts " << rep.n_contacts << "  sweeps " << rep.solve.sweeps << "  residual "
-           << std::scientific << std::setprecision(2) << rep.solve.residual << std::defaultfloat
-           << "  elapsed " << format_seconds(elapsed) << "  left " << format_seconds(eta);
+           << std::scientific << std::setprecision(2) << rep.solve.residual << std::defaultfloat;
+        if (rep.solve.not_converged_steps > 0)
+          os << "  non-converged " << rep.solve.not_converged_steps;
+        os << "  elapsed " << format_seconds(elapsed) << "  left " << format_seconds(eta);
         log::info(os.str());
       }
       if (g_stop_signal.load() != 0) {

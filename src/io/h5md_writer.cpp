@@ -1,0 +1,970 @@
+// H5MD 1.1 output through parallel HDF5 (MPI-IO driver, collective writes). See docs/output.md.
+#include "talus/io/h5md_writer.hpp"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+#include <utility>
+
+#include "talus/core/build_info.hpp"
+#include "talus/core/error.hpp"
+#include "talus/core/log.hpp"
+
+namespace talus::io {
+namespace {
+
+constexpr hsize_t kUnlimited = H5S_UNLIMITED;
+constexpr std::size_t kObservableFlushRows = 256;
+constexpr hsize_t kSeriesChunk = 256;
+
+/// Owns an HDF5 identifier; closes it with the matching H5?close.
+class H5Obj {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  H5Obj() = default;
+  H5Obj(hid_t id, Closer closer) : id_(id), closer_(closer) {}
+  ~H5Obj() { reset(); }
+  H5Obj(H5Obj&& o) noexcept : id_(std::exchange(o.id_, -1)), closer_(o.closer_) {}
+  H5Obj& operator=(H5Obj&& o) noexcept {
+    if (this != &o) {
+      reset();
+      id_ = std::exchange(o.id_, -1);
+      closer_ = o.closer_;
+    }
+    return *this;
+  }
+  H5Obj(const H5Obj&) = delete;
+  H5Obj& operator=(const H5Obj&) = delete;
+  hid_t get() const { return id_; }
+  /// Closes now; returns the status (negative on failure).
+  herr_t close() {
+    herr_t status = 0;
+    if (id_ >= 0 && closer_ != nullptr) status = closer_(id_);
+    id_ = -1;
+    return status;
+  }
+  void reset() { (void)close(); }
+
+ private:
+  hid_t id_ = -1;
+  Closer closer_ = nullptr;
+};
+
+herr_t collect_error(unsigned n, const H5E_error2_t* err, void* data) {
+  auto* out = static_cast<std::string*>(data);
+  if (err == nullptr) return 0;
+  if (n == 0 && err->desc != nullptr) *out = err->desc;  // the innermost (most specific)
+  if (err->func_name != nullptr) out->append(std::string(n == 0 ? " (in " : ", ") + err->func_name);
+  return 0;
+}
+
+/// The current HDF5 error stack as one line; clears it.
+std::string hdf5_error_text() {
+  std::string text;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, collect_error, &text);
+  H5Eclear2(H5E_DEFAULT);
+  if (!text.empty() && text.find(" (in ") != std::string::npos) text += ")";
+  return text;
+}
+
+/// A run of consecutive global ids held by this rank.
+struct Run {
+  hsize_t first = 0, count = 0;
+};
+
+/// One buffered observable: a H5MD time series under observables/.
+struct Series {
+  std::string group;
+  hid_t file_type = -1;  ///< predefined HDF5 type (not closed)
+  bool integer = false;
+  hsize_t width = 1;  ///< 1: value [n]; 2: value [n, 2]
+  std::string unit;
+  std::vector<std::int64_t> ivalues;
+  std::vector<double> dvalues;
+};
+
+const char* shape_name(bodies::Wall::Shape s) {
+  switch (s) {
+    case bodies::Wall::Shape::line:
+      return "line";
+    case bodies::Wall::Shape::segment:
+      return "segment";
+    case bodies::Wall::Shape::polyline:
+      return "polyline";
+  }
+  return "unknown";
+}
+
+}  // namespace
+
+struct H5mdWriter::Impl {
+  OutputInfo info;
+  MPI_Comm comm = MPI_COMM_NULL;
+  int rank = 0, size = 1;
+  std::string tmp_path;
+  H5Obj file, dxpl, lcpl;
+  bool closed = false;
+
+  // particles
+  std::int64_t n_total = -1;  ///< N, once known
+  bool particles_created = false, static_written = false;
+  std::vector<std::pair<std::int64_t, Real>> frames;  ///< (step, time) of each frame
+
+  // contacts
+  std::int64_t n_contact_frames = 0;
+
+  // observables
+  bool observables_created = false, walls_written = false;
+  std::size_t n_walls = 0;
+  std::vector<Series> series;
+  std::vector<std::int64_t> obs_step;
+  std::vector<double> obs_time;
+
+  // ---- error checking -------------------------------------------------------------------
+  [[noreturn]] void fail(const std::string& what) const {
+    const std::string detail = hdf5_error_text();
+    throw RuntimeError("HDF5 output " + tmp_path + ": " + what +
+                       (detail.empty() ? std::string() : ": " + detail));
+  }
+  hid_t check(hid_t id, const std::string& what) const {
+    if (id < 0) fail(what);
+    return id;
+  }
+  void check_status(herr_t status, const std::string& what) const {
+    if (status < 0) fail(what);
+  }
+  H5Obj space(const std::vector<hsize_t>& dims, const std::vector<hsize_t>& max_dims,
+              const std::string& what) const {
+    return H5Obj(check(H5Screate_simple(static_cast<int>(dims.size()), dims.data(),
+                                        max_dims.empty() ? nullptr : max_dims.data()),
+                       "cannot create the dataspace of " + what),
+                 H5Sclose);
+  }
+  H5Obj scalar_space(const std::string& what) const {
+    return H5Obj(check(H5Screate(H5S_SCALAR), "cannot create the dataspace of " + what), H5Sclose);
+  }
+  H5Obj string_type(std::size_t length, const std::string& what) const {
+    H5Obj t(check(H5Tcopy(H5T_C_S1), "cannot create the string type of " + what), H5Tclose);
+    check_status(H5Tset_size(t.get(), std::max<std::size_t>(length, 1)),
+                 "cannot size the string type of " + what);
+    check_status(H5Tset_strpad(t.get(), H5T_STR_NULLPAD), "cannot set the padding of " + what);
+    check_status(H5Tset_cset(t.get(), H5T_CSET_UTF8), "cannot set the charset of " + what);
+    return t;
+  }
+
+  // ---- objects --------------------------------------------------------------------------
+  H5Obj create_group(const std::string& path) const {
+    return H5Obj(check(H5Gcreate2(file.get(), path.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT),
+                       "cannot create group " + path),
+                 H5Gclose);
+  }
+  H5Obj open_group(const std::string& path) const {
+    return H5Obj(
+        check(H5Gopen2(file.get(), path.c_str(), H5P_DEFAULT), "cannot open group " + path),
+        H5Gclose);
+  }
+  H5Obj open_dataset(const std::string& path) const {
+    return H5Obj(
+        check(H5Dopen2(file.get(), path.c_str(), H5P_DEFAULT), "cannot open dataset " + path),
+        H5Dclose);
+  }
+  /// Creates a dataset; chunked (and extensible along the first axis) when `chunk` is given.
+  H5Obj create_dataset(const std::string& path, hid_t type, const std::vector<hsize_t>& dims,
+                       const std::vector<hsize_t>& max_dims,
+                       const std::vector<hsize_t>& chunk) const {
+    H5Obj sp = space(dims, max_dims, path);
+    H5Obj dcpl(check(H5Pcreate(H5P_DATASET_CREATE), "cannot create the properties of " + path),
+               H5Pclose);
+    if (!chunk.empty())
+      check_status(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()),
+                   "cannot set the chunks of " + path);
+    return H5Obj(check(H5Dcreate2(file.get(), path.c_str(), type, sp.get(), lcpl.get(), dcpl.get(),
+                                  H5P_DEFAULT),
+                       "cannot create dataset " + path),
+                 H5Dclose);
+  }
+
+  // ---- attributes (collective: every rank writes the same value) -------------------------
+  void attr_raw(hid_t loc, const std::string& where, const std::string& name, hid_t file_type,
+                hid_t mem_type, hid_t sp, const void* data) const {
+    const std::string what = "attribute " + name + " of " + where;
+    H5Obj a(check(H5Acreate2(loc, name.c_str(), file_type, sp, H5P_DEFAULT, H5P_DEFAULT),
+                  "cannot create " + what),
+            H5Aclose);
+    check_status(H5Awrite(a.get(), mem_type, data), "cannot write " + what);
+  }
+  void attr_i64(hid_t loc, const std::string& where, const std::string& name,
+                std::int64_t v) const {
+    H5Obj sp = scalar_space(name);
+    attr_raw(loc, where, name, H5T_STD_I64LE, H5T_NATIVE_INT64, sp.get(), &v);
+  }
+  void attr_f64(hid_t loc, const std::string& where, const std::string& name, double v) const {
+    H5Obj sp = scalar_space(name);
+    attr_raw(loc, where, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, sp.get(), &v);
+  }
+  void attr_i32_array(hid_t loc, const std::string& where, const std::string& name,
+                      const std::vector<int>& v) const {
+    H5Obj sp = space({v.size()}, {}, name);
+    attr_raw(loc, where, name, H5T_STD_I32LE, H5T_NATIVE_INT, sp.get(), v.data());
+  }
+  void attr_f64_array(hid_t loc, const std::string& where, const std::string& name,
+                      const std::vector<double>& v) const {
+    H5Obj sp = space({v.size()}, {}, name);
+    attr_raw(loc, where, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, sp.get(), v.data());
+  }
+  void attr_str(hid_t loc, const std::string& where, const std::string& name,
+                const std::string& v) const {
+    H5Obj t = string_type(v.size(), name);
+    H5Obj sp = scalar_space(name);
+    std::string padded = v;
+    padded.resize(std::max<std::size_t>(v.size(), 1), '\0');
+    attr_raw(loc, where, name, t.get(), t.get(), sp.get(), padded.data());
+  }
+  void attr_str_array(hid_t loc, const std::string& where, const std::string& name,
+                      const std::vector<std::string>& v) const {
+    std::size_t len = 1;
+    for (const auto& s : v) len = std::max(len, s.size());
+    H5Obj t = string_type(len, name);
+    if (v.empty()) {
+      H5Obj sp(check(H5Screate(H5S_NULL), "cannot create the dataspace of " + name), H5Sclose);
+      H5Obj a(check(H5Acreate2(loc, name.c_str(), t.get(), sp.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    "cannot create attribute " + name + " of " + where),
+              H5Aclose);
+      return;
+    }
+    std::string buf(len * v.size(), '\0');
+    for (std::size_t k = 0; k < v.size(); ++k) std::copy(v[k].begin(), v[k].end(), &buf[k * len]);
+    H5Obj sp = space({v.size()}, {}, name);
+    attr_raw(loc, where, name, t.get(), t.get(), sp.get(), buf.data());
+  }
+  void set_unit(hid_t loc, const std::string& where, const std::string& unit) const {
+    if (!unit.empty()) attr_str(loc, where, "unit", unit);
+  }
+
+  // ---- collective dataset writes ---------------------------------------------------------
+  /// Collective write of `n_mem` elements from `buf`; `file_space` already selected.
+  void write(hid_t dset, hid_t mem_type, hid_t file_space, hsize_t n_mem, const void* buf,
+             const std::string& path) const {
+    H5Obj mem = space({n_mem}, {}, path);
+    if (n_mem == 0) check_status(H5Sselect_none(mem.get()), "cannot select nothing in " + path);
+    static const double dummy = 0;
+    check_status(H5Dwrite(dset, mem_type, mem.get(), file_space, dxpl.get(),
+                          n_mem == 0 ? static_cast<const void*>(&dummy) : buf),
+                 "cannot write dataset " + path);
+  }
+  /// A small dataset created by all ranks and written by rank 0 (collectively).
+  void small_dataset(const std::string& path, hid_t file_type, hid_t mem_type,
+                     const std::vector<hsize_t>& dims, const void* data) const {
+    H5Obj d = create_dataset(path, file_type, dims, {}, {});
+    H5Obj fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+    hsize_t n = 1;
+    for (hsize_t x : dims) n *= x;
+    if (n == 0) return;
+    if (rank != 0) check_status(H5Sselect_none(fs.get()), "cannot select nothing in " + path);
+    write(d.get(), mem_type, fs.get(), rank == 0 ? n : 0, data, path);
+  }
+  void text_dataset(const std::string& path, const std::string& text) const {
+    H5Obj t = string_type(text.size(), path);
+    H5Obj sp = scalar_space(path);
+    H5Obj d(check(H5Dcreate2(file.get(), path.c_str(), t.get(), sp.get(), lcpl.get(), H5P_DEFAULT,
+                             H5P_DEFAULT),
+                  "cannot create dataset " + path),
+            H5Dclose);
+    H5Obj mem = scalar_space(path);
+    if (rank != 0) {
+      check_status(H5Sselect_none(sp.get()), "cannot select nothing in " + path);
+      check_status(H5Sselect_none(mem.get()), "cannot select nothing in " + path);
+    }
+    std::string padded = text;
+    padded.resize(std::max<std::size_t>(text.size(), 1), '\0');
+    check_status(H5Dwrite(d.get(), t.get(), mem.get(), sp.get(), dxpl.get(), padded.data()),
+                 "cannot write dataset " + path);
+  }
+  /// Extends an extensible dataset by `n_new` rows along axis 0 and writes them from rank 0.
+  void append_rows(const std::string& path, hid_t mem_type, hsize_t n_new, const void* buf) const {
+    H5Obj d = open_dataset(path);
+    H5Obj fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+    const int nd = H5Sget_simple_extent_ndims(fs.get());
+    if (nd < 1) fail("bad rank of " + path);
+    std::vector<hsize_t> dims(static_cast<std::size_t>(nd));
+    check_status(H5Sget_simple_extent_dims(fs.get(), dims.data(), nullptr),
+                 "cannot get the dimensions of " + path);
+    std::vector<hsize_t> start(dims.size(), 0), count = dims;
+    start[0] = dims[0];
+    count[0] = n_new;
+    dims[0] += n_new;
+    check_status(H5Dset_extent(d.get(), dims.data()), "cannot extend " + path);
+    H5Obj fs2(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+    hsize_t n = 1;
+    for (hsize_t x : count) n *= x;
+    if (rank == 0 && n > 0) {
+      check_status(H5Sselect_hyperslab(fs2.get(), H5S_SELECT_SET, start.data(), nullptr,
+                                       count.data(), nullptr),
+                   "cannot select rows of " + path);
+    } else {
+      check_status(H5Sselect_none(fs2.get()), "cannot select nothing in " + path);
+      n = 0;
+    }
+    write(d.get(), mem_type, fs2.get(), n, buf, path);
+  }
+  /// Selects, in `fs`, the rows of `runs` along axis `axis` (after `lead` fixed leading
+  /// indices, each with count 1), all of the trailing axes.
+  void select_runs(hid_t fs, const std::vector<hsize_t>& lead, const std::vector<Run>& runs,
+                   const std::string& path) const {
+    const int nd = H5Sget_simple_extent_ndims(fs);
+    if (nd < 1) fail("bad rank of " + path);
+    std::vector<hsize_t> dims(static_cast<std::size_t>(nd));
+    check_status(H5Sget_simple_extent_dims(fs, dims.data(), nullptr),
+                 "cannot get the dimensions of " + path);
+    if (runs.empty()) {
+      check_status(H5Sselect_none(fs), "cannot select nothing in " + path);
+      return;
+    }
+    const std::size_t axis = lead.size();
+    std::vector<hsize_t> start(dims.size(), 0), count = dims;
+    for (std::size_t k = 0; k < axis; ++k) {
+      start[k] = lead[k];
+      count[k] = 1;
+    }
+    bool first = true;
+    for (const Run& r : runs) {
+      start[axis] = r.first;
+      count[axis] = r.count;
+      check_status(H5Sselect_hyperslab(fs, first ? H5S_SELECT_SET : H5S_SELECT_OR, start.data(),
+                                       nullptr, count.data(), nullptr),
+                   "cannot select the rows of " + path);
+      first = false;
+    }
+  }
+  /// Writes this rank's rows (`runs`, data in sorted-global-id order) collectively.
+  void write_runs(const std::string& path, hid_t mem_type, const std::vector<hsize_t>& lead,
+                  const std::vector<Run>& runs, hsize_t n_mem, const void* buf) const {
+    H5Obj d = open_dataset(path);
+    H5Obj fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+    select_runs(fs.get(), lead, runs, path);
+    write(d.get(), mem_type, fs.get(), runs.empty() ? 0 : n_mem, buf, path);
+  }
+
+  // ---- collective helpers ----------------------------------------------------------------
+  /// Global sum of `local`; throws on every rank when any rank reports `bad`.
+  std::int64_t global_sum(std::int64_t local, bool bad, const std::string& what) const {
+    std::int64_t in[2] = {local, bad ? 1 : 0}, out[2] = {0, 0};
+    MPI_Allreduce(in, out, 2, MPI_INT64_T, MPI_SUM, comm);
+    if (out[1] > 0) throw RuntimeError("HDF5 output " + tmp_path + ": " + what);
+    return out[0];
+  }
+
+  /// Local owned disks sorted by global id, and their runs; checks ids against N.
+  std::vector<Index> sorted_owned(const bodies::DiskStore& disks, std::vector<Run>& runs,
+                                  const char* caller) {
+    const Index n = disks.n_local();
+    std::vector<Index> order(static_cast<std::size_t>(n));
+    std::iota(order.begin(), order.end(), Index{0});
+    const auto& gid = disks.global_id();
+    std::sort(order.begin(), order.end(), [&](Index a, Index b) { return gid[a] < gid[b]; });
+    const std::int64_t total = global_sum(n, false, "");
+    bool bad = n_total >= 0 && total != n_total;
+    runs.clear();
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      const GlobalId g = gid[order[k]];
+      if (g < 0 || g >= total || (k > 0 && g == gid[order[k - 1]])) bad = true;
+      if (!runs.empty() && runs.back().first + runs.back().count == static_cast<hsize_t>(g))
+        ++runs.back().count;
+      else
+        runs.push_back({static_cast<hsize_t>(g), 1});
+    }
+    global_sum(0, bad,
+               std::string(caller) +
+                   ": the owned disks' global ids must be unique, in [0, N) with N the total "
+                   "number of disks, and N must not change over the run");
+    n_total = total;
+    return order;
+  }
+
+  // ---- layout ----------------------------------------------------------------------------
+  void create_metadata() {
+    {
+      H5Obj g = create_group("h5md");
+      attr_i32_array(g.get(), "/h5md", "version", {1, 1});
+      H5Obj a = create_group("h5md/author");
+      attr_str(a.get(), "/h5md/author", "name", "talus");
+      H5Obj c = create_group("h5md/creator");
+      attr_str(c.get(), "/h5md/creator", "name", "talus");
+      attr_str(c.get(), "/h5md/creator", "version",
+               std::string(talus::version()) + "+" + talus::git_hash());
+    }
+    {
+      H5Obj box = create_group("particles/disks/box");
+      const std::string where = "/particles/disks/box";
+      H5Obj sp = scalar_space("dimension");
+      const int dim = 2;
+      attr_raw(box.get(), where, "dimension", H5T_STD_I32LE, H5T_NATIVE_INT, sp.get(), &dim);
+      attr_str_array(box.get(), where, "boundary", {info.periodic_x ? "periodic" : "none", "none"});
+      if (info.periodic_x) {
+        const double edges[2] = {info.x_max - info.x_min, 0.0};
+        small_dataset("particles/disks/box/edges", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {2}, edges);
+        attr_f64_array(box.get(), where, "x_range", {info.x_min, info.x_max});
+      }
+    }
+    {
+      H5Obj p = create_group("parameters");
+      const std::string where = "/parameters";
+      text_dataset("parameters/scene", info.scene_text);
+      attr_str(p.get(), where, "scene_file", info.scene_file);
+      attr_str(p.get(), where, "command_line", info.command_line);
+      attr_str(p.get(), where, "kernel", info.kernel);
+      attr_f64(p.get(), where, "dt", info.dt);
+      attr_str_array(p.get(), where, "materials", info.material_names);
+      attr_str_array(p.get(), where, "wall_names", info.wall_names);
+      H5Obj b = create_group("parameters/build");
+      attr_str(b.get(), "/parameters/build", "version", talus::version());
+      attr_str(b.get(), "/parameters/build", "git_hash", talus::git_hash());
+      attr_str(b.get(), "/parameters/build", "build_type", talus::build_type());
+      attr_str(b.get(), "/parameters/build", "compiler", talus::compiler());
+      attr_i64(b.get(), "/parameters/build", "have_petsc", talus::have_petsc() ? 1 : 0);
+    }
+    {
+      H5Obj c = create_group("contacts/frames");
+      H5Obj o = create_group("observables");
+    }
+  }
+
+  /// A H5MD time series group: step, time and an extensible value [0, inner...].
+  void create_series(const std::string& group, hid_t value_type, const std::vector<hsize_t>& inner,
+                     hsize_t chunk_rows, const std::string& unit, const std::string& link_to) {
+    H5Obj g = create_group(group);
+    if (link_to.empty()) {
+      H5Obj s = create_dataset(group + "/step", H5T_STD_I64LE, {0}, {kUnlimited}, {kSeriesChunk});
+      H5Obj t = create_dataset(group + "/time", H5T_IEEE_F64LE, {0}, {kUnlimited}, {kSeriesChunk});
+      set_unit(t.get(), "/" + group + "/time", "s");
+    } else {
+      for (const char* name : {"/step", "/time"})
+        check_status(H5Lcreate_hard(file.get(), (link_to + name).c_str(), file.get(),
+                                    (group + name).c_str(), lcpl.get(), H5P_DEFAULT),
+                     "cannot link " + group + name + " to " + link_to + name);
+    }
+    std::vector<hsize_t> dims{0}, max_dims{kUnlimited}, chunk{chunk_rows};
+    for (hsize_t x : inner) {
+      dims.push_back(x);
+      max_dims.push_back(x == 0 ? kUnlimited : x);
+      chunk.push_back(std::max<hsize_t>(x, 1));
+    }
+    H5Obj v = create_dataset(group + "/value", value_type, dims, max_dims, chunk);
+    set_unit(v.get(), "/" + group + "/value", unit);
+  }
+
+  void create_particles() {
+    const hsize_t n = static_cast<hsize_t>(n_total);
+    const std::string p = "particles/disks/";
+    create_series(p + "position", H5T_IEEE_F64LE, {n, 2}, 1, "m", "");
+    create_series(p + "velocity", H5T_IEEE_F64LE, {n, 2}, 1, "m s-1", p + "position");
+    create_series(p + "angle", H5T_IEEE_F64LE, {n}, 1, "rad", p + "position");
+    create_series(p + "omega", H5T_IEEE_F64LE, {n}, 1, "rad s-1", p + "position");
+    particles_created = true;
+  }
+
+  void add_series(const std::string& name, hid_t type, bool integer, hsize_t width,
+                  const std::string& unit) {
+    Series s;
+    s.group = "observables/" + name;
+    s.file_type = type;
+    s.integer = integer;
+    s.width = width;
+    s.unit = unit;
+    series.push_back(std::move(s));
+  }
+
+  void create_observables(const std::vector<bodies::Wall>& walls) {
+    add_series("n_contacts", H5T_STD_I64LE, true, 1, "");
+    add_series("n_active", H5T_STD_I64LE, true, 1, "");
+    add_series("sweeps", H5T_STD_I64LE, true, 1, "");
+    add_series("converged", H5T_STD_U8LE, true, 1, "");
+    add_series("crit_sum_n", H5T_IEEE_F64LE, false, 1, "");
+    add_series("crit_quad", H5T_IEEE_F64LE, false, 1, "");
+    add_series("residual", H5T_IEEE_F64LE, false, 1, "");
+    add_series("kinetic_energy", H5T_IEEE_F64LE, false, 1, "J m-1");
+    add_series("bonds_intact", H5T_STD_I64LE, true, 1, "");
+    add_series("bonds_broken_tension", H5T_STD_I64LE, true, 1, "");
+    add_series("bonds_broken_sliding", H5T_STD_I64LE, true, 1, "");
+    add_series("bonds_broken_rolling", H5T_STD_I64LE, true, 1, "");
+    add_series("max_penetration", H5T_IEEE_F64LE, false, 1, "m");
+    add_series("not_converged_steps", H5T_STD_I64LE, true, 1, "");
+    for (std::size_t k = 0; k < walls.size(); ++k) {
+      const std::string name = wall_name(walls, k);
+      add_series("walls/" + name + "/position", H5T_IEEE_F64LE, false, 2, "m");
+      add_series("walls/" + name + "/force", H5T_IEEE_F64LE, false, 2, "N m-1");
+    }
+    const std::string first = series.front().group;
+    for (const Series& s : series) {
+      std::vector<hsize_t> inner;
+      if (s.width > 1) inner.push_back(s.width);
+      create_series(s.group, s.file_type, inner, kSeriesChunk, s.unit,
+                    &s == &series.front() ? std::string() : first);
+    }
+    n_walls = walls.size();
+    observables_created = true;
+  }
+
+  std::string wall_name(const std::vector<bodies::Wall>& walls, std::size_t k) const {
+    std::string name = walls[k].name();
+    if (name.empty() && k < info.wall_names.size()) name = info.wall_names[k];
+    if (name.empty()) name = "wall_" + std::to_string(k);
+    std::replace(name.begin(), name.end(), '/', '_');
+    return name;
+  }
+
+  void write_wall_geometry(const std::vector<bodies::Wall>& walls) {
+    for (std::size_t k = 0; k < walls.size(); ++k) {
+      const bodies::Wall& w = walls[k];
+      const std::string path = "parameters/walls/" + wall_name(walls, k);
+      H5Obj g = create_group(path);
+      attr_str(g.get(), "/" + path, "shape", shape_name(w.shape()));
+      attr_i64(g.get(), "/" + path, "material", w.material());
+      std::vector<double> pts;
+      const Vec2 d = w.displacement();
+      if (w.shape() == bodies::Wall::Shape::line) {
+        const Vec2 p = w.line_point() - d;
+        pts = {p.x(), p.y()};
+        attr_f64_array(g.get(), "/" + path, "normal", {w.line_normal().x(), w.line_normal().y()});
+      } else {
+        const Vec2 a = w.segment(0).a - d;
+        pts = {a.x(), a.y()};
+        for (int s = 0; s < w.n_segments(); ++s) {
+          const Vec2 b = w.segment(s).b - d;
+          pts.push_back(b.x());
+          pts.push_back(b.y());
+        }
+      }
+      small_dataset(path + "/points", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {pts.size() / 2, 2},
+                    pts.data());
+    }
+    walls_written = true;
+  }
+
+  void flush_observables() {
+    if (obs_step.empty() || !observables_created) return;
+    const hsize_t n = obs_step.size();
+    const std::string first = series.front().group;
+    append_rows(first + "/step", H5T_NATIVE_INT64, n, obs_step.data());
+    append_rows(first + "/time", H5T_NATIVE_DOUBLE, n, obs_time.data());
+    for (Series& s : series) {
+      if (s.integer)
+        append_rows(s.group + "/value", H5T_NATIVE_INT64, n, s.ivalues.data());
+      else
+        append_rows(s.group + "/value", H5T_NATIVE_DOUBLE, n, s.dvalues.data());
+      s.ivalues.clear();
+      s.dvalues.clear();
+    }
+    obs_step.clear();
+    obs_time.clear();
+  }
+
+  // ---- XDMF ------------------------------------------------------------------------------
+  std::string xdmf_path() const {
+    const std::string& p = info.path;
+    if (p.size() > 3 && p.compare(p.size() - 3, 3, ".h5") == 0)
+      return p.substr(0, p.size() - 3) + ".xdmf";
+    return p + ".xdmf";
+  }
+
+  void write_xdmf() const {
+    const std::string h5 = [&] {
+      const auto slash = info.path.find_last_of('/');
+      return slash == std::string::npos ? info.path : info.path.substr(slash + 1);
+    }();
+    const std::int64_t nf = static_cast<std::int64_t>(frames.size());
+    const std::int64_t n = n_total;
+    std::ostringstream x;
+    x.precision(17);
+    x << "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n"
+      << "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
+      << "<Xdmf xmlns:xi=\"http://www.w3.org/2001/XInclude\" Version=\"3.0\">\n"
+      << "  <Domain>\n"
+      << "    <Grid Name=\"disks\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+    const auto hdf = [&](const std::string& dims, const char* number_type, int precision,
+                         const std::string& dataset) {
+      std::ostringstream s;
+      s << "<DataItem Dimensions=\"" << dims << "\" NumberType=\"" << number_type
+        << "\" Precision=\"" << precision << "\" Format=\"HDF\">" << h5 << ":" << dataset
+        << "</DataItem>";
+      return s.str();
+    };
+    const auto slab = [&](std::int64_t f, int component, int n_components,
+                          const std::string& dataset, bool vector_dataset) {
+      std::ostringstream s;
+      const std::string ind = "          ";
+      if (vector_dataset) {
+        s << ind << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"1 " << n << " " << n_components
+          << "\" Type=\"HyperSlab\">\n"
+          << ind << "  <DataItem Dimensions=\"3 3\" Format=\"XML\">" << f << " 0 " << component
+          << " 1 1 1 1 " << n << " " << n_components << "</DataItem>\n"
+          << ind << "  "
+          << hdf(std::to_string(nf) + " " + std::to_string(n) + " 2", "Float", 8, dataset) << "\n";
+      } else {
+        s << ind << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"1 " << n
+          << "\" Type=\"HyperSlab\">\n"
+          << ind << "  <DataItem Dimensions=\"3 2\" Format=\"XML\">" << f << " 0 1 1 1 " << n
+          << "</DataItem>\n"
+          << ind << "  " << hdf(std::to_string(nf) + " " + std::to_string(n), "Float", 8, dataset)
+          << "\n";
+      }
+      s << ind << "</DataItem>\n";
+      return s.str();
+    };
+    const std::string p = "/particles/disks/";
+    const std::string ns = std::to_string(n);
+    for (std::int64_t f = 0; f < nf; ++f) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%06lld", static_cast<long long>(f));
+      x << "      <Grid Name=\"" << name << "\" GridType=\"Uniform\">\n"
+        << "        <Time Value=\"" << frames[static_cast<std::size_t>(f)].second << "\"/>\n"
+        << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n
+        << "\" NodesPerElement=\"1\">\n"
+        << "          " << hdf(ns, "Int", 8, p + "id") << "\n"
+        << "        </Topology>\n"
+        << "        <Geometry GeometryType=\"XY\">\n"
+        << slab(f, 0, 2, p + "position/value", true) << "        </Geometry>\n"
+        << "        <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << "          " << hdf(ns, "Float", 8, p + "radius") << "\n"
+        << "        </Attribute>\n"
+        << "        <Attribute Name=\"material\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << "          " << hdf(ns, "Int", 4, p + "material") << "\n"
+        << "        </Attribute>\n"
+        << "        <Attribute Name=\"vx\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << slab(f, 0, 1, p + "velocity/value", true) << "        </Attribute>\n"
+        << "        <Attribute Name=\"vy\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << slab(f, 1, 1, p + "velocity/value", true) << "        </Attribute>\n"
+        << "        <Attribute Name=\"angle\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << slab(f, 0, 1, p + "angle/value", false) << "        </Attribute>\n"
+        << "        <Attribute Name=\"omega\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << slab(f, 0, 1, p + "omega/value", false) << "        </Attribute>\n"
+        << "      </Grid>\n";
+    }
+    x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
+    const std::string out = xdmf_path();
+    std::ofstream os(out, std::ios::trunc);
+    os << x.str();
+    os.close();
+    if (!os) throw RuntimeError("cannot write the XDMF file " + out);
+  }
+};
+
+// ---- public interface --------------------------------------------------------------------
+
+H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.info = info;
+  m.tmp_path = info.path + ".tmp";
+  MPI_Comm_dup(comm, &m.comm);
+  MPI_Comm_rank(m.comm, &m.rank);
+  MPI_Comm_size(m.comm, &m.size);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+
+  H5Obj fapl(m.check(H5Pcreate(H5P_FILE_ACCESS), "cannot create the file access properties"),
+             H5Pclose);
+  m.check_status(H5Pset_fapl_mpio(fapl.get(), m.comm, MPI_INFO_NULL),
+                 "cannot select the MPI-IO driver");
+  m.check_status(H5Pset_coll_metadata_write(fapl.get(), true),
+                 "cannot select collective metadata writes");
+  const hid_t f = H5Fcreate(m.tmp_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
+  // Collective agreement: either every rank has the file or every rank throws.
+  int ok = f >= 0 ? 1 : 0, all_ok = 0;
+  MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, m.comm);
+  if (f >= 0) m.file = H5Obj(f, H5Fclose);
+  if (!all_ok) {
+    m.file.reset();
+    const std::string detail = hdf5_error_text();
+    MPI_Comm_free(&m.comm);
+    throw RuntimeError("HDF5 output " + m.tmp_path + ": cannot create the file" +
+                       (detail.empty() ? std::string() : ": " + detail));
+  }
+  try {
+    m.dxpl = H5Obj(m.check(H5Pcreate(H5P_DATASET_XFER), "cannot create the transfer properties"),
+                   H5Pclose);
+    m.check_status(H5Pset_dxpl_mpio(m.dxpl.get(), H5FD_MPIO_COLLECTIVE),
+                   "cannot select collective transfers");
+    m.lcpl =
+        H5Obj(m.check(H5Pcreate(H5P_LINK_CREATE), "cannot create the link properties"), H5Pclose);
+    m.check_status(H5Pset_create_intermediate_group(m.lcpl.get(), 1),
+                   "cannot set intermediate group creation");
+    m.create_metadata();
+  } catch (...) {
+    m.dxpl.reset();
+    m.lcpl.reset();
+    m.file.reset();
+    std::remove(m.tmp_path.c_str());
+    MPI_Comm_free(&m.comm);
+    impl_.reset();
+    throw;
+  }
+}
+
+H5mdWriter::~H5mdWriter() {
+  if (!impl_) return;
+  Impl& m = *impl_;
+  if (!m.closed) {
+    // An error path: drop the half-written file; the final path is never touched.
+    m.dxpl.reset();
+    m.lcpl.reset();
+    m.file.reset();
+    H5Eclear2(H5E_DEFAULT);
+    std::remove(m.tmp_path.c_str());
+  }
+  if (m.comm != MPI_COMM_NULL) {
+    int finalized = 0;
+    MPI_Finalized(&finalized);
+    if (!finalized) MPI_Comm_free(&m.comm);
+  }
+}
+
+void H5mdWriter::write_static(const bodies::DiskStore& disks) {
+  Impl& m = *impl_;
+  TALUS_REQUIRE(!m.closed, "write_static after close");
+  std::vector<Run> runs;
+  const std::vector<Index> order = m.sorted_owned(disks, runs, "write_static");
+  m.global_sum(0, m.static_written, "write_static called twice");
+  const hsize_t n_all = static_cast<hsize_t>(m.n_total);
+  std::vector<double> radius;
+  std::vector<int> material;
+  std::vector<std::int64_t> id;
+  for (Index k : order) {
+    radius.push_back(disks.radius()[k]);
+    material.push_back(disks.material()[k]);
+    id.push_back(disks.global_id()[k]);
+  }
+  const std::string p = "particles/disks/";
+  {
+    H5Obj d = m.create_dataset(p + "radius", H5T_IEEE_F64LE, {n_all}, {}, {});
+    m.set_unit(d.get(), "/" + p + "radius", "m");
+  }
+  m.create_dataset(p + "material", H5T_STD_I32LE, {n_all}, {}, {});
+  m.create_dataset(p + "id", H5T_STD_I64LE, {n_all}, {}, {});
+  if (n_all > 0) {
+    const hsize_t n = order.size();
+    m.write_runs(p + "radius", H5T_NATIVE_DOUBLE, {}, runs, n, radius.data());
+    m.write_runs(p + "material", H5T_NATIVE_INT, {}, runs, n, material.data());
+    m.write_runs(p + "id", H5T_NATIVE_INT64, {}, runs, n, id.data());
+  }
+  m.static_written = true;
+}
+
+void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks) {
+  Impl& m = *impl_;
+  TALUS_REQUIRE(!m.closed, "write_frame after close");
+  std::vector<Run> runs;
+  const std::vector<Index> order = m.sorted_owned(disks, runs, "write_frame");
+  if (!m.particles_created) m.create_particles();
+  const hsize_t n = order.size();
+  std::vector<double> pos, vel, ang, om;
+  pos.reserve(2 * n);
+  vel.reserve(2 * n);
+  for (Index k : order) {
+    pos.push_back(disks.position()[k].x());
+    pos.push_back(disks.position()[k].y());
+    vel.push_back(disks.velocity()[k].x());
+    vel.push_back(disks.velocity()[k].y());
+    ang.push_back(disks.angle()[k]);
+    om.push_back(disks.omega()[k]);
+  }
+  const std::string p = "particles/disks/";
+  const hsize_t f = m.frames.size();
+  m.append_rows(p + "position/step", H5T_NATIVE_INT64, 1, &step);
+  m.append_rows(p + "position/time", H5T_NATIVE_DOUBLE, 1, &time);
+  struct Item {
+    const char* name;
+    const std::vector<double>* data;
+    hsize_t width;
+  };
+  for (const Item& it : {Item{"position", &pos, 2}, Item{"velocity", &vel, 2},
+                         Item{"angle", &ang, 1}, Item{"omega", &om, 1}}) {
+    const std::string path = p + it.name + "/value";
+    {
+      H5Obj d = m.open_dataset(path);
+      H5Obj fs(m.check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+      std::vector<hsize_t> dims(it.width == 2 ? 3 : 2);
+      m.check_status(H5Sget_simple_extent_dims(fs.get(), dims.data(), nullptr),
+                     "cannot get the dimensions of " + path);
+      dims[0] = f + 1;
+      m.check_status(H5Dset_extent(d.get(), dims.data()), "cannot extend " + path);
+    }
+    if (m.n_total > 0)
+      m.write_runs(path, H5T_NATIVE_DOUBLE, {f}, runs, n * it.width, it.data->data());
+  }
+  m.frames.emplace_back(step, time);
+}
+
+void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::ContactList& contacts,
+                                const bodies::DiskStore& disks) {
+  Impl& m = *impl_;
+  TALUS_REQUIRE(!m.closed, "write_contacts after close");
+  const std::size_t n = contacts.size();
+  const auto& solve = contacts.solve();
+  const auto& info = contacts.info();
+  const Real dt = m.info.dt;
+  bool bad = !(dt > 0) || info.size() != n;
+  std::vector<std::int64_t> bi(n), bj(n);
+  std::vector<double> point(2 * n), normal(2 * n), impulse(3 * n), force(2 * n), moment(n), gap(n);
+  std::vector<std::uint8_t> bond(n);
+  const auto& gid = disks.global_id();
+  for (std::size_t k = 0; k < n && !bad; ++k) {
+    const auto& s = solve[k];
+    const auto& c = info[k];
+    if (s.i < 0 || s.i >= disks.size()) {
+      bad = true;
+      break;
+    }
+    bi[k] = gid[static_cast<std::size_t>(s.i)];
+    if (c.wall >= 0) {
+      bj[k] = -1 - static_cast<std::int64_t>(c.wall);
+    } else {
+      if (s.j < 0 || s.j >= disks.size()) {
+        bad = true;
+        break;
+      }
+      bj[k] = gid[static_cast<std::size_t>(s.j)];
+    }
+    point[2 * k] = c.point.x();
+    point[2 * k + 1] = c.point.y();
+    normal[2 * k] = s.n.x();
+    normal[2 * k + 1] = s.n.y();
+    impulse[3 * k] = s.rn;
+    impulse[3 * k + 1] = s.rt;
+    impulse[3 * k + 2] = s.rs;
+    const Vec2 fo = (s.rn * s.n + s.rt * perp_cw(s.n)) / dt;
+    force[2 * k] = fo.x();
+    force[2 * k + 1] = fo.y();
+    moment[k] = s.rs / dt;
+    gap[k] = c.gap;
+    bond[k] = static_cast<std::uint8_t>(c.bond);
+  }
+  m.global_sum(0, bad,
+               "write_contacts: needs OutputInfo::dt > 0 and contacts whose bodies are in the "
+               "disk store");
+  std::int64_t local = static_cast<std::int64_t>(n), offset = 0, total = 0;
+  MPI_Exscan(&local, &offset, 1, MPI_INT64_T, MPI_SUM, m.comm);
+  if (m.rank == 0) offset = 0;
+  MPI_Allreduce(&local, &total, 1, MPI_INT64_T, MPI_SUM, m.comm);
+
+  char name[32];
+  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(m.n_contact_frames));
+  const std::string g = std::string("contacts/frames/") + name;
+  {
+    H5Obj grp = m.create_group(g);
+    m.attr_i64(grp.get(), "/" + g, "step", step);
+    m.attr_f64(grp.get(), "/" + g, "time", time);
+  }
+  struct Item {
+    const char* name;
+    hid_t file_type, mem_type;
+    hsize_t width;
+    const void* data;
+    const char* unit;
+  };
+  const Item items[] = {
+      {"body_i", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bi.data(), ""},
+      {"body_j", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bj.data(), ""},
+      {"point", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, point.data(), "m"},
+      {"normal", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, normal.data(), ""},
+      {"impulse", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, impulse.data(), "N s m-1, N s m-1, N s"},
+      {"force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, force.data(), "N m-1"},
+      {"moment", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, moment.data(), "N"},
+      {"gap", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, gap.data(), "m"},
+      {"bond", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, bond.data(), ""},
+  };
+  const std::vector<Run> runs =
+      n > 0 ? std::vector<Run>{{static_cast<hsize_t>(offset), static_cast<hsize_t>(n)}}
+            : std::vector<Run>{};
+  for (const Item& it : items) {
+    const std::string path = g + "/" + it.name;
+    std::vector<hsize_t> dims{static_cast<hsize_t>(total)};
+    if (it.width > 1) dims.push_back(it.width);
+    {
+      H5Obj d = m.create_dataset(path, it.file_type, dims, {}, {});
+      m.set_unit(d.get(), "/" + path, it.unit);
+    }
+    if (total > 0) m.write_runs(path, it.mem_type, {}, runs, n * it.width, it.data);
+  }
+  ++m.n_contact_frames;
+}
+
+void H5mdWriter::append_observables(const solver::StepReport& r,
+                                    const std::vector<bodies::Wall>& walls) {
+  Impl& m = *impl_;
+  TALUS_REQUIRE(!m.closed, "append_observables after close");
+  if (!m.observables_created) {
+    m.create_observables(walls);
+    if (!m.walls_written) m.write_wall_geometry(walls);
+  }
+  TALUS_REQUIRE(walls.size() == m.n_walls, "append_observables: the number of walls changed from "
+                                               << m.n_walls << " to " << walls.size());
+  m.obs_step.push_back(r.step);
+  m.obs_time.push_back(r.time);
+  const std::int64_t ints[] = {r.n_contacts,
+                               r.n_active,
+                               r.solve.sweeps,
+                               r.solve.converged ? 1 : 0,
+                               r.bonds_intact,
+                               r.bonds_broken_tension,
+                               r.bonds_broken_sliding,
+                               r.bonds_broken_rolling,
+                               r.solve.not_converged_steps};
+  const double reals[] = {r.solve.crit_sum_n, r.solve.crit_quad, r.solve.residual, r.kinetic_energy,
+                          r.max_penetration};
+  std::size_t ii = 0, ir = 0, iw = 0;
+  for (Series& s : m.series) {
+    if (s.width == 2) {
+      const bodies::Wall& w = walls[iw / 2];
+      const Vec2 v = (iw % 2 == 0) ? w.displacement() : w.reaction();
+      s.dvalues.push_back(v.x());
+      s.dvalues.push_back(v.y());
+      ++iw;
+    } else if (s.integer) {
+      s.ivalues.push_back(ints[ii++]);
+    } else {
+      s.dvalues.push_back(reals[ir++]);
+    }
+  }
+  if (m.obs_step.size() >= kObservableFlushRows) m.flush_observables();
+}
+
+void H5mdWriter::close() {
+  Impl& m = *impl_;
+  TALUS_REQUIRE(!m.closed, "close called twice");
+  m.flush_observables();
+  m.dxpl.reset();
+  m.lcpl.reset();
+  const herr_t status = m.file.close();
+  int ok = status >= 0 ? 1 : 0, all_ok = 0;
+  MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, m.comm);
+  if (!all_ok) {
+    m.closed = false;  // the destructor removes the temporary file
+    m.fail("cannot close the file");
+  }
+  std::string error;
+  if (m.rank == 0) {
+    if (std::rename(m.tmp_path.c_str(), m.info.path.c_str()) != 0) {
+      error = "cannot rename " + m.tmp_path + " to " + m.info.path;
+    } else {
+      try {
+        if (m.static_written && !m.frames.empty())
+          m.write_xdmf();
+        else
+          std::remove(m.xdmf_path().c_str());  // no stale companion of an earlier run
+      } catch (const std::exception& e) {
+        error = e.what();
+      }
+    }
+  }
+  int len = static_cast<int>(error.size());
+  MPI_Bcast(&len, 1, MPI_INT, 0, m.comm);
+  error.resize(static_cast<std::size_t>(len));
+  if (len > 0) MPI_Bcast(error.data(), len, MPI_CHAR, 0, m.comm);
+  m.closed = true;
+  if (len > 0) throw RuntimeError(error);
+}
+
+}  // namespace talus::io
