@@ -241,6 +241,13 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     report.residual = residual(contacts, bodies, f.rolling);
   if (!report.converged) {
     ++not_converged_;
+    // The first ones are reported one by one; after that they are counted (observables
+    // and progress lines) so a long run's log stays readable.
+    constexpr std::int64_t kReported = 10;
+    if (not_converged_ > kReported) {
+      report.not_converged_steps = not_converged_;
+      return report;
+    }
     std::ostringstream os;
     os << "step " << step << ": NLGS did not converge in " << settings_.max_sweeps
        << " sweeps (sum_n " << report.crit_sum_n << ", quad " << report.crit_quad << ", residual "

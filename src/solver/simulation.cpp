@@ -68,6 +68,7 @@ std::int64_t Simulation::create_bonds() {
     c.bond = BondState::intact;
     const Index i = solve[k].i;
     c.bond_data = contacts::Bond{};
+    c.bond_data.gap0 = c.gap;
     c.bond_data.point_i = rotate(c.point - disks_.position()[i], -disks_.angle()[i]);
     if (c.wall >= 0) {
       c.bond_data.point_j = c.point - walls_[c.wall].displacement();
@@ -84,7 +85,14 @@ std::int64_t Simulation::create_bonds() {
 void Simulation::detect_and_update() {
   const Index n_disks = disks_.size();
   const Real dt = step_settings_.dt, theta = step_settings_.theta;
-  const Real alert = step_settings_.alert_distance;
+  // Disks that move more than the alert distance in one step could cross into contact
+  // unseen: widen the detection distance for this step to what the fastest pair can close
+  // (candidates that do not close are inactive thanks to the gap prediction).
+  Real v_max = 0;
+  for (Index k = 0; k < n_disks; ++k) v_max = std::max(v_max, v_minus_[k].norm());
+  for (const auto& w : walls_) v_max = std::max(v_max, w.velocity().norm());
+  const Real reach = 2 * dt * (v_max + dt * step_settings_.gravity.norm());
+  const Real alert = std::max(step_settings_.alert_distance, 1.1 * reach);
   cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
   cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);
 
@@ -414,10 +422,25 @@ void Simulation::rupture_bonds() {
     const Real en = d.dot(c.n) / (law.bond_eps_n * ci.lever);
     const Real et = d.dot(t) / (law.bond_eps_t * ci.lever);
     if (en * en + et * et <= 1) continue;
-    if (en * en >= et * et) {
+    // Rupture mode: the largest of the three relative motions since creation: opening of
+    // the centres along the normal, sliding of the contact points, rolling arc l/2 |int w dt|.
+    // (Rolling moves the material points mostly along the normal at first, so the terms of
+    // the ellipse alone would call a bending failure "tension".)
+    Real opening;
+    if (ci.wall >= 0) {
+      // Walls only translate: centre-to-wall-point distance along n, minus its initial value.
+      opening = box_.minimum_image(x[c.i] - pj).dot(c.n) - (c.ri + 0.5 * ci.bond_data.gap0);
+    } else {
+      const Real gap_now = box_.minimum_image(x[c.i] - x[c.j]).norm() - c.ri - c.rj;
+      opening = gap_now - ci.bond_data.gap0;
+    }
+    opening = std::max(Real(0), opening);
+    const Real sliding = std::abs(ci.bond_data.slide);
+    const Real rolling = 0.5 * ci.lever * std::abs(ci.bond_data.roll);
+    if (opening >= sliding && opening >= rolling) {
       ci.bond = BondState::broken_tension;
       ++broken_tension_;
-    } else if (std::abs(ci.bond_data.slide) >= 0.5 * ci.lever * std::abs(ci.bond_data.roll)) {
+    } else if (sliding >= rolling) {
       ci.bond = BondState::broken_sliding;
       ++broken_sliding_;
     } else {

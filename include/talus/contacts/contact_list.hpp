@@ -56,6 +56,7 @@ struct ContactSolve {
 struct Bond {
   Vec2 point_i = Vec2::Zero();  ///< in i's body frame (m)
   Vec2 point_j = Vec2::Zero();  ///< in j's body frame (m); absolute initial point for a wall
+  Real gap0 = 0;                ///< gap when the bond was created (m)
   Real slide = 0;               ///< accumulated sliding displacement int u_t dt (m)
   Real roll = 0;                ///< accumulated relative rotation int w dt (rad)
 };

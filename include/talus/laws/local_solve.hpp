@@ -94,7 +94,8 @@ inline Real solve_tangential(const LocalProblem& p, Real n) {
 template <bool Rolling, bool Coupled>
 inline LocalImpulse solve_local(const LocalProblem& p) {
   LocalImpulse r;
-  const int passes = Coupled ? 50 : 1;
+  // A coupled block needs the fixed point; W_nt = 0 (every disk-disk contact) needs one pass.
+  const int passes = Coupled && p.wnt != 0 ? 50 : 1;
   for (int it = 0; it < passes; ++it) {
     const LocalImpulse prev = r;
     r.n = solve_normal(p, Coupled ? r.t : 0.0);
