@@ -1,0 +1,169 @@
+// End-to-end runs of the talus executable: exit codes, output files, and that bad input
+// writes nothing and never replaces a user's existing results.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string output;  // stdout and stderr
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(TALUS_BINARY) + " " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int raw = pclose(p);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return r;
+}
+
+fs::path scratch(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("talus_cli_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+void write(const fs::path& p, const std::string& text) {
+  std::ofstream(p) << text;
+}
+
+const std::string kSmall = std::string(TALUS_SOURCE_DIR) + "/input/small.toml";
+
+const char* kTwoDisks = R"(
+title = "two disks"
+[[materials]]
+name = "grain"
+[[laws]]
+a = "grain"
+b = "grain"
+friction = 0.3
+[[disks]]
+x = 0.0
+y = 0.0
+radius = 1.0
+material = "grain"
+[[disks]]
+x = 2.5
+y = 0.0
+radius = 1.0
+material = "grain"
+vx = -1.0
+[solver]
+dt = 1e-3
+steps = 20
+[output]
+frame_every = 10
+progress_seconds = 0.0
+)";
+
+}  // namespace
+
+TEST(Cli, VersionAndHelp) {
+  Result v = run("--version");
+  EXPECT_EQ(v.status, 0);
+  EXPECT_NE(v.output.find("talus "), std::string::npos) << v.output;
+  EXPECT_NE(v.output.find("git "), std::string::npos) << v.output;
+  Result h = run("--help");
+  EXPECT_EQ(h.status, 0);
+  EXPECT_NE(h.output.find("talus run SCENE.toml"), std::string::npos);
+  EXPECT_EQ(run("frobnicate").status, 2);
+  EXPECT_EQ(run("run").status, 2);
+  EXPECT_EQ(run("run a.toml --no-such-option").status, 2);
+}
+
+TEST(Cli, CheckSmallScene) {
+  Result r = run("check " + kSmall);
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("ok"), std::string::npos) << r.output;
+}
+
+TEST(Cli, RunWritesOutputAndRefusesToOverwrite) {
+  const fs::path dir = scratch("run");
+  write(dir / "two.toml", kTwoDisks);
+  Result r = run("run " + (dir / "two.toml").string() + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const fs::path h5 = dir / "out" / "talus.h5";
+  EXPECT_TRUE(fs::exists(h5));
+  EXPECT_FALSE(fs::exists(dir / "out" / "talus.h5.tmp"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "talus.xdmf"));
+  EXPECT_NE(r.output.find("step 20/20"), std::string::npos) << r.output;
+
+  // A second run into the same folder must not replace the results.
+  const auto size = fs::file_size(h5);
+  const auto mtime = fs::last_write_time(h5);
+  Result again = run("run " + (dir / "two.toml").string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(again.status, 2) << again.output;
+  EXPECT_NE(again.output.find("--overwrite"), std::string::npos) << again.output;
+  EXPECT_EQ(fs::file_size(h5), size);
+  EXPECT_EQ(fs::last_write_time(h5), mtime);
+  // With --overwrite it is replaced.
+  Result forced = run("run " + (dir / "two.toml").string() + " -o " + (dir / "out").string() +
+                      " --overwrite --set solver.steps=30");
+  EXPECT_EQ(forced.status, 0) << forced.output;
+  EXPECT_NE(forced.output.find("step 30/30"), std::string::npos) << forced.output;
+}
+
+TEST(Cli, OutputIsReadableByH5py) {
+  const fs::path dir = scratch("h5py");
+  write(dir / "two.toml", kTwoDisks);
+  ASSERT_EQ(run("run " + (dir / "two.toml").string() + " -o " + (dir / "out").string()).status, 0);
+  const std::string cmd = std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR +
+                          "/tools/check_output.py " + (dir / "out" / "talus.h5").string() +
+                          " > /dev/null 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0);
+}
+
+TEST(Cli, BadInputWritesNothing) {
+  const fs::path dir = scratch("bad");
+  std::string bad = kTwoDisks;
+  bad.replace(bad.find("friction = 0.3"), 14, "frction = 0.3");
+  write(dir / "bad.toml", bad);
+  Result r = run("run " + (dir / "bad.toml").string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("frction"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("bad.toml:"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+TEST(Cli, OverlappingDisksAreRejected) {
+  const fs::path dir = scratch("overlap");
+  std::string bad = kTwoDisks;
+  bad.replace(bad.find("x = 2.5"), 7, "x = 1.5");
+  write(dir / "overlap.toml", bad);
+  Result r = run("run " + (dir / "overlap.toml").string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("overlap"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+TEST(Cli, MissingSceneFile) {
+  Result r = run("run /nonexistent/scene.toml");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("/nonexistent/scene.toml"), std::string::npos) << r.output;
+}
+
+TEST(Cli, NonFiniteValueIsRejected) {
+  const fs::path dir = scratch("nan");
+  write(dir / "two.toml", kTwoDisks);
+  Result r = run("run " + (dir / "two.toml").string() + " -o " + (dir / "out").string() +
+                 " --set solver.dt=nan");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("solver.dt"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
