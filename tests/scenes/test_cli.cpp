@@ -127,6 +127,12 @@ TEST(Cli, OutputIsReadableByH5py) {
                           "/tools/check_output.py " + (dir / "out" / "talus.h5").string() +
                           " > /dev/null 2>&1";
   EXPECT_EQ(std::system(cmd.c_str()), 0);
+  // h5dump (hdf5-tools) reads it too: the header and the observables' sweeps.
+  const std::string dump = "h5dump -H " + (dir / "out" / "talus.h5").string() + " > /dev/null 2>&1";
+  EXPECT_EQ(std::system(dump.c_str()), 0);
+  const std::string sweeps = "h5dump -d /observables/sweeps/value " +
+                             (dir / "out" / "talus.h5").string() + " > /dev/null 2>&1";
+  EXPECT_EQ(std::system(sweeps.c_str()), 0);
 }
 
 TEST(Cli, BadInputWritesNothing) {
