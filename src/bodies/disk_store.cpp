@@ -1,6 +1,7 @@
 #include "talus/bodies/disk_store.hpp"
 
 #include <algorithm>
+#include <numeric>
 
 #include "talus/core/error.hpp"
 
@@ -24,6 +25,110 @@ Index DiskStore::add(GlobalId global_id, const Vec2& position, Real radius, Real
   external_force_.push_back(Vec2::Zero());
   external_torque_.push_back(0.0);
   return n_local_++;
+}
+
+void DiskRecord::pack(std::vector<double>& out) const {
+  const double v[kPacked] = {static_cast<double>(global_id), position.x(), position.y(),
+                             velocity.x(), velocity.y(), external_force.x(), external_force.y(),
+                             angle, omega, radius, mass, inertia, external_torque,
+                             static_cast<double>(material)};
+  out.insert(out.end(), v, v + kPacked);
+}
+
+DiskRecord DiskRecord::unpack(const double* in) {
+  DiskRecord r;
+  r.global_id = static_cast<GlobalId>(in[0]);
+  r.position = Vec2(in[1], in[2]);
+  r.velocity = Vec2(in[3], in[4]);
+  r.external_force = Vec2(in[5], in[6]);
+  r.angle = in[7];
+  r.omega = in[8];
+  r.radius = in[9];
+  r.mass = in[10];
+  r.inertia = in[11];
+  r.external_torque = in[12];
+  r.material = static_cast<int>(in[13]);
+  return r;
+}
+
+DiskRecord DiskStore::record(Index k) const {
+  DiskRecord r;
+  r.global_id = global_id_[k];
+  r.position = position_[k];
+  r.velocity = velocity_[k];
+  r.external_force = external_force_[k];
+  r.angle = angle_[k];
+  r.omega = omega_[k];
+  r.radius = radius_[k];
+  r.mass = mass_[k];
+  r.inertia = inertia_[k];
+  r.external_torque = external_torque_[k];
+  r.material = material_[k];
+  return r;
+}
+
+namespace {
+template <class T>
+void push(std::vector<T>& v, const T& x) {
+  v.push_back(x);
+}
+}  // namespace
+
+Index DiskStore::add_ghost(const DiskRecord& r) {
+  push(position_, r.position);
+  push(velocity_, r.velocity);
+  push(angle_, r.angle);
+  push(omega_, r.omega);
+  push(radius_, r.radius);
+  push(mass_, r.mass);
+  push(inertia_, r.inertia);
+  push(material_, r.material);
+  push(global_id_, r.global_id);
+  push(external_force_, r.external_force);
+  push(external_torque_, r.external_torque);
+  return size() - 1;
+}
+
+Index DiskStore::add_owned(const DiskRecord& r) {
+  TALUS_REQUIRE(n_local_ == size(), "owned disks must be added before ghosts");
+  add_ghost(r);
+  return n_local_++;
+}
+
+void DiskStore::clear_ghosts() {
+  const std::size_t n = static_cast<std::size_t>(n_local_);
+  position_.resize(n);
+  velocity_.resize(n);
+  angle_.resize(n);
+  omega_.resize(n);
+  radius_.resize(n);
+  mass_.resize(n);
+  inertia_.resize(n);
+  material_.resize(n);
+  global_id_.resize(n);
+  external_force_.resize(n);
+  external_torque_.resize(n);
+}
+
+void DiskStore::keep_owned(const std::vector<char>& keep) {
+  TALUS_REQUIRE(n_local_ == size(), "clear the ghosts before removing owned disks");
+  DiskStore kept;
+  for (Index k = 0; k < n_local_; ++k)
+    if (keep[k]) kept.add_owned(record(k));
+  *this = std::move(kept);
+  sort_owned_by_global_id();
+}
+
+void DiskStore::sort_owned_by_global_id() {
+  TALUS_REQUIRE(n_local_ == size(), "clear the ghosts before sorting");
+  std::vector<Index> order(n_local_);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](Index a, Index b) { return global_id_[a] < global_id_[b]; });
+  if (std::is_sorted(order.begin(), order.end())) return;
+  DiskStore sorted;
+  for (Index k : order) sorted.add_owned(record(k));
+  *this = std::move(sorted);
 }
 
 Real DiskStore::min_radius() const {

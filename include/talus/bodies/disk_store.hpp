@@ -9,11 +9,37 @@
 
 namespace talus::bodies {
 
+/// Everything about one disk, for migration and ghost exchange (14 doubles when packed).
+struct DiskRecord {
+  GlobalId global_id = 0;
+  Vec2 position = Vec2::Zero(), velocity = Vec2::Zero(), external_force = Vec2::Zero();
+  Real angle = 0, omega = 0, radius = 0, mass = 0, inertia = 0, external_torque = 0;
+  int material = 0;
+  static constexpr int kPacked = 14;
+  void pack(std::vector<double>& out) const;
+  /// Reads kPacked doubles at `in`.
+  static DiskRecord unpack(const double* in);
+};
+
 class DiskStore {
  public:
   /// Appends an owned disk (before any ghost is added) and returns its local index.
   Index add(GlobalId global_id, const Vec2& position, Real radius, Real density, int material,
             Real angle = 0.0, const Vec2& velocity = Vec2::Zero(), Real omega = 0.0);
+
+  /// The full record of disk k (owned or ghost).
+  DiskRecord record(Index k) const;
+  /// Appends an owned disk from a record; only before ghosts are added.
+  Index add_owned(const DiskRecord& r);
+  /// Appends a ghost (a copy of a disk owned by another rank).
+  Index add_ghost(const DiskRecord& r);
+  /// Removes every ghost.
+  void clear_ghosts();
+  /// Keeps the owned disks whose `keep` flag is set (ghosts must have been cleared), in
+  /// increasing global-id order.
+  void keep_owned(const std::vector<char>& keep);
+  /// Sorts the owned disks by global id (ghosts must have been cleared).
+  void sort_owned_by_global_id();
 
   /// Owned disks (indices [0, n_local)).
   Index n_local() const { return n_local_; }
