@@ -28,9 +28,19 @@ Index DiskStore::add(GlobalId global_id, const Vec2& position, Real radius, Real
 }
 
 void DiskRecord::pack(std::vector<double>& out) const {
-  const double v[kPacked] = {static_cast<double>(global_id), position.x(), position.y(),
-                             velocity.x(), velocity.y(), external_force.x(), external_force.y(),
-                             angle, omega, radius, mass, inertia, external_torque,
+  const double v[kPacked] = {static_cast<double>(global_id),
+                             position.x(),
+                             position.y(),
+                             velocity.x(),
+                             velocity.y(),
+                             external_force.x(),
+                             external_force.y(),
+                             angle,
+                             omega,
+                             radius,
+                             mass,
+                             inertia,
+                             external_torque,
                              static_cast<double>(material)};
   out.insert(out.end(), v, v + kPacked);
 }

@@ -155,11 +155,12 @@ Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
       .sum_n;
 }
 
-Real Nlgs::residual(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
-                    bool rolling) {
+void Nlgs::residual_sums(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+                         bool rolling, double& num, double& den) {
   // Natural-map residual in the local W-norm: for each contact, the exact local solution
   // r* with the other contacts frozen; the residual is zero exactly when r = r* everywhere.
-  Real num = 0, den = 0;
+  num = 0;
+  den = 0;
   for (const ContactSolve& c : contacts) {
     const Vec2 t = perp_cw(c.n);
     const Vec2 dv = bodies.v[c.i] - bodies.v[c.j];
@@ -182,11 +183,24 @@ Real Nlgs::residual(const std::vector<ContactSolve>& contacts, const SolverBodie
     num += w_norm2(c, dn, dtt, ds);
     den += w_norm2(c, c.rn, c.rt, c.rs);
   }
-  if (num == 0) return 0;
-  return den > 0 ? std::sqrt(num / den) : std::sqrt(num);
 }
 
-SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::int64_t step) {
+Real Nlgs::residual(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+                    bool rolling) {
+  return global_residual(contacts, bodies, rolling, nullptr);
+}
+
+Real Nlgs::global_residual(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+                           bool rolling, Coupling* coupling) {
+  double sums[2];
+  residual_sums(contacts, bodies, rolling, sums[0], sums[1]);
+  if (coupling) coupling->sum(sums, 2);
+  if (sums[0] == 0) return 0;
+  return sums[1] > 0 ? std::sqrt(sums[0] / sums[1]) : std::sqrt(sums[0]);
+}
+
+SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::int64_t step,
+                        Coupling* coupling) {
   SolveReport report;
   auto& contacts = list.solve();
   if (settings_.shuffled && contacts.size() > 1) {
@@ -200,24 +214,36 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
   const KernelFeatures f = effective(settings_, features_);
   const KernelFn plain = pick_kernel<false>(f);
   const KernelFn measured = pick_kernel<true>(f);
+  // Sums over all ranks (identity in a serial run), so that every rank takes the same
+  // decisions from the same global numbers: ratios are formed after the reduction.
+  auto reduce = [&](double* v, int n) {
+    if (coupling) coupling->sum(v, n);
+  };
 
-  if (contacts.empty()) {
+  double global[4] = {static_cast<double>(contacts.size()), 0, 0, 0};
+  for (const auto& c : contacts) global[1] += c.rn;
+  reduce(global, 2);
+  if (global[0] == 0) {
     report.converged = true;
     report.not_converged_steps = not_converged_;
     return report;
   }
-  Real sum_prev = 0;
-  for (const auto& c : contacts) sum_prev += c.rn;
+  Real sum_prev = global[1];
   for (int s = 1; s <= settings_.max_sweeps; ++s) {
     const bool check = (s % settings_.check_every == 0) || s == settings_.max_sweeps;
     const SweepMeasures m = check ? measured(contacts, bodies, settings_.relaxation)
                                   : plain(contacts, bodies, settings_.relaxation);
+    double glue = 0;
+    if (coupling) coupling->average_interface(bodies, glue);
     report.sweeps = s;
-    const Real change = std::abs(m.sum_n - sum_prev);
-    report.crit_sum_n = m.sum_n != 0 ? change / std::abs(m.sum_n) : (change == 0 ? 0.0 : 1.0);
-    sum_prev = m.sum_n;
+    double sums[4] = {m.sum_n, m.dr_w_dr, m.r_w_r, glue};
+    reduce(sums, check ? 4 : 1);
+    const Real change = std::abs(sums[0] - sum_prev);
+    report.crit_sum_n = sums[0] != 0 ? change / std::abs(sums[0]) : (change == 0 ? 0.0 : 1.0);
+    sum_prev = sums[0];
     if (!check) continue;
-    report.crit_quad = m.r_w_r > 0 ? std::sqrt(m.dr_w_dr / m.r_w_r) : std::sqrt(m.dr_w_dr);
+    report.crit_quad = sums[2] > 0 ? std::sqrt(sums[1] / sums[2]) : std::sqrt(sums[1]);
+    report.gluing = sums[2] > 0 ? std::sqrt(sums[3] / sums[2]) : std::sqrt(sums[3]);
     if (s < settings_.min_sweeps) continue;
     Real measure = 0;
     switch (settings_.criterion) {
@@ -228,17 +254,17 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
         measure = report.crit_quad;
         break;
       case Criterion::residual:
-        report.residual = residual(contacts, bodies, f.rolling);
+        report.residual = global_residual(contacts, bodies, f.rolling, coupling);
         measure = report.residual;
         break;
     }
-    if (measure < settings_.tolerance) {
+    if (measure < settings_.tolerance && report.gluing < settings_.tolerance) {
       report.converged = true;
       break;
     }
   }
   if (settings_.criterion != Criterion::residual || !report.converged)
-    report.residual = residual(contacts, bodies, f.rolling);
+    report.residual = global_residual(contacts, bodies, f.rolling, coupling);
   if (!report.converged) {
     ++not_converged_;
     // The first ones are reported one by one; after that they are counted (observables
@@ -251,8 +277,11 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     std::ostringstream os;
     os << "step " << step << ": NLGS did not converge in " << settings_.max_sweeps
        << " sweeps (sum_n " << report.crit_sum_n << ", quad " << report.crit_quad << ", residual "
-       << report.residual << ", tolerance " << settings_.tolerance << "); " << not_converged_
-       << " non-converged step(s) so far";
+       << report.residual;
+    if (coupling) os << ", gluing " << report.gluing;
+    os << ", tolerance " << settings_.tolerance << "); " << not_converged_
+       << " non-converged step(s) so far"
+       << (not_converged_ == kReported ? "; further ones are only counted" : "");
     log::warning(os.str());
   }
   report.not_converged_steps = not_converged_;

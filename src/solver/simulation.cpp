@@ -56,7 +56,7 @@ Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
 
 std::int64_t Simulation::create_bonds() {
   prepare_bodies();
-  detect_and_update();
+  update_contacts();
   std::int64_t created = 0;
   auto& info = contacts_.info();
   auto& solve = contacts_.solve();
@@ -82,17 +82,19 @@ std::int64_t Simulation::create_bonds() {
   return created;
 }
 
-void Simulation::detect_and_update() {
+void Simulation::update_contacts() {
   const Index n_disks = disks_.size();
-  const Real dt = step_settings_.dt, theta = step_settings_.theta;
+  const Real dt = step_settings_.dt;
   // Disks that move more than the alert distance in one step could cross into contact
   // unseen: widen the detection distance for this step to what the fastest pair can close
   // (candidates that do not close are inactive thanks to the gap prediction).
   Real v_max = 0;
   for (Index k = 0; k < n_disks; ++k) v_max = std::max(v_max, v_minus_[k].norm());
   for (const auto& w : walls_) v_max = std::max(v_max, w.velocity().norm());
+  if (coupling_) coupling_->max(&v_max, 1);
   const Real reach = 2 * dt * (v_max + dt * step_settings_.gravity.norm());
   const Real alert = std::max(step_settings_.alert_distance, 1.1 * reach);
+  detection_distance_ = alert;
   cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
   cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);
 
@@ -161,6 +163,7 @@ void Simulation::detect_and_update() {
     info.push_back(ci);
   };
 
+  const Index n_owned = disks_.n_local();
   for (const auto& p : pairs_) {
     // Orient by global id so that the key and the sign conventions do not depend on the rank.
     Index i = p.i, j = p.j;
@@ -169,6 +172,7 @@ void Simulation::detect_and_update() {
       std::swap(i, j);
       branch = -branch;
     }
+    if (i >= n_owned) continue;  // owned by the rank that owns disk i
     const Real dist = branch.norm();
     Geometry g;
     g.n = branch / dist;
@@ -178,6 +182,7 @@ void Simulation::detect_and_update() {
     add(i, j, -1, 0, g);
   }
   for (const auto& p : wall_pairs_) {
+    if (p.disk >= n_owned) continue;
     Geometry g;
     g.n = p.normal;
     g.gap = p.distance - r[p.disk];
@@ -185,11 +190,29 @@ void Simulation::detect_and_update() {
     g.point = p.closest + 0.5 * g.gap * g.n;
     add(p.disk, n_disks + p.wall, p.wall, p.piece, g);
   }
-  // Intact bonds beyond the alert distance stay in the problem until they break.
+  // Intact bonds beyond the alert distance stay in the problem until they break. Local
+  // indices change when disks migrate, so the bodies are found again from the key.
+  std::vector<std::pair<GlobalId, Index>> by_gid;
+  auto local_of = [&](GlobalId g) -> Index {
+    if (by_gid.empty()) {
+      by_gid.reserve(n_disks);
+      for (Index k = 0; k < n_disks; ++k) by_gid.emplace_back(gid[k], k);
+      std::sort(by_gid.begin(), by_gid.end());
+    }
+    auto it = std::lower_bound(by_gid.begin(), by_gid.end(), std::pair<GlobalId, Index>{g, -1});
+    return (it != by_gid.end() && it->first == g) ? it->second : -1;
+  };
   for (std::size_t k = 0; k < prev.size(); ++k) {
     if (matched[k] || prev.info()[k].bond != BondState::intact) continue;
     const ContactInfo& pi = prev.info()[k];
-    const ContactSolve& ps = prev.solve()[k];
+    ContactSolve ps = prev.solve()[k];
+    ps.i = local_of(pi.key.a);
+    ps.j = pi.wall >= 0 ? n_disks + pi.wall : local_of(pi.key.b);
+    if (ps.i < 0 || ps.i >= n_owned || ps.j < 0) {
+      // The partner is beyond the ghost layer: separated by far more than the ellipse.
+      ++broken_tension_;
+      continue;
+    }
     Geometry g;
     if (pi.wall >= 0) {
       const bodies::Wall& w = walls_[pi.wall];
@@ -218,7 +241,12 @@ void Simulation::detect_and_update() {
       add(ps.i, ps.j, -1, 0, g);
     }
   }
+}
 
+void Simulation::build_local_blocks() {
+  const Real dt = step_settings_.dt, theta = step_settings_.theta;
+  auto& solve = contacts_.solve();
+  auto& info = contacts_.info();
   // Local Delassus blocks, formal-velocity shifts and thresholds (need v at the step start).
   for (std::size_t k = 0; k < solve.size(); ++k) {
     ContactSolve& c = solve[k];
@@ -288,7 +316,10 @@ const StepReport& Simulation::step() {
   const Real t_mid = time_ + theta * dt, t_end = time_ + dt;
 
   prepare_bodies();
-  detect_and_update();
+  update_contacts();
+  // In a parallel run: interface bodies get their split masses before W is built.
+  if (coupling_) coupling_->build_interface(*this, bodies_);
+  build_local_blocks();
 
   // Free velocities: v_free = v- + dt M^-1 F_ext(t + theta dt).
   const Vec2 g = step_settings_.gravity;
@@ -304,17 +335,28 @@ const StepReport& Simulation::step() {
     bodies_.w[n_disks + w] = 0;
   }
   Nlgs::apply_impulses(contacts_.solve(), bodies_);
+  if (coupling_) {
+    double glue = 0;  // start the sweeps from glued copies
+    coupling_->average_interface(bodies_, glue);
+  }
 
   report_ = StepReport{};
-  report_.solve = nlgs_.solve(contacts_, bodies_, step_index_ + 1);
+  report_.solve = nlgs_.solve(contacts_, bodies_, step_index_ + 1, coupling_);
 
-  // Wall reactions: what the disks exert on each wall over the step (N/m).
-  for (auto& w : walls_) w.reaction() = Vec2::Zero();
+  // Wall reactions: what the disks exert on each wall over the step (N/m), each contact
+  // counted once on the rank that owns it, then summed over the ranks.
+  std::vector<double> reactions(2 * walls_.size(), 0.0);
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
     const ContactInfo& ci = contacts_.info()[k];
     if (ci.wall < 0) continue;
-    walls_[ci.wall].reaction() -= contact_force(k);
+    const Vec2 f = contact_force(k);
+    reactions[2 * ci.wall] -= f.x();
+    reactions[2 * ci.wall + 1] -= f.y();
   }
+  if (coupling_ && !reactions.empty())
+    coupling_->sum(reactions.data(), static_cast<int>(reactions.size()));
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    walls_[w].reaction() = Vec2(reactions[2 * w], reactions[2 * w + 1]);
 
   integrate();
   rupture_bonds();
@@ -326,10 +368,11 @@ const StepReport& Simulation::step() {
   report_.time = time_;
   report_.n_contacts = static_cast<std::int64_t>(contacts_.size());
   report_.kinetic_energy = disks_.kinetic_energy();
+  Real wall_energy = 0;
   for (const auto& w : walls_) {
     const Vec2 im = w.inverse_mass();
     for (int a = 0; a < 2; ++a)
-      if (im[a] > 0) report_.kinetic_energy += 0.5 * w.mass() * w.velocity()[a] * w.velocity()[a];
+      if (im[a] > 0) wall_energy += 0.5 * w.mass() * w.velocity()[a] * w.velocity()[a];
   }
   Real max_pen = 0;
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
@@ -370,14 +413,37 @@ const StepReport& Simulation::step() {
   report_.bonds_broken_tension = broken_tension_;
   report_.bonds_broken_sliding = broken_sliding_;
   report_.bonds_broken_rolling = broken_rolling_;
+  if (coupling_) {
+    // Global observables: sums over the ranks (each contact and disk counted once).
+    double sums[7] = {static_cast<double>(report_.n_contacts),
+                      static_cast<double>(report_.n_active),
+                      report_.kinetic_energy,
+                      static_cast<double>(report_.bonds_intact),
+                      static_cast<double>(report_.bonds_broken_tension),
+                      static_cast<double>(report_.bonds_broken_sliding),
+                      static_cast<double>(report_.bonds_broken_rolling)};
+    coupling_->sum(sums, 7);
+    coupling_->max(&report_.max_penetration, 1);
+    report_.n_contacts = static_cast<std::int64_t>(sums[0]);
+    report_.n_active = static_cast<std::int64_t>(sums[1]);
+    report_.kinetic_energy = sums[2];
+    report_.bonds_intact = static_cast<std::int64_t>(sums[3]);
+    report_.bonds_broken_tension = static_cast<std::int64_t>(sums[4]);
+    report_.bonds_broken_sliding = static_cast<std::int64_t>(sums[5]);
+    report_.bonds_broken_rolling = static_cast<std::int64_t>(sums[6]);
+  }
+  report_.kinetic_energy += wall_energy;  // walls are on every rank: counted once
   check_finite();
+  if (coupling_) coupling_->end_step(*this);
   return report_;
 }
 
 void Simulation::integrate() {
   const Real dt = step_settings_.dt, theta = step_settings_.theta;
   const Index n_disks = disks_.size();
-  for (Index k = 0; k < disks_.n_local(); ++k) {
+  // Ghosts too: the copies of interface disks hold the glued velocity, so their end-of-step
+  // positions equal their owners' and the bond tests see them; the others are refreshed.
+  for (Index k = 0; k < disks_.size(); ++k) {
     Vec2& x = disks_.position()[k];
     x += dt * ((1 - theta) * v_minus_[k] + theta * bodies_.v[k]);
     box_.wrap(x);

@@ -10,6 +10,7 @@
 
 #include "talus/contacts/contact_list.hpp"
 #include "talus/core/types.hpp"
+#include "talus/solver/coupling.hpp"
 
 namespace talus::solver {
 
@@ -58,9 +59,10 @@ struct NlgsSettings {
 struct SolveReport {
   int sweeps = 0;
   bool converged = false;
-  Real crit_sum_n = 0;                   ///< thesis criterion at the last sweep
-  Real crit_quad = 0;                    ///< quad measure at the last check
-  Real residual = 0;                     ///< contact-law residual at the end
+  Real crit_sum_n = 0;  ///< thesis criterion at the last sweep
+  Real crit_quad = 0;   ///< quad measure at the last check
+  Real residual = 0;    ///< contact-law residual at the end
+  Real gluing = 0;      ///< relative interface gluing error at the last check (0 in serial)
   std::int64_t not_converged_steps = 0;  ///< running count over the run
 };
 
@@ -74,13 +76,23 @@ class Nlgs {
   /// Solves the contact problem in place: impulses in `contacts`, velocities in `bodies`
   /// (which must hold the free velocities plus the current impulses' contribution).
   /// `step` seeds the shuffled order. Logs a warning when the cap is reached.
-  SolveReport solve(contacts::ContactList& contacts, SolverBodies& bodies, std::int64_t step);
+  /// With a coupling (parallel run), every sweep is followed by the interface averaging and
+  /// the measures are reduced over the ranks; convergence also needs the gluing error below
+  /// the tolerance. Collective when `coupling` is given.
+  SolveReport solve(contacts::ContactList& contacts, SolverBodies& bodies, std::int64_t step,
+                    Coupling* coupling = nullptr);
 
   /// One sweep over all contacts (used by solve, tests and benchmarks). Returns sum N.
   Real sweep(std::vector<contacts::ContactSolve>& contacts, SolverBodies& bodies);
   /// Relative contact-law residual of the current iterate (no update).
   static Real residual(const std::vector<contacts::ContactSolve>& contacts,
                        const SolverBodies& bodies, bool rolling);
+  /// The residual's numerator and denominator over this rank's contacts.
+  static void residual_sums(const std::vector<contacts::ContactSolve>& contacts,
+                            const SolverBodies& bodies, bool rolling, double& num, double& den);
+  /// The residual with sums reduced over the ranks (collective when coupling != nullptr).
+  static Real global_residual(const std::vector<contacts::ContactSolve>& contacts,
+                              const SolverBodies& bodies, bool rolling, Coupling* coupling);
   /// Adds the contribution of the impulses to the velocities: v += M^-1 H^T r.
   static void apply_impulses(const std::vector<contacts::ContactSolve>& contacts,
                              SolverBodies& bodies);

@@ -14,6 +14,7 @@
 #include "talus/contacts/law_table.hpp"
 #include "talus/detection/cell_list.hpp"
 #include "talus/geometry/periodic_box.hpp"
+#include "talus/solver/coupling.hpp"
 #include "talus/solver/nlgs.hpp"
 
 namespace talus::solver {
@@ -69,12 +70,21 @@ class Simulation {
   /// Name of the sweep kernel picked for this scene, e.g. "frictional", "full".
   std::string kernel_name() const { return nlgs_.kernel_name(); }
 
+  /// Attaches a domain decomposition (nullptr: serial). The Simulation does not own it.
+  void set_coupling(Coupling* coupling) { coupling_ = coupling; }
+  Coupling* coupling() const { return coupling_; }
+  /// Detection distance used in the last step (m): the alert distance, widened for fast disks.
+  Real detection_distance() const { return detection_distance_; }
+  /// The contact list, for the domain decomposition (migration of warm starts and bonds).
+  contacts::ContactList& mutable_contacts() { return contacts_; }
+
   /// Contact force of contact k over the last step (N/m, in the global frame, on body i).
   Vec2 contact_force(std::size_t k) const;
 
  private:
   void prepare_bodies();
-  void detect_and_update();
+  void update_contacts();
+  void build_local_blocks();
   void rupture_bonds();
   void integrate();
   void check_finite() const;
@@ -92,6 +102,8 @@ class Simulation {
   SolverBodies bodies_;        // velocities and inverse masses, disks then walls
   std::vector<Vec2> v_minus_;  // start-of-step velocities, same indexing
   std::vector<Real> w_minus_;
+  Coupling* coupling_ = nullptr;
+  Real detection_distance_ = 0;
   std::int64_t step_index_ = 0;
   Real time_ = 0;
   StepReport report_;
