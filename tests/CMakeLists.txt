@@ -24,6 +24,8 @@ foreach(suite unit validation scenes)
   endif()
 endforeach()
 
+add_subdirectory(mpi)
+
 if(TALUS_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

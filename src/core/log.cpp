@@ -28,6 +28,14 @@ long warning_count() {
   return g_warnings.load();
 }
 
+void global_warning(const std::string& message) {
+  if (g_rank == 0) {
+    write(Level::warning, message);
+  } else {
+    ++g_warnings;
+  }
+}
+
 void write(Level l, const std::string& message) {
   if (l == Level::warning) ++g_warnings;
   if (l < g_level) return;

@@ -809,24 +809,14 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
   std::vector<std::int64_t> bi(n), bj(n);
   std::vector<double> point(2 * n), normal(2 * n), impulse(3 * n), force(2 * n), moment(n), gap(n);
   std::vector<std::uint8_t> bond(n);
-  const auto& gid = disks.global_id();
+  (void)disks;
+  // Body ids come from the contact keys (global ids), which stay valid when disks migrate
+  // and the local indices change at the end of a step.
   for (std::size_t k = 0; k < n && !bad; ++k) {
     const auto& s = solve[k];
     const auto& c = info[k];
-    if (s.i < 0 || s.i >= disks.size()) {
-      bad = true;
-      break;
-    }
-    bi[k] = gid[static_cast<std::size_t>(s.i)];
-    if (c.wall >= 0) {
-      bj[k] = -1 - static_cast<std::int64_t>(c.wall);
-    } else {
-      if (s.j < 0 || s.j >= disks.size()) {
-        bad = true;
-        break;
-      }
-      bj[k] = gid[static_cast<std::size_t>(s.j)];
-    }
+    bi[k] = c.key.a;
+    bj[k] = c.wall >= 0 ? -1 - static_cast<std::int64_t>(c.wall) : c.key.b;
     point[2 * k] = c.point.x();
     point[2 * k + 1] = c.point.y();
     normal[2 * k] = s.n.x();

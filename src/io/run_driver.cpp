@@ -3,6 +3,7 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iomanip>
 #include <sstream>
@@ -10,6 +11,7 @@
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
 #include "talus/core/timer.hpp"
+#include "talus/domain/decomposition.hpp"
 #include "talus/io/h5md_writer.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/parallel/environment.hpp"
@@ -78,12 +80,6 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   scenes::RunPlan plan;
   fs::path out_file;
   try {
-    if (size != 1) {
-      throw InputError(
-          "this talus build runs a scene on 1 rank only (the domain decomposition is not in "
-          "this version); run it without mpirun or with -np 1 (got " +
-          std::to_string(size) + " ranks)");
-    }
     spec = read_scene(options.scene_path, options.overrides);
     plan = scenes::build_run(spec);
     const std::string dir =
@@ -99,7 +95,16 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   }
 
   solver::Simulation& sim = *plan.simulation;
+  std::unique_ptr<domain::Decomposition> decomposition;
+  // Outside the try block: on a failure in a parallel run the job is aborted before the
+  // writer's destructor could enter a collective close that the other ranks never reach.
+  std::unique_ptr<H5mdWriter> writer_holder;
   try {
+    if (size > 1) {
+      decomposition =
+          std::make_unique<domain::Decomposition>(comm, domain::DecompositionSettings{});
+      decomposition->distribute(sim);
+    }
     std::error_code ec;
     fs::create_directories(out_file.parent_path(), ec);
     if (ec)
@@ -118,16 +123,18 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     info.periodic_x = sim.box().periodic();
     info.x_min = sim.box().x_min();
     info.x_max = sim.box().x_min() + sim.box().length();
-    H5mdWriter writer(info, comm);
+    writer_holder = std::make_unique<H5mdWriter>(info, comm);
+    H5mdWriter& writer = *writer_holder;
     writer.write_static(sim.disks());
     writer.write_frame(0, 0.0, sim.disks());
 
     {
       std::ostringstream os;
-      os << "running " << options.scene_path << ": " << sim.disks().n_local() << " disks, "
-         << sim.walls().size() << " walls, " << plan.n_steps << " steps of "
-         << sim.step_settings().dt << " s, kernel '" << sim.kernel_name() << "', output "
-         << out_file.string();
+      const long long n_disks = parallel::sum(static_cast<long long>(sim.disks().n_local()), comm);
+      os << "running " << options.scene_path << ": " << n_disks << " disks on " << size
+         << (size > 1 ? " ranks, " : " rank, ") << sim.walls().size() << " walls, " << plan.n_steps
+         << " steps of " << sim.step_settings().dt << " s, kernel '" << sim.kernel_name()
+         << "', output " << out_file.string();
       log::info(os.str());
     }
     std::signal(SIGINT, on_stop_signal);
@@ -139,7 +146,16 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     Stopwatch clock;
     double last_progress = 0;
     std::int64_t total_sweeps = 0;
+    // Test hook: TALUS_TEST_FAIL_RANK=r [TALUS_TEST_FAIL_STEP=k] makes rank r throw at step
+    // k (default 1), to prove that a failure on one rank ends the whole job.
+    int fail_rank = -1;
+    std::int64_t fail_step = 1;
+    if (const char* e = std::getenv("TALUS_TEST_FAIL_RANK")) fail_rank = std::atoi(e);
+    if (const char* e = std::getenv("TALUS_TEST_FAIL_STEP")) fail_step = std::atoll(e);
     for (std::int64_t s = 0; s < plan.n_steps; ++s) {
+      if (rank == fail_rank && s + 1 == fail_step)
+        throw RuntimeError("injected failure on rank " + std::to_string(rank) +
+                           " (TALUS_TEST_FAIL_RANK)");
       if (plan.create_bonds && sim.step_index() == plan.bond_step) {
         const std::int64_t n = sim.create_bonds();
         log::info("created " + std::to_string(n) + " cement bonds at step " + std::to_string(s));
@@ -186,11 +202,23 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     return 0;
   } catch (const InputError& e) {
     report_input_error(e);
+    if (size > 1) {
+      std::error_code ec;
+      fs::remove(out_file.string() + ".tmp", ec);
+      parallel::Environment::abort(2);
+    }
     return 2;
   } catch (const std::exception& e) {
     log::error(std::string("run failed at step ") + std::to_string(sim.step_index()) + ": " +
                e.what());
     log::error("no output file was written (an existing one is untouched)");
+    // Other ranks may be inside a collective call: end the whole job now rather than hang,
+    // removing the partial file first (the writer's own clean-up would be collective).
+    if (size > 1) {
+      std::error_code ec;
+      fs::remove(out_file.string() + ".tmp", ec);
+      parallel::Environment::abort(1);
+    }
     return 1;
   }
 }

@@ -139,7 +139,10 @@ void check_overlaps(const scenes::SceneSpec& spec, const std::vector<DiskRef>& d
           if (periodic) d.x() -= period * std::round(d.x() / period);
           const Real sum = a.radius + b.radius;
           const Real dist = d.norm();
-          if (dist < sum * (1 - kOverlapTolerance)) {
+          const Real accepted =
+              std::max(kOverlapTolerance * sum,
+                       std::min(a.max_overlap, b.max_overlap) * std::min(a.radius, b.radius));
+          if (dist < sum - accepted) {
             // j > i: b comes later in the scene, the message is put there.
             report.add(at(b, describe(b) + " overlaps the " + describe(a) + " of " + where(a) +
                                  " by " + format_real(sum - dist) + " m"));
@@ -192,7 +195,7 @@ void check_geometry(const scenes::SceneSpec& spec, const std::vector<DiskRef>& d
     Capped report(out, "disks in contact with walls or outside them");
     for (const DiskRef& d : disks) {
       for (const WallSpec& w : spec.walls) {
-        const Real tol = kOverlapTolerance * d.radius;
+        const Real tol = std::max(kOverlapTolerance, d.max_overlap) * d.radius;
         if (w.shape == WallSpec::Shape::line) {
           if (w.points.size() != 1) continue;
           const Real dist = (d.position - w.points[0]).dot(w.normal);
@@ -377,6 +380,7 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
   for (const auto& f : s.disk_files) {
     os << "\n[[disk_file]]\npath = " << quote(f.path) << "\n";
     if (!f.material.empty()) os << "material = " << quote(f.material) << "\n";
+    if (f.max_overlap > 0) os << "max_overlap = " << format_real(f.max_overlap) << "\n";
   }
   for (const auto& w : s.walls) {
     os << "\n[[walls]]\nname = " << quote(w.name) << "\nshape = " << quote(shape_name(w.shape))

@@ -17,6 +17,7 @@ struct DiskRef {
   std::string file;  ///< scene file or disk file
   int line = 0;
   std::string key;  ///< e.g. "disks.3" or "disk_file.0"
+  Real max_overlap = 0.0;  ///< accepted overlap, fraction of the smaller radius (disk files)
 };
 
 /// At most this many diagnostics of one kind are listed; the rest are counted in one line.

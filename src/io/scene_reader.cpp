@@ -687,9 +687,13 @@ void Reader::read_generators(const toml::table& root, SceneSpec& s) {
 
 void Reader::read_disk_files(const toml::table& root, SceneSpec& s) {
   entries(root, "disk_file", [&](const toml::table& t, const std::string& path) {
-    check_keys(t, path, {"path", "material"});
+    check_keys(t, path, {"path", "material", "max_overlap"});
     scenes::DiskFileSpec f;
     f.line = loc_of(t.source()).line;
+    if (real(t, "max_overlap", path, f.max_overlap) && (f.max_overlap < 0 || f.max_overlap >= 1))
+      error_at(*t.get("max_overlap"), join_path(path, "max_overlap"),
+               "must be in [0, 1) (a fraction of the smaller radius), got " +
+                   detail::format_real(f.max_overlap));
     material_ref(t, path, f.material, false, nullptr);
     if (require(t, "path", path) && string(t, "path", path, f.path)) {
       fs::path p(f.path);
@@ -768,7 +772,7 @@ void Reader::read_disk_file(const scenes::DiskFileSpec& f, const std::string& ke
     }
     disk_users_.emplace(material, key);
     disk_user_locs_.emplace(material, Loc{f.path, line_no});
-    known_disks_.push_back({Vec2(v[0], v[1]), v[2], f.path, line_no, key});
+    known_disks_.push_back({Vec2(v[0], v[1]), v[2], f.path, line_no, key, f.max_overlap});
     ++file_disk_count_;
   }
   if (errors > detail::kMaxListed) {

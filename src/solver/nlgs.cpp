@@ -228,7 +228,11 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     report.not_converged_steps = not_converged_;
     return report;
   }
-  Real sum_prev = global[1];
+  // Sweeps between checks need no communication besides the gluing: the local sums of
+  // the last two sweeps are kept and reduced, with the other measures, at the check.
+  Real sum_prev_global = global[1];
+  double local_prev = 0, local_now = 0;
+  for (const auto& c : contacts) local_now += c.rn;
   for (int s = 1; s <= settings_.max_sweeps; ++s) {
     const bool check = (s % settings_.check_every == 0) || s == settings_.max_sweeps;
     const SweepMeasures m = check ? measured(contacts, bodies, settings_.relaxation)
@@ -236,14 +240,22 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     double glue = 0;
     if (coupling) coupling->average_interface(bodies, glue);
     report.sweeps = s;
-    double sums[4] = {m.sum_n, m.dr_w_dr, m.r_w_r, glue};
-    reduce(sums, check ? 4 : 1);
-    const Real change = std::abs(sums[0] - sum_prev);
-    report.crit_sum_n = sums[0] != 0 ? change / std::abs(sums[0]) : (change == 0 ? 0.0 : 1.0);
-    sum_prev = sums[0];
+    local_prev = local_now;
+    local_now = m.sum_n;
+    if (!coupling) {
+      const Real change = std::abs(m.sum_n - sum_prev_global);
+      report.crit_sum_n = m.sum_n != 0 ? change / std::abs(m.sum_n) : (change == 0 ? 0.0 : 1.0);
+      sum_prev_global = m.sum_n;
+    }
     if (!check) continue;
-    report.crit_quad = sums[2] > 0 ? std::sqrt(sums[1] / sums[2]) : std::sqrt(sums[1]);
-    report.gluing = sums[2] > 0 ? std::sqrt(sums[3] / sums[2]) : std::sqrt(sums[3]);
+    double sums[5] = {local_prev, local_now, m.dr_w_dr, m.r_w_r, glue};
+    if (coupling) {
+      reduce(sums, 5);
+      const Real change = std::abs(sums[1] - sums[0]);
+      report.crit_sum_n = sums[1] != 0 ? change / std::abs(sums[1]) : (change == 0 ? 0.0 : 1.0);
+    }
+    report.crit_quad = sums[3] > 0 ? std::sqrt(sums[2] / sums[3]) : std::sqrt(sums[2]);
+    report.gluing = sums[3] > 0 ? std::sqrt(sums[4] / sums[3]) : std::sqrt(sums[4]);
     if (s < settings_.min_sweeps) continue;
     Real measure = 0;
     switch (settings_.criterion) {
@@ -282,7 +294,10 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     os << ", tolerance " << settings_.tolerance << "); " << not_converged_
        << " non-converged step(s) so far"
        << (not_converged_ == kReported ? "; further ones are only counted" : "");
-    log::warning(os.str());
+    if (coupling)
+      log::global_warning(os.str());
+    else
+      log::warning(os.str());
   }
   report.not_converged_steps = not_converged_;
   return report;

@@ -82,9 +82,24 @@ std::int64_t Simulation::create_bonds() {
   return created;
 }
 
+Real Simulation::detection_distance_for(Real v_max) const {
+  const Real dt = step_settings_.dt;
+  const Real reach = 2 * dt * (v_max + dt * step_settings_.gravity.norm());
+  return std::max(step_settings_.alert_distance, 1.1 * reach);
+}
+
+Real Simulation::bond_reach(Real r_max) const {
+  Real f = 0;
+  for (int k = 0; k < laws_.n_materials() * laws_.n_materials(); ++k) {
+    const contacts::PairLaw& l = laws_.at_index(k);
+    if (l.defined && l.bond_strength > 0)
+      f = std::max(f, l.bond_create_gap + l.bond_eps_n + l.bond_eps_t);
+  }
+  return 2 * r_max * f;
+}
+
 void Simulation::update_contacts() {
   const Index n_disks = disks_.size();
-  const Real dt = step_settings_.dt;
   // Disks that move more than the alert distance in one step could cross into contact
   // unseen: widen the detection distance for this step to what the fastest pair can close
   // (candidates that do not close are inactive thanks to the gap prediction).
@@ -92,8 +107,7 @@ void Simulation::update_contacts() {
   for (Index k = 0; k < n_disks; ++k) v_max = std::max(v_max, v_minus_[k].norm());
   for (const auto& w : walls_) v_max = std::max(v_max, w.velocity().norm());
   if (coupling_) coupling_->max(&v_max, 1);
-  const Real reach = 2 * dt * (v_max + dt * step_settings_.gravity.norm());
-  const Real alert = std::max(step_settings_.alert_distance, 1.1 * reach);
+  const Real alert = detection_distance_for(v_max);
   detection_distance_ = alert;
   cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
   cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);

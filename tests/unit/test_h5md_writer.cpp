@@ -135,7 +135,7 @@ talus::contacts::ContactList make_contacts(const talus::bodies::DiskStore& d) {
     s.rt = -1.0;
     s.rs = 0.5;
     talus::contacts::ContactInfo info;
-    info.key = {d.global_id()[1], d.global_id()[0]};
+    info.key = {d.global_id()[0], d.global_id()[1]};  // key.a is the gid of body i
     info.gap = 2e-5;
     info.point = Vec2(1.5, 2.5);
     c.solve().push_back(s);

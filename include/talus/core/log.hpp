@@ -31,6 +31,9 @@ inline void error(const std::string& m) {
 inline void debug(const std::string& m) {
   write(Level::debug, m);
 }
+/// A warning about a global event that every rank sees alike (e.g. a non-converged parallel
+/// solve): counted on every rank, printed by rank 0 only.
+void global_warning(const std::string& message);
 
 /// Number of warnings written so far on this rank (tests use it).
 long warning_count();

@@ -63,6 +63,9 @@ struct DiskGeneratorSpec {
 struct DiskFileSpec {
   std::string path;      ///< resolved relative to the scene file's folder
   std::string material;  ///< default material when the line has none
+  /// Largest overlap accepted between two disks of the file (or one and a wall), as a
+  /// fraction of the smaller radius: a settled sample from a run has small overlaps.
+  Real max_overlap = 0.0;
   int line = 0;
 };
 

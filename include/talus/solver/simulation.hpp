@@ -73,6 +73,12 @@ class Simulation {
   /// Attaches a domain decomposition (nullptr: serial). The Simulation does not own it.
   void set_coupling(Coupling* coupling) { coupling_ = coupling; }
   Coupling* coupling() const { return coupling_; }
+  /// Detection distance for a largest body speed v_max (m/s): the alert distance, widened to
+  /// what two bodies at v_max can close in one step (with gravity).
+  Real detection_distance_for(Real v_max) const;
+  /// Largest gap (m) at which an intact bond can still exist: 2 r_max (delta_cre + eps_n + eps_t)
+  /// over the bonded laws, for a largest radius r_max (m).
+  Real bond_reach(Real r_max) const;
   /// Detection distance used in the last step (m): the alert distance, widened for fast disks.
   Real detection_distance() const { return detection_distance_; }
   /// The contact list, for the domain decomposition (migration of warm starts and bonds).

@@ -1,0 +1,94 @@
+// Domain decomposition of the disks over MPI ranks (the solver::Coupling of a parallel run):
+//  - partition by weighted recursive coordinate bisection (weights 1 + contacts per disk),
+//    repartition when the load imbalance exceeds a threshold;
+//  - migration of disks that leave their subdomain, with the warm-start impulses and bonds
+//    of the contacts they own (a contact belongs to the owner of its disk i);
+//  - ghost layers: every disk within reach of another rank's box (reach = 2 r_max + the
+//    larger of the next step's detection distance and the bond reach), periodic images
+//    included;
+//  - interface bodies: a disk touched by contacts of m ranks has a copy on each, with mass
+//    and inertia divided by m; after every sweep the copies are glued to their average
+//    through the owner (copies -> owner -> copies), with fixed-size messages built once per
+//    step. Dynamic walls are shared by all ranks and glued by a reduction.
+// No rank ever holds the whole sample during a run. All member functions are collective.
+#pragma once
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "talus/domain/partition.hpp"
+#include "talus/geometry/periodic_box.hpp"
+#include "talus/solver/coupling.hpp"
+#include "talus/solver/simulation.hpp"
+
+namespace talus::domain {
+
+struct DecompositionSettings {
+  Real imbalance_threshold = 1.2;  ///< repartition when max/mean load exceeds this
+  int check_every = 50;            ///< steps between imbalance checks
+};
+
+class Decomposition final : public solver::Coupling {
+ public:
+  Decomposition(MPI_Comm comm, DecompositionSettings settings);
+  Decomposition(const Decomposition&) = delete;
+  Decomposition& operator=(const Decomposition&) = delete;
+
+  /// Takes each rank's initial share of the disks (any split, e.g. round robin), partitions,
+  /// moves every disk to its owner and builds the ghosts. Attaches itself to `sim`.
+  void distribute(solver::Simulation& sim);
+
+  void sum(double* values, int n) override;
+  void max(double* values, int n) override;
+  void build_interface(const solver::Simulation& sim, solver::SolverBodies& bodies) override;
+  void average_interface(solver::SolverBodies& bodies, double& glue) override;
+  void end_step(solver::Simulation& sim) override;
+
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+  const Partition& partition() const { return partition_; }
+  /// Ranks this rank exchanges ghosts and interface values with.
+  const std::vector<int>& neighbours() const { return neighbours_; }
+  std::int64_t repartitions() const { return repartitions_; }
+  /// Load imbalance (max/mean of 1 + contacts per disk) at the last check.
+  Real last_imbalance() const { return last_imbalance_; }
+  /// Number of interface disks owned by this rank at the current step.
+  std::int64_t n_interface_owned() const;
+
+ private:
+  void repartition(solver::Simulation& sim, bool initial);
+  /// Moves the owned disks whose owner changed; `general` uses all-to-all (after a
+  /// repartition), otherwise neighbours only.
+  void migrate(solver::Simulation& sim, bool general);
+  void update_neighbours(const solver::Simulation& sim);
+  void build_ghosts(solver::Simulation& sim);
+  Real ghost_reach(const solver::Simulation& sim);
+  Real distance_to_box(const Vec2& x, const Box& b) const;
+
+  MPI_Comm comm_;
+  int rank_ = 0, size_ = 1;
+  DecompositionSettings settings_;
+  geometry::PeriodicBox box_;
+  Partition partition_;
+  std::vector<int> neighbours_;
+  std::vector<int> ghost_owner_;  ///< per ghost (index - n_local): the owning rank
+  Real reach_ = 0;
+  // Interface plan of the current step.
+  std::vector<std::vector<Index>> copies_to_owner_;  ///< per neighbour: my ghost copies it owns
+  std::vector<std::vector<Index>> owned_shared_;     ///< per neighbour: my disks it copies
+  std::vector<int> multiplicity_;                    ///< per disk (owned and ghost)
+  std::vector<Real> copy_mass_, copy_inertia_;       ///< per disk: split mass and inertia
+  std::vector<Index> shared_;                        ///< owned disks with m > 1, once each
+  std::vector<std::vector<Index>> shared_slot_;      ///< per neighbour entry: index in shared_
+  std::vector<Vec2> sum_v_;                          ///< work arrays of the averaging
+  std::vector<Real> sum_w_;
+  std::vector<Index> dynamic_walls_;  ///< solver indices of dynamic walls
+  std::vector<Real> wall_copy_mass_;
+  std::int64_t repartitions_ = 0;
+  std::int64_t steps_ = 0;
+  Real last_imbalance_ = 1;
+};
+
+}  // namespace talus::domain
