@@ -527,6 +527,9 @@ void Decomposition::end_step(solver::Simulation& sim) {
       log::debug(os.str());
     }
   }
+}
+
+void Decomposition::begin_step(solver::Simulation& sim) {
   build_ghosts(sim);
 }
 

@@ -55,6 +55,7 @@ Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
 }
 
 std::int64_t Simulation::create_bonds() {
+  if (coupling_) coupling_->begin_step(*this);
   prepare_bodies();
   update_contacts();
   std::int64_t created = 0;
@@ -326,9 +327,10 @@ void Simulation::prepare_bodies() {
 
 const StepReport& Simulation::step() {
   const Real dt = step_settings_.dt, theta = step_settings_.theta;
-  const Index n_disks = disks_.size();
   const Real t_mid = time_ + theta * dt, t_end = time_ + dt;
 
+  if (coupling_) coupling_->begin_step(*this);  // refreshes the ghosts: the count changes
+  const Index n_disks = disks_.size();
   prepare_bodies();
   update_contacts();
   // In a parallel run: interface bodies get their split masses before W is built.

@@ -17,6 +17,10 @@ class Coupling {
   virtual void sum(double* values, int n) = 0;
   /// Maximum over the ranks, in place.
   virtual void max(double* values, int n) = 0;
+  /// At the start of a step (and before creating bonds): refreshes the ghosts from their
+  /// owners' current state, so that changes made between steps (imposed velocities, loads)
+  /// are seen by every copy.
+  virtual void begin_step(Simulation& sim) = 0;
   /// After the contacts of this step are known: finds the interface bodies (disks touched
   /// by contacts of m >= 2 ranks; dynamic walls are shared by all ranks) and divides their
   /// masses and inertias by m in `bodies` (loads are split the same way, so free velocities
@@ -27,8 +31,8 @@ class Coupling {
   /// averaging, summed over all ranks (rotations weighted by the inertias).
   virtual void average_interface(SolverBodies& bodies, double& glue) = 0;
   /// After the positions are integrated: moves disks that left this rank's subdomain to
-  /// their new owners (with their contacts), rebuilds the ghosts, and repartitions when the
-  /// load imbalance exceeds the threshold.
+  /// their new owners (with their contacts), and repartitions when the load imbalance
+  /// exceeds the threshold.
   virtual void end_step(Simulation& sim) = 0;
 };
 

@@ -1,0 +1,293 @@
+// The parallel engine (domain::Decomposition) against the serial one, at any rank count:
+// one converged step on a saved dense sample solves the same problem (contact laws to the
+// same tolerance, the same contacts, global balance to round-off); a column's floor
+// reaction is its weight (no contact counted twice); disk count, mass and momentum are
+// conserved across migrations, with periodicity; a fixed rank count is bit-reproducible.
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "talus/domain/decomposition.hpp"
+#include "talus/io/scene_reader.hpp"
+#include "talus/scenes/build.hpp"
+
+using talus::GlobalId;
+using talus::Index;
+using talus::Real;
+using talus::Vec2;
+
+namespace {
+
+int world_size() {
+  int n = 0;
+  MPI_Comm_size(MPI_COMM_WORLD, &n);
+  return n;
+}
+
+/// A run of a scene given as TOML text, distributed over MPI_COMM_WORLD when `parallel`.
+struct Run {
+  talus::scenes::RunPlan plan;
+  std::unique_ptr<talus::domain::Decomposition> decomposition;
+  talus::solver::Simulation& sim() { return *plan.simulation; }
+};
+
+std::unique_ptr<Run> make_run(const std::string& toml, bool parallel,
+                              const std::vector<std::string>& overrides = {}) {
+  auto run = std::make_unique<Run>();
+  const auto spec = talus::io::read_scene_string(toml, "test.toml", overrides);
+  run->plan = talus::scenes::build_run(spec);
+  if (parallel && world_size() > 1) {
+    run->decomposition = std::make_unique<talus::domain::Decomposition>(
+        MPI_COMM_WORLD, talus::domain::DecompositionSettings{});
+    run->decomposition->distribute(run->sim());
+  }
+  return run;
+}
+
+double global_sum(double v) {
+  MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  return v;
+}
+
+/// Owned disks of every rank, by global id: (x, y, vx, vy, omega, angle) per disk.
+std::vector<double> gather_state(const talus::bodies::DiskStore& d, GlobalId n_global) {
+  std::vector<double> mine(7 * n_global, 0.0);
+  for (Index k = 0; k < d.n_local(); ++k) {
+    const GlobalId g = d.global_id()[k];
+    double* p = &mine[7 * g];
+    p[0] = 1;  // owned somewhere
+    p[1] = d.position()[k].x();
+    p[2] = d.position()[k].y();
+    p[3] = d.velocity()[k].x();
+    p[4] = d.velocity()[k].y();
+    p[5] = d.omega()[k];
+    p[6] = d.angle()[k];
+  }
+  MPI_Allreduce(MPI_IN_PLACE, mine.data(), static_cast<int>(mine.size()), MPI_DOUBLE, MPI_SUM,
+                MPI_COMM_WORLD);
+  return mine;
+}
+
+const std::string kDense = std::string(R"(
+gravity = [0.0, -9.81]
+[[materials]]
+name = "grain"
+[[materials]]
+name = "wall"
+[[laws]]
+a = "grain"
+b = "grain"
+friction = 0.4
+[[laws]]
+a = "grain"
+b = "wall"
+friction = 0.4
+[[disk_file]]
+path = ")") + TALUS_SOURCE_DIR +
+                           R"(/tests/data/dense2000.txt"
+max_overlap = 0.05
+[[walls]]
+name = "floor"
+shape = "line"
+points = [[0.0, 0.0]]
+normal = [0.0, 1.0]
+material = "wall"
+[[walls]]
+name = "left"
+shape = "line"
+points = [[0.0, 0.0]]
+normal = [1.0, 0.0]
+material = "wall"
+[[walls]]
+name = "right"
+shape = "line"
+points = [[50.0, 0.0]]
+normal = [-1.0, 0.0]
+material = "wall"
+[solver]
+dt = 2e-3
+steps = 1
+criterion = "residual"
+tolerance = 1e-5
+check_every = 10
+max_sweeps = 60000
+)";
+
+}  // namespace
+
+TEST(Decomposition, OneStepOnDenseSampleSolvesTheSameProblem) {
+  auto par = make_run(kDense, true);
+  // Every rank also solves it serially, as the reference, in the fixed and in a shuffled
+  // order: NSCD solutions of a hyperstatic packing are not unique, so forces are compared
+  // within the scatter of serial solves that differ only in sweep order.
+  auto ser = make_run(kDense, false);
+  auto shuffled = make_run(kDense, false, {"solver.order=\"shuffled\""});
+  auto& sim = par->sim();
+  const double n_owned = global_sum(sim.disks().n_local());
+  ASSERT_EQ(n_owned, 2000.0);
+  double mass = 0, p0y = 0;
+  for (Index k = 0; k < sim.disks().n_local(); ++k) {
+    mass += sim.disks().mass()[k];
+    p0y += sim.disks().mass()[k] * sim.disks().velocity()[k].y();
+  }
+  mass = global_sum(mass);
+  p0y = global_sum(p0y);
+
+  const auto& rep = sim.step();
+  const auto& ref = ser->sim().step();
+  // The same contacts (each counted once) and the same laws satisfied to the same tolerance.
+  EXPECT_EQ(rep.n_contacts, ref.n_contacts);
+  EXPECT_TRUE(rep.solve.converged);
+  EXPECT_LT(rep.solve.residual, 1e-5);
+  EXPECT_LT(rep.solve.gluing, 1e-5);
+  EXPECT_TRUE(ref.solve.converged);
+
+  // Global balance: the momentum change equals gravity's impulse plus the walls' impulses,
+  // to round-off (the gluing impulses sum to zero by construction).
+  const Real dt = sim.step_settings().dt;
+  double p1x = 0, p1y = 0;
+  for (Index k = 0; k < sim.disks().n_local(); ++k) {
+    p1x += sim.disks().mass()[k] * sim.disks().velocity()[k].x();
+    p1y += sim.disks().mass()[k] * sim.disks().velocity()[k].y();
+  }
+  p1x = global_sum(p1x);
+  p1y = global_sum(p1y);
+  Vec2 walls = Vec2::Zero();
+  for (const auto& w : sim.walls()) walls += w.reaction();
+  const double scale = mass * 9.81 * dt;
+  EXPECT_NEAR(p1x - 0.0, -walls.x() * dt, 1e-9 * scale);
+  EXPECT_NEAR(p1y - p0y, -mass * 9.81 * dt - walls.y() * dt, 1e-9 * scale);
+
+  // The floor reaction lies within the scatter of the serial solves (here about 1.5 %).
+  shuffled->sim().step();
+  const Real floor_p = sim.walls()[0].reaction().y();
+  const Real floor_s = ser->sim().walls()[0].reaction().y();
+  const Real scatter = std::abs(shuffled->sim().walls()[0].reaction().y() - floor_s);
+  EXPECT_GT(scatter, 0.0);
+  EXPECT_NEAR(floor_p, floor_s, 2 * scatter);
+}
+
+TEST(Decomposition, ColumnFloorReactionIsTheWeight) {
+  // 40 unit disks stacked exactly touching on a floor: RCB cuts the column along y, so its
+  // contacts are split across the ranks. After one converged step from rest every contact
+  // carries the weight above it and the floor carries the whole weight, counted once.
+  std::string toml = R"(
+gravity = [0.0, -10.0]
+[[materials]]
+name = "grain"
+density = 1.0
+[[laws]]
+a = "grain"
+b = "grain"
+friction = 0.5
+[[walls]]
+name = "floor"
+shape = "line"
+points = [[0.0, 0.0]]
+normal = [0.0, 1.0]
+material = "grain"
+[solver]
+dt = 1e-3
+steps = 1
+criterion = "residual"
+tolerance = 1e-12
+max_sweeps = 200000
+)";
+  for (int k = 0; k < 40; ++k)
+    toml += "[[disks]]\nx = 0.0\ny = " + std::to_string(1.0 + 2.0 * k) + "\nradius = 1.0\n";
+  auto run = make_run(toml, true);
+  const auto& rep = run->sim().step();
+  EXPECT_TRUE(rep.solve.converged);
+  EXPECT_EQ(rep.n_contacts, 40);  // 39 disk pairs + the floor, each once
+  const Real weight = 40 * talus::kPi * 10.0;
+  EXPECT_NEAR(run->sim().walls()[0].reaction().y(), -weight, 1e-8 * weight);
+  EXPECT_NEAR(run->sim().walls()[0].reaction().x(), 0.0, 1e-8 * weight);
+}
+
+namespace {
+
+const char* kGas = R"(
+[[materials]]
+name = "grain"
+[[laws]]
+a = "grain"
+b = "grain"
+friction = 0.3
+[[generate]]
+box = [0.0, 40.0, 0.0, 40.0]
+count = 400
+d_min = 1.0
+d_max = 2.0
+material = "grain"
+seed = 11
+[periodic]
+x_min = 0.0
+x_max = 40.0
+[solver]
+dt = 1e-2
+steps = 1
+tolerance = 1e-6
+criterion = "quad"
+max_sweeps = 500
+)";
+
+/// Gives every disk a velocity from its global id (the same on every rank count).
+void stir(talus::solver::Simulation& sim) {
+  auto& d = sim.disks();
+  for (Index k = 0; k < d.n_local(); ++k) {
+    const GlobalId g = d.global_id()[k];
+    d.velocity()[k] = Vec2(5.0 * std::sin(1.7 * g), 3.0 * std::cos(2.3 * g));
+  }
+}
+
+}  // namespace
+
+TEST(Decomposition, PeriodicGasConservesCountMassAndMomentumAcrossMigration) {
+  auto run = make_run(kGas, true);
+  auto& sim = run->sim();
+  stir(sim);
+  auto totals = [&]() {
+    double t[4] = {static_cast<double>(sim.disks().n_local()), 0, 0, 0};
+    for (Index k = 0; k < sim.disks().n_local(); ++k) {
+      t[1] += sim.disks().mass()[k];
+      t[2] += sim.disks().mass()[k] * sim.disks().velocity()[k].x();
+      t[3] += sim.disks().mass()[k] * sim.disks().velocity()[k].y();
+    }
+    MPI_Allreduce(MPI_IN_PLACE, t, 4, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    return std::vector<double>(t, t + 4);
+  };
+  const auto t0 = totals();
+  std::int64_t contacts = 0;
+  for (int s = 0; s < 150; ++s) contacts += sim.step().n_contacts;
+  const auto t1 = totals();
+  EXPECT_GT(contacts, 0);  // there were collisions
+  EXPECT_EQ(t1[0], 400.0);
+  EXPECT_NEAR(t1[1], t0[1], 1e-12 * t0[1]);
+  // Momentum: contact impulses are equal and opposite and the gluing impulses sum to zero.
+  const double p_scale = t0[1] * 5.0;
+  EXPECT_NEAR(t1[2], t0[2], 1e-10 * p_scale);
+  EXPECT_NEAR(t1[3], t0[3], 1e-10 * p_scale);
+  // Disks crossed the subdomains' boundaries (the run exercised migration).
+  const auto s = gather_state(sim.disks(), 400);
+  for (int g = 0; g < 400; ++g) EXPECT_EQ(s[7 * g], 1.0) << "disk " << g << " owned once";
+}
+
+TEST(Decomposition, FixedRankCountIsBitReproducible) {
+  std::vector<double> a, b;
+  for (auto* out : {&a, &b}) {
+    auto run = make_run(kGas, true);
+    stir(run->sim());
+    for (int s = 0; s < 60; ++s) run->sim().step();
+    *out = gather_state(run->sim().disks(), 400);
+  }
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t differ = 0;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (a[k] != b[k]) ++differ;  // bitwise equality, not a tolerance
+  EXPECT_EQ(differ, 0u);
+}
