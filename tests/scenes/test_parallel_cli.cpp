@@ -1,0 +1,91 @@
+// The talus executable under mpiexec: a fixed rank count gives identical output files, and
+// a failure on one rank ends every rank with a non-zero status, without a hang and without
+// leaving a partial file.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string output;
+};
+
+Result shell(const std::string& cmd) {
+  Result r;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int raw = pclose(p);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return r;
+}
+
+const std::string kMpi =
+    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+    "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 240 mpiexec ";
+
+fs::path scratch(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("talus_pcli_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+const std::string kSmall = std::string(TALUS_SOURCE_DIR) + "/input/small.toml";
+
+}  // namespace
+
+TEST(ParallelCli, TwoRunsAtTwoRanksWriteIdenticalFiles) {
+  const fs::path dir = scratch("repro");
+  for (const char* out : {"a", "b"}) {
+    const Result r =
+        shell(kMpi + "-n 2 " + TALUS_BINARY + " run " + kSmall + " -o " + (dir / out).string() +
+              " --set solver.steps=300 --set output.frame_every=50");
+    ASSERT_EQ(r.status, 0) << r.output;
+  }
+  const Result cmp =
+      shell(std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/compare_runs.py " +
+            (dir / "a" / "small.h5").string() + " " + (dir / "b" / "small.h5").string());
+  EXPECT_EQ(cmp.status, 0) << cmp.output;
+}
+
+TEST(ParallelCli, OneAndTwoRanksAgreeOnAShortRun) {
+  // Over a short run the trajectories stay within the solver tolerance of each other
+  // (they drift apart later, as any two runs that differ by round-off do).
+  const fs::path dir = scratch("ranks");
+  for (const char* n : {"1", "2"}) {
+    const Result r = shell(kMpi + "-n " + n + " " + TALUS_BINARY + " run " + kSmall + " -o " +
+                           (dir / n).string() +
+                           " --set solver.steps=40 --set solver.tolerance=1e-9"
+                           " --set 'solver.criterion=\"residual\"' --set output.frame_every=20");
+    ASSERT_EQ(r.status, 0) << r.output;
+  }
+  const Result cmp =
+      shell(std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/compare_runs.py " +
+            (dir / "1" / "small.h5").string() + " " + (dir / "2" / "small.h5").string() +
+            " --groups particles --rtol 1e-6 --atol 1e-9");
+  EXPECT_EQ(cmp.status, 0) << cmp.output;
+}
+
+TEST(ParallelCli, FailureOnOneRankEndsTheJob) {
+  const fs::path dir = scratch("fail");
+  const Result r = shell("TALUS_TEST_FAIL_RANK=1 TALUS_TEST_FAIL_STEP=20 " + kMpi + "-n 2 " +
+                         TALUS_BINARY + " run " + kSmall + " -o " + (dir / "out").string());
+  EXPECT_NE(r.status, 0) << r.output;
+  EXPECT_NE(r.status, 124) << "the job hung until the timeout\n" << r.output;
+  EXPECT_NE(r.output.find("injected failure on rank 1"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "small.h5"));
+  EXPECT_FALSE(fs::exists(dir / "out" / "small.h5.tmp"));
+}
