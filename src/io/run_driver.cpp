@@ -101,8 +101,9 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   std::unique_ptr<H5mdWriter> writer_holder;
   try {
     if (size > 1) {
-      decomposition =
-          std::make_unique<domain::Decomposition>(comm, domain::DecompositionSettings{});
+      decomposition = std::make_unique<domain::Decomposition>(
+          comm, domain::DecompositionSettings{plan.parallel.imbalance_threshold,
+                                              static_cast<int>(plan.parallel.check_every)});
       decomposition->distribute(sim);
     }
     std::error_code ec;

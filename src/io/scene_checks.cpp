@@ -411,6 +411,8 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
      << "\n";
   os << "\n[bonds]\ncreate = " << (s.bonds.enabled ? "true" : "false")
      << "\nat_step = " << integer(s.bonds.at_step) << "\n";
+  os << "\n[parallel]\nimbalance_threshold = " << format_real(s.parallel.imbalance_threshold)
+     << "\ncheck_every = " << integer(s.parallel.check_every) << "\n";
   const auto& o = s.output;
   os << "\n[output]\nfile = " << quote(o.file) << "\nframe_every = " << integer(o.frame_every)
      << "\ncontacts_every = " << integer(o.contacts_every)

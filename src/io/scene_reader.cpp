@@ -991,6 +991,11 @@ void Reader::read_misc(const toml::table& root, SceneSpec& s) {
                "is after the last step (solver.steps = " + std::to_string(s.solver.steps) + ")");
     }
   }
+  if (const toml::table* t = table(root, "parallel", "")) {
+    check_keys(*t, "parallel", {"imbalance_threshold", "check_every"});
+    real(*t, "imbalance_threshold", "parallel", s.parallel.imbalance_threshold, ge(1.0));
+    integer(*t, "check_every", "parallel", s.parallel.check_every, ge(1));
+  }
   if (const toml::table* t = table(root, "output", "")) {
     const std::string path = "output";
     check_keys(*t, path,
@@ -1037,7 +1042,7 @@ SceneSpec Reader::read(const toml::table& root) {
   s.source_file = scene_;
   check_keys(root, "",
              {"title", "materials", "laws", "disks", "generate", "disk_file", "walls", "loads",
-              "periodic", "gravity", "solver", "bonds", "output"});
+              "periodic", "gravity", "solver", "bonds", "parallel", "output"});
   read_materials(root, s);
   read_laws(root, s);
   read_disks(root, s);

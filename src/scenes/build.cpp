@@ -247,6 +247,7 @@ RunPlan build_run(const SceneSpec& spec) {
   plan.create_bonds = spec.bonds.enabled;
   plan.bond_step = spec.bonds.at_step;
   plan.output = spec.output;
+  plan.parallel = spec.parallel;
   return plan;
 }
 

@@ -43,7 +43,9 @@ std::unique_ptr<Run> make_run(const std::string& toml, bool parallel,
   run->plan = talus::scenes::build_run(spec);
   if (parallel && world_size() > 1) {
     run->decomposition = std::make_unique<talus::domain::Decomposition>(
-        MPI_COMM_WORLD, talus::domain::DecompositionSettings{});
+        MPI_COMM_WORLD,
+        talus::domain::DecompositionSettings{run->plan.parallel.imbalance_threshold,
+                                             static_cast<int>(run->plan.parallel.check_every)});
     run->decomposition->distribute(run->sim());
   }
   return run;
@@ -290,4 +292,33 @@ TEST(Decomposition, FixedRankCountIsBitReproducible) {
   for (std::size_t k = 0; k < a.size(); ++k)
     if (a[k] != b[k]) ++differ;  // bitwise equality, not a tolerance
   EXPECT_EQ(differ, 0u);
+}
+
+TEST(Decomposition, RepartitionKeepsTheRunConsistent) {
+  // A threshold of 1 repartitions at every check: disks and contacts move to new owners by
+  // the all-to-all path, and count, mass and momentum are still conserved.
+  auto run = make_run(kGas, true, {"parallel.imbalance_threshold=1.0", "parallel.check_every=5"});
+  auto& sim = run->sim();
+  stir(sim);
+  double p0[2] = {0, 0};
+  for (Index k = 0; k < sim.disks().n_local(); ++k) {
+    p0[0] += sim.disks().mass()[k] * sim.disks().velocity()[k].x();
+    p0[1] += sim.disks().mass()[k] * sim.disks().velocity()[k].y();
+  }
+  MPI_Allreduce(MPI_IN_PLACE, p0, 2, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  for (int s = 0; s < 40; ++s) sim.step();
+  double p1[3] = {0, 0, static_cast<double>(sim.disks().n_local())};
+  for (Index k = 0; k < sim.disks().n_local(); ++k) {
+    p1[0] += sim.disks().mass()[k] * sim.disks().velocity()[k].x();
+    p1[1] += sim.disks().mass()[k] * sim.disks().velocity()[k].y();
+  }
+  MPI_Allreduce(MPI_IN_PLACE, p1, 3, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(p1[2], 400.0);
+  const double scale = std::abs(p0[0]) + std::abs(p0[1]);
+  EXPECT_NEAR(p1[0], p0[0], 1e-10 * scale);
+  EXPECT_NEAR(p1[1], p0[1], 1e-10 * scale);
+  if (world_size() > 1) {
+    EXPECT_GT(run->decomposition->repartitions(), 0);
+    EXPECT_GE(run->decomposition->last_imbalance(), 1.0);
+  }
 }

@@ -17,6 +17,7 @@ struct RunPlan {
   bool create_bonds = false;  ///< create bonds once, before step `bond_step` + 1
   std::int64_t bond_step = 0;
   OutputSpec output;
+  ParallelSpec parallel;  ///< domain decomposition settings (used on more than one rank)
 };
 
 /// Diameters for a generator: `count` values in [d_min, d_max] from the seeded generator,

@@ -126,6 +126,12 @@ struct SolverSpec {
   std::string kernel = "auto";      ///< "auto" (specialised to the scene's features) or "full"
 };
 
+/// Domain decomposition settings of a parallel run (ignored on one rank).
+struct ParallelSpec {
+  Real imbalance_threshold = 1.2;  ///< repartition when max/mean load exceeds this (>= 1)
+  std::int64_t check_every = 50;   ///< steps between load-imbalance checks (>= 1)
+};
+
 /// When cement bonds are created (once).
 struct BondCreationSpec {
   bool enabled = false;
@@ -158,6 +164,7 @@ struct SceneSpec {
   Vec2 gravity = Vec2::Zero();  ///< m/s^2
   SolverSpec solver;
   BondCreationSpec bonds;
+  ParallelSpec parallel;
   OutputSpec output;
 };
 
