@@ -8,7 +8,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -321,4 +323,40 @@ TEST(Decomposition, RepartitionKeepsTheRunConsistent) {
     EXPECT_GT(run->decomposition->repartitions(), 0);
     EXPECT_GE(run->decomposition->last_imbalance(), 1.0);
   }
+}
+
+namespace {
+
+/// Mean force on the right wall over the last 100 steps of the confined compression: the
+/// lateral stress times the height, an emergent macroscopic quantity.
+double lateral_force(bool parallel, const std::vector<std::string>& overrides) {
+  std::ifstream in(std::string(TALUS_SOURCE_DIR) + "/tests/data/compression.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  auto run = make_run(text.str(), parallel, overrides);
+  double sum = 0;
+  const int steps = static_cast<int>(run->plan.n_steps);
+  for (int s = 0; s < steps; ++s) {
+    run->sim().step();
+    if (s >= steps - 100) sum += run->sim().walls()[2].reaction().x();
+  }
+  return sum / 100;
+}
+
+}  // namespace
+
+TEST(Decomposition, ConfinedCompressionStressMatchesSerialStatistics) {
+  // Serial runs that differ only in their sweep order give the scatter; the parallel run
+  // (fixed order) must fall within it, widened by half its width.
+  std::vector<double> serial = {lateral_force(false, {})};
+  for (int seed = 1; seed <= 3; ++seed)
+    serial.push_back(
+        lateral_force(false, {"solver.order=\"shuffled\"", "solver.seed=" + std::to_string(seed)}));
+  const auto [lo, hi] = std::minmax_element(serial.begin(), serial.end());
+  const double spread = *hi - *lo;
+  ASSERT_GT(spread, 0.0);
+  const double par = lateral_force(true, {});
+  EXPECT_GT(par, *lo - 0.5 * spread);
+  EXPECT_LT(par, *hi + 0.5 * spread);
+  EXPECT_GT(par, 0.0);
 }
