@@ -4,7 +4,8 @@
 usage: /usr/bin/python3 tools/bench_parallel.py MANIFEST.tsv --sample dense5000.txt
            --json OUT.json --csv OUT.csv --png OUT.png [--steps N] [--reps R]
 
-MANIFEST.tsv (written by the shell script): ranks, rep, oversubscribed, wall_cmd_s, h5, log.
+MANIFEST.tsv (written by the shell script): ranks, rep, oversubscribed, wall_cmd_s, h5, log,
+loadavg_before, loadavg_after (1-minute load average around each run).
 Per run: wall time of the stepping loop (talus's "done:" line), time per step, mean sweeps
 per step and contacts per step (observables/sweeps, observables/n_contacts), contact updates
 per second (sum over steps of sweeps x contacts / wall time). Per rank count: medians.
@@ -53,6 +54,7 @@ def read_run(row):
         sweeps = np.asarray(obs["sweeps"].value, dtype=np.int64)
         contacts = np.asarray(obs["n_contacts"].value, dtype=np.int64)
         active = np.asarray(obs["n_active"].value, dtype=np.int64)
+        kinetic = np.asarray(obs["kinetic_energy"].value, dtype=np.float64)
         build = {k: talus_h5.to_str(v) for k, v in run.file["parameters/build"].attrs.items()}
     if int(sweeps.sum()) != total_sweeps:
         print(f"warning: {row['h5']}: observables sum to {sweeps.sum()} sweeps, log says "
@@ -72,8 +74,9 @@ def read_run(row):
         "time_per_sweep_s": t / max(1, int(sweeps.sum())),
         "contact_updates_per_s": updates / t,
         "loadavg_before": float(row.get("loadavg_before") or "nan"),
+        "loadavg_after": float(row.get("loadavg_after") or "nan"),
         "build": build,
-        "_sweeps": sweeps, "_active": active,
+        "_sweeps": sweeps, "_active": active, "_kinetic": kinetic,
     }
 
 
@@ -213,9 +216,11 @@ def main():
     # efficiency at equal work: time per sweep (removes the sweep growth)
     e2_sweep = (med[1]["time_per_sweep_s"] / (2 * med[2]["time_per_sweep_s"])) if 2 in med else None
     # The runs of different rank counts follow different trajectories after a few steps
-    # (round-off; the sample is not at rest and its rearrangements differ), so the mean
+    # (the sample is not at rest; the parallel runs lose kinetic energy against the serial
+    # ones from step ~8 on, by more than serial runs differing by round-off do), so the mean
     # sweeps over the whole run mix solver and physics. The fair sweep comparison is over the
-    # first K steps, where the trajectories are still the same (n_active within 1 %).
+    # first K steps, where the trajectories are still close (n_active within 1 %; the
+    # kinetic energy within 5 % is the stricter test, also reported).
     ref = next(r for r in runs if r["ranks"] == 1)
     prefix = a.prefix
     same = {}
@@ -225,6 +230,9 @@ def main():
         bad = np.nonzero(rel > 0.01)[0]
         same[p] = int(bad[0]) if len(bad) else len(rel)
         med[p]["steps_same_trajectory"] = same[p]
+        rel_ke = np.abs(r["_kinetic"] - ref["_kinetic"]) / np.maximum(1e-300, ref["_kinetic"])
+        bad = np.nonzero(rel_ke > 0.05)[0]
+        med[p]["steps_same_kinetic_energy"] = int(bad[0]) if len(bad) else len(rel_ke)
         med[p]["sweeps_first_steps"] = int(r["_sweeps"][:prefix].sum())
     growth_prefix = {p: med[p]["sweeps_first_steps"] / med[1]["sweeps_first_steps"] - 1
                      for p in ranks if p > 1}
@@ -243,7 +251,10 @@ def main():
         "sweep_growth_first_steps": {str(p): g for p, g in growth_prefix.items()},
         "first_steps": prefix,
         "target": {"E2_min": 0.85, "sweep_growth_max": 0.15,
-                   "E2_met": e2 is not None and e2 >= 0.85,
+                   # per step and per sweep; neither is a clean test while the serial and
+                   # parallel trajectories differ (the serial one needs ~5x more sweeps)
+                   "E2_met_per_step": e2 is not None and e2 >= 0.85,
+                   "E2_met_per_sweep": e2_sweep is not None and e2_sweep >= 0.85,
                    "sweep_growth_met": all(g <= 0.15 for g in growth_prefix.values())},
         "interface": geo,
         "runs": [{k: v for k, v in r.items() if k != "build" and not k.startswith("_")}
@@ -256,7 +267,7 @@ def main():
     cols = ["ranks", "rep", "oversubscribed", "steps", "wall_loop_s", "wall_cmd_s",
             "time_per_step_s", "sweeps_per_step", "sweeps_per_step_median", "sweeps_total",
             "contacts_per_step", "active_per_step", "non_converged_steps", "time_per_sweep_s",
-            "contact_updates_per_s", "loadavg_before"]
+            "contact_updates_per_s", "loadavg_before", "loadavg_after"]
     with open(a.csv, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
@@ -266,7 +277,7 @@ def main():
     print()
     print("| ranks | runs | time / step (median) | sweeps / step | contacts | time / sweep | "
           f"contact updates / s | sweep growth (whole run) | sweeps, first {prefix} steps | "
-          "growth | same trajectory for |")
+          "growth | same trajectory for (n_active / kinetic energy) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for p in ranks:
         m = med[p]
@@ -276,7 +287,8 @@ def main():
         print(f"| {p}{over} | {m['runs']} | {1e3 * m['time_per_step_s']:.1f} ms | "
               f"{m['sweeps_per_step']:.1f} | {m['contacts_per_step']:.0f} | "
               f"{1e6 * m['time_per_sweep_s']:.0f} µs | {m['contact_updates_per_s'] / 1e6:.1f} M | {g} | "
-              f"{m['sweeps_first_steps']} | {gp} | {m['steps_same_trajectory']} steps |")
+              f"{m['sweeps_first_steps']} | {gp} | {m['steps_same_trajectory']} / "
+              f"{m['steps_same_kinetic_energy']} steps |")
     print()
     if e2 is not None:
         print(f"E2 = t1 / (2 t2) = {e2:.3f} (per sweep: {e2_sweep:.3f})")
@@ -309,7 +321,7 @@ def main():
     ax1.set_xticklabels([str(p) for p in ranks])
     ax1.set_xlabel("MPI ranks")
     ax1.set_ylabel("wall time per step (ms)")
-    ax1.set_title(f"time per step (E2 = {e2:.2f})" if e2 is not None else "time per step")
+    ax1.set_title(f"time per step (E2 = {e2:.2f}, E2 per sweep = {e2_sweep:.2f})" if e2 is not None else "time per step", fontsize=10)
     ax1.legend(fontsize=8)
     sw = [med[p]["sweeps_first_steps"] / prefix for p in ranks]
     ax2.plot(ranks, sw, "o-", color="tab:red", label=f"first {prefix} steps (same trajectory)")

@@ -49,7 +49,7 @@ fi
 # 3. The runs. Wall time: talus's own "done:" line (time of the stepping loop, output
 #    included) and, as a check, the whole command timed here (start-up and reading included).
 manifest="$out/manifest.tsv"
-printf 'ranks\trep\toversubscribed\twall_cmd_s\th5\tlog\tloadavg_before\n' >"$manifest"
+printf 'ranks\trep\toversubscribed\twall_cmd_s\th5\tlog\tloadavg_before\tloadavg_after\n' >"$manifest"
 run() {  # run RANKS REP
   local p="$1" k="$2" dir="$out/p$1_r$2" over=0 t0 t1
   local -a launch=()
@@ -65,8 +65,8 @@ run() {  # run RANKS REP
     --set solver.steps="$steps" >"$dir.log" 2>&1 || { cat "$dir.log"; exit 1; }
   t1=$(date +%s.%N)
   grep 'done:' "$dir.log"
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$p" "$k" "$over" "$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.3f", b - a }')" \
-    "$dir/dense5000.h5" "$dir.log" "$load" >>"$manifest"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$p" "$k" "$over" "$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.3f", b - a }')" \
+    "$dir/dense5000.h5" "$dir.log" "$load" "$(cut -d' ' -f1 /proc/loadavg)" >>"$manifest"
 }
 for p in 1 2; do
   for ((k = 1; k <= reps; ++k)); do run "$p" "$k"; done
