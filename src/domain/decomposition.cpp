@@ -361,6 +361,19 @@ void Decomposition::build_interface(const solver::Simulation& sim, solver::Solve
   }
   sum_v_.resize(shared_.size());
   sum_w_.resize(shared_.size());
+  mean_v_.resize(shared_.size());
+  mean_w_.resize(shared_.size());
+  up_.assign(nq, {});
+  down_.assign(nq, {});
+  from_copies_.assign(nq, {});
+  to_copies_.assign(nq, {});
+  for (std::size_t q = 0; q < nq; ++q) {
+    up_[q].reserve(3 * copies_to_owner_[q].size());
+    to_copies_[q].resize(3 * copies_to_owner_[q].size());
+    down_[q].reserve(3 * owned_shared_[q].size());
+    from_copies_[q].resize(3 * owned_shared_[q].size());
+  }
+  requests_.reserve(2 * nq);
   std::vector<std::vector<double>> m_down(nq);
   for (std::size_t q = 0; q < nq; ++q)
     for (Index k : owned_shared_[q]) m_down[q].push_back(multiplicity_[k]);
@@ -397,11 +410,12 @@ void Decomposition::build_interface(const solver::Simulation& sim, solver::Solve
 void Decomposition::average_interface(solver::SolverBodies& bodies, double& glue) {
   const std::size_t nq = neighbours_.size();
   // Copies -> owners: fixed sizes known from the plan.
-  std::vector<std::vector<double>> up(nq), from_copies(nq);
-  std::vector<MPI_Request> req;
-  req.reserve(2 * nq);
+  // Buffers sized once per step in build_interface; no allocation per sweep.
+  auto& up = up_;
+  auto& from_copies = from_copies_;
+  auto& req = requests_;
+  req.clear();
   for (std::size_t q = 0; q < nq; ++q) {
-    from_copies[q].resize(3 * owned_shared_[q].size());
     if (!from_copies[q].empty()) {
       req.emplace_back();
       MPI_Irecv(from_copies[q].data(), static_cast<int>(from_copies[q].size()), MPI_DOUBLE,
@@ -409,6 +423,7 @@ void Decomposition::average_interface(solver::SolverBodies& bodies, double& glue
     }
   }
   for (std::size_t q = 0; q < nq; ++q) {
+    up[q].clear();
     for (Index k : copies_to_owner_[q]) {
       up[q].push_back(bodies.v[k].x());
       up[q].push_back(bodies.v[k].y());
@@ -437,8 +452,8 @@ void Decomposition::average_interface(solver::SolverBodies& bodies, double& glue
       sum_v[s] += Vec2(from_copies[q][3 * a], from_copies[q][3 * a + 1]);
       sum_w[s] += from_copies[q][3 * a + 2];
     }
-  std::vector<Vec2> mean_v(shared.size());
-  std::vector<Real> mean_w(shared.size());
+  std::vector<Vec2>& mean_v = mean_v_;
+  std::vector<Real>& mean_w = mean_w_;
   for (std::size_t a = 0; a < shared.size(); ++a) {
     const Index k = shared[a];
     const Real m = multiplicity_[k];
@@ -462,9 +477,9 @@ void Decomposition::average_interface(solver::SolverBodies& bodies, double& glue
   }
 
   // Owners -> copies: the averages.
-  std::vector<std::vector<double>> down(nq), to_copies(nq);
+  auto& down = down_;
+  auto& to_copies = to_copies_;
   for (std::size_t q = 0; q < nq; ++q) {
-    to_copies[q].resize(3 * copies_to_owner_[q].size());
     if (!to_copies[q].empty()) {
       req.emplace_back();
       MPI_Irecv(to_copies[q].data(), static_cast<int>(to_copies[q].size()), MPI_DOUBLE,
@@ -472,6 +487,7 @@ void Decomposition::average_interface(solver::SolverBodies& bodies, double& glue
     }
   }
   for (std::size_t q = 0; q < nq; ++q) {
+    down[q].clear();
     for (std::size_t a = 0; a < owned_shared_[q].size(); ++a) {
       const Index s = shared_slot_[q][a];
       down[q].push_back(mean_v[s].x());

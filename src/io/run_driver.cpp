@@ -37,7 +37,7 @@ std::string format_seconds(double s) {
   else if (t >= 60)
     os << t / 60 << "m" << std::setw(2) << std::setfill('0') << t % 60 << "s";
   else
-    os << std::fixed << std::setprecision(1) << s << "s";
+    os << std::fixed << std::setprecision(2) << s << "s";
   return os.str();
 }
 

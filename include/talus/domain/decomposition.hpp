@@ -85,6 +85,10 @@ class Decomposition final : public solver::Coupling {
   std::vector<std::vector<Index>> shared_slot_;      ///< per neighbour entry: index in shared_
   std::vector<Vec2> sum_v_;                          ///< work arrays of the averaging
   std::vector<Real> sum_w_;
+  std::vector<Vec2> mean_v_;
+  std::vector<Real> mean_w_;
+  std::vector<std::vector<double>> up_, down_, from_copies_, to_copies_;  ///< per neighbour
+  std::vector<MPI_Request> requests_;
   std::vector<Index> dynamic_walls_;  ///< solver indices of dynamic walls
   std::vector<Real> wall_copy_mass_;
   std::int64_t repartitions_ = 0;
