@@ -726,7 +726,7 @@ std::optional<double> parse_double(const std::string& s) {
   return v;
 }
 
-void Reader::read_disk_file(const scenes::DiskFileSpec& f, const std::string& key, SceneSpec&) {
+void Reader::read_disk_file(const scenes::DiskFileSpec& f, const std::string& key, SceneSpec& s) {
   std::ifstream in(f.path);
   std::string text;
   int line_no = 0, errors = 0;
@@ -774,6 +774,12 @@ void Reader::read_disk_file(const scenes::DiskFileSpec& f, const std::string& ke
     disk_user_locs_.emplace(material, Loc{f.path, line_no});
     known_disks_.push_back({Vec2(v[0], v[1]), v[2], f.path, line_no, key, f.max_overlap});
     ++file_disk_count_;
+    scenes::DiskSpec disk;
+    disk.position = Vec2(v[0], v[1]);
+    disk.radius = v[2];
+    disk.material = material;
+    disk.line = line_no;
+    s.file_disks.push_back(disk);
   }
   if (errors > detail::kMaxListed) {
     diags.push_back(

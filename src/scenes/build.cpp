@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <random>
 #include <sstream>
 #include <unordered_map>
@@ -112,32 +111,6 @@ void place_generated(const SceneSpec& spec, const DiskGeneratorSpec& gen,
   }
 }
 
-std::vector<DiskSpec> read_disk_file(const SceneSpec& spec, const DiskFileSpec& f) {
-  std::ifstream in(f.path);
-  if (!in)
-    throw InputError({Diagnostic{spec.source_file, f.line, "disk_file.path",
-                                 "cannot open disk file '" + f.path + "'"}});
-  std::vector<DiskSpec> out;
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    const auto hash = line.find('#');
-    if (hash != std::string::npos) line.resize(hash);
-    std::istringstream ls(line);
-    DiskSpec d;
-    if (!(ls >> d.position.x())) continue;
-    if (!(ls >> d.position.y() >> d.radius) || !(d.radius > 0))
-      throw InputError(
-          {Diagnostic{f.path, number, "", "expected 'x y radius [material]' with radius > 0"}});
-    std::string mat;
-    d.material = (ls >> mat) ? mat : f.material;
-    d.line = number;
-    out.push_back(d);
-  }
-  return out;
-}
-
 }  // namespace
 
 std::vector<Real> sample_diameters(const DiskGeneratorSpec& gen) {
@@ -160,10 +133,7 @@ std::vector<Real> sample_diameters(const DiskGeneratorSpec& gen) {
 RunPlan build_run(const SceneSpec& spec) {
   // Disks in id order: explicit, files, generated.
   std::vector<DiskSpec> all = spec.disks;
-  for (const auto& f : spec.disk_files) {
-    auto v = read_disk_file(spec, f);
-    all.insert(all.end(), v.begin(), v.end());
-  }
+  all.insert(all.end(), spec.file_disks.begin(), spec.file_disks.end());
   std::vector<std::pair<Vec2, Real>> placed;
   for (const auto& d : all) placed.emplace_back(d.position, d.radius);
   for (const auto& g : spec.disk_generators) place_generated(spec, g, placed, all);

@@ -1,7 +1,6 @@
 // End-to-end runs of the talus executable: exit codes, output files, and that bad input
 // writes nothing and never replaces a user's existing results.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -10,33 +9,20 @@
 #include <sstream>
 #include <string>
 
+#include "shell.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string output;  // stdout and stderr
-};
+using talus_test::Result;
 
 Result run(const std::string& args) {
-  const std::string cmd = std::string(TALUS_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int raw = pclose(p);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  return r;
+  return talus_test::shell(std::string(TALUS_BINARY) + " " + args);
 }
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("talus_cli_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return talus_test::scratch("cli", name);
 }
 
 void write(const fs::path& p, const std::string& text) {

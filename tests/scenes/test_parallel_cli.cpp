@@ -2,8 +2,6 @@
 // a failure on one rank ends every rank with a non-zero status, without a hang and without
 // leaving a partial file.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -11,36 +9,21 @@
 #include <fstream>
 #include <string>
 
+#include "shell.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string output;
-};
-
-Result shell(const std::string& cmd) {
-  Result r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int raw = pclose(p);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  return r;
-}
+using talus_test::Result;
+using talus_test::shell;
 
 const std::string kMpi =
     "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
     "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 240 mpiexec ";
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("talus_pcli_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return talus_test::scratch("pcli", name);
 }
 
 const std::string kSmall = std::string(TALUS_SOURCE_DIR) + "/input/small.toml";

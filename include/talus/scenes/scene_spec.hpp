@@ -158,6 +158,9 @@ struct SceneSpec {
   std::vector<DiskSpec> disks;
   std::vector<DiskGeneratorSpec> disk_generators;
   std::vector<DiskFileSpec> disk_files;
+  /// The disks read from the disk files, in file order (filled by the scene reader, which
+  /// parses and checks every line once).
+  std::vector<DiskSpec> file_disks;
   std::vector<WallSpec> walls;
   std::vector<DiskLoadSpec> loads;
   PeriodicSpec periodic;

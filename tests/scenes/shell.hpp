@@ -1,0 +1,41 @@
+// Running commands from the end-to-end tests: exit status and combined output.
+#pragma once
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+namespace talus_test {
+
+struct Result {
+  int status = -1;     ///< exit status, -1 if the command did not exit normally
+  std::string output;  ///< stdout and stderr
+};
+
+/// Runs `cmd` with /bin/sh, capturing stdout and stderr.
+inline Result shell(const std::string& cmd) {
+  Result r;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int raw = pclose(p);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return r;
+}
+
+/// A fresh, empty folder for one test under the system's temporary folder.
+inline std::filesystem::path scratch(const std::string& suite, const std::string& name) {
+  namespace fs = std::filesystem;
+  fs::path d =
+      fs::temp_directory_path() / ("talus_" + suite + "_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace talus_test
