@@ -148,10 +148,6 @@ class Run:
             raise IndexError("no contact snapshots in " + self.path)
         g = self.file["contacts/frames/" + names[k]]
         out = {name: g[name][...] for name in CONTACT_FIELDS}
-        # The file holds each rank's contacts in turn; sorted by (body_i, body_j) the order
-        # no longer depends on the rank count.
-        order = np.lexsort((out["body_j"], out["body_i"]))
-        out = {name: v[order] for name, v in out.items()}
         out["step"] = int(g.attrs["step"])
         out["time"] = float(g.attrs["time"])
         return out

@@ -341,6 +341,93 @@ struct H5mdWriter::Impl {
     }
   }
   /// Writes this rank's rows (`runs`, data in sorted-global-id order) collectively.
+  /// Rows of this rank's contacts in the global (body_i, body_j) order. `bi` holds the
+  /// body_i of each local row, sorted; all rows of one body_i are on this rank. Collective:
+  /// a distributed exclusive prefix of the per-disk counts over the global ids, through
+  /// blocks of ids (rank r handles ids [r B, (r + 1) B)), so no rank holds all counts.
+  std::vector<Run> contact_runs(const std::vector<std::int64_t>& bi) const {
+    int size = 1;
+    MPI_Comm_size(comm, &size);
+    std::int64_t n_ids = 0;  // ids are 0..N-1; N from the largest id when frames are absent
+    {
+      std::int64_t top = bi.empty() ? -1 : bi.back();
+      MPI_Allreduce(&top, &n_ids, 1, MPI_INT64_T, MPI_MAX, comm);
+      n_ids = std::max<std::int64_t>(n_ids + 1, n_total > 0 ? n_total : 0);
+    }
+    const std::int64_t block = std::max<std::int64_t>(1, (n_ids + size - 1) / size);
+    // Per-disk groups of this rank: (id, count), in id order.
+    std::vector<std::int64_t> ids, counts;
+    for (std::size_t k = 0; k < bi.size(); ++k) {
+      if (k == 0 || bi[k] != bi[k - 1]) {
+        ids.push_back(bi[k]);
+        counts.push_back(0);
+      }
+      ++counts.back();
+    }
+    // Send (id, count) to the block owners.
+    std::vector<int> send_n(size, 0), recv_n(size, 0), sdisp(size, 0), rdisp(size, 0);
+    for (std::int64_t id : ids) send_n[static_cast<int>(id / block)] += 2;
+    std::vector<std::int64_t> sendbuf;
+    sendbuf.reserve(2 * ids.size());
+    for (int r = 0, o = 0; r < size; ++r) {
+      sdisp[r] = o;
+      o += send_n[r];
+    }
+    {
+      std::vector<int> fill(sdisp);
+      sendbuf.resize(2 * ids.size());
+      for (std::size_t g = 0; g < ids.size(); ++g) {
+        const int r = static_cast<int>(ids[g] / block);
+        sendbuf[fill[r]++] = ids[g];
+        sendbuf[fill[r]++] = counts[g];
+      }
+    }
+    MPI_Alltoall(send_n.data(), 1, MPI_INT, recv_n.data(), 1, MPI_INT, comm);
+    int n_recv = 0;
+    for (int r = 0; r < size; ++r) {
+      rdisp[r] = n_recv;
+      n_recv += recv_n[r];
+    }
+    std::vector<std::int64_t> recvbuf(static_cast<std::size_t>(n_recv));
+    MPI_Alltoallv(sendbuf.data(), send_n.data(), sdisp.data(), MPI_INT64_T, recvbuf.data(),
+                  recv_n.data(), rdisp.data(), MPI_INT64_T, comm);
+    // Block owner: exclusive prefix within the block, then across blocks.
+    int me = 0;
+    MPI_Comm_rank(comm, &me);
+    const std::int64_t first = me * block;
+    const std::int64_t width = std::max<std::int64_t>(0, std::min(block, n_ids - first));
+    std::vector<std::int64_t> prefix(static_cast<std::size_t>(width) + 1, 0);
+    for (int a = 0; a + 1 < n_recv; a += 2) prefix[recvbuf[a] - first + 1] += recvbuf[a + 1];
+    for (std::size_t k = 1; k < prefix.size(); ++k) prefix[k] += prefix[k - 1];
+    std::int64_t block_total = prefix.back(), block_offset = 0;
+    MPI_Exscan(&block_total, &block_offset, 1, MPI_INT64_T, MPI_SUM, comm);
+    if (me == 0) block_offset = 0;
+    std::vector<std::int64_t> replies(static_cast<std::size_t>(n_recv));
+    for (int a = 0; a + 1 < n_recv; a += 2) {
+      replies[a] = recvbuf[a];
+      replies[a + 1] = block_offset + prefix[recvbuf[a] - first];
+    }
+    std::vector<std::int64_t> answers(sendbuf.size());
+    MPI_Alltoallv(replies.data(), recv_n.data(), rdisp.data(), MPI_INT64_T, answers.data(),
+                  send_n.data(), sdisp.data(), MPI_INT64_T, comm);
+    // Answers come back in the order sent: map id -> offset.
+    std::vector<std::pair<std::int64_t, std::int64_t>> offset_of;
+    offset_of.reserve(ids.size());
+    for (std::size_t a = 0; a + 1 < answers.size(); a += 2)
+      offset_of.emplace_back(answers[a], answers[a + 1]);
+    std::sort(offset_of.begin(), offset_of.end());
+    std::vector<Run> runs;
+    for (std::size_t g = 0; g < ids.size(); ++g) {
+      const hsize_t start = static_cast<hsize_t>(offset_of[g].second);
+      const hsize_t count = static_cast<hsize_t>(counts[g]);
+      if (!runs.empty() && runs.back().first + runs.back().count == start)
+        runs.back().count += count;
+      else
+        runs.push_back(Run{start, count});
+    }
+    return runs;
+  }
+
   void write_runs(const std::string& path, hid_t mem_type, const std::vector<hsize_t>& lead,
                   const std::vector<Run>& runs, hsize_t n_mem, const void* buf) const {
     H5Obj d = open_dataset(path);
@@ -810,11 +897,19 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
   std::vector<double> point(2 * n), normal(2 * n), impulse(3 * n), force(2 * n), moment(n), gap(n);
   std::vector<std::uint8_t> bond(n);
   (void)disks;
+  // Rows in global key order (body_i, then body_j), whatever the rank count: all contacts of
+  // a disk i are on the rank that owns i, so sorting locally and placing each disk's block
+  // at its global offset (a distributed prefix over the global ids) gives one order.
+  std::vector<std::size_t> order(n);
+  for (std::size_t k = 0; k < n; ++k) order[k] = k;
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return info[a].key < info[b].key; });
   // Body ids come from the contact keys (global ids), which stay valid when disks migrate
   // and the local indices change at the end of a step.
-  for (std::size_t k = 0; k < n && !bad; ++k) {
-    const auto& s = solve[k];
-    const auto& c = info[k];
+  for (std::size_t r = 0; r < n && !bad; ++r) {
+    const std::size_t k = r;  // row in this rank's buffers
+    const auto& s = solve[order[r]];
+    const auto& c = info[order[r]];
     bi[k] = c.key.a;
     bj[k] = c.wall >= 0 ? -1 - static_cast<std::int64_t>(c.wall) : c.key.b;
     point[2 * k] = c.point.x();
@@ -834,10 +929,9 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
   m.global_sum(0, bad,
                "write_contacts: needs OutputInfo::dt > 0 and contacts whose bodies are in the "
                "disk store");
-  std::int64_t local = static_cast<std::int64_t>(n), offset = 0, total = 0;
-  MPI_Exscan(&local, &offset, 1, MPI_INT64_T, MPI_SUM, m.comm);
-  if (m.rank == 0) offset = 0;
+  std::int64_t local = static_cast<std::int64_t>(n), total = 0;
   MPI_Allreduce(&local, &total, 1, MPI_INT64_T, MPI_SUM, m.comm);
+  const std::vector<Run> runs = m.contact_runs(bi);
 
   char name[32];
   std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(m.n_contact_frames));
@@ -865,9 +959,6 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
       {"gap", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, gap.data(), "m"},
       {"bond", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, bond.data(), ""},
   };
-  const std::vector<Run> runs =
-      n > 0 ? std::vector<Run>{{static_cast<hsize_t>(offset), static_cast<hsize_t>(n)}}
-            : std::vector<Run>{};
   for (const Item& it : items) {
     const std::string path = g + "/" + it.name;
     std::vector<hsize_t> dims{static_cast<hsize_t>(total)};

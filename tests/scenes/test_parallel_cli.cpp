@@ -44,22 +44,24 @@ TEST(ParallelCli, TwoRunsAtTwoRanksWriteIdenticalFiles) {
   EXPECT_EQ(cmp.status, 0) << cmp.output;
 }
 
-TEST(ParallelCli, OneAndTwoRanksAgreeOnAShortRun) {
-  // Over a short run the trajectories stay within the solver tolerance of each other
-  // (they drift apart later, as any two runs that differ by round-off do).
+TEST(ParallelCli, OneTwoAndFourRanksWriteTheSameFile) {
+  // Over a short run the trajectories stay within the solver tolerance of each other (they
+  // drift apart later, as any two runs that differ by round-off do); particles, observables
+  // and contacts (in global key order) then agree dataset by dataset.
   const fs::path dir = scratch("ranks");
-  for (const char* n : {"1", "2"}) {
+  for (const char* n : {"1", "2", "4"}) {
     const Result r = shell(kMpi + "-n " + n + " " + TALUS_BINARY + " run " + kSmall + " -o " +
                            (dir / n).string() +
                            " --set solver.steps=40 --set solver.tolerance=1e-9"
                            " --set 'solver.criterion=\"residual\"' --set output.frame_every=20");
     ASSERT_EQ(r.status, 0) << r.output;
   }
-  const Result cmp =
-      shell(std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/compare_runs.py " +
-            (dir / "1" / "small.h5").string() + " " + (dir / "2" / "small.h5").string() +
-            " --groups particles --rtol 1e-6 --atol 1e-9");
-  EXPECT_EQ(cmp.status, 0) << cmp.output;
+  for (const char* n : {"2", "4"}) {
+    const Result cmp = shell(std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR +
+                             "/tools/compare_runs.py " + (dir / "1" / "small.h5").string() + " " +
+                             (dir / n / "small.h5").string() + " --rtol 1e-6 --atol 1e-9");
+    EXPECT_EQ(cmp.status, 0) << n << " ranks:\n" << cmp.output;
+  }
 }
 
 TEST(ParallelCli, FailureOnOneRankEndsTheJob) {
