@@ -81,7 +81,10 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   fs::path out_file;
   try {
     spec = read_scene(options.scene_path, options.overrides);
-    plan = scenes::build_run(spec);
+    plan = scenes::build_run(spec, rank, size);
+    // The disk list of the scene is not needed any more: free it before the run.
+    std::vector<scenes::DiskSpec>().swap(spec.file_disks);
+    std::vector<scenes::DiskSpec>().swap(spec.disks);
     const std::string dir =
         options.output_dir.empty() ? default_output_dir(options.scene_path) : options.output_dir;
     out_file = fs::path(dir) / plan.output.file;

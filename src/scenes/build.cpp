@@ -130,7 +130,8 @@ std::vector<Real> sample_diameters(const DiskGeneratorSpec& gen) {
   return d;
 }
 
-RunPlan build_run(const SceneSpec& spec) {
+RunPlan build_run(const SceneSpec& spec, int share, int n_shares) {
+  TALUS_REQUIRE(n_shares >= 1 && share >= 0 && share < n_shares, "bad disk share");
   // Disks in id order: explicit, files, generated.
   std::vector<DiskSpec> all = spec.disks;
   all.insert(all.end(), spec.file_disks.begin(), spec.file_disks.end());
@@ -138,22 +139,29 @@ RunPlan build_run(const SceneSpec& spec) {
   for (const auto& d : all) placed.emplace_back(d.position, d.radius);
   for (const auto& g : spec.disk_generators) place_generated(spec, g, placed, all);
 
+  for (const auto& l : spec.loads)
+    if (l.first < 0 || l.last >= static_cast<std::int64_t>(all.size()) || l.first > l.last)
+      throw InputError(
+          {Diagnostic{spec.source_file, l.line, "loads",
+                      "disk ids " + std::to_string(l.first) + ".." + std::to_string(l.last) +
+                          " out of range [0, " + std::to_string(all.size()) + ")"}});
   bodies::DiskStore disks;
   for (std::size_t k = 0; k < all.size(); ++k) {
+    if (static_cast<int>(k % static_cast<std::size_t>(n_shares)) != share) continue;
     const DiskSpec& d = all[k];
     const int m = material_index(spec, d.material, d.line, "material");
-    disks.add(static_cast<GlobalId>(k), d.position, d.radius, spec.materials[m].density, m, d.angle,
-              d.velocity, d.omega);
-  }
-  for (const auto& l : spec.loads) {
-    for (std::int64_t k = l.first; k <= l.last; ++k) {
-      if (k < 0 || k >= disks.n_local())
-        throw InputError({Diagnostic{spec.source_file, l.line, "loads",
-                                     "disk id " + std::to_string(k) + " out of range"}});
-      disks.external_force()[k] += l.force;
-      disks.external_torque()[k] += l.torque;
+    const Index local = disks.add(static_cast<GlobalId>(k), d.position, d.radius,
+                                  spec.materials[m].density, m, d.angle, d.velocity, d.omega);
+    for (const auto& l : spec.loads) {
+      const auto g = static_cast<std::int64_t>(k);
+      if (g < l.first || g > l.last) continue;
+      disks.external_force()[local] += l.force;
+      disks.external_torque()[local] += l.torque;
     }
   }
+  // The smallest radius of the whole sample (every rank builds the same list).
+  Real r_min = 0;
+  for (const auto& d : all) r_min = r_min == 0 ? d.radius : std::min(r_min, d.radius);
 
   std::vector<bodies::Wall> walls;
   for (const auto& w : spec.walls) {
@@ -190,10 +198,7 @@ RunPlan build_run(const SceneSpec& spec) {
   step.theta = spec.solver.theta;
   step.gravity = spec.gravity;
   step.alert_distance = spec.solver.alert_distance;
-  if (step.alert_distance <= 0) {
-    const Real r_min = disks.n_local() > 0 ? disks.min_radius() : 1.0;
-    step.alert_distance = 0.1 * r_min;
-  }
+  if (step.alert_distance <= 0) step.alert_distance = 0.1 * (r_min > 0 ? r_min : 1.0);
 
   solver::NlgsSettings nlgs;
   const auto& s = spec.solver;

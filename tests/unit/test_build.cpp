@@ -151,3 +151,31 @@ TEST(Build, LoadsAndKernelFeatures) {
   s.solver.kernel = "full";
   EXPECT_EQ(scenes::build_run(s).simulation->kernel_name(), "full");
 }
+
+TEST(Build, SharesSplitTheDisksAndKeepTheirLoads) {
+  // A parallel run starts from round-robin shares: together they hold every disk once, each
+  // with its own global id and load, and the same default alert distance.
+  SceneSpec s = base_scene();
+  s.disk_generators.push_back(generator(50, 9));
+  scenes::DiskLoadSpec load;
+  load.first = 10;
+  load.last = 19;
+  load.force = Vec2(0, -7);
+  s.loads.push_back(load);
+  const auto whole = scenes::build_run(s);
+  std::vector<int> seen(50, 0);
+  for (int share = 0; share < 3; ++share) {
+    const auto part = scenes::build_run(s, share, 3);
+    const auto& d = part.simulation->disks();
+    EXPECT_EQ(part.simulation->step_settings().alert_distance,
+              whole.simulation->step_settings().alert_distance);
+    for (Index k = 0; k < d.n_local(); ++k) {
+      const GlobalId g = d.global_id()[k];
+      EXPECT_EQ(g % 3, share);
+      ++seen[g];
+      EXPECT_EQ(d.position()[k], whole.simulation->disks().position()[g]);
+      EXPECT_EQ(d.external_force()[k], (g >= 10 && g <= 19) ? Vec2(0, -7) : Vec2(0, 0));
+    }
+  }
+  for (int g = 0; g < 50; ++g) EXPECT_EQ(seen[g], 1) << g;
+}

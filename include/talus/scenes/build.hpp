@@ -27,7 +27,9 @@ std::vector<Real> sample_diameters(const DiskGeneratorSpec& gen);
 
 /// Builds the run. Disks get global ids in this order: explicit disks, file disks,
 /// generated disks (generator by generator). Throws InputError for a generator that cannot
-/// place its disks, naming its line.
-RunPlan build_run(const SceneSpec& spec);
+/// place its disks, naming its line. With `n_shares` > 1 the simulation keeps only the disks
+/// whose global id % n_shares == share (a parallel run's starting share, before the
+/// partition moves them to their owners); the disk list of the scene itself is built whole.
+RunPlan build_run(const SceneSpec& spec, int share = 0, int n_shares = 1);
 
 }  // namespace talus::scenes
