@@ -126,8 +126,7 @@ Real Decomposition::ghost_reach(const solver::Simulation& sim) {
   return (2 * m[0] + std::max(detect, sim.bond_reach(m[0]))) * (1 + 1e-9);
 }
 
-void Decomposition::update_neighbours(const solver::Simulation& sim) {
-  (void)sim;
+void Decomposition::update_neighbours() {
   neighbours_.clear();
   const Box& me = partition_.boxes[rank_];
   for (int q = 0; q < size_; ++q) {
@@ -152,7 +151,7 @@ void Decomposition::build_ghosts(solver::Simulation& sim) {
   bodies::DiskStore& d = sim.disks();
   d.clear_ghosts();
   reach_ = ghost_reach(sim);
-  update_neighbours(sim);
+  update_neighbours();
   std::vector<std::vector<double>> send(neighbours_.size());
   for (std::size_t q = 0; q < neighbours_.size(); ++q) {
     const Box& b = partition_.boxes[neighbours_[q]];

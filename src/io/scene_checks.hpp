@@ -16,7 +16,7 @@ struct DiskRef {
   Real radius = 0.0;
   std::string file;  ///< scene file or disk file
   int line = 0;
-  std::string key;  ///< e.g. "disks.3" or "disk_file.0"
+  std::string key;         ///< e.g. "disks.3" or "disk_file.0"
   Real max_overlap = 0.0;  ///< accepted overlap, fraction of the smaller radius (disk files)
 };
 

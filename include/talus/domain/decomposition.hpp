@@ -63,7 +63,7 @@ class Decomposition final : public solver::Coupling {
   /// Moves the owned disks whose owner changed; `general` uses all-to-all (after a
   /// repartition), otherwise neighbours only.
   void migrate(solver::Simulation& sim, bool general);
-  void update_neighbours(const solver::Simulation& sim);
+  void update_neighbours();
   void build_ghosts(solver::Simulation& sim);
   Real ghost_reach(const solver::Simulation& sim);
   Real distance_to_box(const Vec2& x, const Box& b) const;
