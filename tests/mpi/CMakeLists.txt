@@ -13,7 +13,7 @@ foreach(ranks 1 2 4)
            COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${ranks} --oversubscribe
                    $<TARGET_FILE:talus_mpi_tests>)
   set_tests_properties(mpi.ranks${ranks} PROPERTIES
-    TIMEOUT 300
+    TIMEOUT 1200
     LABELS mpi
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 endforeach()

@@ -126,11 +126,23 @@ max_sweeps = 60000
 
 TEST(Decomposition, OneStepOnDenseSampleSolvesTheSameProblem) {
   auto par = make_run(kDense, true);
-  // Every rank also solves it serially, as the reference, in the fixed and in a shuffled
-  // order: NSCD solutions of a hyperstatic packing are not unique, so forces are compared
-  // within the scatter of serial solves that differ only in sweep order.
-  auto ser = make_run(kDense, false);
-  auto shuffled = make_run(kDense, false, {"solver.order=\"shuffled\""});
+  // The serial references are solved on rank 0 only and broadcast: in the fixed and in a
+  // shuffled order, since NSCD solutions of a hyperstatic packing are not unique and forces
+  // are compared within the scatter of serial solves that differ only in sweep order.
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  double reference[4] = {0, 0, 0, 0};  // contacts, converged, floor (fixed), floor (shuffled)
+  if (rank == 0) {
+    auto ser = make_run(kDense, false);
+    auto shuffled = make_run(kDense, false, {"solver.order=\"shuffled\""});
+    const auto& ref = ser->sim().step();
+    shuffled->sim().step();
+    reference[0] = static_cast<double>(ref.n_contacts);
+    reference[1] = ref.solve.converged ? 1 : 0;
+    reference[2] = ser->sim().walls()[0].reaction().y();
+    reference[3] = shuffled->sim().walls()[0].reaction().y();
+  }
+  MPI_Bcast(reference, 4, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   auto& sim = par->sim();
   const double n_owned = global_sum(sim.disks().n_local());
   ASSERT_EQ(n_owned, 2000.0);
@@ -143,13 +155,12 @@ TEST(Decomposition, OneStepOnDenseSampleSolvesTheSameProblem) {
   p0y = global_sum(p0y);
 
   const auto& rep = sim.step();
-  const auto& ref = ser->sim().step();
   // The same contacts (each counted once) and the same laws satisfied to the same tolerance.
-  EXPECT_EQ(rep.n_contacts, ref.n_contacts);
+  EXPECT_EQ(static_cast<double>(rep.n_contacts), reference[0]);
   EXPECT_TRUE(rep.solve.converged);
   EXPECT_LT(rep.solve.residual, 1e-5);
   EXPECT_LT(rep.solve.gluing, 1e-5);
-  EXPECT_TRUE(ref.solve.converged);
+  EXPECT_EQ(reference[1], 1.0);
 
   // Global balance: the momentum change equals gravity's impulse plus the walls' impulses,
   // to round-off (the gluing impulses sum to zero by construction).
@@ -168,10 +179,9 @@ TEST(Decomposition, OneStepOnDenseSampleSolvesTheSameProblem) {
   EXPECT_NEAR(p1y - p0y, -mass * 9.81 * dt - walls.y() * dt, 1e-9 * scale);
 
   // The floor reaction lies within the scatter of the serial solves (here about 1.5 %).
-  shuffled->sim().step();
   const Real floor_p = sim.walls()[0].reaction().y();
-  const Real floor_s = ser->sim().walls()[0].reaction().y();
-  const Real scatter = std::abs(shuffled->sim().walls()[0].reaction().y() - floor_s);
+  const Real floor_s = reference[2];
+  const Real scatter = std::abs(reference[3] - floor_s);
   EXPECT_GT(scatter, 0.0);
   EXPECT_NEAR(floor_p, floor_s, 2 * scatter);
 }
