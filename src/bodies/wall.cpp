@@ -65,4 +65,19 @@ Vec2 Wall::imposed_velocity(Real t, const Vec2& v) const {
   return out;
 }
 
+Vec2 closest_point(const Wall& wall, int piece, const Vec2& x, const geometry::PeriodicBox& box,
+                   Real& t) {
+  if (wall.shape() == Wall::Shape::line) {
+    t = 0;
+    return x - (x - wall.line_point()).dot(wall.line_normal()) * wall.line_normal();
+  }
+  const Segment seg = wall.segment(piece);
+  Vec2 xk = x;
+  if (box.periodic()) {
+    const Vec2 mid = 0.5 * (seg.a + seg.b);
+    xk = mid + box.minimum_image(x - mid);
+  }
+  return geometry::closest_point_on_segment(xk, seg.a, seg.b, t) + (x - xk);
+}
+
 }  // namespace talus::bodies

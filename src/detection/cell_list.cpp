@@ -162,20 +162,13 @@ void CellList::find_wall_pairs(const bodies::DiskStore& disks, Index n,
           const int c = cy * nx_ + cx;
           for (Index a = cell_start_[c]; a < cell_start_[c + 1]; ++a) {
             const Index k = cell_items_[a];
-            // With periodicity, try the disk's image nearest to the piece.
-            Vec2 xk = x[k];
-            if (box.periodic()) {
-              const Vec2 mid = 0.5 * (seg.a + seg.b);
-              xk = mid + box.minimum_image(xk - mid);
-            }
             Real t;
-            const Vec2 q = geometry::closest_point_on_segment(xk, seg.a, seg.b, t);
+            const Vec2 q = bodies::closest_point(wall, s, x[k], box, t);
             // An interior vertex of a polyline belongs to the piece that starts there.
             if (t >= 1.0 && s + 1 < pieces) continue;
-            const Vec2 d = xk - q;
+            const Vec2 d = x[k] - q;
             const Real dist = d.norm();
-            if (dist - r[k] < alert && dist > 0)
-              out.push_back({k, w, s, q + (x[k] - xk), d / dist, dist});
+            if (dist - r[k] < alert && dist > 0) out.push_back({k, w, s, q, d / dist, dist});
           }
         }
       }

@@ -230,15 +230,8 @@ void Simulation::update_contacts() {
     }
     Geometry g;
     if (pi.wall >= 0) {
-      const bodies::Wall& w = walls_[pi.wall];
-      Vec2 q;
-      if (w.shape() == bodies::Wall::Shape::line) {
-        q = x[ps.i] - (x[ps.i] - w.line_point()).dot(w.line_normal()) * w.line_normal();
-      } else {
-        const bodies::Segment s = w.segment(pi.piece);
-        Real t;
-        q = geometry::closest_point_on_segment(x[ps.i], s.a, s.b, t);
-      }
+      Real t;
+      const Vec2 q = bodies::closest_point(walls_[pi.wall], pi.piece, x[ps.i], box_, t);
       g.branch = x[ps.i] - q;
       const Real dist = g.branch.norm();
       g.n = g.branch / dist;
@@ -407,18 +400,10 @@ const StepReport& Simulation::step() {
     if (ci.wall >= 0) {
       const bodies::Wall& w = walls_[ci.wall];
       const Vec2 xi = disks_.position()[c.i];
-      if (w.shape() == bodies::Wall::Shape::line) {
-        gap = (xi - w.line_point()).dot(w.line_normal()) - c.ri;
-      } else {
-        const bodies::Segment s = w.segment(ci.piece);
-        Vec2 xk = xi;
-        if (box_.periodic()) {
-          const Vec2 mid = 0.5 * (s.a + s.b);
-          xk = mid + box_.minimum_image(xi - mid);
-        }
-        Real t;
-        gap = (xk - geometry::closest_point_on_segment(xk, s.a, s.b, t)).norm() - c.ri;
-      }
+      Real t;
+      const Vec2 d = xi - bodies::closest_point(w, ci.piece, xi, box_, t);
+      // A line is one-sided: the signed distance along its normal.
+      gap = (w.shape() == bodies::Wall::Shape::line ? d.dot(w.line_normal()) : d.norm()) - c.ri;
     } else {
       gap =
           box_.minimum_image(disks_.position()[c.i] - disks_.position()[c.j]).norm() - c.ri - c.rj;

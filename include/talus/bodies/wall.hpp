@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "talus/core/types.hpp"
+#include "talus/geometry/periodic_box.hpp"
 
 namespace talus::bodies {
 
@@ -84,5 +85,12 @@ class Wall {
   Vec2 velocity_ = Vec2::Zero();
   Vec2 reaction_ = Vec2::Zero();
 };
+
+/// Closest point (m) of piece `piece` of `wall` to the point x, given in x's own frame: with
+/// periodicity the image of x nearest to the piece is used and the point shifted back, so
+/// x - result is the minimum-image vector from the wall to x. For a line it is the foot of
+/// the perpendicular (t = 0); for a segment `t` in [0, 1] is the parameter along the piece.
+Vec2 closest_point(const Wall& wall, int piece, const Vec2& x, const geometry::PeriodicBox& box,
+                   Real& t);
 
 }  // namespace talus::bodies
