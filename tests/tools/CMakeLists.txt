@@ -1,0 +1,5 @@
+# Python post-processing tools (tools/mohr_coulomb.py, tools/plot_biaxial.py), tested on
+# synthetic data with Debian's python3 (numpy, h5py, matplotlib).
+add_test(NAME tools.mohr_coulomb
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_mohr_coulomb.py)
+set_tests_properties(tools.mohr_coulomb PROPERTIES LABELS tools TIMEOUT 300)
