@@ -25,6 +25,7 @@ foreach(suite unit validation scenes)
 endforeach()
 
 add_subdirectory(mpi)
+add_subdirectory(tools)
 
 if(TALUS_BUILD_BENCHMARKS)
   add_subdirectory(bench)

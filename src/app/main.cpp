@@ -1,5 +1,6 @@
 // talus: contact dynamics (NSCD, Moreau-Jean) of cohesive granular geomaterials.
 //   talus run SCENE.toml [--set key=value ...] [-o OUTDIR] [--overwrite]
+//   talus prepare SCENE.toml [--set key=value ...] [--overwrite]
 //   talus check SCENE.toml [--set key=value ...]
 //   talus --help | --version
 // Exit status: 0 success, 2 bad input, 1 run-time failure.
@@ -22,7 +23,12 @@ const char* kHelp =
     "usage:\n"
     "  talus run SCENE.toml [--set key=value ...] [-o OUTDIR] [--overwrite]\n"
     "      run a scene; writes OUTDIR/<output.file> (HDF5, H5MD layout) and an .xdmf\n"
-    "      companion for ParaView. OUTDIR defaults to out/<scene name>.\n"
+    "      companion for ParaView. OUTDIR defaults to out/<scene name>. A test scene\n"
+    "      ([biaxial]) also writes OUTDIR/<name>.summary.json.\n"
+    "  talus prepare SCENE.toml [--set key=value ...] [--overwrite]\n"
+    "      make the prepared sample of the scene's [sample] section (deposition,\n"
+    "      relaxation, membranes) and write it to sample.file, with the relaxation run\n"
+    "      next to it (<sample>.relax.h5)\n"
     "  talus check SCENE.toml [--set key=value ...]\n"
     "      validate a scene (every problem listed with file, line and key); runs nothing\n"
     "  talus --help       this text\n"
@@ -68,11 +74,12 @@ int main(int argc, char** argv) {
     return 0;
   }
   const std::string command = args[0];
-  if (command != "run" && command != "check")
+  if (command != "run" && command != "check" && command != "prepare")
     return usage_error("unknown command '" + command + "'");
 
   talus::io::RunOptions options;
   options.command_line = command_line;
+  options.prepare = command == "prepare";
   for (std::size_t k = 1; k < args.size(); ++k) {
     const std::string& a = args[k];
     auto value = [&](const char* name) -> const std::string* {

@@ -23,6 +23,13 @@ Wall::Wall(std::string name, Shape shape, std::vector<Vec2> points, const Vec2& 
     if (drive_[a].kind == AxisDrive::Kind::velocity) velocity_[a] = drive_[a].at(0.0);
 }
 
+void Wall::set_drive(int axis, const AxisDrive& drive) {
+  TALUS_REQUIRE(axis == 0 || axis == 1, "wall axis must be 0 or 1");
+  TALUS_REQUIRE(!drive.dynamic() || mass_ > 0,
+                "wall " << name_ << " gets a force drive and needs a mass > 0");
+  drive_[axis] = drive;
+}
+
 int Wall::n_segments() const {
   if (shape_ == Shape::line) return 1;
   return static_cast<int>(points_.size()) - 1;

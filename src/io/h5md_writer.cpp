@@ -83,6 +83,7 @@ struct Series {
   bool integer = false;
   hsize_t width = 1;  ///< 1: value [n]; 2: value [n, 2]
   std::string unit;
+  int extra = -1;  ///< index into the protocol's extra values, or -1
   std::vector<std::int64_t> ivalues;
   std::vector<double> dvalues;
 };
@@ -121,6 +122,8 @@ struct H5mdWriter::Impl {
   bool observables_created = false, walls_written = false;
   std::size_t n_walls = 0;
   std::vector<Series> series;
+  std::string extra_group;
+  std::vector<std::pair<std::string, std::string>> extra_names;  ///< (name, unit)
   std::vector<std::int64_t> obs_step;
   std::vector<double> obs_time;
 
@@ -585,6 +588,11 @@ struct H5mdWriter::Impl {
       add_series("walls/" + name + "/position", H5T_IEEE_F64LE, false, 2, "m");
       add_series("walls/" + name + "/force", H5T_IEEE_F64LE, false, 2, "N m-1");
     }
+    for (std::size_t k = 0; k < extra_names.size(); ++k) {
+      add_series(extra_group + "/" + extra_names[k].first, H5T_IEEE_F64LE, false, 1,
+                 extra_names[k].second);
+      series.back().extra = static_cast<int>(k);
+    }
     const std::string first = series.front().group;
     for (const Series& s : series) {
       std::vector<hsize_t> inner;
@@ -972,9 +980,32 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
   ++m.n_contact_frames;
 }
 
-void H5mdWriter::append_observables(const solver::StepReport& r,
-                                    const std::vector<bodies::Wall>& walls) {
+void H5mdWriter::declare_extra_observables(
+    const std::string& group, const std::vector<std::pair<std::string, std::string>>& names) {
   Impl& m = *impl_;
+  TALUS_REQUIRE(!m.observables_created, "declare_extra_observables after the first row");
+  m.extra_group = group;
+  m.extra_names = names;
+}
+
+void H5mdWriter::write_attributes(const std::string& group,
+                                  const std::vector<std::pair<std::string, double>>& numbers,
+                                  const std::vector<std::pair<std::string, std::string>>& strings) {
+  Impl& m = *impl_;
+  TALUS_REQUIRE(!m.closed, "write_attributes after close");
+  H5Obj g = H5Lexists(m.file.get(), group.c_str(), H5P_DEFAULT) > 0 ? m.open_group(group)
+                                                                    : m.create_group(group);
+  for (const auto& [name, v] : numbers) m.attr_f64(g.get(), "/" + group, name, v);
+  for (const auto& [name, v] : strings) m.attr_str(g.get(), "/" + group, name, v);
+}
+
+void H5mdWriter::append_observables(const solver::StepReport& r,
+                                    const std::vector<bodies::Wall>& walls,
+                                    const std::vector<double>& extra) {
+  Impl& m = *impl_;
+  TALUS_REQUIRE(extra.size() == m.extra_names.size(),
+                "append_observables: " << extra.size() << " extra values for "
+                                       << m.extra_names.size() << " declared");
   TALUS_REQUIRE(!m.closed, "append_observables after close");
   if (!m.observables_created) {
     m.create_observables(walls);
@@ -997,7 +1028,9 @@ void H5mdWriter::append_observables(const solver::StepReport& r,
                           r.max_penetration};
   std::size_t ii = 0, ir = 0, iw = 0;
   for (Series& s : m.series) {
-    if (s.width == 2) {
+    if (s.extra >= 0) {
+      s.dvalues.push_back(extra[static_cast<std::size_t>(s.extra)]);
+    } else if (s.width == 2) {
       const bodies::Wall& w = walls[iw / 2];
       const Vec2 v = (iw % 2 == 0) ? w.displacement() : w.reaction();
       s.dvalues.push_back(v.x());

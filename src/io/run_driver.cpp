@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "talus/core/error.hpp"
@@ -15,6 +16,7 @@
 #include "talus/io/h5md_writer.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/parallel/environment.hpp"
+#include "talus/protocols/biaxial.hpp"
 #include "talus/scenes/build.hpp"
 
 namespace talus::io {
@@ -52,13 +54,32 @@ std::string default_output_dir(const std::string& scene) {
   return (fs::path("out") / fs::path(scene).stem()).string();
 }
 
+/// The run plan of a scene: a plain scene, or a protocol ([biaxial], `talus prepare`).
+protocols::ProtocolRun make_plan(const scenes::SceneSpec& spec, bool prepare, int rank, int size) {
+  if (prepare) {
+    if (!spec.sample.enabled)
+      throw InputError({Diagnostic{spec.source_file, 0, "sample",
+                                   "no [sample] section: `talus prepare` has nothing to make"}});
+    return protocols::make_preparation(spec, rank, size);
+  }
+  if (spec.biaxial.enabled) return protocols::make_biaxial(spec, rank, size);
+  if (spec.sample.enabled)
+    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
+                                 "a [sample] alone is made with `talus prepare`; `talus run` "
+                                 "needs a test section ([biaxial])"}});
+  protocols::ProtocolRun run;
+  run.plan = scenes::build_run(spec, rank, size);
+  return run;
+}
+
 }  // namespace
 
 int check_scene(const RunOptions& options, MPI_Comm comm) {
   (void)comm;
   try {
     const scenes::SceneSpec spec = read_scene(options.scene_path, options.overrides);
-    const scenes::RunPlan plan = scenes::build_run(spec);
+    const protocols::ProtocolRun run = make_plan(spec, options.prepare, 0, 1);
+    const scenes::RunPlan& plan = run.plan;
     const auto& sim = *plan.simulation;
     std::ostringstream os;
     os << options.scene_path << ": ok: " << sim.disks().n_local() << " disks, "
@@ -77,17 +98,23 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
   scenes::SceneSpec spec;
-  scenes::RunPlan plan;
+  protocols::ProtocolRun run;
   fs::path out_file;
   try {
     spec = read_scene(options.scene_path, options.overrides);
-    plan = scenes::build_run(spec, rank, size);
+    if (options.prepare && spec.sample.enabled && fs::exists(spec.sample.file) &&
+        !options.overwrite)
+      throw InputError("prepared sample " + spec.sample.file +
+                       " exists; talus does not replace it: pass --overwrite or change "
+                       "sample.file");
+    run = make_plan(spec, options.prepare, rank, size);
     // The disk list of the scene is not needed any more: free it before the run.
     std::vector<scenes::DiskSpec>().swap(spec.file_disks);
     std::vector<scenes::DiskSpec>().swap(spec.disks);
     const std::string dir =
         options.output_dir.empty() ? default_output_dir(options.scene_path) : options.output_dir;
-    out_file = fs::path(dir) / plan.output.file;
+    out_file =
+        run.output_path.empty() ? fs::path(dir) / run.plan.output.file : fs::path(run.output_path);
     if (fs::exists(out_file) && !options.overwrite)
       throw InputError("output file " + out_file.string() +
                        " exists; talus does not replace results: pass --overwrite or choose "
@@ -97,6 +124,8 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     return 2;
   }
 
+  scenes::RunPlan& plan = run.plan;
+  protocols::Protocol* protocol = run.protocol.get();
   solver::Simulation& sim = *plan.simulation;
   std::unique_ptr<domain::Decomposition> decomposition;
   // Outside the try block: on a failure in a parallel run the job is aborted before the
@@ -109,6 +138,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
                                               static_cast<int>(plan.parallel.check_every)});
       decomposition->distribute(sim);
     }
+    if (protocol) protocol->start(sim);
     std::error_code ec;
     fs::create_directories(out_file.parent_path(), ec);
     if (ec)
@@ -129,16 +159,24 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     info.x_max = sim.box().x_min() + sim.box().length();
     writer_holder = std::make_unique<H5mdWriter>(info, comm);
     H5mdWriter& writer = *writer_holder;
+    if (protocol) writer.declare_extra_observables(protocol->name(), protocol->columns());
     writer.write_static(sim.disks());
     writer.write_frame(0, 0.0, sim.disks());
 
     {
       std::ostringstream os;
       const long long n_disks = parallel::sum(static_cast<long long>(sim.disks().n_local()), comm);
-      os << "running " << options.scene_path << ": " << n_disks << " disks on " << size
-         << (size > 1 ? " ranks, " : " rank, ") << sim.walls().size() << " walls, " << plan.n_steps
-         << " steps of " << sim.step_settings().dt << " s, kernel '" << sim.kernel_name()
-         << "', output " << out_file.string();
+      os << (options.prepare ? "preparing " : "running ") << options.scene_path << ": " << n_disks
+         << " disks on " << size << (size > 1 ? " ranks, " : " rank, ") << sim.walls().size()
+         << " walls, ";
+      if (protocol)
+        os << "protocol '" << protocol->name() << "' (steps of " << sim.step_settings().dt << " s";
+      else
+        os << plan.n_steps << " steps of " << sim.step_settings().dt << " s";
+      if (protocol && plan.n_steps != std::numeric_limits<std::int64_t>::max())
+        os << ", at most " << plan.n_steps;
+      os << (protocol ? ")" : "") << ", kernel '" << sim.kernel_name() << "', output "
+         << out_file.string();
       log::info(os.str());
     }
     std::signal(SIGINT, on_stop_signal);
@@ -150,6 +188,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     Stopwatch clock;
     double last_progress = 0;
     std::int64_t total_sweeps = 0;
+    bool protocol_done = false;
     // Test hook: TALUS_TEST_FAIL_RANK=r [TALUS_TEST_FAIL_STEP=k] makes rank r throw at step
     // k (default 1), to prove that a failure on one rank ends the whole job.
     int fail_rank = -1;
@@ -164,12 +203,15 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         const std::int64_t n = sim.create_bonds();
         log::info("created " + std::to_string(n) + " cement bonds at step " + std::to_string(s));
       }
+      if (protocol) protocol->before_step(sim);
       const solver::StepReport& rep = sim.step();
       total_sweeps += rep.solve.sweeps;
-      const bool last = s + 1 == plan.n_steps;
+      if (protocol) protocol_done = protocol->after_step(sim);
+      const bool last = s + 1 == plan.n_steps || protocol_done;
       const std::int64_t k = sim.step_index();
       if (out.observables_every > 0 && (k % out.observables_every == 0 || last))
-        writer.append_observables(rep, sim.walls());
+        writer.append_observables(rep, sim.walls(),
+                                  protocol ? protocol->values() : std::vector<double>{});
       if ((frame_every > 0 && k % frame_every == 0) || last)
         writer.write_frame(k, sim.time(), sim.disks());
       if ((contacts_every > 0 && k % contacts_every == 0) || last)
@@ -177,11 +219,18 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       const double elapsed = clock.seconds();
       if (elapsed - last_progress >= out.progress_seconds || last) {
         last_progress = elapsed;
-        const double eta =
+        double eta =
             elapsed / static_cast<double>(s + 1) * static_cast<double>(plan.n_steps - s - 1);
         std::ostringstream os;
-        os << "step " << k << "/" << plan.n_steps << "  t " << std::setprecision(4) << sim.time()
-           << " s  contacts " << rep.n_contacts << "  sweeps " << rep.solve.sweeps << "  residual "
+        if (protocol) {
+          const double f = protocol->fraction_done();
+          eta = f > 0 ? elapsed * (1 - f) / f : -1;  // "?" while unknown
+          os << "step " << k << "  " << protocol->progress() << "  t " << std::setprecision(4)
+             << sim.time();
+        } else {
+          os << "step " << k << "/" << plan.n_steps << "  t " << std::setprecision(4) << sim.time();
+        }
+        os << " s  contacts " << rep.n_contacts << "  sweeps " << rep.solve.sweeps << "  residual "
            << std::scientific << std::setprecision(2) << rep.solve.residual << std::defaultfloat;
         if (rep.solve.not_converged_steps > 0)
           os << "  non-converged " << rep.solve.not_converged_steps;
@@ -193,13 +242,36 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
                      " received: stopping after step " + std::to_string(k) +
                      "; the output file holds the run up to this step");
         writer.write_frame(k, sim.time(), sim.disks());
+        if (protocol) protocol->finish(sim, writer);
         writer.close();
         return 1;
       }
+      if (protocol_done) break;
     }
+    if (protocol && !protocol_done && options.prepare)
+      throw RuntimeError("the preparation ended before the sample was static");
+    if (protocol) protocol->finish(sim, writer);
     writer.close();
+    if (protocol) {
+      protocols::RunFiles files;
+      files.output_dir = out_file.parent_path().string();
+      files.output_stem = out_file.stem().string();
+      files.scene_file = options.scene_path;
+      files.command_line = options.command_line;
+      files.overwrite = options.overwrite;
+      std::string error = protocol->write_files(files, rank);
+      int len = static_cast<int>(error.size());
+      MPI_Bcast(&len, 1, MPI_INT, 0, comm);
+      error.resize(static_cast<std::size_t>(len));
+      if (len > 0) MPI_Bcast(error.data(), len, MPI_CHAR, 0, comm);
+      if (!error.empty()) {
+        log::error(error);
+        return 1;
+      }
+      if (options.prepare) log::info("wrote the prepared sample " + spec.sample.file);
+    }
     std::ostringstream os;
-    os << "done: " << plan.n_steps << " steps, " << total_sweeps << " sweeps, "
+    os << "done: " << sim.step_index() << " steps, " << total_sweeps << " sweeps, "
        << sim.last_report().solve.not_converged_steps << " non-converged step(s), "
        << format_seconds(clock.seconds()) << "; wrote " << out_file.string();
     log::info(os.str());

@@ -1,6 +1,8 @@
 // Geometric checks of a scene and the TOML emitter of a resolved scene (see scene_checks.hpp).
 #include "scene_checks.hpp"
 
+#include "talus/io/scene_reader.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -413,6 +415,25 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
      << "\nat_step = " << integer(s.bonds.at_step) << "\n";
   os << "\n[parallel]\nimbalance_threshold = " << format_real(s.parallel.imbalance_threshold)
      << "\ncheck_every = " << integer(s.parallel.check_every) << "\n";
+  if (s.sample.enabled)
+    os << "\n[sample]\nfile = " << quote(s.sample.file) << "\n"
+       << sample_section_toml(s.sample).substr(std::string("[sample]\n").size());
+  if (s.biaxial.enabled) {
+    const auto& b = s.biaxial;
+    os << "\n[biaxial]\npressure = " << format_real(b.pressure)
+       << "\nv_max = " << format_real(b.v_max) << "\nramp_time = " << format_real(b.ramp_time)
+       << "\naxial_strain = " << format_real(b.axial_strain)
+       << "\naverage_steps = " << integer(b.average_steps)
+       << "\ntop_mass = " << format_real(b.top_mass)
+       << "\nconfine_max_steps = " << integer(b.confine_max_steps)
+       << "\nconfine_min_steps = " << integer(b.confine_min_steps)
+       << "\nstatic_velocity = " << format_real(b.static_velocity)
+       << "\nstatic_steps = " << integer(b.static_steps) << "\nresidual_window = ["
+       << format_real(b.residual_from) << ", " << format_real(b.residual_to) << "]"
+       << "\nresidual_relative = " << (b.residual_relative ? "true" : "false")
+       << "\ndilatancy_window = [" << format_real(b.dilatancy_from) << ", "
+       << format_real(b.dilatancy_to) << "]\nsummary = " << quote(b.summary) << "\n";
+  }
   const auto& o = s.output;
   os << "\n[output]\nfile = " << quote(o.file) << "\nframe_every = " << integer(o.frame_every)
      << "\ncontacts_every = " << integer(o.contacts_every)
@@ -422,3 +443,26 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
 }
 
 }  // namespace talus::io::detail
+
+namespace talus::io {
+
+std::string sample_section_toml(const scenes::SampleSpec& v) {
+  using detail::format_real;
+  std::ostringstream os;
+  os << "[sample]\nmaterial = " << detail::quote(v.material)
+     << "\nwall_material = " << detail::quote(v.wall_material)
+     << "\ncount = " << detail::integer(v.count) << "\nd_min = " << format_real(v.d_min)
+     << "\nd_max = " << format_real(v.d_max) << "\ndistribution = " << detail::quote(v.distribution)
+     << "\nwidth = " << format_real(v.width) << "\nseed = " << detail::integer(v.seed)
+     << "\nmembrane_gap = " << format_real(v.membrane_gap)
+     << "\n\n[sample.relaxation]\npressure = " << format_real(v.relax_pressure)
+     << "\nwall_mass = " << format_real(v.relax_wall_mass) << "\ndt = " << format_real(v.relax_dt)
+     << "\nmax_steps = " << detail::integer(v.relax_max_steps)
+     << "\nmin_steps = " << detail::integer(v.relax_min_steps)
+     << "\ndamping = " << format_real(v.relax_damping)
+     << "\nstatic_velocity = " << format_real(v.static_velocity)
+     << "\nstatic_steps = " << detail::integer(v.static_steps) << "\n";
+  return os.str();
+}
+
+}  // namespace talus::io

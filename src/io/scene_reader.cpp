@@ -227,6 +227,8 @@ class Reader {
   void read_loads(const toml::table& root, SceneSpec& s);
   void read_solver(const toml::table& root, SceneSpec& s);
   void read_misc(const toml::table& root, SceneSpec& s);
+  void read_sample(const toml::table& root, SceneSpec& s);
+  void read_biaxial(const toml::table& root, SceneSpec& s);
   void check_law_coverage(const SceneSpec& s);
 
   std::string scene_;
@@ -933,7 +935,7 @@ void Reader::read_loads(const toml::table& root, SceneSpec& s) {
 void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   const toml::table* t = table(root, "solver", "");
   if (!t) {
-    if (!root.contains("solver")) {
+    if (!root.contains("solver") && !root.contains("biaxial") && !root.contains("sample")) {
       error(Loc{scene_, 0}, "solver", "missing: set solver.steps > 0 or solver.duration > 0");
     }
     return;
@@ -949,7 +951,9 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   const bool steps_ok = integer(*t, "steps", path, v.steps, ge(0)) || !t->contains("steps");
   const bool duration_ok =
       real(*t, "duration", path, v.duration, ge(0)) || !t->contains("duration");
-  if (steps_ok && duration_ok && v.steps == 0 && !(v.duration > 0)) {
+  // A test protocol ends by itself (e.g. at a strain): steps and duration are then a cap.
+  const bool protocol = root.contains("biaxial") || root.contains("sample");
+  if (steps_ok && duration_ok && v.steps == 0 && !(v.duration > 0) && !protocol) {
     error(loc_of(t->source()), path, "set steps > 0 or duration > 0 (the run has no length)");
   }
   real(*t, "tolerance", path, v.tolerance, gt(0));
@@ -1016,6 +1020,115 @@ void Reader::read_misc(const toml::table& root, SceneSpec& s) {
   }
 }
 
+void Reader::read_sample(const toml::table& root, SceneSpec& s) {
+  const toml::table* t = table(root, "sample", "");
+  if (!t) return;
+  const std::string path = "sample";
+  auto& v = s.sample;
+  v.enabled = true;
+  v.line = loc_of(t->source()).line;
+  check_keys(*t, path,
+             {"file", "material", "wall_material", "count", "d_min", "d_max", "distribution",
+              "width", "seed", "membrane_gap", "relaxation"});
+  if (require(*t, "file", path) && string(*t, "file", path, v.file) && v.file.empty())
+    error_at(*t->get("file"), "sample.file", "must not be empty");
+  material_ref(*t, path, v.material, true, &disk_users_);
+  if (require(*t, "wall_material", path) && string(*t, "wall_material", path, v.wall_material) &&
+      !material_names_.count(v.wall_material)) {
+    error_at(*t->get("wall_material"), "sample.wall_material",
+             "unknown material '" + v.wall_material + "'" +
+                 suggestion(v.wall_material, material_names_));
+    v.wall_material.clear();
+  }
+  if (require(*t, "count", path)) integer(*t, "count", path, v.count, ge(1));
+  const bool has_min = require(*t, "d_min", path) && real(*t, "d_min", path, v.d_min, gt(0));
+  if (t->contains("d_max")) {
+    if (real(*t, "d_max", path, v.d_max, gt(0)) && has_min && v.d_max < v.d_min)
+      error_at(*t->get("d_max"), "sample.d_max",
+               "must be >= d_min = " + detail::format_real(v.d_min) + " (got " +
+                   detail::format_real(v.d_max) + ")");
+  } else {
+    v.d_max = v.d_min;
+  }
+  choice(*t, "distribution", path, v.distribution, {"uniform_volume", "uniform"});
+  if (require(*t, "width", path) && real(*t, "width", path, v.width, gt(0)) && v.d_max > 0 &&
+      v.width < 2 * v.d_max)
+    error_at(*t->get("width"), "sample.width",
+             "must hold at least two of the largest disks (>= 2 d_max = " +
+                 detail::format_real(2 * v.d_max) + ", got " + detail::format_real(v.width) + ")");
+  unsigned64(*t, "seed", path, v.seed);
+  real(*t, "membrane_gap", path, v.membrane_gap, closed(0, 0.5));
+  if (const toml::table* r = table(*t, "relaxation", path)) {
+    const std::string rp = "sample.relaxation";
+    check_keys(*r, rp,
+               {"pressure", "wall_mass", "dt", "max_steps", "min_steps", "damping",
+                "static_velocity", "static_steps"});
+    real(*r, "pressure", rp, v.relax_pressure, gt(0));
+    real(*r, "wall_mass", rp, v.relax_wall_mass, ge(0));
+    real(*r, "dt", rp, v.relax_dt, ge(0));
+    integer(*r, "max_steps", rp, v.relax_max_steps, ge(1));
+    integer(*r, "min_steps", rp, v.relax_min_steps, ge(0));
+    real(*r, "damping", rp, v.relax_damping, Range{0.0, 1.0, false, true});
+    real(*r, "static_velocity", rp, v.static_velocity, gt(0));
+    integer(*r, "static_steps", rp, v.static_steps, ge(1));
+  }
+  // The sample is made by deposition: other disk sources and walls do not belong here.
+  for (const char* k : {"disks", "generate", "disk_file", "walls", "loads", "periodic"}) {
+    if (root.contains(k))
+      error_at(*root.get(k), k,
+               "not allowed with [sample]: the prepared sample brings its disks and the test its "
+               "walls");
+  }
+  if (s.gravity != Vec2::Zero() && root.contains("gravity"))
+    error_at(*root.get("gravity"), "gravity",
+             "must be [0, 0] with [sample]: the preparation and the tests run without gravity "
+             "(thesis chapter 3)");
+}
+
+void Reader::read_biaxial(const toml::table& root, SceneSpec& s) {
+  const toml::table* t = table(root, "biaxial", "");
+  if (!t) return;
+  const std::string path = "biaxial";
+  auto& v = s.biaxial;
+  v.enabled = true;
+  v.line = loc_of(t->source()).line;
+  check_keys(*t, path,
+             {"pressure", "v_max", "ramp_time", "axial_strain", "average_steps", "top_mass",
+              "confine_max_steps", "confine_min_steps", "static_velocity", "static_steps",
+              "residual_window", "residual_relative", "dilatancy_window", "summary"});
+  if (!root.contains("sample"))
+    error_at(*t, path, "needs a [sample] section: the test runs on a prepared sample");
+  if (require(*t, "pressure", path)) real(*t, "pressure", path, v.pressure, gt(0));
+  real(*t, "v_max", path, v.v_max, gt(0));
+  real(*t, "ramp_time", path, v.ramp_time, ge(0));
+  real(*t, "axial_strain", path, v.axial_strain, open_interval(0, 1));
+  integer(*t, "average_steps", path, v.average_steps, ge(1));
+  real(*t, "top_mass", path, v.top_mass, ge(0));
+  integer(*t, "confine_max_steps", path, v.confine_max_steps, ge(1));
+  integer(*t, "confine_min_steps", path, v.confine_min_steps, ge(0));
+  real(*t, "static_velocity", path, v.static_velocity, gt(0));
+  integer(*t, "static_steps", path, v.static_steps, ge(1));
+  boolean(*t, "residual_relative", path, v.residual_relative);
+  auto window = [&](const char* key, Real& from, Real& to, bool fraction) {
+    if (!t->contains(key)) return;
+    std::vector<Real> w;
+    const std::string k = join_path(path, key);
+    if (!numbers(*t->get(key), k, 2, w, "an array of 2 numbers [from, to]")) return;
+    if (!(w[0] >= 0 && w[1] > w[0] && (!fraction || w[1] <= 1))) {
+      error_at(*t->get(key), k,
+               fraction ? "must be [a, b] with 0 <= a < b <= 1 (fractions of the final eps_q; "
+                          "set residual_relative = false for eps_q values)"
+                        : "must be [a, b] with 0 <= a < b (eps_q values)");
+      return;
+    }
+    from = w[0];
+    to = w[1];
+  };
+  window("residual_window", v.residual_from, v.residual_to, v.residual_relative);
+  window("dilatancy_window", v.dilatancy_from, v.dilatancy_to, false);
+  string(*t, "summary", path, v.summary);
+}
+
 void Reader::check_law_coverage(const SceneSpec& s) {
   std::set<std::pair<std::string, std::string>> laws;
   for (const auto& l : s.pair_laws) laws.insert(std::minmax(l.material_a, l.material_b));
@@ -1033,6 +1146,9 @@ void Reader::check_law_coverage(const SceneSpec& s) {
       need(i->first, j->first, i->second, j->second, disk_user_locs_[j->first]);
     }
   }
+  if (s.sample.enabled && !s.sample.material.empty() && !s.sample.wall_material.empty())
+    need(s.sample.material, s.sample.wall_material, "sample", "sample.wall_material",
+         Loc{scene_, s.sample.line});
   for (const auto& [dm, duser] : disk_users_) {
     for (std::size_t w = 0; w < s.walls.size(); ++w) {
       const auto& wall = s.walls[w];
@@ -1048,7 +1164,7 @@ SceneSpec Reader::read(const toml::table& root) {
   s.source_file = scene_;
   check_keys(root, "",
              {"title", "materials", "laws", "disks", "generate", "disk_file", "walls", "loads",
-              "periodic", "gravity", "solver", "bonds", "parallel", "output"});
+              "periodic", "gravity", "solver", "bonds", "parallel", "output", "sample", "biaxial"});
   read_materials(root, s);
   read_laws(root, s);
   read_disks(root, s);
@@ -1058,6 +1174,8 @@ SceneSpec Reader::read(const toml::table& root) {
   read_loads(root, s);
   read_solver(root, s);
   read_misc(root, s);
+  read_sample(root, s);
+  read_biaxial(root, s);
   check_law_coverage(s);
   detail::check_geometry(s, known_disks_, diags);
   return s;

@@ -12,12 +12,6 @@ namespace talus::scenes {
 
 namespace {
 
-int material_index(const SceneSpec& spec, const std::string& name, int line, const char* key) {
-  for (std::size_t k = 0; k < spec.materials.size(); ++k)
-    if (spec.materials[k].name == name) return static_cast<int>(k);
-  throw InputError({Diagnostic{spec.source_file, line, key, "unknown material '" + name + "'"}});
-}
-
 bodies::AxisDrive drive_of(const AxisDriveSpec& s) {
   bodies::AxisDrive d;
   switch (s.kind) {
@@ -113,6 +107,58 @@ void place_generated(const SceneSpec& spec, const DiskGeneratorSpec& gen,
 
 }  // namespace
 
+int material_index(const SceneSpec& spec, const std::string& name, int line, const char* key) {
+  for (std::size_t k = 0; k < spec.materials.size(); ++k)
+    if (spec.materials[k].name == name) return static_cast<int>(k);
+  throw InputError({Diagnostic{spec.source_file, line, key, "unknown material '" + name + "'"}});
+}
+
+contacts::LawTable law_table(const SceneSpec& spec) {
+  contacts::LawTable laws(static_cast<int>(spec.materials.size()));
+  for (const auto& l : spec.pair_laws) {
+    contacts::PairLaw p;
+    p.friction = l.friction;
+    p.rolling_friction = l.rolling_friction;
+    p.restitution_n = l.restitution_n;
+    p.restitution_t = l.restitution_t;
+    p.restitution_r = l.restitution_r;
+    p.bond_strength = l.bond_strength;
+    p.residual_adhesion = l.residual_adhesion;
+    p.bond_create_gap = l.bond_create_gap;
+    p.bond_eps_n = l.bond_eps_n;
+    p.bond_eps_t = l.bond_eps_t;
+    laws.set(material_index(spec, l.material_a, l.line, "laws.a"),
+             material_index(spec, l.material_b, l.line, "laws.b"), p);
+  }
+  return laws;
+}
+
+solver::StepSettings step_settings(const SceneSpec& spec, Real r_min) {
+  solver::StepSettings step;
+  step.dt = spec.solver.dt;
+  step.theta = spec.solver.theta;
+  step.gravity = spec.gravity;
+  step.alert_distance = spec.solver.alert_distance;
+  if (step.alert_distance <= 0) step.alert_distance = 0.1 * (r_min > 0 ? r_min : 1.0);
+  return step;
+}
+
+solver::NlgsSettings nlgs_settings(const SolverSpec& s) {
+  solver::NlgsSettings nlgs;
+  nlgs.criterion = s.criterion == "quad"       ? solver::Criterion::quad
+                   : s.criterion == "residual" ? solver::Criterion::residual
+                                               : solver::Criterion::sum_n;
+  nlgs.tolerance = s.tolerance;
+  nlgs.max_sweeps = s.max_sweeps;
+  nlgs.min_sweeps = s.min_sweeps;
+  nlgs.check_every = s.check_every;
+  nlgs.shuffled = s.order == "shuffled";
+  nlgs.seed = s.seed;
+  nlgs.relaxation = s.relaxation;
+  nlgs.force_full_kernel = s.kernel == "full";
+  return nlgs;
+}
+
 std::vector<Real> sample_diameters(const DiskGeneratorSpec& gen) {
   std::mt19937_64 rng(gen.seed);
   std::uniform_real_distribution<Real> u(0.0, 1.0);
@@ -173,46 +219,14 @@ RunPlan build_run(const SceneSpec& spec, int share, int n_shares) {
                        drive_of(w.drive_y), w.mass);
   }
 
-  contacts::LawTable laws(static_cast<int>(spec.materials.size()));
-  for (const auto& l : spec.pair_laws) {
-    contacts::PairLaw p;
-    p.friction = l.friction;
-    p.rolling_friction = l.rolling_friction;
-    p.restitution_n = l.restitution_n;
-    p.restitution_t = l.restitution_t;
-    p.restitution_r = l.restitution_r;
-    p.bond_strength = l.bond_strength;
-    p.residual_adhesion = l.residual_adhesion;
-    p.bond_create_gap = l.bond_create_gap;
-    p.bond_eps_n = l.bond_eps_n;
-    p.bond_eps_t = l.bond_eps_t;
-    laws.set(material_index(spec, l.material_a, l.line, "laws.a"),
-             material_index(spec, l.material_b, l.line, "laws.b"), p);
-  }
+  contacts::LawTable laws = law_table(spec);
 
   geometry::PeriodicBox box;
   if (spec.periodic.enabled) box = geometry::PeriodicBox(spec.periodic.x_min, spec.periodic.x_max);
 
-  solver::StepSettings step;
-  step.dt = spec.solver.dt;
-  step.theta = spec.solver.theta;
-  step.gravity = spec.gravity;
-  step.alert_distance = spec.solver.alert_distance;
-  if (step.alert_distance <= 0) step.alert_distance = 0.1 * (r_min > 0 ? r_min : 1.0);
-
-  solver::NlgsSettings nlgs;
+  const solver::StepSettings step = step_settings(spec, r_min);
+  const solver::NlgsSettings nlgs = nlgs_settings(spec.solver);
   const auto& s = spec.solver;
-  nlgs.criterion = s.criterion == "quad"       ? solver::Criterion::quad
-                   : s.criterion == "residual" ? solver::Criterion::residual
-                                               : solver::Criterion::sum_n;
-  nlgs.tolerance = s.tolerance;
-  nlgs.max_sweeps = s.max_sweeps;
-  nlgs.min_sweeps = s.min_sweeps;
-  nlgs.check_every = s.check_every;
-  nlgs.shuffled = s.order == "shuffled";
-  nlgs.seed = s.seed;
-  nlgs.relaxation = s.relaxation;
-  nlgs.force_full_kernel = s.kernel == "full";
 
   RunPlan plan;
   plan.simulation = std::make_unique<solver::Simulation>(std::move(disks), std::move(walls),

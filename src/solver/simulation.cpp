@@ -17,6 +17,10 @@ using contacts::ContactSolve;
 
 namespace {
 
+/// Adhesion impulse of a membrane link (N s/m): no tension a sample can develop reaches it,
+/// and it stays finite so that mu (N + Na) = 0 for the frictionless link.
+constexpr Real kLinkAdhesion = 1e30;
+
 KernelFeatures features_of(const contacts::LawTable& laws, const std::vector<bodies::Wall>& walls) {
   KernelFeatures f;
   f.rolling = laws.any_rolling();
@@ -52,6 +56,40 @@ Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
                 "theta must be in [0.5, 1]");
   TALUS_REQUIRE(step_settings_.alert_distance > 0, "alert distance must be > 0");
   for (Index k = 0; k < disks_.n_local(); ++k) box_.wrap(disks_.position()[k]);
+}
+
+void Simulation::refresh_kernel() {
+  KernelFeatures f = features_of(laws_, walls_);
+  if (has_links_) f.cohesion = true;
+  nlgs_.set_features(f);
+}
+
+std::int64_t Simulation::add_links(const std::vector<std::pair<GlobalId, GlobalId>>& pairs,
+                                   Real gap_fraction) {
+  link_gap_fraction_ = std::max(link_gap_fraction_, gap_fraction);
+  if (coupling_) coupling_->begin_step(*this);  // ghosts reach bond_reach, links included
+  Real r_max = 0;
+  for (Index k = 0; k < disks_.size(); ++k) r_max = std::max(r_max, disks_.radius()[k]);
+  if (coupling_) coupling_->max(&r_max, 1);
+  min_detection_ = 2 * r_max * gap_fraction * (1 + 1e-9);
+  prepare_bodies();
+  update_contacts();
+  min_detection_ = 0;
+  std::vector<ContactKey> keys;
+  keys.reserve(pairs.size());
+  for (const auto& [a, b] : pairs) keys.push_back(ContactKey{std::min(a, b), std::max(a, b)});
+  std::sort(keys.begin(), keys.end());
+  std::int64_t linked = 0;
+  for (auto& c : contacts_.info()) {
+    if (c.wall >= 0 || !std::binary_search(keys.begin(), keys.end(), c.key)) continue;
+    c.bond = BondState::link;
+    c.bond_data = contacts::Bond{};
+    c.bond_data.gap0 = c.gap;
+    ++linked;
+  }
+  has_links_ = true;
+  refresh_kernel();
+  return linked;
 }
 
 std::int64_t Simulation::create_bonds() {
@@ -96,7 +134,7 @@ Real Simulation::bond_reach(Real r_max) const {
     if (l.defined && l.bond_strength > 0)
       f = std::max(f, l.bond_create_gap + l.bond_eps_n + l.bond_eps_t);
   }
-  return 2 * r_max * f;
+  return 2 * r_max * std::max(f, link_gap_fraction_);
 }
 
 void Simulation::update_contacts() {
@@ -108,7 +146,7 @@ void Simulation::update_contacts() {
   for (Index k = 0; k < n_disks; ++k) v_max = std::max(v_max, v_minus_[k].norm());
   for (const auto& w : walls_) v_max = std::max(v_max, w.velocity().norm());
   if (coupling_) coupling_->max(&v_max, 1);
-  const Real alert = detection_distance_for(v_max);
+  const Real alert = std::max(detection_distance_for(v_max), min_detection_);
   detection_distance_ = alert;
   cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
   cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);
@@ -218,7 +256,7 @@ void Simulation::update_contacts() {
     return (it != by_gid.end() && it->first == g) ? it->second : -1;
   };
   for (std::size_t k = 0; k < prev.size(); ++k) {
-    if (matched[k] || prev.info()[k].bond != BondState::intact) continue;
+    if (matched[k] || !contacts::is_held(prev.info()[k].bond)) continue;
     const ContactInfo& pi = prev.info()[k];
     ContactSolve ps = prev.solve()[k];
     ps.i = local_of(pi.key.a);
@@ -275,14 +313,19 @@ void Simulation::build_local_blocks() {
     const Real ut = dv.dot(t) + c.ri * w_minus_[c.i] + c.rj * w_minus_[c.j];
     const Real ur = w_minus_[c.i] - w_minus_[c.j];
     const Real g_star = ci.gap + (1 - theta) * dt * un;
-    const bool bonded = ci.bond == BondState::intact;
+    const bool bonded = contacts::is_held(ci.bond);
     c.shift_n = law.restitution_n * un;
     if (!bonded && g_star > 0) c.shift_n += g_star / (theta * dt);
     c.shift_t = law.restitution_t * ut;
     c.shift_r = law.restitution_r * ur;
     c.mu = law.friction;
     c.mu_r_l = law.rolling_friction * ci.lever;
-    if (bonded)
+    if (ci.bond == BondState::link) {
+      // Unbreakable, frictionless, free rolling: any tension, no tangential or rolling impulse.
+      c.mu = 0;
+      c.mu_r_l = 0;
+      c.na = kLinkAdhesion;
+    } else if (bonded)
       c.na = ci.lever * law.bond_strength * dt;
     else if (g_star <= 0)
       c.na = ci.lever * law.residual_adhesion * dt;
@@ -392,6 +435,9 @@ const StepReport& Simulation::step() {
       case BondState::intact:
         ++report_.bonds_intact;
         break;
+      case BondState::link:
+        ++report_.links;
+        break;
       default:
         break;
     }
@@ -416,14 +462,15 @@ const StepReport& Simulation::step() {
   report_.bonds_broken_rolling = broken_rolling_;
   if (coupling_) {
     // Global observables: sums over the ranks (each contact and disk counted once).
-    double sums[7] = {static_cast<double>(report_.n_contacts),
+    double sums[8] = {static_cast<double>(report_.n_contacts),
                       static_cast<double>(report_.n_active),
                       report_.kinetic_energy,
                       static_cast<double>(report_.bonds_intact),
                       static_cast<double>(report_.bonds_broken_tension),
                       static_cast<double>(report_.bonds_broken_sliding),
-                      static_cast<double>(report_.bonds_broken_rolling)};
-    coupling_->sum(sums, 7);
+                      static_cast<double>(report_.bonds_broken_rolling),
+                      static_cast<double>(report_.links)};
+    coupling_->sum(sums, 8);
     coupling_->max(&report_.max_penetration, 1);
     report_.n_contacts = static_cast<std::int64_t>(sums[0]);
     report_.n_active = static_cast<std::int64_t>(sums[1]);
@@ -432,6 +479,7 @@ const StepReport& Simulation::step() {
     report_.bonds_broken_tension = static_cast<std::int64_t>(sums[4]);
     report_.bonds_broken_sliding = static_cast<std::int64_t>(sums[5]);
     report_.bonds_broken_rolling = static_cast<std::int64_t>(sums[6]);
+    report_.links = static_cast<std::int64_t>(sums[7]);
   }
   report_.kinetic_energy += wall_energy;  // walls are on every rank: counted once
   check_finite();

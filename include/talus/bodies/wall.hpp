@@ -17,10 +17,12 @@ struct AxisDrive {
   enum class Kind { fixed, velocity, force, pressure };
   Kind kind = Kind::fixed;
   Real value = 0.0;      ///< m/s (velocity), N/m (force), N/m^2 (pressure)
-  Real ramp_time = 0.0;  ///< s; the value grows linearly from 0 to `value` over [0, ramp_time]
+  Real ramp_time = 0.0;  ///< s; the value grows linearly from 0 to `value` over the ramp
+  Real start = 0.0;      ///< s: the ramp runs over [start, start + ramp_time]
   /// The ramped value at time t (s).
   Real at(Real t) const {
-    if (ramp_time > 0 && t < ramp_time) return value * (t > 0 ? t / ramp_time : 0.0);
+    const Real s = t - start;
+    if (ramp_time > 0 && s < ramp_time) return value * (s > 0 ? s / ramp_time : 0.0);
     return value;
   }
   /// True when this axis is a degree of freedom of the contact problem.
@@ -44,6 +46,10 @@ class Wall {
   Shape shape() const { return shape_; }
   int material() const { return material_; }
   const AxisDrive& drive(int axis) const { return drive_[axis]; }
+  /// Replaces the drive of one axis (a protocol changing stage, e.g. from a pressure to an
+  /// imposed velocity). A dynamic drive needs mass() > 0. The velocity of the axis is kept:
+  /// an imposed velocity takes over at the next step.
+  void set_drive(int axis, const AxisDrive& drive);
   Real mass() const { return mass_; }
 
   /// Number of straight pieces (1 for a line or a segment).

@@ -33,10 +33,18 @@ enum class BondState : std::uint8_t {
   broken_tension = 2,  ///< broken, normal separation dominated
   broken_sliding = 3,  ///< broken, tangential separation dominated by sliding
   broken_rolling = 4,  ///< broken, tangential separation dominated by rolling
+  /// A membrane link: unbreakable, frictionless and free to roll, it holds the two disks at
+  /// their gap (no separation, no approach) so that a chain of boundary disks stays closed.
+  link = 5,
 };
 
 inline bool is_broken(BondState s) {
-  return static_cast<int>(s) >= 2;
+  return s == BondState::broken_tension || s == BondState::broken_sliding ||
+         s == BondState::broken_rolling;
+}
+/// Intact cement bonds and membrane links: kept in the problem beyond the alert distance.
+inline bool is_held(BondState s) {
+  return s == BondState::intact || s == BondState::link;
 }
 
 /// What one NLGS update reads and writes. Body indices are solver indices (disks, then walls).

@@ -50,8 +50,19 @@ class H5mdWriter {
   /// normal, impulses N T S, forces, gap, bond state, at (step, time).
   void write_contacts(std::int64_t step, Real time, const contacts::ContactList& contacts,
                       const bodies::DiskStore& disks);
-  /// One row of observables: the step report and each wall's position and reaction.
-  void append_observables(const solver::StepReport& report, const std::vector<bodies::Wall>& walls);
+  /// Declares a protocol's own observables (name, unit), written as float64 series under
+  /// observables/<group>/<name>; call before the first append_observables. Collective.
+  void declare_extra_observables(const std::string& group,
+                                 const std::vector<std::pair<std::string, std::string>>& names);
+  /// One row of observables: the step report, each wall's position and reaction, and the
+  /// declared extra observables (`extra`, in declaration order; the same on every rank).
+  void append_observables(const solver::StepReport& report, const std::vector<bodies::Wall>& walls,
+                          const std::vector<double>& extra = {});
+  /// Attributes on a group (created if needed), e.g. a run summary. Collective: every rank
+  /// passes the same values.
+  void write_attributes(const std::string& group,
+                        const std::vector<std::pair<std::string, double>>& numbers,
+                        const std::vector<std::pair<std::string, std::string>>& strings);
   /// Flushes, closes, renames the file into place and writes the XDMF companion
   /// ("<path without .h5>.xdmf"). Collective.
   void close();

@@ -13,6 +13,7 @@ struct RunOptions {
   std::vector<std::string> overrides;  ///< --set key=value
   std::string output_dir;              ///< -o; default "out/<scene stem>"
   bool overwrite = false;              ///< replace an existing output file
+  bool prepare = false;                ///< `talus prepare`: make the scene's [sample]
   std::string command_line;
 };
 

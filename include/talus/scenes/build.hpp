@@ -20,6 +20,15 @@ struct RunPlan {
   ParallelSpec parallel;  ///< domain decomposition settings (used on more than one rank)
 };
 
+/// Index of the material `name` in spec.materials; InputError naming `line` and `key` if none.
+int material_index(const SceneSpec& spec, const std::string& name, int line, const char* key);
+/// The law table of the scene's [[laws]].
+contacts::LawTable law_table(const SceneSpec& spec);
+/// Time-stepping settings; the default alert distance is 0.1 r_min (m).
+solver::StepSettings step_settings(const SceneSpec& spec, Real r_min);
+/// NLGS settings of a [solver] section.
+solver::NlgsSettings nlgs_settings(const SolverSpec& solver);
+
 /// Diameters for a generator: `count` values in [d_min, d_max] from the seeded generator,
 /// uniform by volume fraction ("uniform_volume": density of d proportional to 1/d^2) or
 /// uniform in d ("uniform").

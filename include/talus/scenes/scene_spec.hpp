@@ -148,6 +148,56 @@ struct OutputSpec {
   Real progress_seconds = 10.0;        ///< wall-clock seconds between progress lines (rank 0)
 };
 
+/// How the prepared sample of a test is made (`talus prepare`) and where it is kept:
+/// geometric deposition in a box of the given width, relaxation of frictionless disks under
+/// a force on the right wall until static, selection of the membrane chains.
+struct SampleSpec {
+  bool enabled = false;
+  std::string file;  ///< prepared sample (HDF5), relative to the working folder
+  std::string material, wall_material;
+  std::int64_t count = 0;
+  Real d_min = 0, d_max = 0;  ///< m
+  std::string distribution = "uniform_volume";
+  Real width = 0;  ///< m: deposition between x = 0 and x = width, floor at y = 0
+  std::uint64_t seed = 1;
+  Real membrane_gap = 0.02;  ///< neighbours of the membrane chains: gap < this * (r_i + r_j)
+  // Relaxation ([sample.relaxation]).
+  Real relax_pressure = 1e6;  ///< N/m^2 (N/m in 2D): the right wall is pushed by p H
+  Real relax_wall_mass = 0;   ///< kg/m; 0: the mass of one column of disks along the wall
+  Real relax_dt = 0;          ///< s; 0: solver.dt
+  std::int64_t relax_max_steps = 200000;
+  std::int64_t relax_min_steps = 200;
+  Real relax_damping = 0.02;       ///< fraction of every velocity removed before each step
+  Real static_velocity = 1e-4;     ///< static: rms disk speed and wall speed < this sqrt(p/rho)
+  std::int64_t static_steps = 50;  ///< ... over this many consecutive steps
+  int line = 0;
+};
+
+/// The biaxial compression test of thesis chapter 3 on a prepared sample.
+struct BiaxialSpec {
+  bool enabled = false;
+  Real pressure = 0;        ///< N/m^2 (N/m in 2D): p on the membranes and the top wall
+  Real v_max = 0.25;        ///< m/s: top-wall speed (downwards) after the ramp
+  Real ramp_time = 1.0;     ///< s: the speed grows linearly from 0 over this time
+  Real axial_strain = 0.2;  ///< the test ends when eps1 reaches this
+  /// sigma1 is the top-wall force averaged over this many steps (the force on a rigid wall
+  /// driven at a velocity fluctuates strongly from step to step)
+  std::int64_t average_steps = 200;
+  Real top_mass = 0;  ///< kg/m; 0: the mass of one layer of disks along the top wall
+  std::int64_t confine_max_steps = 20000;
+  std::int64_t confine_min_steps = 100;
+  Real static_velocity = 1e-4;     ///< end of confinement: speeds < this sqrt(p/rho) ...
+  std::int64_t static_steps = 50;  ///< ... over this many consecutive steps
+  /// Range of the residual state: fractions of the final eps_q when residual_relative
+  /// (default [0.7, 1]: the last 30 % of the test), else eps_q values.
+  Real residual_from = 0.7, residual_to = 1.0;
+  bool residual_relative = true;
+  /// eps_q range of the dilatancy fit at the start of shearing.
+  Real dilatancy_from = 0.01, dilatancy_to = 0.05;
+  std::string summary;  ///< summary JSON file name in the output folder ("": <stem>.summary.json)
+  int line = 0;
+};
+
 /// The whole scene.
 struct SceneSpec {
   std::string title;
@@ -169,6 +219,8 @@ struct SceneSpec {
   BondCreationSpec bonds;
   ParallelSpec parallel;
   OutputSpec output;
+  SampleSpec sample;
+  BiaxialSpec biaxial;
 };
 
 }  // namespace talus::scenes

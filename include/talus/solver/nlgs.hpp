@@ -71,6 +71,8 @@ class Nlgs {
   Nlgs(NlgsSettings settings, KernelFeatures features);
   const NlgsSettings& settings() const { return settings_; }
   const KernelFeatures& features() const { return features_; }
+  /// Changes the features the kernel must handle (e.g. when membrane links are added).
+  void set_features(const KernelFeatures& features) { features_ = features; }
   std::string kernel_name() const;
 
   /// Solves the contact problem in place: impulses in `contacts`, velocities in `bodies`

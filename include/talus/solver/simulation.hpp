@@ -29,13 +29,14 @@ struct StepSettings {
 
 /// What happened in one step; a row of the observables.
 struct StepReport {
-  std::int64_t step = 0;        ///< index of the step just completed (1 for the first)
-  Real time = 0;                ///< s, at the end of the step
-  std::int64_t n_contacts = 0;  ///< contacts in the problem (within alert distance)
-  std::int64_t n_active = 0;    ///< contacts with a non-zero impulse
-  SolveReport solve;            ///< sweeps, convergence measures
-  Real kinetic_energy = 0;      ///< J/m, disks and dynamic walls, end of step
-  std::int64_t bonds_intact = 0;
+  std::int64_t step = 0;          ///< index of the step just completed (1 for the first)
+  Real time = 0;                  ///< s, at the end of the step
+  std::int64_t n_contacts = 0;    ///< contacts in the problem (within alert distance)
+  std::int64_t n_active = 0;      ///< contacts with a non-zero impulse
+  SolveReport solve;              ///< sweeps, convergence measures
+  Real kinetic_energy = 0;        ///< J/m, disks and dynamic walls, end of step
+  std::int64_t bonds_intact = 0;  ///< cement bonds (membrane links are not counted)
+  std::int64_t links = 0;         ///< membrane links
   std::int64_t bonds_broken_tension = 0, bonds_broken_sliding = 0, bonds_broken_rolling = 0;
   Real max_penetration = 0;  ///< m, largest overlap at the end of the step (>= 0)
 };
@@ -53,6 +54,19 @@ class Simulation {
   /// Creates cement bonds now for every contact with gap < delta_cre * l (whose law has
   /// sigma_a > 0); returns the number created. Needs up-to-date contacts: detects first.
   std::int64_t create_bonds();
+
+  /// Turns the contacts between the given pairs of disks (global ids) into membrane links
+  /// (unbreakable, frictionless, free to roll: see contacts::BondState::link). Detects first;
+  /// a pair must be within the detection distance. Returns the number of pairs linked on this
+  /// rank (each contact lives on one rank: sum over the ranks). Collective in a parallel run.
+  /// `gap_fraction`: the pairs' gaps are below gap_fraction * (r_i + r_j); the detection and
+  /// the ghost layer are widened to that for the rest of the run.
+  std::int64_t add_links(const std::vector<std::pair<GlobalId, GlobalId>>& pairs,
+                         Real gap_fraction);
+
+  /// Re-derives the kernel features from the laws, the walls' drives and the links (after a
+  /// wall changes drive).
+  void refresh_kernel();
 
   std::int64_t step_index() const { return step_index_; }
   Real time() const { return time_; }
@@ -114,6 +128,9 @@ class Simulation {
   Real time_ = 0;
   StepReport report_;
   std::int64_t broken_tension_ = 0, broken_sliding_ = 0, broken_rolling_ = 0;
+  bool has_links_ = false;
+  Real link_gap_fraction_ = 0;  // links exist up to this gap / (r_i + r_j)
+  Real min_detection_ = 0;      // m: a floor on the detection distance (while adding links)
 };
 
 }  // namespace talus::solver

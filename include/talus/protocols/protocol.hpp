@@ -1,0 +1,58 @@
+// Test protocols: what drives a run beyond the scene's fixed loads and drives (stages,
+// loads that follow the sample, stop criteria, observables and a summary). The run loop
+// (io/run_driver.cpp) calls them around each step; a protocol never calls MPI itself: global
+// quantities go through the simulation's Coupling (sum / max), which is the identity on one
+// rank. Every member function is collective: all ranks call it in the same order.
+//
+// Registry: a scene selects its protocol by its section ([biaxial]; `talus prepare` for
+// [sample]); see make_protocol_run in protocols/registry.hpp.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "talus/solver/simulation.hpp"
+
+namespace talus::io {
+class H5mdWriter;
+}
+
+namespace talus::protocols {
+
+/// Where the run's files go, for a protocol's own outputs.
+struct RunFiles {
+  std::string output_dir;   ///< the run's output folder
+  std::string output_stem;  ///< output file name without ".h5"
+  std::string scene_file;
+  std::string command_line;
+  bool overwrite = false;
+};
+
+class Protocol {
+ public:
+  virtual ~Protocol() = default;
+  /// Name of the observable group and of the protocol ("biaxial", "preparation").
+  virtual std::string name() const = 0;
+  /// Once, after the decomposition has distributed the disks, before the first step.
+  virtual void start(solver::Simulation& sim) = 0;
+  /// Before each step: loads and drives of the coming step.
+  virtual void before_step(solver::Simulation& sim) = 0;
+  /// After each step: observables; returns true when the protocol is complete.
+  virtual bool after_step(solver::Simulation& sim) = 0;
+  /// Extra observables (name, unit), written under observables/<name()>/.
+  virtual std::vector<std::pair<std::string, std::string>> columns() const = 0;
+  /// Their values after the last step, in the order of columns().
+  virtual std::vector<double> values() const = 0;
+  /// A short text for the progress line (e.g. "stage shear  eps1 0.012  phi 27.3 deg").
+  virtual std::string progress() const = 0;
+  /// Fraction of the protocol done, in [0, 1] (for the time left), or < 0 when unknown.
+  virtual double fraction_done() const = 0;
+  /// After the last step, before the output file is closed: summary attributes.
+  virtual void finish(solver::Simulation& sim, io::H5mdWriter& writer) = 0;
+  /// After the output file is in place: the protocol's own files. Returns "" or an error
+  /// message; only rank 0 writes, the driver shares the outcome.
+  virtual std::string write_files(const RunFiles& files, int rank) = 0;
+};
+
+}  // namespace talus::protocols

@@ -1,0 +1,869 @@
+#include "talus/protocols/biaxial.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+
+#include "talus/core/build_info.hpp"
+#include "talus/core/error.hpp"
+#include "talus/core/log.hpp"
+#include "talus/io/h5md_writer.hpp"
+#include "talus/io/scene_reader.hpp"
+#include "talus/prep/deposition.hpp"
+#include "talus/prep/membrane.hpp"
+#include "talus/prep/sample_file.hpp"
+
+namespace talus::protocols {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr Real kDeg = 180.0 / kPi;
+constexpr std::int64_t kNoCap = std::numeric_limits<std::int64_t>::max();
+
+void global_sum(solver::Simulation& sim, double* v, int n) {
+  if (sim.coupling()) sim.coupling()->sum(v, n);
+}
+
+std::string version_string() {
+  return std::string(talus::version()) + "+" + talus::git_hash();
+}
+
+/// Mass-weighted rms speed of the disks (m/s), over all ranks.
+Real rms_speed(solver::Simulation& sim) {
+  const auto& d = sim.disks();
+  double s[2] = {0, 0};
+  for (Index k = 0; k < d.n_local(); ++k) {
+    s[0] += d.mass()[k] * d.velocity()[k].squaredNorm();
+    s[1] += d.mass()[k];
+  }
+  global_sum(sim, s, 2);
+  return s[1] > 0 ? std::sqrt(s[0] / s[1]) : 0.0;
+}
+
+const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::string& a,
+                                    const std::string& b) {
+  for (const auto& l : spec.pair_laws)
+    if ((l.material_a == a && l.material_b == b) || (l.material_a == b && l.material_b == a))
+      return &l;
+  return nullptr;
+}
+
+Real density_of(const scenes::SceneSpec& spec, const std::string& material) {
+  return spec.materials[scenes::material_index(spec, material, spec.sample.line, "sample.material")]
+      .density;
+}
+
+std::int64_t step_cap(const scenes::SolverSpec& s) {
+  if (s.steps > 0) return s.steps;
+  if (s.duration > 0) return static_cast<std::int64_t>(std::ceil(s.duration / s.dt - 1e-9));
+  return kNoCap;
+}
+
+/// JSON number (null when not finite).
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream os;
+  os << std::setprecision(17) << v;
+  return os.str();
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+/// Writes `text` to `path` through a temporary file.
+std::string write_text_file(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return "cannot write " + tmp;
+    out << text;
+    if (!out.flush()) {
+      std::remove(tmp.c_str());
+      return "cannot write " + tmp;
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    return "cannot rename " + tmp + " to " + path + ": " + ec.message();
+  }
+  return "";
+}
+
+// ---- preparation ----------------------------------------------------------------------------
+
+class Preparation final : public Protocol {
+ public:
+  Preparation(const scenes::SceneSpec& spec, std::vector<Real> radii, Real deposition_seconds,
+              Real top)
+      : spec_(spec.sample),
+        radii_(std::move(radii)),
+        density_(density_of(spec, spec.sample.material)),
+        deposition_seconds_(deposition_seconds),
+        top_(top),
+        preparation_(io::sample_section_toml(spec.sample)) {
+    v_ref_ = std::sqrt(spec_.relax_pressure / density_);
+  }
+
+  std::string name() const override { return "preparation"; }
+
+  void start(solver::Simulation& sim) override {
+    (void)sim;
+    std::ostringstream os;
+    os << "deposited " << radii_.size() << " disks in " << std::setprecision(3)
+       << deposition_seconds_ << " s (geometric deposition, top at " << top_
+       << " m); relaxing frictionless under " << spec_.relax_pressure
+       << " N/m on the right wall until static (speeds < " << spec_.static_velocity
+       << " sqrt(p/rho) = " << spec_.static_velocity * v_ref_ << " m/s for " << spec_.static_steps
+       << " steps)";
+    log::info(os.str());
+  }
+
+  /// Numerical damping of the relaxation: frictionless rattlers and the pushed wall would
+  /// otherwise keep their speed without gravity; the relaxed state is what matters here.
+  void before_step(solver::Simulation& sim) override {
+    const Real keep = 1 - spec_.relax_damping;
+    if (keep == 1) return;
+    auto& d = sim.disks();
+    for (Index k = 0; k < d.n_local(); ++k) {
+      d.velocity()[k] *= keep;
+      d.omega()[k] *= keep;
+    }
+    for (auto& w : sim.walls()) w.velocity() *= keep;
+  }
+
+  bool after_step(solver::Simulation& sim) override {
+    ++steps_;
+    const bodies::Wall& right = sim.walls()[kRight];
+    v_rms_ = rms_speed(sim);
+    wall_speed_ = std::abs(right.velocity().x());
+    wall_x_ = spec_.width + right.displacement().x();
+    const Real limit = spec_.static_velocity * v_ref_;
+    quiet_steps_ = (v_rms_ < limit && wall_speed_ < limit) ? quiet_steps_ + 1 : 0;
+    if (steps_ >= spec_.relax_min_steps && quiet_steps_ >= spec_.static_steps) {
+      finalize(sim);
+      return true;
+    }
+    if (steps_ >= spec_.relax_max_steps) {
+      std::ostringstream os;
+      os << "the relaxation did not reach a static state in " << steps_ << " steps (rms speed "
+         << v_rms_ / v_ref_ << " sqrt(p/rho), wall speed " << wall_speed_ / v_ref_
+         << " sqrt(p/rho), limit " << spec_.static_velocity
+         << "): raise sample.relaxation.max_steps or static_velocity; no sample was written";
+      throw RuntimeError(os.str());
+    }
+    return false;
+  }
+
+  std::vector<std::pair<std::string, std::string>> columns() const override {
+    return {{"rms_speed", "m s-1"}, {"wall_speed", "m s-1"}, {"wall_x", "m"}};
+  }
+  std::vector<double> values() const override { return {v_rms_, wall_speed_, wall_x_}; }
+
+  std::string progress() const override {
+    std::ostringstream os;
+    os << "relaxation  speeds/sqrt(p/rho) " << std::scientific << std::setprecision(2)
+       << v_rms_ / v_ref_ << " (wall " << wall_speed_ / v_ref_ << ", limit "
+       << spec_.static_velocity << ")";
+    return os.str();
+  }
+  double fraction_done() const override { return -1; }
+
+  void finish(solver::Simulation&, io::H5mdWriter& writer) override {
+    if (!done_) return;
+    writer.write_attributes(
+        "summary/preparation",
+        {{"packing_fraction", sample_.packing_fraction},
+         {"coordination", sample_.coordination},
+         {"coordination_nonrattler", sample_.coordination_nonrattler},
+         {"relaxation_steps", static_cast<double>(sample_.relaxation_steps)},
+         {"membrane_left_disks", static_cast<double>(sample_.membrane_left.size())},
+         {"membrane_right_disks", static_cast<double>(sample_.membrane_right.size())}},
+        {{"sample_file", spec_.file}});
+  }
+
+  std::string write_files(const RunFiles&, int rank) override {
+    if (!done_ || rank != 0) return "";
+    try {
+      prep::write_sample(spec_.file, sample_);
+    } catch (const std::exception& e) {
+      return e.what();
+    }
+    return "";
+  }
+
+  static constexpr int kFloor = 0, kLeft = 1, kRight = 2, kTop = 3;
+
+ private:
+  void finalize(solver::Simulation& sim) {
+    const auto& d = sim.disks();
+    const std::size_t n = radii_.size();
+    // Gather the whole sample (once, at the end) and count the force-carrying contacts.
+    std::vector<double> buf(3 * n, 0.0);
+    for (Index k = 0; k < d.n_local(); ++k) {
+      const auto g = static_cast<std::size_t>(d.global_id()[k]);
+      buf[2 * g] = d.position()[k].x();
+      buf[2 * g + 1] = d.position()[k].y();
+    }
+    const auto& info = sim.contacts().info();
+    const auto& solve = sim.contacts().solve();
+    for (std::size_t k = 0; k < info.size(); ++k) {
+      if (info[k].wall >= 0 || !(solve[k].rn > 0)) continue;
+      buf[2 * n + static_cast<std::size_t>(info[k].key.a)] += 1;
+      buf[2 * n + static_cast<std::size_t>(info[k].key.b)] += 1;
+    }
+    global_sum(sim, buf.data(), static_cast<int>(buf.size()));
+    std::vector<Vec2> x(n);
+    for (std::size_t g = 0; g < n; ++g) x[g] = Vec2(buf[2 * g], buf[2 * g + 1]);
+    double contacts2 = 0, contacts2_nr = 0, n_nr = 0, area = 0;
+    for (std::size_t g = 0; g < n; ++g) {
+      const double c = buf[2 * n + g];
+      contacts2 += c;
+      if (c >= 2) {
+        contacts2_nr += c;
+        n_nr += 1;
+      }
+      area += kPi * radii_[g] * radii_[g];
+    }
+    const Real x_left = 0, x_right = wall_x_, y_floor = 0;
+    sample_.position = x;
+    sample_.radius = radii_;
+    sample_.material = spec_.material;
+    sample_.density = density_;
+    sample_.x_left = x_left;
+    sample_.x_right = x_right;
+    sample_.y_floor = y_floor;
+    sample_.y_top = top_;
+    sample_.packing_fraction = area / ((x_right - x_left) * (top_ - y_floor));
+    sample_.coordination = contacts2 / static_cast<double>(n);
+    sample_.coordination_nonrattler = n_nr > 0 ? contacts2_nr / n_nr : 0.0;
+    sample_.relaxation_steps = steps_;
+    sample_.relaxation_time = sim.time();
+    sample_.deposition_seconds = deposition_seconds_;
+    sample_.preparation = preparation_;
+    sample_.talus_version = version_string();
+    // The membranes: every rank finds the same chains from the same gathered sample.
+    for (const prep::Side side : {prep::Side::left, prep::Side::right}) {
+      const std::vector<Index> chain =
+          prep::boundary_chain(x, radii_, side, side == prep::Side::left ? x_left : x_right,
+                               y_floor, top_, spec_.membrane_gap);
+      auto& ids = side == prep::Side::left ? sample_.membrane_left : sample_.membrane_right;
+      ids.assign(chain.begin(), chain.end());
+      const std::vector<Index> loose = prep::loose_wall_disks(
+          x, radii_, side, side == prep::Side::left ? x_left : x_right, spec_.membrane_gap, chain);
+      auto& lids = side == prep::Side::left ? sample_.loose_left : sample_.loose_right;
+      lids.assign(loose.begin(), loose.end());
+    }
+    done_ = true;
+    std::ostringstream os;
+    os << "relaxed in " << steps_ << " steps (" << sim.time() << " s): packing fraction "
+       << std::setprecision(4) << sample_.packing_fraction << ", coordination Z "
+       << sample_.coordination << " (" << sample_.coordination_nonrattler
+       << " without rattlers), membranes of " << sample_.membrane_left.size() << " and "
+       << sample_.membrane_right.size() << " disks (+ " << sample_.loose_left.size() << " and "
+       << sample_.loose_right.size() << " loose disks against the walls)";
+    log::info(os.str());
+  }
+
+  scenes::SampleSpec spec_;
+  std::vector<Real> radii_;
+  Real density_, deposition_seconds_, top_;
+  std::string preparation_;
+  Real v_ref_ = 1;
+  std::int64_t steps_ = 0, quiet_steps_ = 0;
+  Real v_rms_ = 0, wall_speed_ = 0, wall_x_ = 0;
+  bool done_ = false;
+  prep::PreparedSample sample_;
+};
+
+// ---- biaxial test ---------------------------------------------------------------------------
+
+class BiaxialTest final : public Protocol {
+ public:
+  static constexpr int kFloor = 0, kTop = 1;
+
+  BiaxialTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
+      : b_(spec.biaxial),
+        sample_spec_(spec.sample),
+        scene_file_(spec.source_file),
+        left_(sample.membrane_left),
+        right_(sample.membrane_right),
+        loose_left_(sample.loose_left),
+        loose_right_(sample.loose_right),
+        y_floor_(sample.y_floor),
+        y_top0_(sample.y_top),
+        density_(sample.density),
+        n_disks_(static_cast<std::int64_t>(sample.radius.size())) {
+    // Slots: left chain, right chain, then the loose disks of each side.
+    slot_.assign(sample.radius.size(), -1);
+    int next = 0;
+    for (const auto* list : {&left_, &right_, &loose_left_, &loose_right_})
+      for (GlobalId g : *list) slot_[static_cast<std::size_t>(g)] = next++;
+    const std::size_t nc = static_cast<std::size_t>(next);
+    side_of_slot_.assign(nc, 1);
+    for (std::size_t k = 0; k < left_.size(); ++k) side_of_slot_[k] = 0;
+    for (std::size_t k = 0; k < loose_left_.size(); ++k)
+      side_of_slot_[left_.size() + right_.size() + k] = 0;
+    cx_.assign(nc, 0);
+    cy_.assign(nc, 0);
+    cr_.assign(nc, 0);
+    Real sum_d = 0;
+    for (Real r : sample.radius) sum_d += 2 * r;
+    mean_d_ = sum_d / static_cast<Real>(sample.radius.size());
+    v_ref_ = std::sqrt(b_.pressure / density_);
+    gap_fraction_ = sample_spec_.membrane_gap;
+    if (const auto* l = find_law(spec, sample_spec_.material, sample_spec_.material)) {
+      friction_ = l->friction;
+      rolling_ = l->rolling_friction;
+      bond_strength_ = l->bond_strength;
+    }
+    if (const auto* l = find_law(spec, sample_spec_.material, sample_spec_.wall_material))
+      wall_friction_ = l->friction;
+    dt_ = spec.solver.dt;
+    tolerance_ = spec.solver.tolerance;
+    criterion_ = spec.solver.criterion;
+  }
+
+  std::string name() const override { return "biaxial"; }
+
+  void start(solver::Simulation& sim) override {
+    std::vector<std::pair<GlobalId, GlobalId>> pairs;
+    for (const auto* chain : {&left_, &right_})
+      for (std::size_t k = 0; k + 1 < chain->size(); ++k)
+        pairs.emplace_back((*chain)[k], (*chain)[k + 1]);
+    double linked = static_cast<double>(sim.add_links(pairs, gap_fraction_));
+    global_sum(sim, &linked, 1);
+    if (static_cast<std::size_t>(linked) != pairs.size()) {
+      std::ostringstream os;
+      os << "membranes: only " << linked << " of the " << pairs.size()
+         << " chain links were found among the contacts (the sample file does not match its "
+            "disks?)";
+      throw RuntimeError(os.str());
+    }
+    double bonds = 0;
+    if (sim.laws().any_bonds()) bonds = static_cast<double>(sim.create_bonds());
+    global_sum(sim, &bonds, 1);
+    gather(sim);
+    update_geometry(sim);
+    std::ostringstream os;
+    os << "biaxial test: p = " << b_.pressure << " N/m, membranes of " << left_.size() << " and "
+       << right_.size() << " disks (" << pairs.size() << " links; "
+       << loose_left_.size() + loose_right_.size() << " loose disks loaded too), " << bonds
+       << " cement bonds; confinement until static, then the top wall down at up to " << b_.v_max
+       << " m/s (ramp " << b_.ramp_time << " s) to eps1 = " << b_.axial_strain;
+    log::info(os.str());
+  }
+
+  void before_step(solver::Simulation& sim) override {
+    const Real y_top = top_y(sim);
+    // Each side: its disks (chain and loose) sorted by height share p H.
+    std::vector<Real> force(cy_.size(), 0.0);
+    Real total = 0;
+    for (int side = 0; side < 2; ++side) {
+      std::vector<std::size_t> order;
+      for (std::size_t k = 0; k < cy_.size(); ++k)
+        if (side_of_slot_[k] == side) order.push_back(k);
+      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        return cy_[a] < cy_[b] || (cy_[a] == cy_[b] && a < b);
+      });
+      std::vector<Real> y;
+      for (std::size_t k : order) y.push_back(cy_[k]);
+      const std::vector<Real> f = prep::membrane_forces(y, y_floor_, y_top, b_.pressure);
+      for (std::size_t k = 0; k < order.size(); ++k) {
+        force[order[k]] = side == 0 ? f[k] : -f[k];
+        total += f[k];
+      }
+    }
+    sigma2_ = 0.5 * total / (y_top - y_floor_);
+    auto& d = sim.disks();
+    for (Index k = 0; k < d.n_local(); ++k) {
+      const int s = slot_[static_cast<std::size_t>(d.global_id()[k])];
+      if (s >= 0) d.external_force()[k] = Vec2(force[static_cast<std::size_t>(s)], 0);
+    }
+  }
+
+  bool after_step(solver::Simulation& sim) override {
+    gather(sim);
+    update_geometry(sim);
+    ++stage_steps_;
+    const bodies::Wall& top = sim.walls()[kTop];
+    // Trailing mean of the top-wall force over average_steps (reset when shearing starts).
+    force_step_ = top.reaction().y();
+    force_window_.push_back(force_step_);
+    force_sum_ += force_step_;
+    if (static_cast<std::int64_t>(force_window_.size()) > b_.average_steps) {
+      force_sum_ -= force_window_.front();
+      force_window_.pop_front();
+    }
+    sigma1_step_ = force_step_ / width_;
+    sigma1_ = force_sum_ / static_cast<double>(force_window_.size()) / width_;
+    phi_deg_ =
+        sigma1_ + sigma2_ > 0
+            ? std::asin(std::clamp((sigma1_ - sigma2_) / (sigma1_ + sigma2_), -1.0, 1.0)) * kDeg
+            : 0.0;
+    if (stage_ == 0) {
+      const Real limit = b_.static_velocity * v_ref_;
+      quiet_steps_ =
+          (v_rms_ < limit && std::abs(top.velocity().y()) < limit) ? quiet_steps_ + 1 : 0;
+      const bool settled = stage_steps_ >= b_.confine_min_steps && quiet_steps_ >= b_.static_steps;
+      if (settled || stage_steps_ >= b_.confine_max_steps) {
+        if (!settled)
+          log::global_warning("biaxial: the confinement did not reach the static criterion in " +
+                              std::to_string(stage_steps_) +
+                              " steps (confine_max_steps); shearing anyway");
+        start_shear(sim);
+      }
+      return false;
+    }
+    eps1_ = -(height_ - h0_) / h0_;
+    eps2_ = -(width_ - l0_) / l0_;
+    const Real rate = std::abs(top.velocity().y()) / height_;
+    inertial_ = rate * mean_d_ / v_ref_;
+    inertial_max_ = std::max(inertial_max_, inertial_);
+    rows_.push_back(BiaxialRow{eps1_ - eps2_, eps1_ + eps2_, sigma1_, sigma2_, phi_deg_});
+    if (eps1_ >= b_.axial_strain) {
+      completed_ = true;
+      return true;
+    }
+    return false;
+  }
+
+  std::vector<std::pair<std::string, std::string>> columns() const override {
+    return {{"stage", ""},         {"sigma1", "N m-1"},   {"sigma1_step", "N m-1"},
+            {"sigma2", "N m-1"},   {"eps1", ""},          {"eps2", ""},
+            {"eps_q", ""},         {"eps_p", ""},         {"height", "m"},
+            {"width", "m"},        {"phi_deg", "degree"}, {"inertial_number", ""},
+            {"rms_speed", "m s-1"}};
+  }
+  std::vector<double> values() const override {
+    return {static_cast<double>(stage_),
+            sigma1_,
+            sigma1_step_,
+            sigma2_,
+            eps1_,
+            eps2_,
+            eps1_ - eps2_,
+            eps1_ + eps2_,
+            height_,
+            width_,
+            phi_deg_,
+            inertial_,
+            v_rms_};
+  }
+
+  std::string progress() const override {
+    std::ostringstream os;
+    if (stage_ == 0) {
+      os << "confinement  speeds/sqrt(p/rho) " << std::scientific << std::setprecision(2)
+         << v_rms_ / v_ref_;
+    } else {
+      os << "shear  eps1 " << std::fixed << std::setprecision(4) << eps1_ << "  phi "
+         << std::setprecision(1) << phi_deg_ << " deg  eps_p " << std::setprecision(4)
+         << eps1_ + eps2_;
+    }
+    return os.str();
+  }
+  double fraction_done() const override {
+    return stage_ == 0 ? -1.0 : std::clamp(eps1_ / b_.axial_strain, 0.0, 1.0);
+  }
+
+  void finish(solver::Simulation& sim, io::H5mdWriter& writer) override {
+    (void)sim;
+    summary_ = summarize_biaxial(rows_, b_);
+    const auto& s = summary_;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    writer.write_attributes(
+        "summary/biaxial",
+        {{"completed", completed_ ? 1.0 : 0.0},
+         {"pressure", b_.pressure},
+         {"friction", friction_},
+         {"rolling_friction", rolling_},
+         {"bond_strength", bond_strength_},
+         {"peak_phi_deg", s.has_peak ? s.peak_phi_deg : nan},
+         {"peak_eps_q", s.has_peak ? s.peak_eps_q : nan},
+         {"residual_phi_deg", s.has_residual ? s.residual_phi_deg : nan},
+         {"residual_eps_q_from", s.residual_from},
+         {"residual_eps_q_to", s.residual_to},
+         {"psi_deg", s.has_dilatancy ? s.psi_deg : nan},
+         {"dilatancy_eps_q_from", s.dilatancy_from},
+         {"dilatancy_eps_q_to", s.dilatancy_to},
+         {"inertial_number_max", inertial_max_},
+         {"H0", h0_},
+         {"L0", l0_}},
+        {{"definition",
+          "peak: largest phi of the shear stage; residual: phi of the mean sigma1, sigma2 over "
+          "the eps_q window; psi = asin(-d eps_p / d eps_q) over the dilatancy window (> 0: "
+          "dilation)"}});
+  }
+
+  std::string write_files(const RunFiles& files, int rank) override {
+    if (rank != 0) return "";
+    const std::string name = b_.summary.empty() ? files.output_stem + ".summary.json" : b_.summary;
+    const std::string path = (fs::path(files.output_dir) / name).string();
+    const auto& s = summary_;
+    std::ostringstream os;
+    os << "{\n  \"talus_version\": " << json_string(version_string())
+       << ",\n  \"scene\": " << json_string(files.scene_file)
+       << ",\n  \"command_line\": " << json_string(files.command_line)
+       << ",\n  \"sample_file\": " << json_string(sample_spec_.file)
+       << ",\n  \"completed\": " << (completed_ ? "true" : "false")
+       << ",\n  \"parameters\": {\"pressure\": " << json_number(b_.pressure)
+       << ", \"friction\": " << json_number(friction_)
+       << ", \"rolling_friction\": " << json_number(rolling_)
+       << ", \"bond_strength\": " << json_number(bond_strength_)
+       << ", \"wall_friction\": " << json_number(wall_friction_)
+       << ", \"v_max\": " << json_number(b_.v_max)
+       << ", \"ramp_time\": " << json_number(b_.ramp_time)
+       << ", \"axial_strain\": " << json_number(b_.axial_strain) << ", \"n_disks\": " << n_disks_
+       << ", \"mean_diameter\": " << json_number(mean_d_) << ", \"dt\": " << json_number(dt_)
+       << ", \"tolerance\": " << json_number(tolerance_)
+       << ", \"criterion\": " << json_string(criterion_)
+       << "},\n  \"initial\": {\"H0\": " << json_number(h0_) << ", \"L0\": " << json_number(l0_)
+       << ", \"confinement_steps\": " << confine_steps_
+       << "},\n  \"final\": {\"eps1\": " << json_number(eps1_)
+       << ", \"eps_q\": " << json_number(eps1_ - eps2_)
+       << ", \"eps_p\": " << json_number(eps1_ + eps2_) << ", \"shear_steps\": " << rows_.size()
+       << "},\n";
+    if (s.has_peak)
+      os << "  \"peak\": {\"phi_deg\": " << json_number(s.peak_phi_deg)
+         << ", \"eps_q\": " << json_number(s.peak_eps_q)
+         << ", \"sigma1\": " << json_number(s.peak_sigma1)
+         << ", \"sigma2\": " << json_number(s.peak_sigma2) << "},\n";
+    else
+      os << "  \"peak\": null,\n";
+    if (s.has_residual)
+      os << "  \"residual\": {\"phi_deg\": " << json_number(s.residual_phi_deg)
+         << ", \"phi_std_deg\": " << json_number(s.residual_phi_std_deg)
+         << ", \"sigma1\": " << json_number(s.residual_sigma1)
+         << ", \"sigma2\": " << json_number(s.residual_sigma2) << ", \"eps_q_window\": ["
+         << json_number(s.residual_from) << ", " << json_number(s.residual_to)
+         << "], \"rows\": " << s.residual_rows << "},\n";
+    else
+      os << "  \"residual\": null,\n";
+    if (s.has_dilatancy)
+      os << "  \"dilatancy\": {\"psi_deg\": " << json_number(s.psi_deg) << ", \"eps_q_window\": ["
+         << json_number(s.dilatancy_from) << ", " << json_number(s.dilatancy_to)
+         << "], \"rows\": " << s.dilatancy_rows << "},\n";
+    else
+      os << "  \"dilatancy\": null,\n";
+    os << "  \"inertial_number_max\": " << json_number(inertial_max_) << "\n}\n";
+    return write_text_file(path, os.str());
+  }
+
+ private:
+  Real top_y(const solver::Simulation& sim) const {
+    return y_top0_ + sim.walls()[kTop].displacement().y();
+  }
+
+  /// Positions of the membrane disks (and the rms speed) over all ranks.
+  void gather(solver::Simulation& sim) {
+    const std::size_t nc = cx_.size();
+    std::vector<double> buf(3 * nc + 2, 0.0);
+    const auto& d = sim.disks();
+    for (Index k = 0; k < d.n_local(); ++k) {
+      buf[3 * nc] += d.mass()[k] * d.velocity()[k].squaredNorm();
+      buf[3 * nc + 1] += d.mass()[k];
+      const int s = slot_[static_cast<std::size_t>(d.global_id()[k])];
+      if (s < 0) continue;
+      const auto su = static_cast<std::size_t>(s);
+      buf[3 * su] = d.position()[k].x();
+      buf[3 * su + 1] = d.position()[k].y();
+      buf[3 * su + 2] = d.radius()[k];
+    }
+    global_sum(sim, buf.data(), static_cast<int>(buf.size()));
+    for (std::size_t k = 0; k < nc; ++k) {
+      cx_[k] = buf[3 * k];
+      cy_[k] = buf[3 * k + 1];
+      cr_[k] = buf[3 * k + 2];
+    }
+    v_rms_ = buf[3 * nc + 1] > 0 ? std::sqrt(buf[3 * nc] / buf[3 * nc + 1]) : 0.0;
+  }
+
+  void update_geometry(const solver::Simulation& sim) {
+    const Real y_top = top_y(sim);
+    height_ = y_top - y_floor_;
+    // The chains only (in chain order) bound the sample.
+    const std::size_t nl = left_.size(), nr = right_.size();
+    std::vector<Vec2> pl, pr;
+    std::vector<Real> rl, rr;
+    for (std::size_t k = 0; k < nl + nr; ++k) {
+      (k < nl ? pl : pr).emplace_back(cx_[k], cy_[k]);
+      (k < nl ? rl : rr).push_back(cr_[k]);
+    }
+    width_ = prep::mean_width(pl, rl, pr, rr, y_floor_, y_top);
+  }
+
+  void start_shear(solver::Simulation& sim) {
+    stage_ = 1;
+    force_window_.clear();
+    force_sum_ = 0;
+    confine_steps_ = stage_steps_;
+    stage_steps_ = 0;
+    h0_ = height_;
+    l0_ = width_;
+    bodies::AxisDrive drive;
+    drive.kind = bodies::AxisDrive::Kind::velocity;
+    drive.value = -b_.v_max;
+    drive.ramp_time = b_.ramp_time;
+    drive.start = sim.time();
+    sim.walls()[kTop].set_drive(1, drive);
+    sim.refresh_kernel();
+    std::ostringstream os;
+    os << "biaxial: confined in " << confine_steps_ << " steps; shearing from H0 = " << h0_
+       << " m, L0 = " << l0_ << " m at t = " << sim.time() << " s";
+    log::info(os.str());
+  }
+
+  scenes::BiaxialSpec b_;
+  scenes::SampleSpec sample_spec_;
+  std::string scene_file_;
+  std::vector<GlobalId> left_, right_, loose_left_, loose_right_;
+  std::vector<int> slot_;          // membrane slot of each global id, -1 if none
+  std::vector<int> side_of_slot_;  // 0 left, 1 right
+  std::vector<Real> cx_, cy_, cr_;
+  Real y_floor_, y_top0_, density_;
+  std::int64_t n_disks_;
+  Real mean_d_ = 0, v_ref_ = 1, gap_fraction_ = 0.02;
+  Real friction_ = 0, rolling_ = 0, bond_strength_ = 0, wall_friction_ = 0;
+  Real dt_ = 0, tolerance_ = 0;
+  std::string criterion_;
+  int stage_ = 0;
+  std::int64_t stage_steps_ = 0, quiet_steps_ = 0, confine_steps_ = 0;
+  Real height_ = 0, width_ = 0, h0_ = 0, l0_ = 0;
+  Real sigma1_ = 0, sigma2_ = 0, eps1_ = 0, eps2_ = 0, phi_deg_ = 0, inertial_ = 0;
+  Real inertial_max_ = 0, v_rms_ = 0;
+  Real force_step_ = 0, sigma1_step_ = 0;
+  std::deque<Real> force_window_;
+  double force_sum_ = 0;
+  bool completed_ = false;
+  std::vector<BiaxialRow> rows_;
+  BiaxialSummary summary_;
+};
+
+/// A horizontal segment from x0 to x1 at height y.
+bodies::Wall segment_wall(const std::string& name, Real x0, Real x1, Real y, int material,
+                          bodies::AxisDrive dx = {}, bodies::AxisDrive dy = {}, Real mass = 0) {
+  return bodies::Wall(name, bodies::Wall::Shape::segment, {Vec2(x0, y), Vec2(x1, y)}, Vec2(0, 1),
+                      material, dx, dy, mass);
+}
+
+}  // namespace
+
+BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows,
+                                 const scenes::BiaxialSpec& b) {
+  BiaxialSummary s;
+  if (rows.empty()) return s;
+  std::size_t ipk = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k)
+    if (rows[k].phi_deg > rows[ipk].phi_deg) ipk = k;
+  s.has_peak = true;
+  s.peak_phi_deg = rows[ipk].phi_deg;
+  s.peak_eps_q = rows[ipk].eps_q;
+  s.peak_sigma1 = rows[ipk].sigma1;
+  s.peak_sigma2 = rows[ipk].sigma2;
+
+  const Real eq_end = rows.back().eps_q;
+  s.residual_from = b.residual_relative ? b.residual_from * eq_end : b.residual_from;
+  s.residual_to = b.residual_relative ? b.residual_to * eq_end : b.residual_to;
+  double s1 = 0, s2 = 0, sp = 0, spp = 0;
+  std::int64_t n = 0;
+  for (const auto& r : rows) {
+    if (r.eps_q < s.residual_from || r.eps_q > s.residual_to) continue;
+    s1 += r.sigma1;
+    s2 += r.sigma2;
+    sp += r.phi_deg;
+    spp += r.phi_deg * r.phi_deg;
+    ++n;
+  }
+  if (n > 0) {
+    s.has_residual = true;
+    s.residual_rows = n;
+    s.residual_sigma1 = s1 / static_cast<double>(n);
+    s.residual_sigma2 = s2 / static_cast<double>(n);
+    const Real q =
+        (s.residual_sigma1 - s.residual_sigma2) / (s.residual_sigma1 + s.residual_sigma2);
+    s.residual_phi_deg = std::asin(std::clamp(q, -1.0, 1.0)) * kDeg;
+    const double mean = sp / static_cast<double>(n);
+    s.residual_phi_std_deg = std::sqrt(std::max(0.0, spp / static_cast<double>(n) - mean * mean));
+  }
+
+  s.dilatancy_from = b.dilatancy_from;
+  s.dilatancy_to = b.dilatancy_to;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  std::int64_t m = 0;
+  for (const auto& r : rows) {
+    if (r.eps_q < b.dilatancy_from || r.eps_q > b.dilatancy_to) continue;
+    sx += r.eps_q;
+    sy += r.eps_p;
+    sxx += r.eps_q * r.eps_q;
+    sxy += r.eps_q * r.eps_p;
+    ++m;
+  }
+  const double md = static_cast<double>(m);
+  const double den = md * sxx - sx * sx;
+  if (m >= 3 && den > 0) {
+    const double slope = (md * sxy - sx * sy) / den;
+    s.has_dilatancy = true;
+    s.dilatancy_rows = m;
+    s.psi_deg = std::asin(std::clamp(-slope, -1.0, 1.0)) * kDeg;
+  }
+  return s;
+}
+
+ProtocolRun make_preparation(const scenes::SceneSpec& spec, int rank, int n_ranks) {
+  const scenes::SampleSpec& ss = spec.sample;
+  TALUS_REQUIRE(ss.enabled, "make_preparation without [sample]");
+  scenes::DiskGeneratorSpec gen;
+  gen.count = ss.count;
+  gen.d_min = ss.d_min;
+  gen.d_max = ss.d_max;
+  gen.distribution = ss.distribution;
+  gen.seed = ss.seed;
+  std::vector<Real> radii = scenes::sample_diameters(gen);
+  for (Real& r : radii) r *= 0.5;
+
+  prep::DepositionSpec dep;
+  dep.x_min = 0;
+  dep.x_max = ss.width;
+  dep.y_floor = 0;
+  dep.radii = radii;
+  dep.seed = ss.seed;
+  const auto t0 = std::chrono::steady_clock::now();
+  const prep::DepositionResult deposit = prep::deposit(dep);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const int mat = scenes::material_index(spec, ss.material, ss.line, "sample.material");
+  const int wall_mat =
+      scenes::material_index(spec, ss.wall_material, ss.line, "sample.wall_material");
+  const Real density = spec.materials[mat].density;
+  bodies::DiskStore disks;
+  Real area = 0, sum_d = 0, r_min = radii.empty() ? 1.0 : radii[0];
+  for (std::size_t k = 0; k < radii.size(); ++k) {
+    area += kPi * radii[k] * radii[k];
+    sum_d += 2 * radii[k];
+    r_min = std::min(r_min, radii[k]);
+    if (static_cast<int>(k % static_cast<std::size_t>(n_ranks)) != rank) continue;
+    disks.add(static_cast<GlobalId>(k), deposit.centres[k], radii[k], density, mat);
+  }
+  const Real top = deposit.top, w = ss.width;
+  const Real mean_d = sum_d / static_cast<Real>(radii.size());
+  // Default wall mass: one column of disks along the wall.
+  const Real wall_mass = ss.relax_wall_mass > 0 ? ss.relax_wall_mass : density * area * mean_d / w;
+  bodies::AxisDrive push;
+  push.kind = bodies::AxisDrive::Kind::force;
+  push.value = -ss.relax_pressure * top;
+  std::vector<bodies::Wall> walls;
+  walls.push_back(segment_wall("floor", -0.5 * w, 1.5 * w, 0, wall_mat));
+  walls.emplace_back("left", bodies::Wall::Shape::segment,
+                     std::vector<Vec2>{Vec2(0, 0), Vec2(0, top)}, Vec2(1, 0), wall_mat,
+                     bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+  walls.emplace_back("right", bodies::Wall::Shape::segment,
+                     std::vector<Vec2>{Vec2(w, 0), Vec2(w, top)}, Vec2(-1, 0), wall_mat, push,
+                     bodies::AxisDrive{}, wall_mass);
+  walls.push_back(segment_wall("top", 1.5 * w, -0.5 * w, top, wall_mat));
+
+  // Frictionless, cohesionless relaxation whatever the test's laws.
+  contacts::LawTable laws(static_cast<int>(spec.materials.size()));
+  contacts::PairLaw smooth;
+  laws.set(mat, mat, smooth);
+  laws.set(mat, wall_mat, smooth);
+
+  solver::StepSettings step = scenes::step_settings(spec, r_min);
+  if (ss.relax_dt > 0) step.dt = ss.relax_dt;
+  ProtocolRun run;
+  run.plan.simulation = std::make_unique<solver::Simulation>(
+      std::move(disks), std::move(walls), std::move(laws), geometry::PeriodicBox{}, step,
+      scenes::nlgs_settings(spec.solver));
+  run.plan.n_steps = ss.relax_max_steps;
+  run.plan.output = spec.output;
+  run.plan.parallel = spec.parallel;
+  fs::path relax = ss.file;
+  relax.replace_extension(".relax.h5");
+  run.output_path = relax.string();
+  run.protocol = std::make_unique<Preparation>(spec, radii, seconds, top);
+  return run;
+}
+
+ProtocolRun make_biaxial(const scenes::SceneSpec& spec, int rank, int n_ranks) {
+  TALUS_REQUIRE(spec.biaxial.enabled && spec.sample.enabled, "make_biaxial without [biaxial]");
+  const prep::PreparedSample sample = prep::read_sample(spec.sample.file);
+  const std::string wanted = io::sample_section_toml(spec.sample);
+  if (sample.preparation != wanted) {
+    // Name the differing lines, so the user sees which setting changed.
+    std::istringstream a(sample.preparation), b(wanted);
+    std::string la, lb, diff;
+    while (std::getline(a, la) && std::getline(b, lb))
+      if (la != lb) diff += "\n  sample file: " + la + "   scene: " + lb;
+    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
+                                 "the prepared sample " + spec.sample.file +
+                                     " was made from other [sample] settings:" +
+                                     (diff.empty() ? std::string(" (format differs)") : diff) +
+                                     "\n  run `talus prepare` again, or point sample.file "
+                                     "at another file"}});
+  }
+  const int mat =
+      scenes::material_index(spec, spec.sample.material, spec.sample.line, "sample.material");
+  const int wall_mat = scenes::material_index(spec, spec.sample.wall_material, spec.sample.line,
+                                              "sample.wall_material");
+  bodies::DiskStore disks;
+  Real area = 0, sum_d = 0, r_min = sample.radius.empty() ? 1.0 : sample.radius[0];
+  for (std::size_t k = 0; k < sample.radius.size(); ++k) {
+    const Real r = sample.radius[k];
+    area += kPi * r * r;
+    sum_d += 2 * r;
+    r_min = std::min(r_min, r);
+    if (static_cast<int>(k % static_cast<std::size_t>(n_ranks)) != rank) continue;
+    disks.add(static_cast<GlobalId>(k), sample.position[k], r, sample.density, mat);
+  }
+  const Real w = sample.x_right - sample.x_left;
+  const Real mean_d = sum_d / static_cast<Real>(sample.radius.size());
+  const Real h = sample.y_top - sample.y_floor;
+  const auto& b = spec.biaxial;
+  // Default top-wall mass: one layer of disks along it.
+  const Real top_mass = b.top_mass > 0 ? b.top_mass : sample.density * area * mean_d / h;
+  bodies::AxisDrive press;
+  press.kind = bodies::AxisDrive::Kind::pressure;
+  press.value = b.pressure;
+  std::vector<bodies::Wall> walls;
+  walls.push_back(segment_wall("floor", sample.x_left - 0.5 * w, sample.x_right + 0.5 * w,
+                               sample.y_floor, wall_mat));
+  // Listed right to left: the pressure pushes along the left normal, downwards.
+  walls.push_back(segment_wall("top", sample.x_right + 0.5 * w, sample.x_left - 0.5 * w,
+                               sample.y_top, wall_mat, bodies::AxisDrive{}, press, top_mass));
+  ProtocolRun run;
+  run.plan.simulation = std::make_unique<solver::Simulation>(
+      std::move(disks), std::move(walls), scenes::law_table(spec), geometry::PeriodicBox{},
+      scenes::step_settings(spec, r_min), scenes::nlgs_settings(spec.solver));
+  run.plan.n_steps = step_cap(spec.solver);
+  run.plan.output = spec.output;
+  run.plan.parallel = spec.parallel;
+  run.protocol = std::make_unique<BiaxialTest>(spec, sample);
+  return run;
+}
+
+}  // namespace talus::protocols
