@@ -140,7 +140,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     }
     if (protocol) protocol->start(sim);
     std::error_code ec;
-    fs::create_directories(out_file.parent_path(), ec);
+    if (out_file.has_parent_path()) fs::create_directories(out_file.parent_path(), ec);
     if (ec)
       throw RuntimeError("cannot create output folder " + out_file.parent_path().string() + ": " +
                          ec.message());
@@ -188,7 +188,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     Stopwatch clock;
     double last_progress = 0;
     std::int64_t total_sweeps = 0;
-    bool protocol_done = false;
+    bool protocol_done = false, stopped = false;
     // Test hook: TALUS_TEST_FAIL_RANK=r [TALUS_TEST_FAIL_STEP=k] makes rank r throw at step
     // k (default 1), to prove that a failure on one rank ends the whole job.
     int fail_rank = -1;
@@ -237,24 +237,28 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         os << "  elapsed " << format_seconds(elapsed) << "  left " << format_seconds(eta);
         log::info(os.str());
       }
-      if (g_stop_signal.load() != 0) {
-        log::warning("signal " + std::to_string(g_stop_signal.load()) +
-                     " received: stopping after step " + std::to_string(k) +
-                     "; the output file holds the run up to this step");
-        writer.write_frame(k, sim.time(), sim.disks());
-        if (protocol) protocol->finish(sim, writer);
-        writer.close();
-        return 1;
+      // A signal may reach one rank only (mpirun, a scheduler): every rank stops together.
+      const int stop_signal =
+          size > 1
+              ? static_cast<int>(parallel::max(static_cast<double>(g_stop_signal.load()), comm))
+              : g_stop_signal.load();
+      if (stop_signal != 0) {
+        log::warning("signal " + std::to_string(stop_signal) + " received: stopping after step " +
+                     std::to_string(k) + "; the output file holds the run up to this step");
+        if (!((frame_every > 0 && k % frame_every == 0) || last))
+          writer.write_frame(k, sim.time(), sim.disks());
+        stopped = true;
+        break;
       }
       if (protocol_done) break;
     }
-    if (protocol && !protocol_done && options.prepare)
+    if (protocol && !protocol_done && options.prepare && !stopped)
       throw RuntimeError("the preparation ended before the sample was static");
     if (protocol) protocol->finish(sim, writer);
     writer.close();
     if (protocol) {
       protocols::RunFiles files;
-      files.output_dir = out_file.parent_path().string();
+      files.output_dir = out_file.has_parent_path() ? out_file.parent_path().string() : ".";
       files.output_stem = out_file.stem().string();
       files.scene_file = options.scene_path;
       files.command_line = options.command_line;
@@ -268,8 +272,10 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         log::error(error);
         return 1;
       }
-      if (options.prepare) log::info("wrote the prepared sample " + spec.sample.file);
+      if (options.prepare && protocol_done)
+        log::info("wrote the prepared sample " + spec.sample.file);
     }
+    if (stopped) return 1;
     std::ostringstream os;
     os << "done: " << sim.step_index() << " steps, " << total_sweeps << " sweeps, "
        << sim.last_report().solve.not_converged_steps << " non-converged step(s), "

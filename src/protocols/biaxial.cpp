@@ -399,6 +399,14 @@ class BiaxialTest final : public Protocol {
       }
     }
     sigma2_ = 0.5 * total / (y_top - y_floor_);
+    if (stage_ == 0) {
+      // Confinement: p on the top wall over the sample's current mean width (the wall itself
+      // is longer than the sample, so a pressure drive would overload it).
+      bodies::AxisDrive drive;
+      drive.kind = bodies::AxisDrive::Kind::force;
+      drive.value = -b_.pressure * width_;
+      sim.walls()[kTop].set_drive(1, drive);
+    }
     auto& d = sim.disks();
     for (Index k = 0; k < d.n_local(); ++k) {
       const int s = slot_[static_cast<std::size_t>(d.global_id()[k])];
@@ -407,6 +415,7 @@ class BiaxialTest final : public Protocol {
   }
 
   bool after_step(solver::Simulation& sim) override {
+    width_before_ = width_;
     gather(sim);
     update_geometry(sim);
     ++stage_steps_;
@@ -426,9 +435,12 @@ class BiaxialTest final : public Protocol {
             ? std::asin(std::clamp((sigma1_ - sigma2_) / (sigma1_ + sigma2_), -1.0, 1.0)) * kDeg
             : 0.0;
     if (stage_ == 0) {
+      // Static when the sample's boundaries are: the top wall and the mean width (rattlers
+      // may keep moving in their cages).
       const Real limit = b_.static_velocity * v_ref_;
+      const Real width_rate = std::abs(width_ - width_before_) / sim.step_settings().dt;
       quiet_steps_ =
-          (v_rms_ < limit && std::abs(top.velocity().y()) < limit) ? quiet_steps_ + 1 : 0;
+          (std::abs(top.velocity().y()) < limit && width_rate < limit) ? quiet_steps_ + 1 : 0;
       const bool settled = stage_steps_ >= b_.confine_min_steps && quiet_steps_ >= b_.static_steps;
       if (settled || stage_steps_ >= b_.confine_max_steps) {
         if (!settled)
@@ -444,7 +456,10 @@ class BiaxialTest final : public Protocol {
     const Real rate = std::abs(top.velocity().y()) / height_;
     inertial_ = rate * mean_d_ / v_ref_;
     inertial_max_ = std::max(inertial_max_, inertial_);
-    rows_.push_back(BiaxialRow{eps1_ - eps2_, eps1_ + eps2_, sigma1_, sigma2_, phi_deg_});
+    // The summary uses the rows whose force window is full (the first average_steps of the
+    // shear stage hold the start-up).
+    if (static_cast<std::int64_t>(force_window_.size()) == b_.average_steps)
+      rows_.push_back(BiaxialRow{eps1_ - eps2_, eps1_ + eps2_, sigma1_, sigma2_, phi_deg_});
     if (eps1_ >= b_.axial_strain) {
       completed_ = true;
       return true;
@@ -630,6 +645,7 @@ class BiaxialTest final : public Protocol {
     drive.value = -b_.v_max;
     drive.ramp_time = b_.ramp_time;
     drive.start = sim.time();
+    drive.initial = sim.walls()[kTop].velocity().y();  // no jump in the wall's speed
     sim.walls()[kTop].set_drive(1, drive);
     sim.refresh_kernel();
     std::ostringstream os;
@@ -653,7 +669,7 @@ class BiaxialTest final : public Protocol {
   std::string criterion_;
   int stage_ = 0;
   std::int64_t stage_steps_ = 0, quiet_steps_ = 0, confine_steps_ = 0;
-  Real height_ = 0, width_ = 0, h0_ = 0, l0_ = 0;
+  Real height_ = 0, width_ = 0, width_before_ = 0, h0_ = 0, l0_ = 0;
   Real sigma1_ = 0, sigma2_ = 0, eps1_ = 0, eps2_ = 0, phi_deg_ = 0, inertial_ = 0;
   Real inertial_max_ = 0, v_rms_ = 0;
   Real force_step_ = 0, sigma1_step_ = 0;
@@ -846,13 +862,13 @@ ProtocolRun make_biaxial(const scenes::SceneSpec& spec, int rank, int n_ranks) {
   const auto& b = spec.biaxial;
   // Default top-wall mass: one layer of disks along it.
   const Real top_mass = b.top_mass > 0 ? b.top_mass : sample.density * area * mean_d / h;
+  // Force-driven along y during the confinement (the protocol sets p <L> every step).
   bodies::AxisDrive press;
-  press.kind = bodies::AxisDrive::Kind::pressure;
-  press.value = b.pressure;
+  press.kind = bodies::AxisDrive::Kind::force;
+  press.value = -b.pressure * w;
   std::vector<bodies::Wall> walls;
   walls.push_back(segment_wall("floor", sample.x_left - 0.5 * w, sample.x_right + 0.5 * w,
                                sample.y_floor, wall_mat));
-  // Listed right to left: the pressure pushes along the left normal, downwards.
   walls.push_back(segment_wall("top", sample.x_right + 0.5 * w, sample.x_left - 0.5 * w,
                                sample.y_top, wall_mat, bodies::AxisDrive{}, press, top_mass));
   ProtocolRun run;

@@ -3,3 +3,7 @@
 add_test(NAME tools.mohr_coulomb
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_mohr_coulomb.py)
 set_tests_properties(tools.mohr_coulomb PROPERTIES LABELS tools TIMEOUT 300)
+# The biaxial-study job scripts (jobs/biaxial_study), without SLURM and with a stand-in talus.
+add_test(NAME tools.biaxial_study
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_biaxial_study.py)
+set_tests_properties(tools.biaxial_study PROPERTIES LABELS tools TIMEOUT 300)

@@ -850,3 +850,91 @@ TEST(SceneReader, ExampleOfTheInputReferenceIsValid) {
 }
 
 }  // namespace
+
+// ---- [sample] and [biaxial] -----------------------------------------------------------------
+
+namespace {
+
+const std::string kBiaxial = R"([[materials]]
+name = "grain"
+[[materials]]
+name = "wall"
+[[laws]]
+a = "grain"
+b = "grain"
+friction = 0.3
+[[laws]]
+a = "grain"
+b = "wall"
+[sample]
+file = "prepared/s.h5"
+material = "grain"
+wall_material = "wall"
+count = 100
+d_min = 1.0
+d_max = 4.0
+width = 20.0
+[biaxial]
+pressure = 1e6
+)";
+
+TEST(SceneReader, BiaxialSceneNeedsNoStepCountAndResolvesDefaults) {
+  const auto s = read_scene_string(kBiaxial, "b.toml");
+  EXPECT_TRUE(s.sample.enabled);
+  EXPECT_TRUE(s.biaxial.enabled);
+  EXPECT_EQ(s.solver.steps, 0);
+  EXPECT_EQ(s.biaxial.v_max, 0.25);
+  EXPECT_EQ(s.biaxial.residual_from, 0.7);
+  EXPECT_TRUE(s.biaxial.residual_relative);
+  EXPECT_EQ(s.sample.relax_damping, 0.02);
+  // The resolved text reads back to the same scene and the same preparation.
+  const auto t = read_scene_string(s.resolved_text, "r.toml");
+  EXPECT_EQ(t.resolved_text, s.resolved_text);
+  EXPECT_EQ(talus::io::sample_section_toml(t.sample), talus::io::sample_section_toml(s.sample));
+  EXPECT_EQ(t.sample.file, "prepared/s.h5");
+}
+
+TEST(SceneReader, BiaxialSectionErrors) {
+  // Walls and other disk sources do not belong with a prepared sample.
+  auto d = errors_of(kBiaxial + "[[walls]]\npoints = [[0, 0], [1, 0]]\nmaterial = \"wall\"\n");
+  EXPECT_TRUE(find(d, "walls", "not allowed with [sample]")) << dump(d);
+  d = errors_of("gravity = [0, -9.81]\n" + kBiaxial);
+  EXPECT_TRUE(find(d, "gravity", "without gravity")) << dump(d);
+  d = errors_of(replace(kBiaxial, "wall_material = \"wall\"", "wall_material = \"wal\""));
+  EXPECT_TRUE(find(d, "sample.wall_material", "did you mean 'wall'")) << dump(d);
+  d = errors_of(replace(kBiaxial, "width = 20.0", "width = 5.0"));
+  EXPECT_TRUE(find(d, "sample.width", "two of the largest disks")) << dump(d);
+  d = errors_of(kBiaxial + "residual_window = [0.7, 1.5]\n");
+  EXPECT_TRUE(find(d, "biaxial.residual_window", "fractions")) << dump(d);
+  d = errors_of(kBiaxial + "axial_strain = 1.5\n");
+  EXPECT_TRUE(find(d, "biaxial.axial_strain", "")) << dump(d);
+  d = errors_of(kBiaxial + "pressur = 2e6\n");
+  EXPECT_TRUE(find(d, "biaxial.pressur", "did you mean 'pressure'")) << dump(d);
+  // [biaxial] alone has no sample to run on.
+  const std::string no_sample = kBiaxial.substr(0, kBiaxial.find("[sample]")) + "[biaxial]\n" +
+                                "pressure = 1e6\n[solver]\nsteps = 10\n";
+  d = errors_of(no_sample);
+  EXPECT_TRUE(find(d, "biaxial", "needs a [sample] section")) << dump(d);
+  // The grain-wall law is required.
+  d = errors_of(replace(kBiaxial, "[[laws]]\na = \"grain\"\nb = \"wall\"\n", ""));
+  EXPECT_TRUE(find(d, "laws", "'grain' and 'wall'")) << dump(d);
+}
+
+TEST(SceneReader, ShippedBiaxialScenesAreValid) {
+  const fs::path input = fs::path(TALUS_SOURCE_DIR) / "input";
+  for (const char* name : {"biaxial.toml", "biaxial_small.toml"}) {
+    SCOPED_TRACE(name);
+    try {
+      const auto s = read_scene((input / name).string());
+      EXPECT_TRUE(s.biaxial.enabled && s.sample.enabled);
+      std::ifstream in(input / name);
+      std::string first;
+      std::getline(in, first);
+      EXPECT_EQ(first.rfind("# talus prepare input/", 0), 0u) << first;
+    } catch (const InputError& e) {
+      ADD_FAILURE() << e.what();
+    }
+  }
+}
+
+}  // namespace

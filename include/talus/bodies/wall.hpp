@@ -19,10 +19,12 @@ struct AxisDrive {
   Real value = 0.0;      ///< m/s (velocity), N/m (force), N/m^2 (pressure)
   Real ramp_time = 0.0;  ///< s; the value grows linearly from 0 to `value` over the ramp
   Real start = 0.0;      ///< s: the ramp runs over [start, start + ramp_time]
+  Real initial = 0.0;    ///< the value at the start of the ramp
   /// The ramped value at time t (s).
   Real at(Real t) const {
     const Real s = t - start;
-    if (ramp_time > 0 && s < ramp_time) return value * (s > 0 ? s / ramp_time : 0.0);
+    if (ramp_time > 0 && s < ramp_time)
+      return initial + (value - initial) * (s > 0 ? s / ramp_time : 0.0);
     return value;
   }
   /// True when this axis is a degree of freedom of the contact problem.

@@ -1,0 +1,181 @@
+// talus prepare and talus run on a biaxial scene, end to end: the prepared sample, the run
+// at 2 ranks with its outputs and summary, the refusals (existing sample, missing sample,
+// sample made from other settings) and a stop by a signal sent to one rank only.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "shell.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using talus_test::Result;
+using talus_test::shell;
+
+const std::string kMpi =
+    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+    "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 300 mpiexec ";
+const std::string kTalus = TALUS_BINARY;
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// A tiny biaxial scene in `dir` (sample file and outputs inside it).
+fs::path write_scene(const fs::path& dir, double axial_strain) {
+  const fs::path scene = dir / "tiny.toml";
+  std::ofstream(scene) << R"(# talus prepare tiny.toml && talus run tiny.toml
+[[materials]]
+name = "grain"
+[[materials]]
+name = "wall"
+[[laws]]
+a = "grain"
+b = "grain"
+friction = 0.4
+bond_strength = 1e6
+[[laws]]
+a = "grain"
+b = "wall"
+[sample]
+file = ")" << (dir / "prepared" / "tiny.sample.h5").string()
+                       << R"("
+material = "grain"
+wall_material = "wall"
+count = 80
+d_min = 1.0
+d_max = 2.0
+width = 10.0
+seed = 5
+[sample.relaxation]
+dt = 1e-3
+[biaxial]
+pressure = 1e6
+v_max = 2.0
+ramp_time = 0.1
+axial_strain = )" << axial_strain
+                       << R"(
+average_steps = 50
+confine_max_steps = 1000
+[solver]
+dt = 2e-4
+tolerance = 1e-3
+[output]
+file = "tiny.h5"
+frame_every = 200
+observables_every = 5
+progress_seconds = 1
+)";
+  return scene;
+}
+
+/// Prepares once per test folder.
+Result prepare(const fs::path& scene, const std::string& extra = "") {
+  return shell("cd " + scene.parent_path().string() + " && " + kTalus + " prepare " +
+               scene.string() + " " + extra);
+}
+
+}  // namespace
+
+TEST(BiaxialCli, PrepareThenRunAtTwoRanksWritesOutputsAndSummary) {
+  const fs::path dir = talus_test::scratch("bcli", "run");
+  const fs::path scene = write_scene(dir, 0.03);
+  const Result p = prepare(scene);
+  ASSERT_EQ(p.status, 0) << p.output;
+  EXPECT_NE(p.output.find("packing fraction"), std::string::npos) << p.output;
+  EXPECT_TRUE(fs::exists(dir / "prepared" / "tiny.sample.h5"));
+  EXPECT_TRUE(fs::exists(dir / "prepared" / "tiny.sample.relax.h5"));
+
+  const Result r =
+      shell(kMpi + "-n 2 " + kTalus + " run " + scene.string() + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("shear  eps1"), std::string::npos) << "no progress line\n" << r.output;
+  EXPECT_TRUE(fs::exists(dir / "out" / "tiny.h5"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "tiny.xdmf"));
+  const std::string json = read_file(dir / "out" / "tiny.summary.json");
+  EXPECT_NE(json.find("\"completed\": true"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"peak\": {\"phi_deg\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"bond_strength\": 1000000"), std::string::npos) << json;
+  // The observables and the summary attributes are in the HDF5 file.
+  const Result h =
+      shell(std::string(TALUS_PYTHON) + " -c \"import h5py; f = h5py.File('" +
+            (dir / "out" / "tiny.h5").string() +
+            "'); b = f['observables/biaxial']; "
+            "print(sorted(b.keys())); print(f['summary/biaxial'].attrs['completed'])\"");
+  ASSERT_EQ(h.status, 0) << h.output;
+  EXPECT_NE(h.output.find("'eps_q'"), std::string::npos) << h.output;
+  EXPECT_NE(h.output.find("'sigma1'"), std::string::npos) << h.output;
+  EXPECT_NE(h.output.find("1.0"), std::string::npos) << h.output;
+  fs::remove_all(dir);
+}
+
+TEST(BiaxialCli, SampleProblemsAreClearInputErrors) {
+  const fs::path dir = talus_test::scratch("bcli", "errors");
+  const fs::path scene = write_scene(dir, 0.03);
+  // No sample yet: the run says how to make it and writes nothing.
+  Result r = shell(kTalus + " run " + scene.string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("talus prepare"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "tiny.h5"));
+
+  ASSERT_EQ(prepare(scene).status, 0);
+  const auto size = fs::file_size(dir / "prepared" / "tiny.sample.h5");
+  const auto time = fs::last_write_time(dir / "prepared" / "tiny.sample.h5");
+  // A second prepare does not replace the sample without --overwrite.
+  r = prepare(scene);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("exists"), std::string::npos) << r.output;
+  EXPECT_EQ(fs::file_size(dir / "prepared" / "tiny.sample.h5"), size);
+  EXPECT_EQ(fs::last_write_time(dir / "prepared" / "tiny.sample.h5"), time);
+
+  // Other [sample] settings than the sample was made from: refused, naming the setting.
+  r = shell(kTalus + " run " + scene.string() + " --set sample.count=81 -o " +
+            (dir / "out").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("count = 80"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("count = 81"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "tiny.h5"));
+
+  // [sample] without a test section cannot be run, only prepared.
+  std::string text = read_file(scene);
+  text = text.substr(0, text.find("[biaxial]")) + text.substr(text.find("[solver]"));
+  std::ofstream(dir / "sample_only.toml") << text;
+  r = shell(kTalus + " run " + (dir / "sample_only.toml").string() + " -o " +
+            (dir / "out2").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("talus prepare"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
+TEST(BiaxialCli, SignalToOneRankStopsBothAndKeepsAPartialRun) {
+  const fs::path dir = talus_test::scratch("bcli", "signal");
+  const fs::path scene = write_scene(dir, 0.5);  // far longer than the test waits
+  ASSERT_EQ(prepare(scene).status, 0);
+  const fs::path log = dir / "run.log";
+  // Start at 2 ranks, wait for the shear stage, then SIGTERM the first talus rank only.
+  const std::string cmd = "cd " + dir.string() + " && (" + kMpi + "-n 2 " + kTalus + " run " +
+                          scene.string() + " -o out > " + log.string() +
+                          " 2>&1; echo $? > status) & "
+                          "for i in $(seq 1 600); do grep -q 'shear  eps1' " +
+                          log.string() +
+                          " 2>/dev/null && break; sleep 0.1; done; "
+                          "kill -TERM $(pgrep -f '^" +
+                          kTalus + " run " + scene.string() + "' | sort -n | head -1); wait; cat " +
+                          (dir / "status").string();
+  const Result r = shell(cmd);
+  const std::string out = read_file(log);
+  EXPECT_EQ(r.output, "1\n") << "exit status of the stopped run\n" << out;
+  EXPECT_NE(out.find("signal 15 received"), std::string::npos) << out;
+  EXPECT_TRUE(fs::exists(dir / "out" / "tiny.h5")) << out;
+  const std::string json = read_file(dir / "out" / "tiny.summary.json");
+  EXPECT_NE(json.find("\"completed\": false"), std::string::npos) << json << out;
+  fs::remove_all(dir);
+}
