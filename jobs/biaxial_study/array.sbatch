@@ -1,0 +1,46 @@
+#!/bin/bash
+# The 630 runs of the biaxial study as a SLURM job array: task i runs row i of
+# jobs/biaxial_study/table.csv through jobs/biaxial_study/task.sh.
+#
+#   jobs/biaxial_study/submit.sh                       (prepare, this array, collect)
+#   sbatch --chdir=<repository root> jobs/biaxial_study/array.sbatch   (the array alone)
+#
+# Edit here (or override on the command line: submit.sh -- --time=... --ntasks=..., or
+# sbatch --time=... which takes precedence over these lines):
+#   --array=0-629%20  all tasks, at most 20 running at once (the throttle after %)
+#   --ntasks          MPI ranks per run, launched by `srun` (MPIRUN); PLACEHOLDER: choose it
+#                     from docs/performance.md ("Parallel scaling")
+#   --time            time limit per run; PLACEHOLDER, not a measurement: the cost of one
+#                     thesis-size run is being measured, see docs/performance.md, section
+#                     "Biaxial test". Leave a margin: a run that hits the limit is lost.
+#   --signal=B:TERM@120  SIGTERM to this script 120 s before the limit (SLURM may send it up
+#                     to a minute early); task.sh passes it on to talus, which stops after the
+#                     current step and writes what it has (exit 1). The task then ends FAILED;
+#                     such a run is NOT resumed: talus has no checkpoint/restart yet, so a new
+#                     attempt (resubmission, or a requeue) restarts it from scratch.
+#   --requeue         lets SLURM requeue a task after a node failure or preemption; the
+#                     requeued task restarts its run from scratch (task.sh passes --overwrite)
+#                     and skips runs whose summary says "completed": true.
+#   --open-mode=append  the attempts of a requeued task share one log.
+# Environment (SCENE, STUDY_DIR, TALUS, TABLE, MPIRUN): see task.sh; sbatch passes the
+# submitting shell's environment on. SLURM does not create the folder of --output: mkdir -p
+# out/biaxial_study/logs when submitting by hand (submit.sh does it and passes its own).
+#SBATCH --job-name=biaxial
+#SBATCH --array=0-629%20
+#SBATCH --ntasks=4
+#SBATCH --cpus-per-task=1
+#SBATCH --time=24:00:00
+#SBATCH --signal=B:TERM@120
+#SBATCH --requeue
+#SBATCH --open-mode=append
+#SBATCH --output=out/biaxial_study/logs/%x_%A_%a.out
+set -euo pipefail
+
+# sbatch runs a copy of this script: task.sh is found from the working folder.
+TASK_SH=${TASK_SH:-$PWD/jobs/biaxial_study/task.sh}
+if [[ ! -x $TASK_SH ]]; then
+  echo "array.sbatch: error: $TASK_SH not found: submit from the repository root (or sbatch --chdir=<root>)" >&2
+  exit 2
+fi
+# exec: task.sh becomes the batch shell, so it receives the --signal=B:TERM itself.
+exec "$TASK_SH" "$@"
