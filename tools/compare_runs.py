@@ -4,7 +4,7 @@
 usage: /usr/bin/python3 tools/compare_runs.py A.h5 B.h5 [--rtol R] [--atol A] [--groups G ...]
 
 Default groups: particles, observables, contacts. With --rtol 0 --atol 0 (the default) the
-values must be bit-identical. Exit status 0 when they match, 1 otherwise (the first
+values must be bit-identical. Timings (observables/wall_seconds) are not compared. Exit status 0 when they match, 1 otherwise (the first
 differences are printed), 2 on bad input.
 """
 import argparse
@@ -47,6 +47,8 @@ def main():
             continue
         da, db = datasets(fa[g], "/" + g), datasets(fb[g], "/" + g)
         for path in sorted(set(da) | set(db)):
+            if "/wall_seconds/" in path:
+                continue  # a timing, different in every run
             if path not in da or path not in db:
                 problems.append(f"{path}: present in only one file")
                 continue

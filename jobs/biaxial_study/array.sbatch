@@ -8,11 +8,14 @@
 # Edit here (or override on the command line: submit.sh -- --time=... --ntasks=..., or
 # sbatch --time=... which takes precedence over these lines):
 #   --array=0-629%20  all tasks, at most 20 running at once (the throttle after %)
-#   --ntasks          MPI ranks per run, launched by `srun` (MPIRUN); PLACEHOLDER: choose it
-#                     from docs/performance.md ("Parallel scaling")
-#   --time            time limit per run; PLACEHOLDER, not a measurement: the cost of one
-#                     thesis-size run is being measured, see docs/performance.md, section
-#                     "Biaxial test". Leave a margin: a run that hits the limit is lost.
+#   --ntasks          MPI ranks per run, launched by `srun` (MPIRUN). Measured
+#                     (docs/performance.md, "Biaxial test"): 2 ranks give a speed-up of
+#                     only 1.2 at equal work on 5000 disks; 1 rank per run and many runs
+#                     at once is the cheapest in core-hours.
+#   --time            time limit per run. Measured on this project's 2-core machine: one
+#                     thesis run (3.7 M steps to eps1 = 0.2) costs about 33 h on one core
+#                     (1.6 h per 1 % of eps1); the cost varies with mu_s, sigma_a and p.
+#                     Leave a margin: a run that hits the limit is lost (no checkpoint yet).
 #   --signal=B:TERM@120  SIGTERM to this script 120 s before the limit (SLURM may send it up
 #                     to a minute early); task.sh passes it on to talus, which stops after the
 #                     current step and writes what it has (exit 1). The task then ends FAILED;
@@ -27,9 +30,9 @@
 # out/biaxial_study/logs when submitting by hand (submit.sh does it and passes its own).
 #SBATCH --job-name=biaxial
 #SBATCH --array=0-629%20
-#SBATCH --ntasks=4
+#SBATCH --ntasks=1
 #SBATCH --cpus-per-task=1
-#SBATCH --time=24:00:00
+#SBATCH --time=48:00:00
 #SBATCH --signal=B:TERM@120
 #SBATCH --requeue
 #SBATCH --open-mode=append

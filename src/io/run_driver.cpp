@@ -83,8 +83,15 @@ int check_scene(const RunOptions& options, MPI_Comm comm) {
     const auto& sim = *plan.simulation;
     std::ostringstream os;
     os << options.scene_path << ": ok: " << sim.disks().n_local() << " disks, "
-       << sim.walls().size() << " walls, " << plan.n_steps << " steps of " << sim.step_settings().dt
-       << " s, kernel '" << sim.kernel_name() << "'";
+       << sim.walls().size() << " walls, ";
+    if (run.protocol) {
+      os << "protocol '" << run.protocol->name() << "'";
+      if (plan.n_steps != std::numeric_limits<std::int64_t>::max())
+        os << " (at most " << plan.n_steps << " steps)";
+      os << ", steps of ";
+    } else
+      os << plan.n_steps << " steps of ";
+    os << sim.step_settings().dt << " s, kernel '" << sim.kernel_name() << "'";
     log::info(os.str());
     return 0;
   } catch (const InputError& e) {
@@ -211,7 +218,8 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       const std::int64_t k = sim.step_index();
       if (out.observables_every > 0 && (k % out.observables_every == 0 || last))
         writer.append_observables(rep, sim.walls(),
-                                  protocol ? protocol->values() : std::vector<double>{});
+                                  protocol ? protocol->values() : std::vector<double>{},
+                                  clock.seconds());
       if ((frame_every > 0 && k % frame_every == 0) || last)
         writer.write_frame(k, sim.time(), sim.disks());
       if ((contacts_every > 0 && k % contacts_every == 0) || last)

@@ -56,8 +56,9 @@ class H5mdWriter {
                                  const std::vector<std::pair<std::string, std::string>>& names);
   /// One row of observables: the step report, each wall's position and reaction, and the
   /// declared extra observables (`extra`, in declaration order; the same on every rank).
+  /// `wall_seconds`: wall-clock time since the start of the run (s), as rank 0 measures it.
   void append_observables(const solver::StepReport& report, const std::vector<bodies::Wall>& walls,
-                          const std::vector<double>& extra = {});
+                          const std::vector<double>& extra = {}, double wall_seconds = 0.0);
   /// Attributes on a group (created if needed), e.g. a run summary. Collective: every rank
   /// passes the same values.
   void write_attributes(const std::string& group,
