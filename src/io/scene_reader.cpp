@@ -1029,7 +1029,7 @@ void Reader::read_sample(const toml::table& root, SceneSpec& s) {
   v.line = loc_of(t->source()).line;
   check_keys(*t, path,
              {"file", "material", "wall_material", "count", "d_min", "d_max", "distribution",
-              "width", "seed", "membrane_gap", "relaxation"});
+              "width", "periodic", "seed", "membrane_gap", "relaxation"});
   if (require(*t, "file", path) && string(*t, "file", path, v.file) && v.file.empty())
     error_at(*t->get("file"), "sample.file", "must not be empty");
   material_ref(*t, path, v.material, true, &disk_users_);
@@ -1056,6 +1056,7 @@ void Reader::read_sample(const toml::table& root, SceneSpec& s) {
     error_at(*t->get("width"), "sample.width",
              "must hold at least two of the largest disks (>= 2 d_max = " +
                  detail::format_real(2 * v.d_max) + ", got " + detail::format_real(v.width) + ")");
+  boolean(*t, "periodic", path, v.periodic);
   unsigned64(*t, "seed", path, v.seed);
   real(*t, "membrane_gap", path, v.membrane_gap, closed(0, 0.5));
   if (const toml::table* r = table(*t, "relaxation", path)) {

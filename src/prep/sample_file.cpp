@@ -167,6 +167,7 @@ void write_sample(const std::string& path, const PreparedSample& s) {
     w.attr_f64(file.get(), "x_right", s.x_right);
     w.attr_f64(file.get(), "y_floor", s.y_floor);
     w.attr_f64(file.get(), "y_top", s.y_top);
+    w.attr_i64(file.get(), "periodic", s.periodic ? 1 : 0);
     w.attr_f64(file.get(), "packing_fraction", s.packing_fraction);
     w.attr_f64(file.get(), "coordination", s.coordination);
     w.attr_f64(file.get(), "coordination_nonrattler", s.coordination_nonrattler);
@@ -230,6 +231,7 @@ PreparedSample read_sample(const std::string& path) {
   s.x_right = r.attr_f64("x_right");
   s.y_floor = r.attr_f64("y_floor");
   s.y_top = r.attr_f64("y_top");
+  s.periodic = r.attr_i64("periodic") != 0;
   s.packing_fraction = r.attr_f64("packing_fraction");
   s.coordination = r.attr_f64("coordination");
   s.coordination_nonrattler = r.attr_f64("coordination_nonrattler");
@@ -250,7 +252,7 @@ PreparedSample read_sample(const std::string& path) {
   s.loose_left = r.read<std::int64_t>("loose_left", H5T_NATIVE_INT64, 1);
   s.loose_right = r.read<std::int64_t>("loose_right", H5T_NATIVE_INT64, 1);
   const auto n = static_cast<std::int64_t>(s.radius.size());
-  if (s.membrane_left.size() < 2 || s.membrane_right.size() < 2)
+  if (!s.periodic && (s.membrane_left.size() < 2 || s.membrane_right.size() < 2))
     r.bad("a membrane chain has fewer than 2 disks");
   std::vector<char> used(s.radius.size(), 0);
   for (const auto* chain : {&s.membrane_left, &s.membrane_right, &s.loose_left, &s.loose_right})

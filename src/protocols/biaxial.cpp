@@ -158,10 +158,12 @@ class Preparation final : public Protocol {
 
   bool after_step(solver::Simulation& sim) override {
     ++steps_;
-    const bodies::Wall& right = sim.walls()[kRight];
+    // The pushed wall: the right one (x), or the top one (y) of a periodic sample.
+    const int axis = spec_.periodic ? 1 : 0;
+    const bodies::Wall& pushed = sim.walls()[spec_.periodic ? kPeriodicTop : kRight];
     v_rms_ = rms_speed(sim);
-    wall_speed_ = std::abs(right.velocity().x());
-    wall_x_ = spec_.width + right.displacement().x();
+    wall_speed_ = std::abs(pushed.velocity()[axis]);
+    wall_x_ = (spec_.periodic ? top_ : spec_.width) + pushed.displacement()[axis];
     const Real limit = spec_.static_velocity * v_ref_;
     quiet_steps_ = (v_rms_ < limit && wall_speed_ < limit) ? quiet_steps_ + 1 : 0;
     if (steps_ >= spec_.relax_min_steps && quiet_steps_ >= spec_.static_steps) {
@@ -180,7 +182,7 @@ class Preparation final : public Protocol {
   }
 
   std::vector<std::pair<std::string, std::string>> columns() const override {
-    return {{"rms_speed", "m s-1"}, {"wall_speed", "m s-1"}, {"wall_x", "m"}};
+    return {{"rms_speed", "m s-1"}, {"wall_speed", "m s-1"}, {"wall_position", "m"}};
   }
   std::vector<double> values() const override { return {v_rms_, wall_speed_, wall_x_}; }
 
@@ -216,7 +218,8 @@ class Preparation final : public Protocol {
     return "";
   }
 
-  static constexpr int kFloor = 0, kLeft = 1, kRight = 2, kTop = 3;
+  static constexpr int kFloor = 0, kLeft = 1, kRight = 2, kTop = 3;  // walled sample
+  static constexpr int kPeriodicTop = 1;                             // periodic: floor, top
 
  private:
   void finalize(solver::Simulation& sim) {
@@ -249,7 +252,8 @@ class Preparation final : public Protocol {
       }
       area += kPi * radii_[g] * radii_[g];
     }
-    const Real x_left = 0, x_right = wall_x_, y_floor = 0;
+    const Real x_left = 0, x_right = spec_.periodic ? spec_.width : wall_x_, y_floor = 0;
+    const Real y_top = spec_.periodic ? wall_x_ : top_;
     sample_.position = x;
     sample_.radius = radii_;
     sample_.material = spec_.material;
@@ -257,8 +261,9 @@ class Preparation final : public Protocol {
     sample_.x_left = x_left;
     sample_.x_right = x_right;
     sample_.y_floor = y_floor;
-    sample_.y_top = top_;
-    sample_.packing_fraction = area / ((x_right - x_left) * (top_ - y_floor));
+    sample_.y_top = y_top;
+    sample_.periodic = spec_.periodic;
+    sample_.packing_fraction = area / ((x_right - x_left) * (y_top - y_floor));
     sample_.coordination = contacts2 / static_cast<double>(n);
     sample_.coordination_nonrattler = n_nr > 0 ? contacts2_nr / n_nr : 0.0;
     sample_.relaxation_steps = steps_;
@@ -268,6 +273,7 @@ class Preparation final : public Protocol {
     sample_.talus_version = version_string();
     // The membranes: every rank finds the same chains from the same gathered sample.
     for (const prep::Side side : {prep::Side::left, prep::Side::right}) {
+      if (spec_.periodic) break;  // no lateral walls, no membranes
       const std::vector<Index> chain =
           prep::boundary_chain(x, radii_, side, side == prep::Side::left ? x_left : x_right,
                                y_floor, top_, spec_.membrane_gap);
@@ -766,6 +772,7 @@ ProtocolRun make_preparation(const scenes::SceneSpec& spec, int rank, int n_rank
   dep.x_min = 0;
   dep.x_max = ss.width;
   dep.y_floor = 0;
+  dep.periodic = ss.periodic;
   dep.radii = radii;
   dep.seed = ss.seed;
   const auto t0 = std::chrono::steady_clock::now();
@@ -788,20 +795,35 @@ ProtocolRun make_preparation(const scenes::SceneSpec& spec, int rank, int n_rank
   }
   const Real top = deposit.top, w = ss.width;
   const Real mean_d = sum_d / static_cast<Real>(radii.size());
-  // Default wall mass: one column of disks along the wall.
-  const Real wall_mass = ss.relax_wall_mass > 0 ? ss.relax_wall_mass : density * area * mean_d / w;
   bodies::AxisDrive push;
   push.kind = bodies::AxisDrive::Kind::force;
-  push.value = -ss.relax_pressure * top;
   std::vector<bodies::Wall> walls;
-  walls.push_back(segment_wall("floor", -0.5 * w, 1.5 * w, 0, wall_mat));
-  walls.emplace_back("left", bodies::Wall::Shape::segment,
-                     std::vector<Vec2>{Vec2(0, 0), Vec2(0, top)}, Vec2(1, 0), wall_mat,
-                     bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
-  walls.emplace_back("right", bodies::Wall::Shape::segment,
-                     std::vector<Vec2>{Vec2(w, 0), Vec2(w, top)}, Vec2(-1, 0), wall_mat, push,
-                     bodies::AxisDrive{}, wall_mass);
-  walls.push_back(segment_wall("top", 1.5 * w, -0.5 * w, top, wall_mat));
+  geometry::PeriodicBox box;
+  if (ss.periodic) {
+    // Periodic along x: a floor and a top line; the top is pushed down by p W. Default mass:
+    // one layer of disks along it.
+    box = geometry::PeriodicBox(0, w);
+    const Real wall_mass =
+        ss.relax_wall_mass > 0 ? ss.relax_wall_mass : density * area * mean_d / top;
+    push.value = -ss.relax_pressure * w;
+    walls.emplace_back("floor", bodies::Wall::Shape::line, std::vector<Vec2>{Vec2(0, 0)},
+                       Vec2(0, 1), wall_mat, bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+    walls.emplace_back("top", bodies::Wall::Shape::line, std::vector<Vec2>{Vec2(0, top)},
+                       Vec2(0, -1), wall_mat, bodies::AxisDrive{}, push, wall_mass);
+  } else {
+    // Default wall mass: one column of disks along the wall.
+    const Real wall_mass =
+        ss.relax_wall_mass > 0 ? ss.relax_wall_mass : density * area * mean_d / w;
+    push.value = -ss.relax_pressure * top;
+    walls.push_back(segment_wall("floor", -0.5 * w, 1.5 * w, 0, wall_mat));
+    walls.emplace_back("left", bodies::Wall::Shape::segment,
+                       std::vector<Vec2>{Vec2(0, 0), Vec2(0, top)}, Vec2(1, 0), wall_mat,
+                       bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+    walls.emplace_back("right", bodies::Wall::Shape::segment,
+                       std::vector<Vec2>{Vec2(w, 0), Vec2(w, top)}, Vec2(-1, 0), wall_mat, push,
+                       bodies::AxisDrive{}, wall_mass);
+    walls.push_back(segment_wall("top", 1.5 * w, -0.5 * w, top, wall_mat));
+  }
 
   // Frictionless, cohesionless relaxation whatever the test's laws.
   contacts::LawTable laws(static_cast<int>(spec.materials.size()));
@@ -812,9 +834,9 @@ ProtocolRun make_preparation(const scenes::SceneSpec& spec, int rank, int n_rank
   solver::StepSettings step = scenes::step_settings(spec, r_min);
   if (ss.relax_dt > 0) step.dt = ss.relax_dt;
   ProtocolRun run;
-  run.plan.simulation = std::make_unique<solver::Simulation>(
-      std::move(disks), std::move(walls), std::move(laws), geometry::PeriodicBox{}, step,
-      scenes::nlgs_settings(spec.solver));
+  run.plan.simulation =
+      std::make_unique<solver::Simulation>(std::move(disks), std::move(walls), std::move(laws), box,
+                                           step, scenes::nlgs_settings(spec.solver));
   run.plan.n_steps = ss.relax_max_steps;
   run.plan.output = spec.output;
   run.plan.parallel = spec.parallel;
@@ -842,6 +864,10 @@ ProtocolRun make_biaxial(const scenes::SceneSpec& spec, int rank, int n_ranks) {
                                      "\n  run `talus prepare` again, or point sample.file "
                                      "at another file"}});
   }
+  if (sample.periodic)
+    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample.periodic",
+                                 "the biaxial test needs a sample between walls (periodic = "
+                                 "false): a periodic sample is for the simple shear test"}});
   const int mat =
       scenes::material_index(spec, spec.sample.material, spec.sample.line, "sample.material");
   const int wall_mat = scenes::material_index(spec, spec.sample.wall_material, spec.sample.line,

@@ -19,8 +19,10 @@ struct PreparedSample {
   std::vector<Real> radius;    ///< m
   std::string material;        ///< the disks' material name
   Real density = 0;            ///< kg/m^2
-  /// Walls at the end of the relaxation (m): lateral walls, floor and top wall.
+  /// Walls at the end of the relaxation (m): lateral walls (the periodic interval when
+  /// periodic), floor and top wall.
   Real x_left = 0, x_right = 0, y_floor = 0, y_top = 0;
+  bool periodic = false;  ///< periodic along x over [x_left, x_right]: no membranes
   /// Membrane chains (global ids, floor to top) along the left and right walls.
   std::vector<GlobalId> membrane_left, membrane_right;
   /// Disks against the lateral walls outside the chains (loaded, not linked).

@@ -159,6 +159,9 @@ struct SampleSpec {
   Real d_min = 0, d_max = 0;  ///< m
   std::string distribution = "uniform_volume";
   Real width = 0;  ///< m: deposition between x = 0 and x = width, floor at y = 0
+  /// Periodic along x over [0, width] (the simple shear test): no lateral walls, the top wall
+  /// is pushed down during the relaxation; else walls at x = 0 and width, the right one pushed.
+  bool periodic = false;
   std::uint64_t seed = 1;
   Real membrane_gap = 0.02;  ///< neighbours of the membrane chains: gap < this * (r_i + r_j)
   // Relaxation ([sample.relaxation]).
