@@ -17,6 +17,7 @@
 #include "talus/io/scene_reader.hpp"
 #include "talus/parallel/environment.hpp"
 #include "talus/protocols/biaxial.hpp"
+#include "talus/protocols/shear.hpp"
 #include "talus/scenes/build.hpp"
 
 namespace talus::io {
@@ -63,10 +64,11 @@ protocols::ProtocolRun make_plan(const scenes::SceneSpec& spec, bool prepare, in
     return protocols::make_preparation(spec, rank, size);
   }
   if (spec.biaxial.enabled) return protocols::make_biaxial(spec, rank, size);
+  if (spec.shear.enabled) return protocols::make_shear(spec, rank, size);
   if (spec.sample.enabled)
     throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
                                  "a [sample] alone is made with `talus prepare`; `talus run` "
-                                 "needs a test section ([biaxial])"}});
+                                 "needs a test section ([biaxial] or [shear])"}});
   protocols::ProtocolRun run;
   run.plan = scenes::build_run(spec, rank, size);
   return run;

@@ -434,6 +434,16 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
        << "\ndilatancy_window = [" << format_real(b.dilatancy_from) << ", "
        << format_real(b.dilatancy_to) << "]\nsummary = " << quote(b.summary) << "\n";
   }
+  if (s.shear.enabled) {
+    const auto& h = s.shear;
+    os << "\n[shear]\npressure = " << format_real(h.pressure)
+       << "\nvelocity = " << format_real(h.velocity) << "\nramp_time = " << format_real(h.ramp_time)
+       << "\ngamma = " << format_real(h.gamma) << "\ntop_mass = " << format_real(h.top_mass)
+       << "\ncritical_window = [" << format_real(h.critical_from) << ", "
+       << format_real(h.critical_to) << "]\nblocks = " << h.blocks
+       << "\nanalysis_every = " << integer(h.analysis_every) << "\nsummary = " << quote(h.summary)
+       << "\n";
+  }
   const auto& o = s.output;
   os << "\n[output]\nfile = " << quote(o.file) << "\nframe_every = " << integer(o.frame_every)
      << "\ncontacts_every = " << integer(o.contacts_every)

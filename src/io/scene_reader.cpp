@@ -229,6 +229,7 @@ class Reader {
   void read_misc(const toml::table& root, SceneSpec& s);
   void read_sample(const toml::table& root, SceneSpec& s);
   void read_biaxial(const toml::table& root, SceneSpec& s);
+  void read_shear(const toml::table& root, SceneSpec& s);
   void check_law_coverage(const SceneSpec& s);
 
   std::string scene_;
@@ -935,7 +936,8 @@ void Reader::read_loads(const toml::table& root, SceneSpec& s) {
 void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   const toml::table* t = table(root, "solver", "");
   if (!t) {
-    if (!root.contains("solver") && !root.contains("biaxial") && !root.contains("sample")) {
+    if (!root.contains("solver") && !root.contains("biaxial") && !root.contains("shear") &&
+        !root.contains("sample")) {
       error(Loc{scene_, 0}, "solver", "missing: set solver.steps > 0 or solver.duration > 0");
     }
     return;
@@ -952,7 +954,8 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   const bool duration_ok =
       real(*t, "duration", path, v.duration, ge(0)) || !t->contains("duration");
   // A test protocol ends by itself (e.g. at a strain): steps and duration are then a cap.
-  const bool protocol = root.contains("biaxial") || root.contains("sample");
+  const bool protocol =
+      root.contains("biaxial") || root.contains("shear") || root.contains("sample");
   if (steps_ok && duration_ok && v.steps == 0 && !(v.duration > 0) && !protocol) {
     error(loc_of(t->source()), path, "set steps > 0 or duration > 0 (the run has no length)");
   }
@@ -1130,6 +1133,47 @@ void Reader::read_biaxial(const toml::table& root, SceneSpec& s) {
   string(*t, "summary", path, v.summary);
 }
 
+void Reader::read_shear(const toml::table& root, SceneSpec& s) {
+  const toml::table* t = table(root, "shear", "");
+  if (!t) return;
+  const std::string path = "shear";
+  auto& v = s.shear;
+  v.enabled = true;
+  v.line = loc_of(t->source()).line;
+  check_keys(*t, path,
+             {"pressure", "velocity", "ramp_time", "gamma", "top_mass", "critical_window", "blocks",
+              "analysis_every", "summary"});
+  if (!root.contains("sample"))
+    error_at(*t, path,
+             "needs a [sample] section (periodic = true): the test runs on a prepared sample");
+  else if (!s.sample.periodic && root.get("sample")->is_table())
+    error_at(*root.get("sample"), "sample.periodic",
+             "must be true for the simple shear test (the sample is periodic along x)");
+  if (root.contains("biaxial"))
+    error_at(*t, path, "a scene has one test: [biaxial] or [shear], not both");
+  if (require(*t, "pressure", path)) real(*t, "pressure", path, v.pressure, gt(0));
+  real(*t, "velocity", path, v.velocity, gt(0));
+  real(*t, "ramp_time", path, v.ramp_time, ge(0));
+  real(*t, "gamma", path, v.gamma, gt(0));
+  real(*t, "top_mass", path, v.top_mass, ge(0));
+  if (t->contains("critical_window")) {
+    std::vector<Real> w;
+    const std::string k = "shear.critical_window";
+    if (numbers(*t->get("critical_window"), k, 2, w, "an array of 2 numbers [from, to]")) {
+      if (!(w[0] >= 0 && w[1] > w[0] && w[1] <= 1)) {
+        error_at(*t->get("critical_window"), k,
+                 "must be [a, b] with 0 <= a < b <= 1 (fractions of the final gamma)");
+      } else {
+        v.critical_from = w[0];
+        v.critical_to = w[1];
+      }
+    }
+  }
+  integer32(*t, "blocks", path, v.blocks, ge(2));
+  integer(*t, "analysis_every", path, v.analysis_every, ge(1));
+  string(*t, "summary", path, v.summary);
+}
+
 void Reader::check_law_coverage(const SceneSpec& s) {
   std::set<std::pair<std::string, std::string>> laws;
   for (const auto& l : s.pair_laws) laws.insert(std::minmax(l.material_a, l.material_b));
@@ -1163,9 +1207,10 @@ void Reader::check_law_coverage(const SceneSpec& s) {
 SceneSpec Reader::read(const toml::table& root) {
   SceneSpec s;
   s.source_file = scene_;
-  check_keys(root, "",
-             {"title", "materials", "laws", "disks", "generate", "disk_file", "walls", "loads",
-              "periodic", "gravity", "solver", "bonds", "parallel", "output", "sample", "biaxial"});
+  check_keys(
+      root, "",
+      {"title", "materials", "laws", "disks", "generate", "disk_file", "walls", "loads", "periodic",
+       "gravity", "solver", "bonds", "parallel", "output", "sample", "biaxial", "shear"});
   read_materials(root, s);
   read_laws(root, s);
   read_disks(root, s);
@@ -1177,6 +1222,7 @@ SceneSpec Reader::read(const toml::table& root) {
   read_misc(root, s);
   read_sample(root, s);
   read_biaxial(root, s);
+  read_shear(root, s);
   check_law_coverage(s);
   detail::check_geometry(s, known_disks_, diags);
   return s;

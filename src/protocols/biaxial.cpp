@@ -136,10 +136,10 @@ class Preparation final : public Protocol {
     std::ostringstream os;
     os << "deposited " << radii_.size() << " disks in " << std::setprecision(3)
        << deposition_seconds_ << " s (geometric deposition, top at " << top_
-       << " m); relaxing frictionless under " << spec_.relax_pressure
-       << " N/m on the right wall until static (speeds < " << spec_.static_velocity
-       << " sqrt(p/rho) = " << spec_.static_velocity * v_ref_ << " m/s for " << spec_.static_steps
-       << " steps)";
+       << " m); relaxing frictionless under " << spec_.relax_pressure << " N/m on the "
+       << (spec_.periodic ? "top" : "right") << " wall until static (speeds < "
+       << spec_.static_velocity << " sqrt(p/rho) = " << spec_.static_velocity * v_ref_
+       << " m/s for " << spec_.static_steps << " steps)";
     log::info(os.str());
   }
 

@@ -201,6 +201,22 @@ struct BiaxialSpec {
   int line = 0;
 };
 
+/// The simple shear test of thesis chapter 4 on a periodic prepared sample.
+struct ShearSpec {
+  bool enabled = false;
+  Real pressure = 0;     ///< N/m^2 (N/m in 2D): sigma, the vertical stress on the top wall
+  Real velocity = 0.2;   ///< m/s: horizontal speed of the top wall after the ramp
+  Real ramp_time = 0.1;  ///< s: the speed grows linearly from 0 over this time
+  Real gamma = 5.0;      ///< the test ends when the cumulated shear strain reaches this
+  Real top_mass = 0;     ///< kg/m; 0: the mass of one layer of disks along the top wall
+  /// Critical-state window: fractions of the final gamma (default: the last 60 %).
+  Real critical_from = 0.4, critical_to = 1.0;
+  int blocks = 10;                   ///< blocks of the standard errors
+  std::int64_t analysis_every = 10;  ///< steps between on-the-fly contact analyses
+  std::string summary;               ///< summary JSON name ("": <stem>.summary.json)
+  int line = 0;
+};
+
 /// The whole scene.
 struct SceneSpec {
   std::string title;
@@ -224,6 +240,7 @@ struct SceneSpec {
   OutputSpec output;
   SampleSpec sample;
   BiaxialSpec biaxial;
+  ShearSpec shear;
 };
 
 }  // namespace talus::scenes

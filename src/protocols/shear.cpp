@@ -1,0 +1,418 @@
+#include "talus/protocols/shear.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+
+#include "talus/analysis/fabric.hpp"
+#include "talus/analysis/populations.hpp"
+#include "talus/analysis/stress.hpp"
+#include "talus/core/build_info.hpp"
+#include "talus/core/error.hpp"
+#include "talus/core/log.hpp"
+#include "talus/io/h5md_writer.hpp"
+#include "talus/io/scene_reader.hpp"
+#include "talus/prep/sample_file.hpp"
+
+namespace talus::protocols {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::int64_t kNoCap = std::numeric_limits<std::int64_t>::max();
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream os;
+  os << std::setprecision(17) << v;
+  return os.str();
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    if (static_cast<unsigned char>(c) >= 0x20) out += c;
+  }
+  return out + "\"";
+}
+
+const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::string& a,
+                                    const std::string& b) {
+  for (const auto& l : spec.pair_laws)
+    if ((l.material_a == a && l.material_b == b) || (l.material_a == b && l.material_b == a))
+      return &l;
+  return nullptr;
+}
+
+class ShearTest final : public Protocol {
+ public:
+  static constexpr int kFloor = 0, kTop = 1;
+
+  ShearTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
+      : s_(spec.shear),
+        sample_file_(spec.sample.file),
+        length_(sample.x_right - sample.x_left),
+        y_floor_(sample.y_floor),
+        y_top0_(sample.y_top),
+        density_(sample.density),
+        n_disks_(static_cast<std::int64_t>(sample.radius.size())) {
+    Real sum_d = 0;
+    for (Real r : sample.radius) {
+      sum_d += 2 * r;
+      area_ += kPi * r * r;
+    }
+    mean_d_ = sum_d / static_cast<Real>(n_disks_);
+    v_ref_ = std::sqrt(s_.pressure / density_);
+    if (const auto* l = find_law(spec, spec.sample.material, spec.sample.material)) {
+      friction_ = l->friction;
+      rolling_ = l->rolling_friction;
+    }
+    if (const auto* l = find_law(spec, spec.sample.material, spec.sample.wall_material)) {
+      wall_friction_ = l->friction;
+      wall_rolling_ = l->rolling_friction;
+    }
+    dt_ = spec.solver.dt;
+  }
+
+  std::string name() const override { return "shear"; }
+
+  void start(solver::Simulation& sim) override {
+    update(sim);
+    std::ostringstream os;
+    os << "simple shear: sigma = " << s_.pressure << " N/m on the top wall, " << n_disks_
+       << " disks, period " << length_ << " m, H0 = " << height_ << " m; top wall at up to "
+       << s_.velocity << " m/s (ramp " << s_.ramp_time << " s) to gamma = " << s_.gamma;
+    log::info(os.str());
+  }
+
+  void before_step(solver::Simulation&) override {}
+
+  bool after_step(solver::Simulation& sim) override {
+    const bodies::Wall& top = sim.walls()[kTop];
+    const Real vx = top.velocity().x();
+    // Cumulated shear strain: the top wall's displacement over the current height.
+    gamma_ += sim.step_settings().dt * vx / height_;
+    update(sim);
+    ++steps_;
+    if (steps_ % s_.analysis_every == 0 || steps_ == 1) analyse(sim);
+    rows_gamma_.push_back(gamma_);
+    rows_mu_.push_back(mu_wall_);
+    rows_nu_.push_back(nu_);
+    rows_i_.push_back(inertial_);
+    rows_mu_star_.push_back(mu_star_);
+    if (gamma_ >= s_.gamma) {
+      completed_ = true;
+      return true;
+    }
+    return false;
+  }
+
+  std::vector<std::pair<std::string, std::string>> columns() const override {
+    return {{"gamma", ""},
+            {"tau", "N m-1"},
+            {"sigma", "N m-1"},
+            {"mu_wall", ""},
+            {"height", "m"},
+            {"volume", "m2"},
+            {"packing_fraction", ""},
+            {"shear_rate", "s-1"},
+            {"inertial_number", ""},
+            {"mu_star", ""},
+            {"mu_star_s_nr", ""},
+            {"mu_star_ns_r", ""},
+            {"mu_star_s_r", ""},
+            {"mu_star_ns_nr", ""},
+            {"fabric_anisotropy", ""},
+            {"coordination", ""}};
+  }
+  std::vector<double> values() const override {
+    return {gamma_,      tau_,        sigma_,      mu_wall_, height_,     length_ * height_,
+            nu_,         rate_,       inertial_,   mu_star_, partial_[0], partial_[1],
+            partial_[2], partial_[3], anisotropy_, z_};
+  }
+
+  std::string progress() const override {
+    std::ostringstream os;
+    os << "shear  gamma " << std::fixed << std::setprecision(3) << gamma_ << "  tau/sigma "
+       << std::setprecision(3) << mu_wall_ << "  mu* " << mu_star_ << "  nu "
+       << std::setprecision(4) << nu_;
+    return os.str();
+  }
+  double fraction_done() const override { return std::clamp(gamma_ / s_.gamma, 0.0, 1.0); }
+
+  void finish(solver::Simulation&, io::H5mdWriter& writer) override {
+    summarize();
+    writer.write_attributes("summary/shear",
+                            {{"completed", completed_ ? 1.0 : 0.0},
+                             {"pressure", s_.pressure},
+                             {"friction", friction_},
+                             {"rolling_friction", rolling_},
+                             {"gamma_from", from_},
+                             {"gamma_to", to_},
+                             {"mu_wall", mu_.mean},
+                             {"mu_wall_error", mu_.error},
+                             {"mu_star", mu_star_mean_.mean},
+                             {"mu_star_error", mu_star_mean_.error},
+                             {"packing_fraction", nu_mean_.mean},
+                             {"packing_fraction_error", nu_mean_.error},
+                             {"inertial_number", i_mean_.mean}},
+                            {{"definition",
+                              "critical state: means over gamma in [gamma_from, gamma_to], "
+                              "standard errors from block averages"}});
+  }
+
+  std::string write_files(const RunFiles& files, int rank) override {
+    if (rank != 0) return "";
+    const std::string name = s_.summary.empty() ? files.output_stem + ".summary.json" : s_.summary;
+    const std::string path = (fs::path(files.output_dir) / name).string();
+    std::ostringstream os;
+    os << "{\n  \"talus_version\": "
+       << json_string(std::string(talus::version()) + "+" + talus::git_hash())
+       << ",\n  \"scene\": " << json_string(files.scene_file)
+       << ",\n  \"command_line\": " << json_string(files.command_line)
+       << ",\n  \"sample_file\": " << json_string(sample_file_)
+       << ",\n  \"completed\": " << (completed_ ? "true" : "false")
+       << ",\n  \"parameters\": {\"pressure\": " << json_number(s_.pressure)
+       << ", \"velocity\": " << json_number(s_.velocity)
+       << ", \"friction\": " << json_number(friction_)
+       << ", \"rolling_friction\": " << json_number(rolling_)
+       << ", \"wall_friction\": " << json_number(wall_friction_)
+       << ", \"wall_rolling_friction\": " << json_number(wall_rolling_)
+       << ", \"gamma\": " << json_number(s_.gamma) << ", \"n_disks\": " << n_disks_
+       << ", \"mean_diameter\": " << json_number(mean_d_) << ", \"dt\": " << json_number(dt_)
+       << "},\n  \"final\": {\"gamma\": " << json_number(gamma_) << ", \"steps\": " << steps_
+       << "},\n  \"critical_state\": {\"gamma_window\": [" << json_number(from_) << ", "
+       << json_number(to_) << "], \"rows\": " << mu_.rows
+       << ", \"mu_wall\": " << json_number(mu_.mean)
+       << ", \"mu_wall_error\": " << json_number(mu_.error)
+       << ", \"mu_star\": " << json_number(mu_star_mean_.mean)
+       << ", \"mu_star_error\": " << json_number(mu_star_mean_.error)
+       << ", \"packing_fraction\": " << json_number(nu_mean_.mean)
+       << ", \"packing_fraction_error\": " << json_number(nu_mean_.error)
+       << ", \"inertial_number\": " << json_number(i_mean_.mean) << "}\n}\n";
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      if (!out) return "cannot write " + tmp;
+      out << os.str();
+      if (!out.flush()) return "cannot write " + tmp;
+    }
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) {
+      std::remove(tmp.c_str());
+      return "cannot rename " + tmp + " to " + path + ": " + ec.message();
+    }
+    return "";
+  }
+
+ private:
+  void update(const solver::Simulation& sim) {
+    const bodies::Wall& top = sim.walls()[kTop];
+    height_ = y_top0_ + top.displacement().y() - y_floor_;
+    // The disks hold the wall back (reaction along -x) and push it up (+y).
+    tau_ = -top.reaction().x() / length_;
+    sigma_ = top.reaction().y() / length_;
+    mu_wall_ = sigma_ > 0 ? tau_ / sigma_ : 0.0;
+    nu_ = area_ / (length_ * height_);
+    rate_ = top.velocity().x() / height_;
+    inertial_ = std::abs(rate_) * mean_d_ / v_ref_;
+  }
+
+  /// On-the-fly analysis of the owned contacts, summed over the ranks.
+  void analyse(solver::Simulation& sim) {
+    const auto& info = sim.contacts().info();
+    const auto& solve = sim.contacts().solve();
+    const Real dt = sim.step_settings().dt;
+    analysis::StressAccumulator stress(analysis::WallPolicy::include);
+    analysis::PopulationAccumulator pops{analysis::PopulationSettings{}};
+    double fabric[4] = {0, 0, 0, 0};  // sum n_x n_x, n_x n_y, n_y n_y, force-carrying count
+    for (std::size_t k = 0; k < info.size(); ++k) {
+      const auto& ci = info[k];
+      const auto& cs = solve[k];
+      analysis::ContactSample c;
+      c.i = ci.key.a;
+      c.j = ci.key.b;
+      c.wall = ci.wall >= 0;
+      c.normal = cs.n;
+      c.branch = ci.branch;
+      c.fn = cs.rn / dt;
+      c.ft = cs.rt / dt;
+      c.moment = cs.rs / dt;
+      const auto& law = sim.laws().at_index(ci.law);
+      c.mu_s = law.friction;
+      c.mu_r = law.rolling_friction;
+      c.lever = ci.lever;
+      stress.add(c);
+      pops.add(c);
+      if (c.fn > 0 && !c.wall) {
+        fabric[0] += c.normal.x() * c.normal.x();
+        fabric[1] += c.normal.x() * c.normal.y();
+        fabric[2] += c.normal.y() * c.normal.y();
+        fabric[3] += 1;
+      }
+    }
+    std::vector<double> buf = stress.pack();
+    const std::size_t ns = buf.size();
+    const std::vector<double> pp = pops.pack();
+    buf.insert(buf.end(), pp.begin(), pp.end());
+    buf.insert(buf.end(), fabric, fabric + 4);
+    if (sim.coupling()) sim.coupling()->sum(buf.data(), static_cast<int>(buf.size()));
+    const Real volume = length_ * height_;
+    const auto st = analysis::StressAccumulator::unpack(buf.data(), analysis::WallPolicy::include)
+                        .result(volume);
+    const auto po =
+        analysis::PopulationAccumulator::unpack(buf.data() + ns, analysis::PopulationSettings{})
+            .result(volume);
+    // Stresses are compression-positive: for the top wall moving along +x, sigma_xy < 0.
+    // mu* is reported with the sign of the shear, positive along the wall's motion.
+    const Real sense = s_.velocity >= 0 ? -1.0 : 1.0;
+    mu_star_ = sense * st.mu_star;
+    for (int p = 0; p < 4; ++p)
+      partial_[p] = sense * po[static_cast<analysis::Population>(p)].mu_star;
+    const double* f = buf.data() + ns + pp.size();
+    if (f[3] > 0) {
+      const Real fxx = f[0] / f[3], fxy = f[1] / f[3], fyy = f[2] / f[3];
+      const Real half = 0.5 * (fxx - fyy);
+      anisotropy_ = 4 * std::sqrt(half * half + fxy * fxy);  // a = 2 (F1 - F2)
+      z_ = 2 * f[3] / static_cast<Real>(n_disks_);
+    }
+  }
+
+  void summarize() {
+    if (rows_gamma_.empty()) return;
+    const Real end = rows_gamma_.back();
+    from_ = s_.critical_from * end;
+    to_ = s_.critical_to * end;
+    std::vector<Real> mu, nu, in, ms;
+    for (std::size_t k = 0; k < rows_gamma_.size(); ++k) {
+      if (rows_gamma_[k] < from_ || rows_gamma_[k] > to_) continue;
+      mu.push_back(rows_mu_[k]);
+      nu.push_back(rows_nu_[k]);
+      in.push_back(rows_i_[k]);
+      ms.push_back(rows_mu_star_[k]);
+    }
+    mu_ = block_mean(mu, s_.blocks);
+    nu_mean_ = block_mean(nu, s_.blocks);
+    i_mean_ = block_mean(in, s_.blocks);
+    mu_star_mean_ = block_mean(ms, s_.blocks);
+  }
+
+  scenes::ShearSpec s_;
+  std::string sample_file_;
+  Real length_, y_floor_, y_top0_, density_;
+  std::int64_t n_disks_;
+  Real area_ = 0, mean_d_ = 0, v_ref_ = 1;
+  Real friction_ = 0, rolling_ = 0, wall_friction_ = 0, wall_rolling_ = 0, dt_ = 0;
+  std::int64_t steps_ = 0;
+  Real gamma_ = 0, height_ = 0, tau_ = 0, sigma_ = 0, mu_wall_ = 0, nu_ = 0, rate_ = 0;
+  Real inertial_ = 0, mu_star_ = 0, anisotropy_ = 0, z_ = 0;
+  Real partial_[4] = {0, 0, 0, 0};
+  bool completed_ = false;
+  std::vector<Real> rows_gamma_, rows_mu_, rows_nu_, rows_i_, rows_mu_star_;
+  Real from_ = 0, to_ = 0;
+  BlockMean mu_, nu_mean_, i_mean_, mu_star_mean_;
+};
+
+}  // namespace
+
+BlockMean block_mean(const std::vector<Real>& values, int blocks) {
+  BlockMean b;
+  b.rows = static_cast<std::int64_t>(values.size());
+  if (values.empty()) {
+    b.mean = b.error = std::numeric_limits<Real>::quiet_NaN();
+    return b;
+  }
+  double sum = 0;
+  for (Real v : values) sum += v;
+  b.mean = sum / static_cast<double>(values.size());
+  const std::size_t nb =
+      std::min<std::size_t>(static_cast<std::size_t>(std::max(blocks, 1)), values.size());
+  if (nb < 2) {
+    b.error = std::numeric_limits<Real>::quiet_NaN();
+    return b;
+  }
+  const std::size_t len = values.size() / nb;  // the last rows beyond nb * len are left out
+  std::vector<double> means(nb, 0.0);
+  for (std::size_t k = 0; k < nb; ++k) {
+    for (std::size_t r = 0; r < len; ++r) means[k] += values[k * len + r];
+    means[k] /= static_cast<double>(len);
+  }
+  double m = 0, v = 0;
+  for (double x : means) m += x;
+  m /= static_cast<double>(nb);
+  for (double x : means) v += (x - m) * (x - m);
+  v /= static_cast<double>(nb - 1);
+  b.error = std::sqrt(v / static_cast<double>(nb));
+  return b;
+}
+
+ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
+  TALUS_REQUIRE(spec.shear.enabled && spec.sample.enabled, "make_shear without [shear]");
+  const prep::PreparedSample sample = prep::read_sample(spec.sample.file);
+  if (sample.preparation != io::sample_section_toml(spec.sample))
+    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
+                                 "the prepared sample " + spec.sample.file +
+                                     " was made from other [sample] settings: run `talus "
+                                     "prepare` again, or point sample.file at another file"}});
+  if (!sample.periodic)
+    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample.periodic",
+                                 "the simple shear test needs a periodic sample (periodic = "
+                                 "true in [sample])"}});
+  const int mat =
+      scenes::material_index(spec, spec.sample.material, spec.sample.line, "sample.material");
+  const int wall_mat = scenes::material_index(spec, spec.sample.wall_material, spec.sample.line,
+                                              "sample.wall_material");
+  bodies::DiskStore disks;
+  Real area = 0, sum_d = 0, r_min = sample.radius.empty() ? 1.0 : sample.radius[0];
+  for (std::size_t k = 0; k < sample.radius.size(); ++k) {
+    const Real r = sample.radius[k];
+    area += kPi * r * r;
+    sum_d += 2 * r;
+    r_min = std::min(r_min, r);
+    if (static_cast<int>(k % static_cast<std::size_t>(n_ranks)) != rank) continue;
+    disks.add(static_cast<GlobalId>(k), sample.position[k], r, sample.density, mat);
+  }
+  const auto& sh = spec.shear;
+  const Real length = sample.x_right - sample.x_left;
+  const Real h = sample.y_top - sample.y_floor;
+  const Real mean_d = sum_d / static_cast<Real>(sample.radius.size());
+  const Real top_mass = sh.top_mass > 0 ? sh.top_mass : sample.density * area * mean_d / h;
+  bodies::AxisDrive drive_x, drive_y;
+  drive_x.kind = bodies::AxisDrive::Kind::velocity;
+  drive_x.value = sh.velocity;
+  drive_x.ramp_time = sh.ramp_time;
+  drive_y.kind = bodies::AxisDrive::Kind::force;
+  drive_y.value = -sh.pressure * length;
+  std::vector<bodies::Wall> walls;
+  walls.emplace_back("floor", bodies::Wall::Shape::line,
+                     std::vector<Vec2>{Vec2(sample.x_left, sample.y_floor)}, Vec2(0, 1), wall_mat,
+                     bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+  walls.emplace_back("top", bodies::Wall::Shape::line,
+                     std::vector<Vec2>{Vec2(sample.x_left, sample.y_top)}, Vec2(0, -1), wall_mat,
+                     drive_x, drive_y, top_mass);
+  ProtocolRun run;
+  run.plan.simulation = std::make_unique<solver::Simulation>(
+      std::move(disks), std::move(walls), scenes::law_table(spec),
+      geometry::PeriodicBox(sample.x_left, sample.x_right), scenes::step_settings(spec, r_min),
+      scenes::nlgs_settings(spec.solver));
+  const auto& sv = spec.solver;
+  run.plan.n_steps =
+      sv.steps > 0
+          ? sv.steps
+          : (sv.duration > 0 ? static_cast<std::int64_t>(std::ceil(sv.duration / sv.dt - 1e-9))
+                             : kNoCap);
+  run.plan.output = spec.output;
+  run.plan.parallel = spec.parallel;
+  run.protocol = std::make_unique<ShearTest>(spec, sample);
+  return run;
+}
+
+}  // namespace talus::protocols
