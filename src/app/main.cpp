@@ -2,6 +2,7 @@
 //   talus run SCENE.toml [--set key=value ...] [-o OUTDIR] [--overwrite]
 //   talus prepare SCENE.toml [--set key=value ...] [--overwrite]
 //   talus check SCENE.toml [--set key=value ...]
+//   talus analyse RUN.h5 [-o OUT.h5] [--frames last|all|K[,K...]] [--overwrite]
 //   talus --help | --version
 // Exit status: 0 success, 2 bad input, 1 run-time failure.
 #include <cstdio>
@@ -12,6 +13,7 @@
 
 #include "talus/core/build_info.hpp"
 #include "talus/core/log.hpp"
+#include "talus/io/analyse.hpp"
 #include "talus/io/run_driver.hpp"
 #include "talus/parallel/environment.hpp"
 
@@ -31,6 +33,10 @@ const char* kHelp =
     "      next to it (<sample>.relax.h5)\n"
     "  talus check SCENE.toml [--set key=value ...]\n"
     "      validate a scene (every problem listed with file, line and key); runs nothing\n"
+    "  talus analyse RUN.h5 [-o OUT.h5] [--frames last|all|K[,K...]] [--overwrite]\n"
+    "      microstructure analysis of a run's contact snapshots (stress, populations,\n"
+    "      skeleton, force PDFs, fabric, profiles); writes OUT.h5, by default\n"
+    "      <RUN stem>.analysis.h5 next to RUN.h5. Serial: under mpiexec, rank 0 works\n"
     "  talus --help       this text\n"
     "  talus --version    version and git hash\n"
     "\n"
@@ -38,8 +44,10 @@ const char* kHelp =
     "  --set key=value    override a scene key, value in TOML syntax, e.g.\n"
     "                     --set solver.dt=5e-5 --set 'output.file=\"a.h5\"' --set "
     "laws.0.friction=0.4\n"
-    "  -o, --output DIR   output folder\n"
+    "  -o, --output DIR   output folder (analyse: output file)\n"
     "  --overwrite        replace an existing output file (default: refuse)\n"
+    "  --frames SEL       analyse: last (default), all, or a comma list of contact\n"
+    "                     snapshot indices (the NNNNNN of contacts/frames/NNNNNN)\n"
     "  -q, --quiet        warnings and errors only\n"
     "\n"
     "exit status: 0 success, 2 bad input, 1 run-time failure\n"
@@ -49,6 +57,42 @@ int usage_error(const std::string& message) {
   talus::log::error(message);
   std::fprintf(stderr, "run 'talus --help' for usage\n");
   return 2;
+}
+
+/// `talus analyse`: serial, on rank 0 only (other ranks of an MPI job return 0 at once).
+int analyse_command(const std::vector<std::string>& args, int rank) {
+  talus::io::AnalyseOptions options;
+  for (std::size_t k = 1; k < args.size(); ++k) {
+    const std::string& a = args[k];
+    const bool has_value = k + 1 < args.size();
+    if (a == "-o" || a == "--output") {
+      if (!has_value) return rank == 0 ? usage_error(a + " needs a file") : 0;
+      options.output = args[++k];
+    } else if (a == "--frames") {
+      if (!has_value) return rank == 0 ? usage_error("--frames needs last, all or K[,K...]") : 0;
+      options.frames = args[++k];
+    } else if (a.rfind("--frames=", 0) == 0) {
+      options.frames = a.substr(9);
+    } else if (a == "--overwrite") {
+      options.overwrite = true;
+    } else if (a == "-q" || a == "--quiet") {
+      talus::log::set_level(talus::log::Level::warning);
+    } else if (!a.empty() && a[0] == '-') {
+      return rank == 0 ? usage_error("unknown option '" + a + "'") : 0;
+    } else if (options.input.empty()) {
+      options.input = a;
+    } else {
+      std::string m = "more than one run file given ('";
+      m += options.input;
+      m += "', '";
+      m += a;
+      m += "')";
+      return rank == 0 ? usage_error(m) : 0;
+    }
+  }
+  if (rank != 0) return 0;
+  if (options.input.empty()) return usage_error("analyse needs a run's output file (RUN.h5)");
+  return talus::io::analyse_file(options);
 }
 
 }  // namespace
@@ -74,6 +118,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   const std::string command = args[0];
+  if (command == "analyse" || command == "analyze") return analyse_command(args, env.rank());
   if (command != "run" && command != "check" && command != "prepare")
     return usage_error("unknown command '" + command + "'");
 
