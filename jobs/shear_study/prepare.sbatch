@@ -1,0 +1,62 @@
+#!/bin/bash
+# shellcheck source-path=SCRIPTDIR
+# Makes the prepared sample of the simple shear study (one sample serves all 168 runs).
+#
+#   sbatch --chdir=<repository root> jobs/shear_study/prepare.sbatch   (submit.sh does it)
+#   bash jobs/shear_study/prepare.sbatch                               (without SLURM)
+#
+# Runs `$MPIRUN $TALUS prepare $SCENE` in the job's working folder (the repository root),
+# unless the scene's [sample] file (prepared/shear.sample.h5 for input/shear.toml) already
+# exists: then it only says "skip". To remake it, delete the file first. Environment as for
+# task.sh: SCENE (input/shear.toml), TALUS (build/rel/talus), PREPARE_MPIRUN (default:
+# $MPIRUN, default srun; empty for serial).
+#
+# Resources: one rank by default. The --time below is a PLACEHOLDER, not a measurement: set it
+# from docs/performance.md, section "Simple shear test" (7000 disks: deposition, then up to
+# 200 000 relaxation steps of 1 ms). SLURM does not create the folder of --output:
+# mkdir -p out/shear_study/logs first when submitting by hand (submit.sh does it and passes
+# its own --output).
+#SBATCH --job-name=shear-prepare
+#SBATCH --ntasks=1
+#SBATCH --time=04:00:00
+#SBATCH --output=out/shear_study/logs/%x_%j.out
+set -euo pipefail
+
+# sbatch runs a copy of this script: find the study folder from the working folder then.
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+[[ -f $HERE/common.sh ]] || HERE=$PWD/jobs/shear_study
+if [[ ! -f $HERE/common.sh ]]; then
+  echo "prepare.sbatch: error: $HERE/common.sh not found: submit from the repository root (or sbatch --chdir=<root>)" >&2
+  exit 2
+fi
+# shellcheck source=common.sh disable=SC1091  # (shellcheck -x follows it)
+source "$HERE/common.sh"
+set_log_tag "[prepare]"
+cd "${WORKDIR:-$HERE/../..}"
+
+SCENE=${SCENE:-input/shear.toml}
+TALUS=${TALUS:-build/rel/talus}
+MPIRUN=${PREPARE_MPIRUN-${MPIRUN-srun}}
+
+[[ -f $SCENE ]] || die 2 "scene $SCENE not found in $PWD"
+sample=$(scene_sample "$SCENE")
+[[ -n $sample ]] || die 2 "scene $SCENE has no [sample] file: nothing to prepare"
+if [[ -f $sample ]]; then
+  log "skip: the prepared sample $sample exists (delete it to remake it)"
+  exit 0
+fi
+[[ -x $TALUS ]] || command -v "$TALUS" >/dev/null ||
+  die 2 "talus executable $TALUS not found in $PWD (build it, or set TALUS)"
+launcher=()
+read -r -a launcher <<<"$MPIRUN"
+cmd=(${launcher[@]+"${launcher[@]}"} "$TALUS" prepare "$SCENE")
+mkdir -p "$(dirname "$sample")"
+log "start: making $sample from $SCENE on $(hostname) (job ${SLURM_JOB_ID:-none}): ${cmd[*]}"
+start=$(date +%s)
+status=0
+"${cmd[@]}" || status=$?
+log "end: exit status $status after $(($(date +%s) - start)) s"
+if ((status == 0)) && [[ ! -f $sample ]]; then
+  die 1 "talus prepare exited 0 but $sample is missing"
+fi
+exit "$status"
