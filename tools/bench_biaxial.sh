@@ -5,7 +5,7 @@
 #
 # Makes the prepared sample once (talus prepare on 2 ranks) when it is missing. Each run goes
 # LONG steps (confinement capped at CONFINE steps) and records the wall-clock time of every
-# step (observables/wall_seconds). REPS repetitions; tools/bench_biaxial.py then takes, per
+# step (observables/wall_seconds). REPS repetitions; tools/bench_protocol.py then takes, per
 # rank count, the median time per step over two windows: steps 2-20, where the 1- and
 # 2-rank runs still do the same sweeps (the parallel efficiency), and steps SHORT-LONG of
 # the shear stage (the cost projections); it writes docs/bench/biaxial.{json,csv}.
@@ -61,5 +61,5 @@ for rep in $(seq 1 "$reps"); do
     echo "bench_biaxial: ranks $ranks rep $rep done"
   done
 done
-"$python" tools/bench_biaxial.py "$rows" --short "$short" --long "$long" \
+"$python" tools/bench_protocol.py "$rows" --kind biaxial --short "$short" --long "$long" \
   --sample prepared/biaxial.sample.h5 --scene "$scene" -o docs/bench/biaxial

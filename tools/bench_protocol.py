@@ -1,7 +1,9 @@
 #!/usr/bin/python3
-"""Tables the biaxial benchmark of tools/bench_biaxial.sh and projects the thesis's costs.
+"""Tables a protocol benchmark (tools/bench_biaxial.sh, tools/bench_shear.sh) and projects
+the thesis's costs.
 
-    bench_biaxial.py RUNS.csv --short S --long L --sample SAMPLE.h5 --scene SCENE.toml -o PREFIX
+    bench_protocol.py RUNS.csv --kind biaxial|shear --short S --long L --sample SAMPLE.h5 \
+        --scene SCENE.toml -o PREFIX
 
 RUNS.csv lists the runs (ranks, rep, h5). From each run's observables/wall_seconds (the
 wall-clock time after every step) the time per step over a window of steps is
@@ -10,11 +12,13 @@ wall-clock time after every step) the time per step over a window of steps is
            (checked and printed): the parallel speed-up and efficiency at equal work;
   shear:   steps S-L (shear stage): time per step, sweeps and contacts, the throughput in
            contact updates per second, and the projections below.
-Projections, from the scene's v_max, ramp_time, axial_strain and dt and the sample's H0:
-  steps per 1 % of eps1 at full speed = 0.01 H0 / (v_max dt);
-  steps of one run = ramp_time / dt + (axial_strain H0 - v_max ramp_time / 2) / (v_max dt)
-  (the confinement is left out); core-hours = steps x time per step x ranks / 3600; the
-  study = 630 runs. Writes PREFIX.json and PREFIX.csv.
+Projections, from the scene's wall speed v, ramp_time and dt and the sample's height H0: the
+top wall travels D = axial_strain H0 (biaxial) or gamma H0 (shear), so
+  steps per unit of strain at full speed = H0 / (v dt) (quoted per 1 % of eps1 for the
+  biaxial test, per unit gamma for the shear test);
+  steps of one run = ramp_time / dt + (D - v ramp_time / 2) / (v dt)
+  (a biaxial confinement is left out); core-hours = steps x time per step x ranks / 3600;
+  the study = 630 (biaxial) or 168 (shear) runs. Writes PREFIX.json and PREFIX.csv.
 """
 import argparse
 import csv
@@ -43,6 +47,7 @@ def window(f, a, b):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs")
+    ap.add_argument("--kind", choices=["biaxial", "shear"], default="biaxial")
     ap.add_argument("--short", type=int, required=True)
     ap.add_argument("--long", type=int, required=True)
     ap.add_argument("--sample", required=True)
@@ -52,9 +57,16 @@ def main():
 
     with open(a.scene, "rb") as f:
         scene = tomllib.load(f)
-    bx, solver = scene["biaxial"], scene["solver"]
-    v, ramp = bx.get("v_max", 0.25), bx.get("ramp_time", 1.0)
-    strain, dt = bx.get("axial_strain", 0.2), solver["dt"]
+    solver = scene["solver"]
+    dt = solver["dt"]
+    if a.kind == "biaxial":
+        bx = scene["biaxial"]
+        v, ramp, strain = bx.get("v_max", 0.25), bx.get("ramp_time", 1.0), bx.get("axial_strain", 0.2)
+        per, per_name, n_study = 0.01, "per 1 % of eps1", 630
+    else:
+        sh = scene["shear"]
+        v, ramp, strain = sh.get("velocity", 0.2), sh.get("ramp_time", 0.1), sh.get("gamma", 5.0)
+        per, per_name, n_study = 1.0, "per unit gamma", 168
     with h5py.File(a.sample, "r") as s:
         h0 = float(s.attrs["y_top"] - s.attrs["y_floor"])
         n_disks = int(s.attrs["n_disks"])
@@ -63,10 +75,10 @@ def main():
         for r in csv.DictReader(f):
             runs.setdefault(int(r["ranks"]), []).append(r["h5"])
 
-    steps_per_percent = 0.01 * h0 / (v * dt)
+    steps_per_percent = per * h0 / (v * dt)
     steps_run = ramp / dt + (strain * h0 - 0.5 * v * ramp) / (v * dt)
-    result = {"scene": a.scene, "n_disks": n_disks, "H0": h0, "dt": dt, "v_max": v,
-              "ramp_time": ramp, "axial_strain": strain, "steps_per_percent": steps_per_percent,
+    result = {"kind": a.kind, "per": per_name, "runs_in_study": n_study, "scene": a.scene, "n_disks": n_disks, "H0": h0, "dt": dt, "v_max": v,
+              "ramp_time": ramp, "strain": strain, "steps_per_unit": steps_per_percent,
               "steps_per_run": steps_run, "matched_window": MATCHED,
               "shear_window": [a.short, a.long], "ranks": {}}
     for p, files in sorted(runs.items()):
@@ -84,9 +96,9 @@ def main():
             "shear_seconds_per_step": t_s, "shear_seconds_per_step_all": [x[0] for x in s],
             "shear_sweeps_per_step": sweeps, "contacts": contacts,
             "contact_updates_per_second": sweeps * contacts / t_s,
-            "seconds_per_percent": t_s * steps_per_percent,
+            "seconds_per_unit": t_s * steps_per_percent,
             "hours_per_run": t_s * steps_run / 3600, "core_hours_per_run": t_s * steps_run * p / 3600,
-            "core_hours_study": 630 * t_s * steps_run * p / 3600,
+            "core_hours_study": n_study * t_s * steps_run * p / 3600,
         }
     r = result["ranks"]
     if "1" in r and "2" in r:
@@ -97,21 +109,21 @@ def main():
     with open(a.output + ".csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["ranks", "matched_s_per_step", "matched_sweeps", "shear_s_per_step", "shear_sweeps",
-                    "contacts", "updates_per_s", "s_per_percent", "hours_per_run", "core_hours_per_run",
+                    "contacts", "updates_per_s", "s_per_unit", "hours_per_run", "core_hours_per_run",
                     "core_hours_study"])
         for p, x in r.items():
             w.writerow([p, x["matched_seconds_per_step"], x["matched_sweeps"], x["shear_seconds_per_step"],
                         x["shear_sweeps_per_step"], x["contacts"], x["contact_updates_per_second"],
-                        x["seconds_per_percent"], x["hours_per_run"], x["core_hours_per_run"],
+                        x["seconds_per_unit"], x["hours_per_run"], x["core_hours_per_run"],
                         x["core_hours_study"]])
-    print(f"H0 = {h0:.1f} m, {steps_per_percent:.0f} steps per 1 % of eps1, {steps_run:.0f} steps per run")
+    print(f"H0 = {h0:.1f} m, {steps_per_percent:.0f} steps {per_name}, {steps_run:.0f} steps per run")
     for p, x in r.items():
         print(f"{p} rank(s): matched steps {MATCHED}: {x['matched_seconds_per_step']*1e3:.1f} ms/step "
               f"({x['matched_sweeps']:.0f} sweeps); shear: {x['shear_seconds_per_step']*1e3:.1f} ms/step "
               f"({x['shear_sweeps_per_step']:.0f} sweeps, {x['contacts']:.0f} contacts, "
-              f"{x['contact_updates_per_second']/1e6:.1f} M updates/s), {x['seconds_per_percent']/3600:.2f} h "
-              f"per 1 %, {x['core_hours_per_run']:.0f} core-h per run, {x['core_hours_study']:.0f} core-h "
-              "for 630 runs")
+              f"{x['contact_updates_per_second']/1e6:.1f} M updates/s), {x['seconds_per_unit']/3600:.2f} h "
+              f"{per_name}, {x['core_hours_per_run']:.0f} core-h per run, {x['core_hours_study']:.0f} core-h "
+              f"for {n_study} runs")
     if "matched_efficiency_2" in result:
         print(f"matched window: speed-up on 2 ranks {result['matched_speedup_2']:.2f}, "
               f"efficiency {result['matched_efficiency_2']:.2f}")

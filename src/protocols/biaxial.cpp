@@ -288,10 +288,13 @@ class Preparation final : public Protocol {
     std::ostringstream os;
     os << "relaxed in " << steps_ << " steps (" << sim.time() << " s): packing fraction "
        << std::setprecision(4) << sample_.packing_fraction << ", coordination Z "
-       << sample_.coordination << " (" << sample_.coordination_nonrattler
-       << " without rattlers), membranes of " << sample_.membrane_left.size() << " and "
-       << sample_.membrane_right.size() << " disks (+ " << sample_.loose_left.size() << " and "
-       << sample_.loose_right.size() << " loose disks against the walls)";
+       << sample_.coordination << " (" << sample_.coordination_nonrattler << " without rattlers)";
+    if (spec_.periodic)
+      os << ", periodic (no membranes)";
+    else
+      os << ", membranes of " << sample_.membrane_left.size() << " and "
+         << sample_.membrane_right.size() << " disks (+ " << sample_.loose_left.size() << " and "
+         << sample_.loose_right.size() << " loose disks against the walls)";
     log::info(os.str());
   }
 
