@@ -11,12 +11,11 @@
 #   --ntasks          MPI ranks per run, launched by `srun` (MPIRUN). 1 rank per run and many
 #                     runs at once is the cheapest in core-hours (as measured for the biaxial
 #                     test, docs/performance.md); check the "Simple shear test" section.
-#   --time            time limit per run. PLACEHOLDER, NOT A MEASUREMENT: replace 48:00:00
-#                     by the cost measured in docs/performance.md, section "Simple shear test"
-#                     (plus a margin). For scale: a thesis run shears to gamma = 5 at 0.2 m/s
-#                     with dt = 5e-4 s, i.e. gamma * H / (v * dt), about 5 M steps for H of
-#                     about 98 m, on 7000 disks; the cost varies with mu_s and mu_r. A run that
-#                     hits the limit is lost (no checkpoint yet).
+#   --time            time limit per run. Measured (docs/performance.md, "Simple shear
+#                     test"): a thesis run, gamma = 5 in 4.8 M steps of 7000 disks, takes about
+#                     14 h on one core of a 2-core Debian machine (2.8 h per unit gamma, at one
+#                     sweep per step); 24 h leaves a margin, the cost varies with mu_s and mu_r.
+#                     A run that hits the limit is lost (no checkpoint yet).
 #   --signal=B:TERM@120  SIGTERM to this script 120 s before the limit (SLURM may send it up
 #                     to a minute early); task.sh passes it on to talus, which stops after the
 #                     current step and writes what it has (exit 1). The task then ends FAILED;
@@ -33,8 +32,8 @@
 #SBATCH --array=0-167%20
 #SBATCH --ntasks=1
 #SBATCH --cpus-per-task=1
-# PLACEHOLDER --time (see above and docs/performance.md, "Simple shear test"):
-#SBATCH --time=48:00:00
+# --time: measured cost plus a margin (see above and docs/performance.md, "Simple shear test"):
+#SBATCH --time=24:00:00
 #SBATCH --signal=B:TERM@120
 #SBATCH --requeue
 #SBATCH --open-mode=append

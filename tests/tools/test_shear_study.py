@@ -662,9 +662,9 @@ class Scripts(unittest.TestCase):
         text = "\n".join(lines)
         self.assertIn("docs/performance.md", text)
         self.assertIn('"Simple shear test"', text)
-        # the --time line is marked as a placeholder right above it
+        # the --time line says where its value comes from, right above it
         i = next(k for k, line in enumerate(lines) if line.startswith("#SBATCH --time="))
-        self.assertIn("PLACEHOLDER", lines[i - 1])
+        self.assertIn("performance.md", lines[i - 1])
         self.assertIn("Simple shear test", lines[i - 1])
         for name in ("prepare.sbatch", "collect.sh"):
             self.assertTrue(any(o.startswith("--time=") for o in self.sbatch_options(name)))
