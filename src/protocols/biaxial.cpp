@@ -1,5 +1,7 @@
 #include "talus/protocols/biaxial.hpp"
 
+#include "protocol_util.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -24,6 +26,12 @@ namespace talus::protocols {
 
 namespace fs = std::filesystem;
 
+using detail::find_law;
+using detail::json_number;
+using detail::json_string;
+using detail::version_string;
+using detail::write_text_file;
+
 namespace {
 
 constexpr Real kDeg = 180.0 / kPi;
@@ -31,10 +39,6 @@ constexpr std::int64_t kNoCap = std::numeric_limits<std::int64_t>::max();
 
 void global_sum(solver::Simulation& sim, double* v, int n) {
   if (sim.coupling()) sim.coupling()->sum(v, n);
-}
-
-std::string version_string() {
-  return std::string(talus::version()) + "+" + talus::git_hash();
 }
 
 /// Mass-weighted rms speed of the disks (m/s), over all ranks.
@@ -49,14 +53,6 @@ Real rms_speed(solver::Simulation& sim) {
   return s[1] > 0 ? std::sqrt(s[0] / s[1]) : 0.0;
 }
 
-const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::string& a,
-                                    const std::string& b) {
-  for (const auto& l : spec.pair_laws)
-    if ((l.material_a == a && l.material_b == b) || (l.material_a == b && l.material_b == a))
-      return &l;
-  return nullptr;
-}
-
 Real density_of(const scenes::SceneSpec& spec, const std::string& material) {
   return spec.materials[scenes::material_index(spec, material, spec.sample.line, "sample.material")]
       .density;
@@ -66,52 +62,6 @@ std::int64_t step_cap(const scenes::SolverSpec& s) {
   if (s.steps > 0) return s.steps;
   if (s.duration > 0) return static_cast<std::int64_t>(std::ceil(s.duration / s.dt - 1e-9));
   return kNoCap;
-}
-
-/// JSON number (null when not finite).
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream os;
-  os << std::setprecision(17) << v;
-  return os.str();
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
-/// Writes `text` to `path` through a temporary file.
-std::string write_text_file(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return "cannot write " + tmp;
-    out << text;
-    if (!out.flush()) {
-      std::remove(tmp.c_str());
-      return "cannot write " + tmp;
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    return "cannot rename " + tmp + " to " + path + ": " + ec.message();
-  }
-  return "";
 }
 
 // ---- preparation ----------------------------------------------------------------------------

@@ -1,5 +1,7 @@
 #include "talus/protocols/shear.hpp"
 
+#include "protocol_util.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -23,33 +25,15 @@ namespace talus::protocols {
 
 namespace fs = std::filesystem;
 
+using detail::find_law;
+using detail::json_number;
+using detail::json_string;
+using detail::version_string;
+using detail::write_text_file;
+
 namespace {
 
 constexpr std::int64_t kNoCap = std::numeric_limits<std::int64_t>::max();
-
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream os;
-  os << std::setprecision(17) << v;
-  return os.str();
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (static_cast<unsigned char>(c) >= 0x20) out += c;
-  }
-  return out + "\"";
-}
-
-const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::string& a,
-                                    const std::string& b) {
-  for (const auto& l : spec.pair_laws)
-    if ((l.material_a == a && l.material_b == b) || (l.material_a == b && l.material_b == a))
-      return &l;
-  return nullptr;
-}
 
 class ShearTest final : public Protocol {
  public:
@@ -173,8 +157,7 @@ class ShearTest final : public Protocol {
     const std::string name = s_.summary.empty() ? files.output_stem + ".summary.json" : s_.summary;
     const std::string path = (fs::path(files.output_dir) / name).string();
     std::ostringstream os;
-    os << "{\n  \"talus_version\": "
-       << json_string(std::string(talus::version()) + "+" + talus::git_hash())
+    os << "{\n  \"talus_version\": " << json_string(version_string())
        << ",\n  \"scene\": " << json_string(files.scene_file)
        << ",\n  \"command_line\": " << json_string(files.command_line)
        << ",\n  \"sample_file\": " << json_string(sample_file_)
@@ -197,20 +180,7 @@ class ShearTest final : public Protocol {
        << ", \"packing_fraction\": " << json_number(nu_mean_.mean)
        << ", \"packing_fraction_error\": " << json_number(nu_mean_.error)
        << ", \"inertial_number\": " << json_number(i_mean_.mean) << "}\n}\n";
-    const std::string tmp = path + ".tmp";
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      if (!out) return "cannot write " + tmp;
-      out << os.str();
-      if (!out.flush()) return "cannot write " + tmp;
-    }
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    if (ec) {
-      std::remove(tmp.c_str());
-      return "cannot rename " + tmp + " to " + path + ": " + ec.message();
-    }
-    return "";
+    return write_text_file(path, os.str());
   }
 
  private:
