@@ -3,14 +3,18 @@
 //   talus prepare SCENE.toml [--set key=value ...] [--overwrite]
 //   talus check SCENE.toml [--set key=value ...]
 //   talus analyse RUN.h5 [-o OUT.h5] [--frames last|all|K[,K...]] [--overwrite]
+//   talus solve PROBLEM.h5 [--method ...] (see app/solve_command.cpp)
 //   talus --help | --version
 // Exit status: 0 success, 2 bad input, 1 run-time failure.
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "commands.hpp"
 #include "talus/core/build_info.hpp"
 #include "talus/core/log.hpp"
 #include "talus/io/analyse.hpp"
@@ -24,6 +28,7 @@ const char* kHelp =
     "\n"
     "usage:\n"
     "  talus run SCENE.toml [--set key=value ...] [-o OUTDIR] [--overwrite]\n"
+    "            [--save-problem STEP[,STEP...]]\n"
     "      run a scene; writes OUTDIR/<output.file> (HDF5, H5MD layout) and an .xdmf\n"
     "      companion for ParaView. OUTDIR defaults to out/<scene name>. A test scene\n"
     "      ([biaxial]) also writes OUTDIR/<name>.summary.json.\n"
@@ -36,7 +41,8 @@ const char* kHelp =
     "  talus analyse RUN.h5 [-o OUT.h5] [--frames last|all|K[,K...]] [--overwrite]\n"
     "      microstructure analysis of a run's contact snapshots (stress, populations,\n"
     "      skeleton, force PDFs, fabric, profiles); writes OUT.h5, by default\n"
-    "      <RUN stem>.analysis.h5 next to RUN.h5. Serial: under mpiexec, rank 0 works\n"
+    "      <RUN stem>.analysis.h5 next to RUN.h5. Serial: under mpiexec, rank 0 works\n";
+const char* kHelpRest =
     "  talus --help       this text\n"
     "  talus --version    version and git hash\n"
     "\n"
@@ -48,6 +54,8 @@ const char* kHelp =
     "  --overwrite        replace an existing output file (default: refuse)\n"
     "  --frames SEL       analyse: last (default), all, or a comma list of contact\n"
     "                     snapshot indices (the NNNNNN of contacts/frames/NNNNNN)\n"
+    "  --save-problem K   run: save the contact problem of step K (or a comma list)\n"
+    "                     to OUTDIR/<output stem>.problemK.h5 for `talus solve`\n"
     "  -q, --quiet        warnings and errors only\n"
     "\n"
     "exit status: 0 success, 2 bad input, 1 run-time failure\n"
@@ -108,7 +116,11 @@ int main(int argc, char** argv) {
 
   if (args.empty()) return usage_error("no command given");
   if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
-    if (env.rank() == 0) std::fputs(kHelp, stdout);
+    if (env.rank() == 0) {
+      std::fputs(kHelp, stdout);
+      std::fputs(talus::app::kSolveHelp, stdout);
+      std::fputs(kHelpRest, stdout);
+    }
     return 0;
   }
   if (args[0] == "--version") {
@@ -119,6 +131,7 @@ int main(int argc, char** argv) {
   }
   const std::string command = args[0];
   if (command == "analyse" || command == "analyze") return analyse_command(args, env.rank());
+  if (command == "solve") return talus::app::solve_command(args, env.comm());
   if (command != "run" && command != "check" && command != "prepare")
     return usage_error("unknown command '" + command + "'");
 
@@ -144,6 +157,18 @@ int main(int argc, char** argv) {
       options.output_dir = *v;
     } else if (a == "--overwrite") {
       options.overwrite = true;
+    } else if (a == "--save-problem" && command == "run") {
+      const std::string* v = value("--save-problem");
+      if (!v) return usage_error("--save-problem needs STEP[,STEP...]");
+      std::stringstream list(*v);
+      std::string item;
+      while (std::getline(list, item, ',')) {
+        char* end = nullptr;
+        const long long step = std::strtoll(item.c_str(), &end, 10);
+        if (item.empty() || *end != '\0' || step < 1)
+          return usage_error("--save-problem: '" + item + "' is not a step number >= 1");
+        options.save_problem_steps.push_back(step);
+      }
     } else if (a == "-q" || a == "--quiet") {
       talus::log::set_level(talus::log::Level::warning);
     } else if (!a.empty() && a[0] == '-') {

@@ -1,5 +1,6 @@
 #include "talus/io/run_driver.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include "talus/io/h5md_writer.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/parallel/environment.hpp"
+#include "talus/problem/problem_file.hpp"
 #include "talus/protocols/biaxial.hpp"
 #include "talus/protocols/shear.hpp"
 #include "talus/scenes/build.hpp"
@@ -29,6 +31,13 @@ namespace {
 std::atomic<int> g_stop_signal{0};
 extern "C" void on_stop_signal(int sig) {
   g_stop_signal.store(sig);
+}
+
+/// Where --save-problem writes step k's problem: next to the output file.
+fs::path problem_path(const fs::path& out_file, long long k) {
+  std::ostringstream name;
+  name << out_file.stem().string() << ".problem" << k << ".h5";
+  return out_file.parent_path() / name.str();
 }
 
 std::string format_seconds(double s) {
@@ -128,6 +137,22 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       throw InputError("output file " + out_file.string() +
                        " exists; talus does not replace results: pass --overwrite or choose "
                        "another folder with -o");
+    if (!options.save_problem_steps.empty()) {
+      std::ostringstream os;
+      if (size > 1)
+        os << "--save-problem needs a serial run (1 rank, not " << size
+           << "): a rank's share is not the whole problem";
+      for (long long k : options.save_problem_steps) {
+        const fs::path pf = problem_path(out_file, k);
+        if (!os.str().empty()) break;
+        if (k < 1 || k > run.plan.n_steps)
+          os << "--save-problem: step " << k << " is not in 1.." << run.plan.n_steps;
+        else if (fs::exists(pf) && !options.overwrite)
+          os << "problem file " << pf.string()
+             << " exists; talus does not replace it: pass --overwrite";
+      }
+      if (!os.str().empty()) throw InputError(os.str());
+    }
   } catch (const InputError& e) {
     report_input_error(e);
     return 2;
@@ -148,6 +173,23 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       decomposition->distribute(sim);
     }
     if (protocol) protocol->start(sim);
+    if (!options.save_problem_steps.empty()) {
+      sim.set_problem_hook([&options, &out_file](const solver::Simulation& s,
+                                                 const contacts::ContactList& list,
+                                                 const solver::SolverBodies& bodies) {
+        const long long k = s.step_index() + 1;
+        const auto& want = options.save_problem_steps;
+        if (std::find(want.begin(), want.end(), k) == want.end()) return;
+        problem::ContactProblem p = problem::capture(s, list, bodies);
+        p.source = options.scene_path;
+        const fs::path pf = problem_path(out_file, k);
+        problem::write_problem(pf.string(), p);
+        std::ostringstream os;
+        os << "step " << k << ": contact problem (" << p.n_contacts() << " contacts, "
+           << p.n_bodies() << " bodies) saved to " << pf.string();
+        log::info(os.str());
+      });
+    }
     std::error_code ec;
     if (out_file.has_parent_path()) fs::create_directories(out_file.parent_path(), ec);
     if (ec)
@@ -291,6 +333,13 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
        << sim.last_report().solve.not_converged_steps << " non-converged step(s), "
        << format_seconds(clock.seconds()) << "; wrote " << out_file.string();
     log::info(os.str());
+    for (long long k : options.save_problem_steps)
+      if (k > sim.step_index()) {
+        std::ostringstream w;
+        w << "--save-problem: the run ended at step " << sim.step_index() << ", before step " << k
+          << "; that problem was not saved";
+        log::warning(w.str());
+      }
     return 0;
   } catch (const InputError& e) {
     report_input_error(e);

@@ -392,6 +392,7 @@ const StepReport& Simulation::step() {
     coupling_->average_interface(bodies_, glue);
   }
 
+  if (problem_hook_) problem_hook_(*this, contacts_, bodies_);
   report_ = StepReport{};
   report_.solve = nlgs_.solve(contacts_, bodies_, step_index_ + 1, coupling_);
 

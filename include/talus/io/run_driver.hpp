@@ -14,6 +14,9 @@ struct RunOptions {
   std::string output_dir;              ///< -o; default "out/<scene stem>"
   bool overwrite = false;              ///< replace an existing output file
   bool prepare = false;                ///< `talus prepare`: make the scene's [sample]
+  /// --save-problem STEP[,STEP...]: write the contact problem of these steps (serial runs)
+  /// to OUTDIR/<output stem>.problem<STEP>.h5 (see problem/problem_file.hpp).
+  std::vector<long long> save_problem_steps;
   std::string command_line;
 };
 

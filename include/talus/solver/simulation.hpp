@@ -4,8 +4,10 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "talus/bodies/disk_store.hpp"
@@ -84,6 +86,14 @@ class Simulation {
   /// Name of the sweep kernel picked for this scene, e.g. "frictional", "full".
   std::string kernel_name() const { return nlgs_.kernel_name(); }
 
+  /// Called in every step just before the NLGS solve, with the contact problem of the step:
+  /// the contacts (warm-start impulses in place) and the bodies, whose velocities are the free
+  /// velocities plus the warm start's contribution (see Nlgs::solve). Used to save one-step
+  /// problems (io/problem_file); an empty function removes the hook.
+  using ProblemHook =
+      std::function<void(const Simulation&, const contacts::ContactList&, const SolverBodies&)>;
+  void set_problem_hook(ProblemHook hook) { problem_hook_ = std::move(hook); }
+
   /// Attaches a domain decomposition (nullptr: serial). The Simulation does not own it.
   void set_coupling(Coupling* coupling) { coupling_ = coupling; }
   Coupling* coupling() const { return coupling_; }
@@ -123,6 +133,7 @@ class Simulation {
   std::vector<Vec2> v_minus_;  // start-of-step velocities, same indexing
   std::vector<Real> w_minus_;
   Coupling* coupling_ = nullptr;
+  ProblemHook problem_hook_;
   Real detection_distance_ = 0;
   std::int64_t step_index_ = 0;
   Real time_ = 0;

@@ -1,0 +1,130 @@
+// Small serial HDF5 helpers shared by talus's self-contained files (prepared samples, saved
+// contact problems and their solutions): owned ids, quiet error stacks, typed attributes and
+// whole datasets, and a write that goes to PATH.tmp and is renamed only when complete, so a
+// failed write never leaves a half-written file under the final name.
+#pragma once
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "talus/core/error.hpp"
+
+namespace talus::io::h5 {
+
+/// Owns an HDF5 id.
+class Id {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Id(hid_t id, Closer c) : id_(id), close_(c) {}
+  ~Id() {
+    if (id_ >= 0) close_(id_);
+  }
+  Id(const Id&) = delete;
+  Id& operator=(const Id&) = delete;
+  hid_t get() const { return id_; }
+  bool ok() const { return id_ >= 0; }
+
+ private:
+  hid_t id_;
+  Closer close_;
+};
+
+/// Turns off the HDF5 error printout for the lifetime of the object.
+class QuietErrors {
+ public:
+  QuietErrors() {
+    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+  ~QuietErrors() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
+  QuietErrors(const QuietErrors&) = delete;
+  QuietErrors& operator=(const QuietErrors&) = delete;
+
+ private:
+  H5E_auto2_t func_ = nullptr;
+  void* data_ = nullptr;
+};
+
+/// Writes attributes and datasets into an open file; failures throw RuntimeError naming
+/// the object and the file.
+struct Writer {
+  hid_t file;
+  std::string path;
+  void check(herr_t status, const std::string& what) const {
+    if (status < 0) throw RuntimeError("cannot write " + what + " to " + path);
+  }
+  void attr_str(hid_t obj, const char* name, const std::string& value) const;
+  void attr_f64(hid_t obj, const char* name, double value) const;
+  void attr_i64(hid_t obj, const char* name, std::int64_t value) const;
+  /// A dataset of shape `dims` (rows first) from contiguous memory, with an optional unit.
+  void dataset(const char* name, hid_t file_type, hid_t mem_type, std::vector<hsize_t> dims,
+               const void* data, const char* unit) const;
+  void f64(const char* name, const std::vector<double>& v, hsize_t width, const char* unit) const {
+    dataset(
+        name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+        width == 1 ? std::vector<hsize_t>{v.size()} : std::vector<hsize_t>{v.size() / width, width},
+        v.data(), unit);
+  }
+  void i64(const char* name, const std::vector<std::int64_t>& v, hsize_t width) const {
+    dataset(
+        name, H5T_STD_I64LE, H5T_NATIVE_INT64,
+        width == 1 ? std::vector<hsize_t>{v.size()} : std::vector<hsize_t>{v.size() / width, width},
+        v.data(), nullptr);
+  }
+};
+
+/// Reads attributes and datasets of an open file; a missing or malformed object throws
+/// InputError "PATH: not a valid KIND: ...".
+struct Reader {
+  hid_t file;
+  std::string path;
+  std::string kind;  ///< e.g. "talus prepared sample"
+  [[noreturn]] void bad(const std::string& what) const {
+    throw InputError(path + ": not a valid " + kind + ": " + what);
+  }
+  bool has(const char* name) const { return H5Lexists(file, name, H5P_DEFAULT) > 0; }
+  bool has_attr(const char* name) const { return H5Aexists(file, name) > 0; }
+  std::string attr_str(const char* name) const;
+  double attr_f64(const char* name) const;
+  std::int64_t attr_i64(const char* name) const;
+  /// Reads a dataset of `width` columns (1: a 1-D dataset), flattened row by row.
+  template <class T>
+  std::vector<T> read(const char* name, hid_t mem_type, hsize_t width) const {
+    if (!has(name)) bad(std::string("dataset '") + name + "' is missing");
+    Id d(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
+    Id space(H5Dget_space(d.get()), H5Sclose);
+    const int rank = H5Sget_simple_extent_ndims(space.get());
+    hsize_t dims[2] = {0, 1};
+    if (rank < 1 || rank > 2) bad(std::string("dataset '") + name + "' has the wrong shape");
+    H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+    if ((width == 1 && rank != 1) || (width > 1 && (rank != 2 || dims[1] != width)))
+      bad(std::string("dataset '") + name + "' has the wrong shape");
+    std::vector<T> out(dims[0] * width);
+    if (dims[0] > 0 && H5Dread(d.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
+      bad(std::string("cannot read dataset ") + name);
+    return out;
+  }
+  std::vector<double> f64(const char* name, hsize_t width) const {
+    return read<double>(name, H5T_NATIVE_DOUBLE, width);
+  }
+  std::vector<std::int64_t> i64(const char* name, hsize_t width) const {
+    return read<std::int64_t>(name, H5T_NATIVE_INT64, width);
+  }
+};
+
+/// Creates PATH.tmp, lets `fill` write into it, flushes, closes and renames it to PATH
+/// (creating PATH's folder). On any failure the temporary file is removed and the error
+/// rethrown; an existing PATH is replaced only by a complete file.
+void write_file_atomically(const std::string& path, const std::function<void(const Writer&)>& fill);
+
+/// Opens an existing HDF5 file read-only; InputError naming the file and `kind` when it is
+/// missing or not HDF5. `missing_hint` is appended to the not-found message.
+hid_t open_for_reading(const std::string& path, const std::string& kind,
+                       const std::string& missing_hint);
+
+}  // namespace talus::io::h5

@@ -1,0 +1,38 @@
+// A global reference solver for a saved contact problem, on PETSc's distributed vectors and
+// matrices, independent of the NLGS (only the problem data and the residual are shared).
+//
+//   minimise 0.5 r^T W r + b^T r,  W = H M^-1 H^T (assembled, MPIAIJ), b = H v_free + shift,
+//   subject to  N >= -Na,  |T| <= mu (N_k + Na),  |S| <= mu_r l (N_k + Na),
+//
+// a bound-constrained QP solved by Tao (default TRON: trust-region Newton with projected
+// gradients). Without friction this is exactly Signorini's problem. With friction it is a
+// Tresca problem whose bounds come from the normal impulses N_k of the previous outer
+// iteration; the outer fixed point N_k -> N_{k+1} stops when the Coulomb problem's contact-law
+// residual (the same natural-map measure as the NLGS) is below the tolerance.
+// Contacts are split over the ranks in contiguous blocks; every rank reads the whole problem.
+// Built only when PETSc is found (TALUS_HAVE_PETSC).
+#pragma once
+
+#include <mpi.h>
+
+#include <string>
+
+#include "talus/problem/trace.hpp"
+
+namespace talus::problem {
+
+struct TaoSettings {
+  std::string type = "tron";  ///< any bound-constrained Tao type: tron, gpcg, blmvm, bqnls, ...
+  Real tolerance = 1e-10;     ///< on the contact-law residual
+  int max_outer = 500;        ///< Tresca fixed-point iterations
+  int max_inner = 20000;      ///< Tao iterations per outer iteration
+  double max_seconds = 600;
+  double sample_growth = 1.05;
+  std::string petsc_options;  ///< extra PETSc options, e.g. "-tao_view"
+};
+
+/// Collective over comm. Starts from the problem's warm start.
+TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
+                      const TaoSettings& settings, MPI_Comm comm);
+
+}  // namespace talus::problem

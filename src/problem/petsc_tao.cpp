@@ -1,0 +1,336 @@
+#include "talus/problem/petsc_tao.hpp"
+
+#include <petscmat.h>
+#include <petsctao.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "talus/core/error.hpp"
+
+namespace talus::problem {
+
+namespace {
+
+void check(PetscErrorCode e, const char* what) {
+  if (e != 0) {
+    std::ostringstream os;
+    os << "PETSc failed in " << what << " (error code " << static_cast<int>(e) << ")";
+    throw RuntimeError(os.str());
+  }
+}
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+/// PETSc is initialised on first use (on top of the MPI talus started) and left running:
+/// finalising it before MPI_Finalize would need a hook in parallel::Environment, and a
+/// second initialisation after a finalise is not supported.
+void ensure_petsc(const std::string& options) {
+  PetscBool up = PETSC_FALSE;
+  PetscInitialized(&up);
+  if (!up) {
+    // talus handles SIGTERM/SIGINT itself; PETSc must not install its handlers.
+    check(PetscOptionsSetValue(nullptr, "-no_signal_handler", nullptr), "PetscOptionsSetValue");
+    check(PetscInitializeNoArguments(), "PetscInitialize");
+  }
+  if (!options.empty()) check(PetscOptionsInsertString(nullptr, options.c_str()), "options");
+}
+
+/// RAII for PETSc objects.
+template <class T, PetscErrorCode (*Destroy)(T*)>
+struct Own {
+  T obj = nullptr;
+  ~Own() {
+    if (obj) Destroy(&obj);
+  }
+  Own() = default;
+  Own(const Own&) = delete;
+  Own& operator=(const Own&) = delete;
+};
+
+struct Context {
+  const ContactProblem* p = nullptr;
+  const Solution* reference = nullptr;
+  const TaoSettings* settings = nullptr;
+  MPI_Comm comm = MPI_COMM_NULL;
+  int dofs = 2;  // per contact: N, T (and S with rolling)
+  Mat W = nullptr;
+  Vec b = nullptr;
+  Vec work = nullptr;
+  VecScatter to_all = nullptr;
+  Vec all = nullptr;
+  TraceResult* out = nullptr;
+  Sampler* sample = nullptr;
+  Solution zero;
+  std::int64_t inner_total = 0;
+  std::int64_t outer = 0;
+  double solver_seconds = 0;
+  double last_exit = 0;
+  bool stop = false;
+};
+
+/// Full impulse vector on every rank, into the problem's contacts.
+std::vector<contacts::ContactSolve> gather(Context& c, Vec x) {
+  check(VecScatterBegin(c.to_all, x, c.all, INSERT_VALUES, SCATTER_FORWARD), "scatter");
+  check(VecScatterEnd(c.to_all, x, c.all, INSERT_VALUES, SCATTER_FORWARD), "scatter");
+  const PetscScalar* a = nullptr;
+  check(VecGetArrayRead(c.all, &a), "VecGetArrayRead");
+  std::vector<contacts::ContactSolve> cs = c.p->contacts;
+  for (std::size_t k = 0; k < cs.size(); ++k) {
+    cs[k].rn = a[c.dofs * k];
+    cs[k].rt = a[c.dofs * k + 1];
+    cs[k].rs = c.dofs == 3 ? a[c.dofs * k + 2] : 0.0;
+  }
+  check(VecRestoreArrayRead(c.all, &a), "VecRestoreArrayRead");
+  return cs;
+}
+
+TracePoint measure(Context& c, const std::vector<contacts::ContactSolve>& cs) {
+  const solver::SolverBodies bodies = start_bodies(*c.p, cs);
+  TracePoint tp;
+  tp.iteration = c.inner_total;
+  tp.outer = c.outer;
+  double sec = c.solver_seconds;
+  MPI_Allreduce(MPI_IN_PLACE, &sec, 1, MPI_DOUBLE, MPI_MAX, c.comm);
+  tp.seconds = sec;
+  tp.error = errors(*c.p, cs, bodies, c.reference ? *c.reference : c.zero);
+  if (!c.reference) tp.error.impulse = tp.error.velocity = std::numeric_limits<Real>::quiet_NaN();
+  Real sum = 0;
+  for (const auto& k : cs) sum += k.rn;
+  tp.sum_n = sum;  // replaced by the change below
+  return tp;
+}
+
+PetscErrorCode objective_gradient(Tao, Vec x, PetscReal* f, Vec g, void* ctx) {
+  auto* c = static_cast<Context*>(ctx);
+  // g = W x + b; f = 0.5 x^T W x + b^T x = 0.5 x^T (g + b).
+  PetscCall(MatMult(c->W, x, g));
+  PetscCall(VecAXPY(g, 1.0, c->b));
+  PetscCall(VecWAXPY(c->work, 1.0, g, c->b));
+  PetscScalar dot = 0;
+  PetscCall(VecDot(x, c->work, &dot));
+  *f = 0.5 * dot;
+  return 0;
+}
+
+PetscErrorCode hessian(Tao, Vec, Mat, Mat, void*) {
+  return 0;  // W is constant
+}
+
+PetscErrorCode monitor(Tao tao, void* ctx) {
+  auto* c = static_cast<Context*>(ctx);
+  const double enter = now();
+  c->solver_seconds += enter - c->last_exit;
+  PetscInt its = 0;
+  PetscCall(TaoGetIterationNumber(tao, &its));
+  if (its > 0) {
+    ++c->inner_total;
+    if ((*c->sample)(c->inner_total)) {
+      Vec x = nullptr;
+      PetscCall(TaoGetSolution(tao, &x));
+      const auto cs = gather(*c, x);
+      TracePoint tp = measure(*c, cs);
+      c->out->points.push_back(tp);
+      if (tp.seconds > c->settings->max_seconds) {
+        c->stop = true;
+        PetscCall(TaoSetConvergedReason(tao, TAO_CONVERGED_USER));
+      }
+    }
+  }
+  c->last_exit = now();
+  return 0;
+}
+
+}  // namespace
+
+TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
+                      const TaoSettings& settings, MPI_Comm comm) {
+  ensure_petsc(settings.petsc_options);
+  TraceResult out;
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  out.ranks = size;
+  Context c;
+  c.p = &p;
+  c.reference = reference;
+  c.settings = &settings;
+  c.comm = comm;
+  c.out = &out;
+  c.zero = zero_solution(p);
+  c.dofs = p.features.rolling ? 3 : 2;
+  const PetscInt d = c.dofs;
+  const auto m = static_cast<PetscInt>(p.n_contacts());
+  const auto nb = static_cast<PetscInt>(p.n_bodies());
+  const PetscInt c_lo = m * rank / size, c_hi = m * (rank + 1) / size;
+  const PetscInt b_lo = nb * rank / size, b_hi = nb * (rank + 1) / size;
+
+  // H (contact rows x body columns), M^-1 as a vector over the body dofs.
+  Own<Mat, MatDestroy> H, HD, W;
+  check(MatCreateAIJ(comm, d * (c_hi - c_lo), 3 * (b_hi - b_lo), d * m, 3 * nb, 6, nullptr, 6,
+                     nullptr, &H.obj),
+        "MatCreateAIJ(H)");
+  check(MatSetOption(H.obj, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE), "MatSetOption");
+  for (PetscInt k = c_lo; k < c_hi; ++k) {
+    const auto& cs = p.contacts[static_cast<std::size_t>(k)];
+    const Vec2 t = perp_cw(cs.n);
+    const PetscInt i = 3 * cs.i, j = 3 * cs.j;
+    const PetscInt rn = d * k, rt = d * k + 1;
+    const PetscInt cols_n[4] = {i, i + 1, j, j + 1};
+    const PetscScalar vals_n[4] = {cs.n.x(), cs.n.y(), -cs.n.x(), -cs.n.y()};
+    check(MatSetValues(H.obj, 1, &rn, 4, cols_n, vals_n, INSERT_VALUES), "MatSetValues");
+    const PetscInt cols_t[6] = {i, i + 1, i + 2, j, j + 1, j + 2};
+    const PetscScalar vals_t[6] = {t.x(), t.y(), cs.ri, -t.x(), -t.y(), cs.rj};
+    check(MatSetValues(H.obj, 1, &rt, 6, cols_t, vals_t, INSERT_VALUES), "MatSetValues");
+    if (d == 3) {
+      const PetscInt rr = d * k + 2;
+      const PetscInt cols_r[2] = {i + 2, j + 2};
+      const PetscScalar vals_r[2] = {1.0, -1.0};
+      check(MatSetValues(H.obj, 1, &rr, 2, cols_r, vals_r, INSERT_VALUES), "MatSetValues");
+    }
+  }
+  check(MatAssemblyBegin(H.obj, MAT_FINAL_ASSEMBLY), "MatAssembly(H)");
+  check(MatAssemblyEnd(H.obj, MAT_FINAL_ASSEMBLY), "MatAssembly(H)");
+  Own<Vec, VecDestroy> minv, vfree, b, x, lo, hi, work, all;
+  check(MatCreateVecs(H.obj, &minv.obj, &b.obj), "MatCreateVecs");
+  check(VecDuplicate(minv.obj, &vfree.obj), "VecDuplicate");
+  for (PetscInt q = b_lo; q < b_hi; ++q) {
+    const auto k = static_cast<std::size_t>(q);
+    const PetscInt idx[3] = {3 * q, 3 * q + 1, 3 * q + 2};
+    const PetscScalar im[3] = {p.free.inv_mass[k].x(), p.free.inv_mass[k].y(),
+                               p.free.inv_inertia[k]};
+    const PetscScalar vf[3] = {p.free.v[k].x(), p.free.v[k].y(), p.free.w[k]};
+    check(VecSetValues(minv.obj, 3, idx, im, INSERT_VALUES), "VecSetValues");
+    check(VecSetValues(vfree.obj, 3, idx, vf, INSERT_VALUES), "VecSetValues");
+  }
+  for (Vec v : {minv.obj, vfree.obj}) {
+    check(VecAssemblyBegin(v), "VecAssembly");
+    check(VecAssemblyEnd(v), "VecAssembly");
+  }
+  // W = (H M^-1) H^T, assembled.
+  check(MatDuplicate(H.obj, MAT_COPY_VALUES, &HD.obj), "MatDuplicate");
+  check(MatDiagonalScale(HD.obj, nullptr, minv.obj), "MatDiagonalScale");
+  check(MatMatTransposeMult(HD.obj, H.obj, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &W.obj),
+        "MatMatTransposeMult");
+  // b = H v_free + shift.
+  check(MatMult(H.obj, vfree.obj, b.obj), "MatMult");
+  for (PetscInt k = c_lo; k < c_hi; ++k) {
+    const auto& cs = p.contacts[static_cast<std::size_t>(k)];
+    const PetscInt idx[3] = {d * k, d * k + 1, d * k + 2};
+    const PetscScalar sh[3] = {cs.shift_n, cs.shift_t, cs.shift_r};
+    check(VecSetValues(b.obj, d, idx, sh, ADD_VALUES), "VecSetValues");
+  }
+  check(VecAssemblyBegin(b.obj), "VecAssembly");
+  check(VecAssemblyEnd(b.obj), "VecAssembly");
+  check(VecDuplicate(b.obj, &x.obj), "VecDuplicate");
+  check(VecDuplicate(b.obj, &lo.obj), "VecDuplicate");
+  check(VecDuplicate(b.obj, &hi.obj), "VecDuplicate");
+  check(VecDuplicate(b.obj, &work.obj), "VecDuplicate");
+  // Warm start, clamped to N >= -Na.
+  for (PetscInt k = c_lo; k < c_hi; ++k) {
+    const auto& cs = p.contacts[static_cast<std::size_t>(k)];
+    const PetscInt idx[3] = {d * k, d * k + 1, d * k + 2};
+    const PetscScalar r[3] = {std::max(cs.rn, -cs.na), cs.rt, cs.rs};
+    check(VecSetValues(x.obj, d, idx, r, INSERT_VALUES), "VecSetValues");
+  }
+  check(VecAssemblyBegin(x.obj), "VecAssembly");
+  check(VecAssemblyEnd(x.obj), "VecAssembly");
+  Own<VecScatter, VecScatterDestroy> to_all;
+  check(VecScatterCreateToAll(x.obj, &to_all.obj, &all.obj), "VecScatterCreateToAll");
+  c.W = W.obj;
+  c.b = b.obj;
+  c.work = work.obj;
+  c.to_all = to_all.obj;
+  c.all = all.obj;
+
+  PetscReal bnorm = 0;
+  check(VecNorm(b.obj, NORM_2, &bnorm), "VecNorm");
+  Sampler sample(settings.sample_growth);
+  c.sample = &sample;
+  const PetscReal inf = PETSC_INFINITY;
+  c.last_exit = now();
+  const bool friction = std::any_of(p.contacts.begin(), p.contacts.end(),
+                                    [](const auto& k) { return k.mu > 0 || k.mu_r_l > 0; });
+  Real last_residual = friction ? 1.0 : 0.0;
+  for (int outer = 1; outer <= settings.max_outer && !c.stop; ++outer) {
+    c.outer = outer;
+    // Tresca bounds from the current normal impulses.
+    const PetscScalar* xa = nullptr;
+    PetscScalar *la = nullptr, *ha = nullptr;
+    check(VecGetArrayRead(x.obj, &xa), "VecGetArrayRead");
+    check(VecGetArray(lo.obj, &la), "VecGetArray");
+    check(VecGetArray(hi.obj, &ha), "VecGetArray");
+    for (PetscInt k = c_lo; k < c_hi; ++k) {
+      const auto& cs = p.contacts[static_cast<std::size_t>(k)];
+      const PetscInt o = d * (k - c_lo);
+      const bool held = cs.na > 1e20;  // membrane links: any tension
+      const Real nn = held ? 0.0 : std::max(0.0, xa[o] + cs.na);
+      la[o] = held ? -inf : -cs.na;
+      ha[o] = inf;
+      la[o + 1] = -cs.mu * nn;
+      ha[o + 1] = cs.mu * nn;
+      if (d == 3) {
+        la[o + 2] = -cs.mu_r_l * nn;
+        ha[o + 2] = cs.mu_r_l * nn;
+      }
+    }
+    check(VecRestoreArrayRead(x.obj, &xa), "VecRestoreArrayRead");
+    check(VecRestoreArray(lo.obj, &la), "VecRestoreArray");
+    check(VecRestoreArray(hi.obj, &ha), "VecRestoreArray");
+    // Project the start into the box.
+    check(VecMedian(lo.obj, x.obj, hi.obj, x.obj), "VecMedian");
+
+    Own<Tao, TaoDestroy> tao;
+    check(TaoCreate(comm, &tao.obj), "TaoCreate");
+    check(TaoSetType(tao.obj, settings.type.c_str()), "TaoSetType");
+    check(TaoSetSolution(tao.obj, x.obj), "TaoSetSolution");
+    check(TaoSetObjectiveAndGradient(tao.obj, nullptr, objective_gradient, &c),
+          "TaoSetObjectiveAndGradient");
+    check(TaoSetHessian(tao.obj, W.obj, W.obj, hessian, &c), "TaoSetHessian");
+    check(TaoSetVariableBounds(tao.obj, lo.obj, hi.obj), "TaoSetVariableBounds");
+    // Inexact outer iterations: each Tresca problem is solved only as far as the Coulomb
+    // residual of the last outer iterate warrants, down to the final tolerance.
+    const Real target = std::max(settings.tolerance, 1e-2 * last_residual);
+    check(TaoSetTolerances(tao.obj, 1e-3 * target * std::max(bnorm, 1e-300), 0, 0),
+          "TaoSetTolerances");
+    check(TaoSetMaximumIterations(tao.obj, settings.max_inner), "TaoSetMaximumIterations");
+    check(TaoSetMonitor(tao.obj, monitor, &c, nullptr), "TaoSetMonitor");
+    check(TaoSetFromOptions(tao.obj), "TaoSetFromOptions");
+    check(TaoSolve(tao.obj), "TaoSolve");
+    c.solver_seconds += now() - c.last_exit;
+    // The Coulomb problem's residual decides the outer loop.
+    const auto cs = gather(c, x.obj);
+    TracePoint tp = measure(c, cs);
+    out.points.push_back(tp);
+    c.last_exit = now();
+    last_residual = tp.error.residual;
+    if (tp.error.residual < settings.tolerance) {
+      out.converged = true;
+      break;
+    }
+    if (!friction) break;  // one bound-constrained QP is the whole problem
+    if (tp.seconds > settings.max_seconds) break;
+  }
+  const auto cs = gather(c, x.obj);
+  out.solution = solution_of(cs, start_bodies(p, cs));
+  std::ostringstream name;
+  name << "tao-" << settings.type;
+  out.solution.method = name.str();
+  out.solution.residual = out.points.empty() ? 0 : out.points.back().error.residual;
+  out.solution.iterations = c.inner_total;
+  // sum_n over the trace: the relative change of sum N between consecutive points.
+  Real prev = out.points.empty() ? 0 : out.points.front().sum_n;
+  for (TracePoint& t : out.points) {
+    const Real s = t.sum_n;
+    t.sum_n = s != 0 ? std::abs(s - prev) / std::abs(s) : 0.0;
+    prev = s;
+  }
+  return out;
+}
+
+}  // namespace talus::problem

@@ -1,0 +1,162 @@
+#include "talus/problem/trace.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include "talus/core/error.hpp"
+#include "talus/problem/ddm.hpp"
+
+namespace talus::problem {
+
+using contacts::ContactSolve;
+
+namespace {
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+Real w_norm2(const ContactSolve& c, Real dn, Real dt, Real ds) {
+  return c.wnn * dn * dn + 2 * c.wnt * dn * dt + c.wtt * dt * dt + 2 * c.wtr * dt * ds +
+         c.wrr * ds * ds;
+}
+
+}  // namespace
+
+Solution zero_solution(const ContactProblem& p) {
+  Solution z;
+  z.rn.assign(p.n_contacts(), 0.0);
+  z.rt = z.rn;
+  z.rs = z.rn;
+  z.v = p.free.v;
+  z.w = p.free.w;
+  return z;
+}
+
+TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
+                       const NlgsVariant& variant, const TraceSettings& settings, MPI_Comm comm) {
+  TraceResult out;
+  MPI_Comm_size(comm, &out.ranks);
+  ProblemDdm ddm(p, p.contacts, comm);
+  std::vector<ContactSolve>& contacts = ddm.contacts();
+  std::vector<std::size_t> ids = ddm.ids();
+  if (variant.shuffled && contacts.size() > 1) {
+    int rank = 0;
+    MPI_Comm_rank(comm, &rank);
+    std::vector<std::size_t> perm(contacts.size());
+    std::iota(perm.begin(), perm.end(), std::size_t{0});
+    std::mt19937_64 rng(variant.seed + 0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(rank));
+    std::shuffle(perm.begin(), perm.end(), rng);
+    std::vector<ContactSolve> c2(contacts.size());
+    std::vector<std::size_t> i2(ids.size());
+    for (std::size_t k = 0; k < perm.size(); ++k) {
+      c2[k] = contacts[perm[k]];
+      i2[k] = ids[perm[k]];
+    }
+    contacts.swap(c2);
+    ids.swap(i2);
+  }
+  solver::NlgsSettings ns;
+  ns.relaxation = variant.relaxation;
+  solver::Nlgs nlgs(ns, p.features);
+  solver::SolverBodies& bodies = ddm.bodies();
+  solver::Coupling* coupling = out.ranks > 1 ? &ddm : nullptr;
+  Sampler sample(settings.sample_growth);
+  const Solution zero = zero_solution(p);
+  const bool many = out.ranks > 1;
+  double seconds = 0;
+  double sum_prev = 0;
+  for (const auto& c : contacts) sum_prev += c.rn;
+  std::vector<Real> before;
+  const Real nan = std::numeric_limits<Real>::quiet_NaN();
+  for (std::int64_t it = 1; it <= settings.max_iterations; ++it) {
+    const bool take = sample(it) || it == settings.max_iterations;
+    if (take) {
+      before.resize(3 * contacts.size());
+      for (std::size_t q = 0; q < contacts.size(); ++q) {
+        before[3 * q] = contacts[q].rn;
+        before[3 * q + 1] = contacts[q].rt;
+        before[3 * q + 2] = contacts[q].rs;
+      }
+    }
+    const double t0 = now();
+    const Real sum_n = nlgs.sweep(contacts, bodies);
+    double glue = 0;
+    if (coupling) coupling->average_interface(bodies, glue);
+    double dt = now() - t0;
+    if (!take) {
+      seconds += dt;  // a rank's own time between samples; synchronised below
+      sum_prev = sum_n;
+      continue;
+    }
+    seconds += dt;
+    double sec = seconds;
+    if (many) MPI_Allreduce(MPI_IN_PLACE, &sec, 1, MPI_DOUBLE, MPI_MAX, comm);
+    // Measures: criteria of this sweep, then errors of the iterate.
+    double g[6] = {sum_prev, sum_n, 0, 0, glue, 0};
+    for (std::size_t q = 0; q < contacts.size(); ++q) {
+      const ContactSolve& c = contacts[q];
+      g[2] += w_norm2(c, c.rn - before[3 * q], c.rt - before[3 * q + 1], c.rs - before[3 * q + 2]);
+      g[3] += w_norm2(c, c.rn, c.rt, c.rs);
+    }
+    if (many) MPI_Allreduce(MPI_IN_PLACE, g, 5, MPI_DOUBLE, MPI_SUM, comm);
+    TracePoint tp;
+    tp.iteration = it;
+    tp.seconds = sec;
+    tp.sum_n = g[1] != 0 ? std::abs(g[1] - g[0]) / std::abs(g[1]) : 0.0;
+    tp.quad = g[3] > 0 ? std::sqrt(g[2] / g[3]) : std::sqrt(g[2]);
+    tp.gluing = g[3] > 0 ? std::sqrt(g[4] / g[3]) : std::sqrt(g[4]);
+    double s[6];
+    error_sums(p, contacts, ids, bodies, ddm.counted_bodies(), reference ? *reference : zero, s);
+    if (many) MPI_Allreduce(MPI_IN_PLACE, s, 6, MPI_DOUBLE, MPI_SUM, comm);
+    tp.error = errors_from_sums(s);
+    if (!reference) tp.error.impulse = tp.error.velocity = nan;
+    out.points.push_back(tp);
+    sum_prev = sum_n;
+    // Synchronise the clocks' start of the next segment.
+    seconds = sec;
+    if (tp.error.residual < settings.tolerance && tp.gluing < settings.tolerance) {
+      out.converged = true;
+      break;
+    }
+    if (sec > settings.max_seconds) break;
+  }
+  const std::vector<ContactSolve> all = ddm.gather_contacts(p);
+  out.solution = solution_of(all, start_bodies(p, all));
+  out.solution.method = variant.name;
+  out.solution.residual = out.points.empty() ? 0 : out.points.back().error.residual;
+  out.solution.iterations = out.points.empty() ? 0 : out.points.back().iteration;
+  return out;
+}
+
+void write_trace_csv(const std::string& path, const std::string& label, int ranks,
+                     const std::string& problem, const std::vector<TracePoint>& points) {
+  namespace fs = std::filesystem;
+  const std::string tmp = path + ".tmp";
+  {
+    std::error_code ec;
+    if (fs::path(path).has_parent_path()) fs::create_directories(fs::path(path).parent_path(), ec);
+    std::ofstream f(tmp);
+    if (!f) throw RuntimeError("cannot write " + tmp);
+    f << "problem,method,ranks,iteration,outer,seconds,impulse_error,velocity_error,residual,"
+         "sum_n,quad,gluing\n";
+    f.precision(9);
+    for (const TracePoint& t : points)
+      f << problem << ',' << label << ',' << ranks << ',' << t.iteration << ',' << t.outer << ','
+        << t.seconds << ',' << t.error.impulse << ',' << t.error.velocity << ',' << t.error.residual
+        << ',' << t.sum_n << ',' << t.quad << ',' << t.gluing << '\n';
+    if (!f) throw RuntimeError("cannot write " + tmp);
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw RuntimeError("cannot rename " + tmp + " to " + path + ": " + ec.message());
+}
+
+}  // namespace talus::problem

@@ -1,0 +1,210 @@
+// Saved contact problems end to end: `talus run --save-problem` on a small frictional column,
+// then `talus solve` with the serial NLGS, the parallel DDM-NLGS (2 and 4 ranks) and the
+// PETSc/Tao solver, against each other; and the errors users get for bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "shell.hpp"
+#include "talus/core/build_info.hpp"
+
+namespace fs = std::filesystem;
+using talus_test::shell;
+
+namespace {
+
+const std::string kTalus = TALUS_BINARY;
+const std::string kEnv =
+    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+    "OMPI_MCA_rmaps_base_oversubscribe=1 ";
+
+std::string mpi(int n) {
+  std::ostringstream os;
+  os << kEnv << "mpiexec -n " << n << " --bind-to none " << kTalus;
+  return os.str();
+}
+
+/// The last row of a trace CSV, by column name.
+std::map<std::string, std::string> last_row(const fs::path& csv) {
+  std::ifstream f(csv);
+  std::string header, line, last;
+  std::getline(f, header);
+  while (std::getline(f, line))
+    if (!line.empty()) last = line;
+  std::map<std::string, std::string> out;
+  std::stringstream h(header), v(last);
+  std::string key, val;
+  while (std::getline(h, key, ',') && std::getline(v, val, ',')) out[key] = val;
+  return out;
+}
+
+double num(const std::map<std::string, std::string>& row, const std::string& key) {
+  const auto it = row.find(key);
+  return it == row.end() ? std::nan("") : std::stod(it->second);
+}
+
+/// The trace without its time column (for bit-reproducibility checks).
+std::string without_seconds(const fs::path& csv) {
+  std::ifstream f(csv);
+  std::string line, out;
+  while (std::getline(f, line)) {
+    std::stringstream s(line);
+    std::string cell;
+    int col = 0;
+    while (std::getline(s, cell, ',')) {
+      if (col++ != 5) out += cell + ",";
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+class SolveCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(talus_test::scratch("solve", "shared"));
+    const auto r = shell(kTalus + " run " TALUS_SOURCE_DIR "/tests/data/problem_column.toml -o " +
+                         dir_->string() + " --save-problem 1500 -q");
+    ASSERT_EQ(r.status, 0) << r.output;
+    problem_ = new std::string((*dir_ / "column.problem1500.h5").string());
+    // References: the frictional problem by NLGS from a cold start, the frictionless one too.
+    const auto a = shell(kTalus + " solve " + *problem_ + " --start cold --save-solution " +
+                         (*dir_ / "ref.h5").string());
+    ASSERT_EQ(a.status, 0) << a.output;
+    ASSERT_NE(a.output.find("converged after"), std::string::npos) << a.output;
+    const auto b = shell(kTalus + " solve " + *problem_ + " --start cold --frictionless " +
+                         "--save-solution " + (*dir_ / "fref.h5").string());
+    ASSERT_EQ(b.status, 0) << b.output;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    delete problem_;
+  }
+  static fs::path* dir_;
+  static std::string* problem_;
+};
+fs::path* SolveCli::dir_ = nullptr;
+std::string* SolveCli::problem_ = nullptr;
+
+TEST_F(SolveCli, SavedProblemIsTheRunsStep) {
+  ASSERT_TRUE(fs::exists(*problem_));
+  // Re-solving from the saved warm start: the run's own solve stopped at the thesis
+  // criterion (sum_n 1e-4), so the warm start is close to, but not at, a solution.
+  const fs::path t = *dir_ / "warm.csv";
+  const auto r =
+      shell(kTalus + " solve " + *problem_ + " --reference " + (*dir_ / "ref.h5").string() +
+            " --trace " + t.string() + " --max-iterations 1 --overwrite");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto row = last_row(t);
+  EXPECT_LT(num(row, "residual"), 0.1);
+  EXPECT_GT(num(row, "residual"), 1e-10);
+}
+
+TEST_F(SolveCli, SerialOrdersConvergeToTheTolerance) {
+  for (const std::string method : {"nlgs", "shuffled", "relaxed"}) {
+    const fs::path t = *dir_ / (method + ".csv");
+    const auto r = shell(kTalus + " solve " + *problem_ + " --start cold --method " + method +
+                         " --tolerance 1e-9 --reference " + (*dir_ / "ref.h5").string() +
+                         " --trace " + t.string() + " --overwrite");
+    ASSERT_EQ(r.status, 0) << method << ": " << r.output;
+    EXPECT_NE(r.output.find("converged after"), std::string::npos) << r.output;
+    const auto row = last_row(t);
+    EXPECT_LT(num(row, "residual"), 1e-9) << method;
+    // Friction makes the solution non-unique: different orders reach different solutions,
+    // close to the reference but not at it.
+    EXPECT_LT(num(row, "velocity_error"), 0.05) << method;
+  }
+}
+
+TEST_F(SolveCli, DdmAndTaoAgreeWithNlgsOnTheFrictionlessProblem) {
+  // Without friction the velocities are unique: every solver must find the same ones.
+  const std::string ref = (*dir_ / "fref.h5").string();
+  struct Case {
+    std::string launcher, method, name;
+  };
+  const std::vector<Case> cases = {
+      {kTalus, "nlgs", "serial"}, {mpi(2), "nlgs", "ddm2"}, {mpi(4), "nlgs", "ddm4"},
+      {kTalus, "tao", "tao1"},    {mpi(2), "tao", "tao2"},
+  };
+  for (const Case& c : cases) {
+    if (c.method == "tao" && !talus::have_petsc()) continue;
+    const fs::path t = *dir_ / ("fl_" + c.name + ".csv");
+    const auto r = shell(c.launcher + " solve " + *problem_ + " --start cold --frictionless " +
+                         "--method " + c.method + " --tolerance 1e-11 --reference " + ref +
+                         " --trace " + t.string() + " --overwrite");
+    ASSERT_EQ(r.status, 0) << c.name << ": " << r.output;
+    const auto row = last_row(t);
+    EXPECT_LT(num(row, "residual"), 1e-10) << c.name;
+    EXPECT_LT(num(row, "velocity_error"), 1e-7) << c.name;
+    EXPECT_LT(num(row, "impulse_error"), 1e-6) << c.name;
+    EXPECT_LT(num(row, "gluing"), 1e-10) << c.name;
+  }
+}
+
+TEST_F(SolveCli, DdmTwoRanksIsBitReproducibleAndConverges) {
+  std::string traces[2];
+  for (int k = 0; k < 2; ++k) {
+    const fs::path t = *dir_ / ("ddm2_" + std::to_string(k) + ".csv");
+    const auto r =
+        shell(mpi(2) + " solve " + *problem_ + " --start cold --tolerance 1e-9 " + "--reference " +
+              (*dir_ / "ref.h5").string() + " --trace " + t.string() + " --overwrite");
+    ASSERT_EQ(r.status, 0) << r.output;
+    traces[k] = without_seconds(t);
+    const auto row = last_row(t);
+    EXPECT_LT(num(row, "residual"), 1e-9);
+    EXPECT_LT(num(row, "gluing"), 1e-9);
+    EXPECT_LT(num(row, "velocity_error"), 0.05);
+  }
+  EXPECT_EQ(traces[0], traces[1]);
+}
+
+TEST_F(SolveCli, BadInputIsRefusedWithClearMessages) {
+  // A missing problem file.
+  auto r = shell(kTalus + " solve " + (*dir_ / "nope.h5").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("nope.h5 not found"), std::string::npos) << r.output;
+  // A run's output file is not a problem.
+  r = shell(kTalus + " solve " + (*dir_ / "column.h5").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("not a valid talus contact problem"), std::string::npos) << r.output;
+  // A reference of another problem (the frictionless solution fits: same sizes; a solution
+  // file given as the problem does not).
+  r = shell(kTalus + " solve " + (*dir_ / "ref.h5").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("not a valid talus contact problem"), std::string::npos) << r.output;
+  // An existing trace is not replaced without --overwrite, and is left as it was.
+  const fs::path keep = *dir_ / "keep.csv";
+  std::ofstream(keep) << "mine\n";
+  r = shell(kTalus + " solve " + *problem_ + " --trace " + keep.string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("--overwrite"), std::string::npos) << r.output;
+  std::ifstream k(keep);
+  std::string content;
+  std::getline(k, content);
+  EXPECT_EQ(content, "mine");
+  // Unknown method, bad numbers.
+  EXPECT_EQ(shell(kTalus + " solve " + *problem_ + " --method magic").status, 2);
+  EXPECT_EQ(shell(kTalus + " solve " + *problem_ + " --omega 2.5").status, 2);
+  // --save-problem needs a serial run, and a step the run reaches.
+  const fs::path out = *dir_ / "par";
+  r = shell(mpi(2) + " run " TALUS_SOURCE_DIR "/tests/data/problem_column.toml -o " + out.string() +
+            " --save-problem 10 --set solver.steps=20");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("needs a serial run"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "column.h5"));
+  r = shell(kTalus + " run " TALUS_SOURCE_DIR "/tests/data/problem_column.toml -o " + out.string() +
+            " --save-problem 30 --set solver.steps=20");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("step 30 is not in 1..20"), std::string::npos) << r.output;
+  r = shell(kTalus + " run " TALUS_SOURCE_DIR "/tests/data/problem_column.toml -o " + out.string() +
+            " --save-problem 0");
+  EXPECT_EQ(r.status, 2);
+}
+
+}  // namespace
