@@ -154,8 +154,31 @@ def study(talus, name, problem, out, budget, ref_budget):
                               "impulse_difference": float(tt["impulse_error"][-1]),
                               "velocity_difference": float(tt["velocity_error"][-1])}
     res["frictionless"] = fl
+    res["tresca_check"] = tresca_check(talus, name, problem, out, budget)
     res["wall_seconds"] = time.time() - t0
     return res
+
+
+def tresca_check(talus, name, problem, out, budget):
+    """Tao on the one Tresca QP whose bounds come from the NLGS reference's normal impulses:
+    if the reference solves the Coulomb problem, this QP has the same velocities (it is
+    strictly convex in them). BLMVM, at 1 and 2 ranks."""
+    d = os.path.join(out, name)
+    ref = os.path.join(d, "reference.h5")
+    start = ["--start", START.get(name, "warm")]
+    chk = {}
+    for ranks in (1, 2):
+        csvp = os.path.join(d, f"tresca_check_{ranks}.csv")
+        solve(talus, ranks, problem, ["--method", "tao", "--tao-type", "blmvm", "--tresca-bounds",
+                                      ref, "--reference", ref, "--tolerance", "1e-12",
+                                      "--max-seconds", str(2 * budget), "--trace", csvp,
+                                      "--overwrite", "-q"] + start)
+        t = read_trace(csvp)
+        chk[f"tao_{ranks}"] = {"iterations": int(t["iteration"][-1]),
+                               "seconds": float(t["seconds"][-1]),
+                               "velocity_difference": float(t["velocity_error"][-1]),
+                               "impulse_difference": float(t["impulse_error"][-1])}
+    return chk
 
 
 def plot(out, name):
@@ -234,6 +257,14 @@ def tables(results):
                                  f"NLGS by {v['impulse_difference']:.1e} (impulses) and "
                                  f"{v['velocity_difference']:.1e} (velocities)"
                                  for k, v in fl.items() if k.startswith("tao")) + ".\n")
+        if "tresca_check" in r:
+            lines.append("Tresca check (Tao BLMVM on the QP with the reference's normal impulses as "
+                         "bounds; same velocities if the reference is a Coulomb solution): "
+                         + "; ".join(f"{k[-1]} rank(s): velocities differ by "
+                                     f"{v['velocity_difference']:.1e}, impulses by "
+                                     f"{v['impulse_difference']:.1e} ({v['iterations']} iterations, "
+                                     f"{v['seconds']:.3g} s)"
+                                     for k, v in r["tresca_check"].items()) + ".\n")
     return "\n".join(lines)
 
 
@@ -246,6 +277,8 @@ def main():
     ap.add_argument("--ref-budget", type=float, default=120.0, help="solver seconds of a reference")
     ap.add_argument("--only", default="", help="comma list of problem names")
     ap.add_argument("--plots-only", action="store_true")
+    ap.add_argument("--add-tresca", action="store_true",
+                    help="run only the Tresca checks and add them to the existing JSON")
     a = ap.parse_args()
     talus = os.path.join(a.build, "talus")
     names = [n for n in ("biaxial", "shear", "column")
@@ -256,6 +289,13 @@ def main():
     results = []
     if a.plots_only:
         results = json.load(open(jpath))["results"]
+    elif a.add_tresca:
+        data = json.load(open(jpath))
+        results = data["results"]
+        for r in results:
+            p = os.path.join(a.problems, f"{r['problem']}.problem.h5")
+            r["tresca_check"] = tresca_check(talus, r["problem"], p, out, a.budget)
+        json.dump(data, open(jpath, "w"), indent=1)
     else:
         if not os.path.exists(talus):
             raise SystemExit(f"work_precision: {talus} not found; build first (cmake --preset release)")

@@ -21,19 +21,21 @@ const char* kSolveHelp =
     "              [--reference REF.h5] [--trace OUT.csv] [--label NAME]\n"
     "              [--save-solution OUT.h5] [--overwrite] [--tao-type TYPE]\n"
     "              [--petsc-options 'OPTS'] [--start warm|cold] [--frictionless]\n"
+    "              [--tresca-bounds SOL.h5]\n"
     "      solve a contact problem saved by `talus run --save-problem`, from its warm\n"
     "      start (cold: from zero impulses), until the contact-law residual is below T\n"
     "      (default 1e-10), recording the error against solver time (errors against\n"
     "      REF.h5 when given) in OUT.csv. --frictionless: with mu_s = mu_r = 0.\n"
     "      nlgs: fixed order (on several ranks: the parallel DDM-NLGS); shuffled: one\n"
     "      random order; relaxed: over-relaxation W (default 1.3); tao: PETSc/Tao global\n"
-    "      solver (bound-constrained QP, Tresca fixed point for friction)\n";
+    "      solver (bound-constrained QP, Tresca fixed point for friction; with\n"
+    "      --tresca-bounds, one Tresca QP with its bounds from SOL.h5's normal impulses)\n";
 
 namespace {
 
 struct SolveOptions {
   std::string problem, method = "nlgs", reference, trace, label, solution, tao_type = "tron",
-                       petsc_options;
+                       petsc_options, tresca;
   problem::TraceSettings trace_settings;
   Real omega = 1.3;
   std::uint64_t seed = 1;
@@ -91,7 +93,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       if (!number(x) || x < 0) return usage("--seed needs a number >= 0", rank);
       o.seed = static_cast<std::uint64_t>(x);
     } else if (a == "--reference" || a == "--trace" || a == "--label" || a == "--save-solution" ||
-               a == "--tao-type" || a == "--petsc-options") {
+               a == "--tao-type" || a == "--petsc-options" || a == "--tresca-bounds") {
       const std::string* v = value();
       if (!v) return usage(a + " needs a value", rank);
       if (a == "--reference") o.reference = *v;
@@ -100,6 +102,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       if (a == "--save-solution") o.solution = *v;
       if (a == "--tao-type") o.tao_type = *v;
       if (a == "--petsc-options") o.petsc_options = *v;
+      if (a == "--tresca-bounds") o.tresca = *v;
     } else if (a == "--start") {
       const std::string* v = value();
       if (!v || (*v != "warm" && *v != "cold")) return usage("--start needs warm or cold", rank);
@@ -169,6 +172,11 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       ts.max_inner =
           static_cast<int>(std::min<std::int64_t>(o.trace_settings.max_iterations, 1 << 30));
       ts.petsc_options = o.petsc_options;
+      problem::Solution bounds;
+      if (!o.tresca.empty()) {
+        bounds = problem::read_solution(o.tresca, p);
+        ts.tresca_bounds = &bounds;
+      }
       result = problem::trace_tao(p, refp, ts, comm);
 #endif
     } else {
@@ -194,6 +202,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       if (refp)
         os << ", impulse error " << last.error.impulse << ", velocity error "
            << last.error.velocity;
+      if (!result.note.empty()) os << "; " << result.note;
       if (!o.trace.empty()) os << "; trace " << o.trace;
       if (!o.solution.empty()) os << "; solution " << o.solution;
       if (result.converged)

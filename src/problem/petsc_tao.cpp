@@ -256,7 +256,7 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
   c.last_exit = now();
   const bool friction = std::any_of(p.contacts.begin(), p.contacts.end(),
                                     [](const auto& k) { return k.mu > 0 || k.mu_r_l > 0; });
-  Real last_residual = friction ? 1.0 : 0.0;
+  Real last_residual = friction && !settings.tresca_bounds ? 1.0 : 0.0;
   for (int outer = 1; outer <= settings.max_outer && !c.stop; ++outer) {
     c.outer = outer;
     // Tresca bounds from the current normal impulses.
@@ -269,7 +269,9 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
       const auto& cs = p.contacts[static_cast<std::size_t>(k)];
       const PetscInt o = d * (k - c_lo);
       const bool held = cs.na > 1e20;  // membrane links: any tension
-      const Real nn = held ? 0.0 : std::max(0.0, xa[o] + cs.na);
+      const Real n_k =
+          settings.tresca_bounds ? settings.tresca_bounds->rn[static_cast<std::size_t>(k)] : xa[o];
+      const Real nn = held ? 0.0 : std::max(0.0, n_k + cs.na);
       la[o] = held ? -inf : -cs.na;
       ha[o] = inf;
       la[o + 1] = -cs.mu * nn;
@@ -295,13 +297,19 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
     check(TaoSetVariableBounds(tao.obj, lo.obj, hi.obj), "TaoSetVariableBounds");
     // Inexact outer iterations: each Tresca problem is solved only as far as the Coulomb
     // residual of the last outer iterate warrants, down to the final tolerance.
-    const Real target = std::max(settings.tolerance, 1e-2 * last_residual);
+    const Real target = settings.tresca_bounds ? settings.tolerance
+                                               : std::max(settings.tolerance, 1e-2 * last_residual);
     check(TaoSetTolerances(tao.obj, 1e-3 * target * std::max(bnorm, 1e-300), 0, 0),
           "TaoSetTolerances");
     check(TaoSetMaximumIterations(tao.obj, settings.max_inner), "TaoSetMaximumIterations");
+    check(TaoSetMaximumFunctionEvaluations(tao.obj, 10 * static_cast<PetscInt>(settings.max_inner)),
+          "TaoSetMaximumFunctionEvaluations");
     check(TaoSetMonitor(tao.obj, monitor, &c, nullptr), "TaoSetMonitor");
     check(TaoSetFromOptions(tao.obj), "TaoSetFromOptions");
     check(TaoSolve(tao.obj), "TaoSolve");
+    TaoConvergedReason reason = TAO_CONTINUE_ITERATING;
+    check(TaoGetConvergedReason(tao.obj, &reason), "TaoGetConvergedReason");
+    out.note = std::string("Tao's last solve stopped: ") + TaoConvergedReasons[reason];
     c.solver_seconds += now() - c.last_exit;
     // The Coulomb problem's residual decides the outer loop.
     const auto cs = gather(c, x.obj);
@@ -313,7 +321,7 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
       out.converged = true;
       break;
     }
-    if (!friction) break;  // one bound-constrained QP is the whole problem
+    if (!friction || settings.tresca_bounds) break;  // one bound-constrained QP asked for
     if (tp.seconds > settings.max_seconds) break;
   }
   const auto cs = gather(c, x.obj);

@@ -147,6 +147,27 @@ TEST_F(SolveCli, DdmAndTaoAgreeWithNlgsOnTheFrictionlessProblem) {
   }
 }
 
+TEST_F(SolveCli, TaoTrescaCheckConfirmsTheFrictionalReference) {
+  if (!talus::have_petsc()) GTEST_SKIP() << "built without PETSc";
+  // The Tresca QP with the reference's normal impulses as bounds has the reference's
+  // velocities if (and, for the check to mean anything, only if) the reference solves the
+  // Coulomb problem: bounds from another solution (the frictionless one) must miss them.
+  const std::string ref = (*dir_ / "ref.h5").string();
+  double diff[2] = {0, 0};
+  const std::string bounds[2] = {ref, (*dir_ / "fref.h5").string()};
+  for (int k = 0; k < 2; ++k) {
+    const fs::path t = *dir_ / ("tresca_" + std::to_string(k) + ".csv");
+    const auto r = shell(kTalus + " solve " + *problem_ +
+                         " --start cold --method tao --tao-type blmvm --tresca-bounds " +
+                         bounds[k] + " --reference " + ref + " --tolerance 1e-12 " +
+                         "--max-iterations 5000 --trace " + t.string() + " --overwrite");
+    ASSERT_EQ(r.status, 0) << r.output;
+    diff[k] = num(last_row(t), "velocity_error");
+  }
+  EXPECT_LT(diff[0], 1e-5);
+  EXPECT_GT(diff[1], 1e-2);
+}
+
 TEST_F(SolveCli, DdmTwoRanksIsBitReproducibleAndConverges) {
   std::string traces[2];
   for (int k = 0; k < 2; ++k) {

@@ -29,6 +29,9 @@ struct TaoSettings {
   double max_seconds = 600;
   double sample_growth = 1.05;
   std::string petsc_options;  ///< extra PETSc options, e.g. "-tao_view"
+  /// When set: one Tresca problem only, with its bounds from these normal impulses (a check
+  /// of a Coulomb solution: if it is one, the Tresca QP from its N has the same velocities).
+  const Solution* tresca_bounds = nullptr;
 };
 
 /// Collective over comm. Starts from the problem's warm start.

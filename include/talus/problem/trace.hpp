@@ -44,6 +44,7 @@ struct TraceResult {
   Solution solution;  ///< the final iterate, in the problem's contact order
   bool converged = false;
   int ranks = 1;
+  std::string note;  ///< e.g. why Tao's last inner solve stopped
 };
 
 /// NLGS sweeps (the parallel DDM-NLGS on more than one rank of `comm`), from the problem's
