@@ -72,6 +72,7 @@ struct Context {
   double solver_seconds = 0;
   double last_exit = 0;
   bool stop = false;
+  Progress progress;
 };
 
 /// Full impulse vector on every rank, into the problem's contacts.
@@ -136,6 +137,7 @@ PetscErrorCode monitor(Tao tao, void* ctx) {
       const auto cs = gather(*c, x);
       TracePoint tp = measure(*c, cs);
       c->out->points.push_back(tp);
+      c->progress.report(tp);
       if (tp.seconds > c->settings->max_seconds) {
         c->stop = true;
         PetscCall(TaoSetConvergedReason(tao, TAO_CONVERGED_USER));

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "talus/core/error.hpp"
+#include "talus/core/log.hpp"
 #include "talus/problem/ddm.hpp"
 
 namespace talus::problem {
@@ -29,6 +30,20 @@ Real w_norm2(const ContactSolve& c, Real dn, Real dt, Real ds) {
 }
 
 }  // namespace
+
+void Progress::report(const TracePoint& tp) {
+  const double t = now();
+  if (last_ < 0) last_ = t;
+  if (t - last_ < every_) return;
+  last_ = t;
+  std::ostringstream os;
+  os.precision(3);
+  os << "solve: iteration " << tp.iteration;
+  if (tp.outer > 0) os << " (outer " << tp.outer << ")";
+  os << ", " << tp.seconds << " s, residual " << tp.error.residual;
+  if (std::isfinite(tp.error.velocity)) os << ", velocity error " << tp.error.velocity;
+  log::info(os.str());
+}
 
 Solution zero_solution(const ContactProblem& p) {
   Solution z;
@@ -69,6 +84,7 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
   solver::SolverBodies& bodies = ddm.bodies();
   solver::Coupling* coupling = out.ranks > 1 ? &ddm : nullptr;
   Sampler sample(settings.sample_growth);
+  Progress progress;
   const Solution zero = zero_solution(p);
   const bool many = out.ranks > 1;
   double seconds = 0;
@@ -119,6 +135,7 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
     tp.error = errors_from_sums(s);
     if (!reference) tp.error.impulse = tp.error.velocity = nan;
     out.points.push_back(tp);
+    progress.report(tp);
     sum_prev = sum_n;
     // Synchronise the clocks' start of the next segment.
     seconds = sec;

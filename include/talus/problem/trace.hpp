@@ -61,6 +61,17 @@ Solution zero_solution(const ContactProblem& p);
 void write_trace_csv(const std::string& path, const std::string& label, int ranks,
                      const std::string& problem, const std::vector<TracePoint>& points);
 
+/// A progress line (rank 0, info level) at most every `every` seconds of wall time.
+class Progress {
+ public:
+  explicit Progress(double every = 10.0) : every_(every) {}
+  void report(const TracePoint& tp);
+
+ private:
+  double every_;
+  double last_ = -1;
+};
+
 /// Decides the sample points: true at 1..10 and then at geometric steps.
 class Sampler {
  public:
