@@ -268,6 +268,33 @@ def tables(results):
     return "\n".join(lines)
 
 
+def sweep_timing(talus, problems, out, reps=3):
+    """Time per sweep of the serial NLGS and of the DDM-NLGS on 2 ranks, alternated, a fixed
+    number of sweeps each (no convergence stop): medians over `reps` and the per-sweep
+    parallel efficiency t1 / (2 t2)."""
+    rows = []
+    for name in ("biaxial", "shear", "column"):
+        p = os.path.join(problems, f"{name}.problem.h5")
+        if not os.path.exists(p):
+            continue
+        n = 20000
+        times = {1: [], 2: []}
+        for _ in range(reps):
+            for ranks in (1, 2):
+                csvp = os.path.join(out, f"timing_{name}_{ranks}.csv")
+                solve(talus, ranks, p, ["--tolerance", "1e-30", "--max-iterations", str(n),
+                                        "--sample-growth", "1000", "--trace", csvp, "--overwrite",
+                                        "-q", "--start", START.get(name, "warm")])
+                t = read_trace(csvp)
+                times[ranks].append(float(t["seconds"][-1]) / float(t["iteration"][-1]))
+                os.remove(csvp)
+        m1, m2 = float(np.median(times[1])), float(np.median(times[2]))
+        rows.append({"problem": name, "sweeps": n, "us_per_sweep_1": 1e6 * m1,
+                     "us_per_sweep_2": 1e6 * m2, "runs_1": times[1], "runs_2": times[2],
+                     "efficiency_per_sweep": m1 / (2 * m2)})
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--problems", default=os.path.join(ROOT, "out", "problems"))
@@ -277,6 +304,8 @@ def main():
     ap.add_argument("--ref-budget", type=float, default=120.0, help="solver seconds of a reference")
     ap.add_argument("--only", default="", help="comma list of problem names")
     ap.add_argument("--plots-only", action="store_true")
+    ap.add_argument("--sweep-timing", action="store_true",
+                    help="only time the serial and 2-rank sweeps (docs/bench/problem_sweeps.json)")
     ap.add_argument("--add-tresca", action="store_true",
                     help="run only the Tresca checks and add them to the existing JSON")
     a = ap.parse_args()
@@ -287,6 +316,18 @@ def main():
     os.makedirs(out, exist_ok=True)
     jpath = os.path.join(a.out, "work_precision.json")
     results = []
+    if a.sweep_timing:
+        rows = sweep_timing(talus, a.problems, out)
+        meta = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                "loadavg_start": os.getloadavg()[0]}
+        json.dump({"meta": meta, "rows": rows}, open(os.path.join(a.out, "problem_sweeps.json"), "w"),
+                  indent=1)
+        print("| problem | serial µs/sweep | 2 ranks µs/sweep | efficiency per sweep |")
+        print("|---|---|---|---|")
+        for r in rows:
+            print(f"| {r['problem']} | {r['us_per_sweep_1']:.1f} | {r['us_per_sweep_2']:.1f} | "
+                  f"{r['efficiency_per_sweep']:.2f} |")
+        return
     if a.plots_only:
         results = json.load(open(jpath))["results"]
     elif a.add_tresca:

@@ -21,7 +21,7 @@ const char* kSolveHelp =
     "              [--reference REF.h5] [--trace OUT.csv] [--label NAME]\n"
     "              [--save-solution OUT.h5] [--overwrite] [--tao-type TYPE]\n"
     "              [--petsc-options 'OPTS'] [--start warm|cold] [--frictionless]\n"
-    "              [--tresca-bounds SOL.h5]\n"
+    "              [--tresca-bounds SOL.h5] [--sample-growth G]\n"
     "      solve a contact problem saved by `talus run --save-problem`, from its warm\n"
     "      start (cold: from zero impulses), until the contact-law residual is below T\n"
     "      (default 1e-10), recording the error against solver time (errors against\n"
@@ -86,6 +86,9 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
     } else if (a == "--max-seconds") {
       if (!number(x) || !(x > 0)) return usage("--max-seconds needs a number > 0", rank);
       o.trace_settings.max_seconds = x;
+    } else if (a == "--sample-growth") {
+      if (!number(x) || !(x > 1)) return usage("--sample-growth needs a number > 1", rank);
+      o.trace_settings.sample_growth = x;
     } else if (a == "--omega") {
       if (!number(x) || !(x > 0 && x < 2)) return usage("--omega needs a number in (0, 2)", rank);
       o.omega = x;
