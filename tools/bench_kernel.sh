@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# Sweep-kernel benchmark: builds bench_kernel (Release) if needed, runs it with 5 repetitions,
-# writes docs/bench/kernel.json, prints the medians and the specialised/full ratios, and
-# plots docs/bench/kernel.png (median contact updates per second per kernel).
+# Sweep-kernel benchmark: builds bench_kernel (Release) if needed, runs it with 5 repetitions
+# (interleaved at random across the benchmarks, so that a change of the machine's load hits
+# every row alike), writes docs/bench/kernel.json, prints the medians, the specialised/full and
+# after/before ratios, the bytes and flops per update with the bandwidth- and compute-bound
+# limits measured in the same run and the ratios to them (docs/performance.md, "Sweep
+# kernel"), and plots docs/bench/kernel.png (median contact updates per second per kernel).
 # Usage: tools/bench_kernel.sh [build-dir]   (default: build/unit)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -16,8 +19,10 @@ fi
 
 mkdir -p "$root/docs/bench"
 json="$root/docs/bench/kernel.json"
-"$build/tests/bench/bench_kernel" --benchmark_repetitions=5 \
+echo "load before: $(uptime)"
+"$build/tests/bench/bench_kernel" --benchmark_repetitions=5 --benchmark_enable_random_interleaving=true \
   --benchmark_report_aggregates_only=true --benchmark_out="$json" --benchmark_out_format=json
+echo "load after: $(uptime)"
 
 "$python" - "$json" "$root/docs/bench/kernel.png" <<'PY'
 import json, sys
@@ -26,26 +31,71 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 data = json.load(open(sys.argv[1]))
-med = {}
+med, other = {}, {}
 for b in data["benchmarks"]:
-    if b.get("aggregate_name") == "median":
-        name = b["run_name"].replace("BM_Sweep_", "")
-        med[name] = (b["real_time"], b["time_unit"], b["updates_per_s"], int(b["contacts"]))
+    if b.get("aggregate_name") != "median":
+        continue
+    name = b["run_name"]
+    if name.startswith("BM_Sweep_"):
+        med[name.replace("BM_Sweep_", "")] = b
+    else:
+        other[name.replace("BM_", "")] = b
+# Rows in a fixed order (the JSON follows the random interleaving): per scene, specialised,
+# full, before.
+rank = {"Specialised": 0, "Full": 1, "Before": 2}
+scenes = {"Frictional": 0, "Rolling": 1, "Cohesion": 2}
+med = dict(sorted(med.items(), key=lambda kv: (scenes.get(kv[0].split("_", 1)[1], 9),
+                                               rank.get(kv[0].split("_", 1)[0], 9))))
+
+bw = {k.split("/", 1)[1]: v["bandwidth_GBps"] for k, v in other.items() if k.startswith("Stream_Triad/")}
+cp = {k.split("/", 1)[1]: v["bandwidth_GBps"] for k, v in other.items() if k.startswith("Stream_Copy/")}
+flops_s = other.get("Peak_ScalarFlops", {}).get("flops_per_s", float("nan"))
+divs_s = other.get("Peak_ScalarDivisions", {}).get("divisions_per_s", float("nan"))
 print()
-print("| kernel | scene | median time per sweep | median contact updates/s |")
-print("|---|---|---|---|")
-for name, (t, unit, ups, n) in med.items():
+print("machine (medians): triad " + ", ".join(f"{k} {v:.1f} GB/s" for k, v in bw.items())
+      + "; copy " + ", ".join(f"{k} {v:.1f} GB/s" for k, v in cp.items())
+      + f"; scalar add+mul {flops_s / 1e9:.2f} Gflop/s; divisions {divs_s / 1e9:.3f} G/s")
+print()
+print("| kernel | scene (contacts) | median time per sweep | median updates/s | B/update | flops/update | "
+      "div/update | limit: triad at working set | limit: triad 2 GB | limit: flops | limit: divisions | "
+      "measured / working-set limit | measured / 2 GB limit |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+for name, b in med.items():
     kind, scene = name.split("_", 1)
-    print(f"| {kind.lower()} | {scene.lower()} ({n} contacts) | {t:.1f} {unit} | {ups / 1e6:.1f} M/s |")
+    ups = b["updates_per_s"]
+    bpu, fpu, dpu = b["bytes_per_update"], b["flops_per_update"], b["divisions_per_update"]
+    lim_ws = bw.get("working_set", float("nan")) * 1e9 / bpu
+    lim_mem = bw.get("2GB", float("nan")) * 1e9 / bpu
+    lim_f = flops_s / fpu
+    lim_d = divs_s / dpu
+    print(f"| {kind.lower()} ({b.get('label', '')}) | {scene.lower()} ({int(b['contacts'])}) | "
+          f"{b['real_time']:.1f} {b['time_unit']} | {ups / 1e6:.1f} M/s | {bpu:.0f} | {fpu:.0f} | {dpu:.1f} | "
+          f"{lim_ws / 1e6:.0f} M/s | {lim_mem / 1e6:.0f} M/s | {lim_f / 1e6:.0f} M/s | {lim_d / 1e6:.0f} M/s | "
+          f"{ups / lim_ws:.2f} | {ups / lim_mem:.2f} |")
 print()
 for scene in ("Frictional", "Rolling", "Cohesion"):
-    s, f = med.get("Specialised_" + scene), med.get("Full_" + scene)
+    s, f, o = med.get("Specialised_" + scene), med.get("Full_" + scene), med.get("Before_" + scene)
     if s and f:
-        print(f"{scene.lower()}: specialised / full = {s[2] / f[2]:.2f} (updates/s ratio)")
+        print(f"{scene.lower()}: specialised / full = {s['updates_per_s'] / f['updates_per_s']:.2f} (updates/s ratio)")
+    if s and o:
+        print(f"{scene.lower()}: specialised / Before_ (the benchmark's copy of the old kernel) = "
+              f"{s['updates_per_s'] / o['updates_per_s']:.2f}"
+              f" (same results: {'yes' if s.get('agrees_with_before', 0) == 1 else 'NO'})")
+orders = {k.replace("Order_", ""): v for k, v in other.items() if k.startswith("Order_")}
+if orders:
+    print()
+    print("| order | kernel | median updates/s | / key order |")
+    print("|---|---|---|---|")
+    for k, v in sorted(orders.items(), key=lambda kv: (kv[0].split("_")[1], kv[0])):
+        kind, scene = k.split("_", 1)
+        key = med.get("Specialised_" + scene)
+        ratio = v["updates_per_s"] / key["updates_per_s"] if key else float("nan")
+        print(f"| {kind.lower()} | {v.get('label', '')} | {v['updates_per_s'] / 1e6:.1f} M/s | {ratio:.2f} |")
+med = {k: (v["real_time"], v["time_unit"], v["updates_per_s"], int(v["contacts"])) for k, v in med.items()}
 
 names = list(med)
 vals = [med[n][2] / 1e6 for n in names]
-colors = ["tab:blue" if n.startswith("Specialised") else "tab:gray" for n in names]
+colors = ["tab:blue" if n.startswith("Specialised") else "tab:orange" if n.startswith("Before") else "tab:gray" for n in names]
 fig, ax = plt.subplots(figsize=(8, 4))
 ax.bar(range(len(names)), vals, color=colors)
 ax.set_xticks(range(len(names)))

@@ -70,42 +70,85 @@ void CellList::find_pairs(const bodies::DiskStore& disks, Index n, const geometr
     for (Index k = 0; k < n; ++k) cell_items_[fill[cell_of[k]]++] = k;
   }
 
+  // The disks' centres and radii in cell order, so that the pair tests read contiguous
+  // memory (the tests are most of the detection's cost).
+  cell_x_.resize(n);
+  cell_y_.resize(n);
+  cell_r_.resize(n);
+  for (Index a = 0; a < n; ++a) {
+    const Index k = cell_items_[a];
+    cell_x_[a] = x[k].x();
+    cell_y_[a] = x[k].y();
+    cell_r_[a] = disks.radius()[k];
+  }
+  const Real length = box.length();
+  const Real* __restrict cxs = cell_x_.data();
+  const Real* __restrict cys = cell_y_.data();
+  const Real* __restrict crs = cell_r_.data();
+  // One candidate (cell positions a, b): the same arithmetic as disk_pair_close.
+  auto test = [&](Index a, Index b) {
+    Real dx = cxs[a] - cxs[b];
+    if (periodic_) dx = minimum_image_x(dx, length);
+    const Real dy = cys[a] - cys[b];
+    const Real reach = crs[a] + crs[b] + alert;
+    if (dx * dx + dy * dy < reach * reach) {
+      const Index i = cell_items_[a], j = cell_items_[b];
+      const Vec2 branch(dx, dy);
+      out.push_back(i < j ? DiskPair{i, j, branch} : DiskPair{j, i, -branch});
+    }
+  };
+
   // Half stencil: same cell (j after i), then 4 of the 8 neighbours.
   static const int kStencil[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
-  Vec2 branch;
   for (int cy = 0; cy < ny_; ++cy) {
     for (int cx = 0; cx < nx_; ++cx) {
       const int c = cy * nx_ + cx;
-      for (Index a = cell_start_[c]; a < cell_start_[c + 1]; ++a) {
-        const Index i = cell_items_[a];
-        for (Index b = a + 1; b < cell_start_[c + 1]; ++b) {
-          const Index j = cell_items_[b];
-          if (disk_pair_close(disks, i, j, box, alert, branch))
-            out.push_back(i < j ? DiskPair{i, j, branch} : DiskPair{j, i, -branch});
+      int neighbours[4];
+      int n_neighbours = 0;
+      for (const auto& s : kStencil) {
+        int nx = cx + s[0];
+        const int ny = cy + s[1];
+        if (ny >= ny_) continue;
+        if (nx_ == 1 && s[0] != 0) continue;  // single column: only vertical neighbours
+        if (periodic_) {
+          nx = (nx + nx_) % nx_;
+        } else if (nx < 0 || nx >= nx_) {
+          continue;
         }
-        for (const auto& s : kStencil) {
-          int nx = cx + s[0];
-          const int ny = cy + s[1];
-          if (ny >= ny_) continue;
-          if (nx_ == 1 && s[0] != 0) continue;  // single column: only vertical neighbours
-          if (periodic_) {
-            nx = (nx + nx_) % nx_;
-          } else if (nx < 0 || nx >= nx_) {
-            continue;
-          }
-          const int d = ny * nx_ + nx;
-          for (Index b = cell_start_[d]; b < cell_start_[d + 1]; ++b) {
-            const Index j = cell_items_[b];
-            if (disk_pair_close(disks, i, j, box, alert, branch))
-              out.push_back(i < j ? DiskPair{i, j, branch} : DiskPair{j, i, -branch});
-          }
+        neighbours[n_neighbours++] = ny * nx_ + nx;
+      }
+      for (Index a = cell_start_[c]; a < cell_start_[c + 1]; ++a) {
+        for (Index b = a + 1; b < cell_start_[c + 1]; ++b) test(a, b);
+        for (int q = 0; q < n_neighbours; ++q) {
+          const int d = neighbours[q];
+          for (Index b = cell_start_[d]; b < cell_start_[d + 1]; ++b) test(a, b);
         }
       }
     }
   }
-  std::sort(out.begin(), out.end(), [](const DiskPair& p, const DiskPair& q) {
-    return p.i < q.i || (p.i == q.i && p.j < q.j);
-  });
+  sort_pairs(n, out);
+}
+
+void CellList::sort_pairs(Index n, std::vector<DiskPair>& pairs) {
+  // By (i, j): a counting sort by i, then each i's few pairs by j (pairs are unique, so the
+  // order is the one std::sort gives, in linear time).
+  pair_start_.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (const DiskPair& p : pairs) ++pair_start_[p.i + 1];
+  for (Index k = 0; k < n; ++k) pair_start_[k + 1] += pair_start_[k];
+  pair_fill_.assign(pair_start_.begin(), pair_start_.end() - 1);
+  pair_buffer_.resize(pairs.size());
+  for (const DiskPair& p : pairs) pair_buffer_[pair_fill_[p.i]++] = p;
+  for (Index k = 0; k < n; ++k) {
+    DiskPair* first = pair_buffer_.data() + pair_start_[k];
+    DiskPair* last = pair_buffer_.data() + pair_start_[k + 1];
+    for (DiskPair* p = first + 1; p < last; ++p) {  // insertion sort: a handful per disk
+      const DiskPair v = *p;
+      DiskPair* q = p;
+      for (; q > first && (q - 1)->j > v.j; --q) *q = *(q - 1);
+      *q = v;
+    }
+  }
+  pairs.swap(pair_buffer_);
 }
 
 void CellList::find_pairs_brute(const bodies::DiskStore& disks, Index n,

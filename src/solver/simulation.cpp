@@ -32,6 +32,13 @@ KernelFeatures features_of(const contacts::LawTable& laws, const std::vector<bod
   return f;
 }
 
+/// box.minimum_image(d), the same value without a call to std::round for a difference that is
+/// already the nearest image (see detection::minimum_image_x).
+inline Vec2 min_image(const geometry::PeriodicBox& box, Vec2 d) {
+  if (box.periodic()) d.x() = detection::minimum_image_x(d.x(), box.length());
+  return d;
+}
+
 /// Position of disk j's image nearest to disk i: x_i - branch.
 struct Geometry {
   Vec2 n;       // unit normal from j to i
@@ -151,21 +158,29 @@ void Simulation::update_contacts() {
   cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
   cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);
 
-  // Previous contacts, indexed by key for the warm start and the bonds.
-  contacts::ContactList prev;
-  std::swap(prev, contacts_);
-  std::vector<std::size_t> prev_order(prev.size());
-  for (std::size_t k = 0; k < prev_order.size(); ++k) prev_order[k] = k;
-  std::sort(prev_order.begin(), prev_order.end(),
-            [&](std::size_t a, std::size_t b) { return prev.info()[a].key < prev.info()[b].key; });
-  std::vector<char> matched(prev.size(), 0);
+  // Previous contacts, found by key for the warm start and the bonds. The candidates come in
+  // the order of the last step's list but for the contacts that appeared or went, so the
+  // contact after the last one found is tried first; a hash table of the keys, built at the
+  // first miss, answers the others (the sort and binary searches this replaces were a third
+  // of a step's work outside the sweeps). Look-ups only: the result does not depend on the
+  // path. The two lists swap their buffers every step, so no step allocates.
+  std::swap(prev_contacts_, contacts_);
+  contacts_.clear();
+  const contacts::ContactList& prev = prev_contacts_;
+  bool indexed = false;
+  std::size_t next = 0;
+  std::vector<char>& matched = prev_matched_;
+  matched.assign(prev.size(), 0);
   auto find_prev = [&](const ContactKey& key) -> std::ptrdiff_t {
-    auto it = std::lower_bound(
-        prev_order.begin(), prev_order.end(), key,
-        [&](std::size_t a, const ContactKey& k) { return prev.info()[a].key < k; });
-    if (it != prev_order.end() && prev.info()[*it].key == key)
-      return static_cast<std::ptrdiff_t>(*it);
-    return -1;
+    if (next < prev.size() && prev.info()[next].key == key)
+      return static_cast<std::ptrdiff_t>(next++);
+    if (!indexed) {
+      prev_index_.build_from(prev.info());
+      indexed = true;
+    }
+    const std::ptrdiff_t k = prev_index_.find(key);
+    if (k >= 0) next = static_cast<std::size_t>(k) + 1;
+    return k;
   };
 
   const auto& gid = disks_.global_id();
@@ -177,8 +192,8 @@ void Simulation::update_contacts() {
   info.reserve(pairs_.size() + wall_pairs_.size());
 
   auto add = [&](Index i, Index j_body, Index wall, Index piece, const Geometry& g) {
-    ContactInfo ci;
-    ContactSolve cs;
+    ContactInfo& ci = info.emplace_back();
+    ContactSolve& cs = solve.emplace_back();
     const Index di = i;
     ci.wall = wall;
     ci.piece = piece;
@@ -212,8 +227,6 @@ void Simulation::update_contacts() {
       ci.bond = prev.info()[p].bond;
       ci.bond_data = prev.info()[p].bond_data;
     }
-    solve.push_back(cs);
-    info.push_back(ci);
   };
 
   const Index n_owned = disks_.n_local();
@@ -278,7 +291,7 @@ void Simulation::update_contacts() {
       // Keep the old (disk, wall) orientation; j is the wall body.
       add(ps.i, n_disks + pi.wall, pi.wall, pi.piece, g);
     } else {
-      const Vec2 branch = box_.minimum_image(x[ps.i] - x[ps.j]);
+      const Vec2 branch = min_image(box_, x[ps.i] - x[ps.j]);
       const Real dist = branch.norm();
       g.n = branch / dist;
       g.gap = dist - r[ps.i] - r[ps.j];
@@ -452,8 +465,7 @@ const StepReport& Simulation::step() {
       // A line is one-sided: the signed distance along its normal.
       gap = (w.shape() == bodies::Wall::Shape::line ? d.dot(w.line_normal()) : d.norm()) - c.ri;
     } else {
-      gap =
-          box_.minimum_image(disks_.position()[c.i] - disks_.position()[c.j]).norm() - c.ri - c.rj;
+      gap = min_image(box_, disks_.position()[c.i] - disks_.position()[c.j]).norm() - c.ri - c.rj;
     }
     max_pen = std::max(max_pen, -gap);
   }
@@ -528,9 +540,9 @@ void Simulation::rupture_bonds() {
     Vec2 pj;
     if (ci.wall >= 0) {
       pj = ci.bond_data.point_j + walls_[ci.wall].displacement();
-      pj = pi - box_.minimum_image(pi - pj);
+      pj = pi - min_image(box_, pi - pj);
     } else {
-      const Vec2 xj = x[c.i] - box_.minimum_image(x[c.i] - x[c.j]);
+      const Vec2 xj = x[c.i] - min_image(box_, x[c.i] - x[c.j]);
       pj = xj + rotate(ci.bond_data.point_j, angle[c.j]);
     }
     const Vec2 d = pi - pj;
@@ -545,9 +557,9 @@ void Simulation::rupture_bonds() {
     Real opening;
     if (ci.wall >= 0) {
       // Walls only translate: centre-to-wall-point distance along n, minus its initial value.
-      opening = box_.minimum_image(x[c.i] - pj).dot(c.n) - (c.ri + 0.5 * ci.bond_data.gap0);
+      opening = min_image(box_, x[c.i] - pj).dot(c.n) - (c.ri + 0.5 * ci.bond_data.gap0);
     } else {
-      const Real gap_now = box_.minimum_image(x[c.i] - x[c.j]).norm() - c.ri - c.rj;
+      const Real gap_now = min_image(box_, x[c.i] - x[c.j]).norm() - c.ri - c.rj;
       opening = gap_now - ci.bond_data.gap0;
     }
     opening = std::max(Real(0), opening);

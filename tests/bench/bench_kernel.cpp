@@ -1,6 +1,24 @@
-// Benchmark of one NLGS sweep on a dense frictional packing: the kernel specialised to the
-// scene's features versus the all-features kernel (NlgsSettings::force_full_kernel), on the
-// same contacts. Reports contact updates per second (items processed = contacts per sweep).
+// Benchmark of one NLGS sweep on a dense frictional packing, with the machine's limits measured
+// in the same run:
+//
+// - the kernel specialised to the scene's features versus the all-features kernel
+//   (NlgsSettings::force_full_kernel), on the same contacts, frictional, with rolling friction
+//   and with cohesion; and the kernel as it was before the point-box fast path of the 2x2 box
+//   QP (`Before_*`, a copy of the old local solve kept here as the reference), so that the
+//   before/after ratio is measured side by side (the frictional and cohesion rows run the
+//   same code before and after: a check of the harness);
+// - the specialised kernels on the same contacts in other orders (`Order_*`): interleaved
+//   (contact k of the first half, then contact k of the second), a space-filling (Morton)
+//   order of the contact points, and shuffled; the talus order is by key (disk i's contacts
+//   together);
+// - STREAM-like copy and triad over arrays the size of the kernel's working set and over
+//   arrays far larger than the caches; a scalar add/multiply throughput and a division
+//   throughput loop (the compute roofs of the scalar kernel);
+// - per kernel: the bytes moved and the flops of one contact update (the model is stated at
+//   bytes_per_update() and flops_per_update() below), as counters; tools/bench_kernel.sh
+//   turns them into bandwidth- and compute-bound limits and ratios.
+//
+// Reports contact updates per second (items processed = contacts per sweep).
 //
 // The packing: 5000 disks, d uniform in [1, 4] m, deposited one by one at the lowest height
 // where each touches the floor or the disks already placed (the lowest of a few random
@@ -13,11 +31,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "talus/core/log.hpp"
+#include "talus/laws/local_solve.hpp"
 #include "talus/solver/nlgs.hpp"
 #include "talus/solver/simulation.hpp"
 
@@ -37,6 +58,9 @@ constexpr Real kWidth = 500.0;  // m: a shallow pile (about 15 layers) settles i
 constexpr Real kDt = 2e-3;      // s
 constexpr int kSettleSteps = 800;
 const Vec2 kGravity(0, -9.81);
+/// Bytes of one body the kernel reads (v, w, inverse mass, inverse inertia) and writes (v, w).
+constexpr int kBodyBytesRead = 16 + 8 + 16 + 8;
+constexpr int kBodyBytesWritten = 16 + 8;
 
 /// Disks deposited one by one: of a few random abscissae, each takes the one where it rests
 /// lowest (touching the floor, a side wall or a disk already placed); this fills the pockets
@@ -78,6 +102,7 @@ talus::bodies::DiskStore deposit(int n, Real d_min, Real d_max, Real width, std:
 struct Scene {
   std::vector<ContactSolve> contacts;
   std::vector<Real> lever;
+  std::vector<Vec2> point;  // contact points (m), for the space-filling order
   SolverBodies bodies;
   Index n_disks = 0;
   std::size_t n_active = 0;
@@ -116,7 +141,10 @@ Scene build_scene() {
   Scene sc;
   sc.kernel = sim.kernel_name();
   sc.contacts = sim.contacts().solve();
-  for (const auto& ci : sim.contacts().info()) sc.lever.push_back(ci.lever);
+  for (const auto& ci : sim.contacts().info()) {
+    sc.lever.push_back(ci.lever);
+    sc.point.push_back(ci.point);
+  }
   const auto& d = sim.disks();
   sc.n_disks = d.size();
   const Index nw = static_cast<Index>(sim.walls().size());
@@ -150,27 +178,334 @@ const Scene& scene() {
   return sc;
 }
 
-enum class Variant { frictional, rolling, cohesion };
+// ---- The kernel before the point-box fast path (reference for the before/after ratio) -------
+// A copy of laws::solve_local and of the specialised sweep loop as they were before (the
+// nine-case search of the 2x2 box QP also for a point box, N + Na = 0). Only the specialised
+// non-coupled variants.
+namespace before {
 
-/// One sweep per iteration with the kernel for `features` (or the full one).
-void run_sweeps(benchmark::State& state, Variant variant, bool full) {
+using talus::laws::LocalImpulse;
+using talus::laws::LocalProblem;
+
+inline void box_qp_2x2(Real a00, Real a01, Real a11, Real b0, Real b1, Real c0, Real c1, Real& x0,
+                       Real& x1) {
+  const Real det = a00 * a11 - a01 * a01;
+  x0 = (-b0 * a11 + b1 * a01) / det;
+  x1 = (-b1 * a00 + b0 * a01) / det;
+  if (std::abs(x0) <= c0 && std::abs(x1) <= c1) return;
+  for (int s = -1; s <= 1; s += 2) {
+    const Real y0 = s * c0;
+    const Real y1 = -(b1 + a01 * y0) / a11;
+    const Real g0 = a00 * y0 + a01 * y1 + b0;
+    if (std::abs(y1) <= c1 && s * g0 <= 0) {
+      x0 = y0;
+      x1 = y1;
+      return;
+    }
+  }
+  for (int s = -1; s <= 1; s += 2) {
+    const Real y1 = s * c1;
+    const Real y0 = -(b0 + a01 * y1) / a00;
+    const Real g1 = a01 * y0 + a11 * y1 + b1;
+    if (std::abs(y0) <= c0 && s * g1 <= 0) {
+      x0 = y0;
+      x1 = y1;
+      return;
+    }
+  }
+  for (int s0 = -1; s0 <= 1; s0 += 2) {
+    for (int s1 = -1; s1 <= 1; s1 += 2) {
+      const Real y0 = s0 * c0, y1 = s1 * c1;
+      const Real g0 = a00 * y0 + a01 * y1 + b0;
+      const Real g1 = a01 * y0 + a11 * y1 + b1;
+      if (s0 * g0 <= 0 && s1 * g1 <= 0) {
+        x0 = y0;
+        x1 = y1;
+        return;
+      }
+    }
+  }
+  x0 = std::clamp(x0, -c0, c0);
+  x1 = std::clamp(x1, -c1, c1);
+}
+
+template <bool Rolling>
+inline LocalImpulse solve_local(const LocalProblem& p) {
+  LocalImpulse r;
+  r.n = std::max(-p.na, -(p.un + p.wnt * r.t) / p.wnn);
+  const Real nn = r.n + p.na;
+  if constexpr (Rolling) {
+    box_qp_2x2(p.wtt, p.wtr, p.wrr, p.ut + p.wnt * r.n, p.ur, p.mu * nn, p.mu_r_l * nn, r.t, r.s);
+  } else {
+    const Real bound = p.mu * (r.n + p.na);
+    r.t = std::clamp(-(p.ut + p.wnt * r.n) / p.wtt, -bound, bound);
+  }
+  return r;
+}
+
+template <bool Rolling, bool Cohesion>
+Real sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
+  Real sum_n = 0;
+  Vec2* __restrict v = bodies.v.data();
+  Real* __restrict w = bodies.w.data();
+  const Vec2* __restrict im = bodies.inv_mass.data();
+  const Real* __restrict ii = bodies.inv_inertia.data();
+  for (ContactSolve& c : contacts) {
+    const Index i = c.i, j = c.j;
+    const Vec2 t = talus::perp_cw(c.n);
+    const Vec2 dv = v[i] - v[j];
+    LocalProblem p;
+    p.wnn = c.wnn;
+    p.wtt = c.wtt;
+    p.un = dv.dot(c.n) - c.wnn * c.rn + c.shift_n;
+    p.ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] - c.wtt * c.rt + c.shift_t;
+    if constexpr (Rolling) {
+      p.wtr = c.wtr;
+      p.wrr = c.wrr;
+      p.ut -= c.wtr * c.rs;
+      p.ur = w[i] - w[j] - c.wtr * c.rt - c.wrr * c.rs + c.shift_r;
+      p.mu_r_l = c.mu_r_l;
+    }
+    p.mu = c.mu;
+    if constexpr (Cohesion) p.na = c.na;
+    const LocalImpulse r = solve_local<Rolling>(p);
+    const Real dn = r.n - c.rn, dt = r.t - c.rt;
+    const Real ds = Rolling ? r.s - c.rs : 0.0;
+    const Vec2 f = dn * c.n + dt * t;
+    v[i] += im[i].cwiseProduct(f);
+    v[j] -= im[j].cwiseProduct(f);
+    if constexpr (Rolling) {
+      w[i] += ii[i] * (c.ri * dt + ds);
+      w[j] += ii[j] * (c.rj * dt - ds);
+    } else {
+      w[i] += ii[i] * (c.ri * dt);
+      w[j] += ii[j] * (c.rj * dt);
+    }
+    c.rn = r.n;
+    c.rt = r.t;
+    if constexpr (Rolling) c.rs = r.s;
+    sum_n += r.n;
+  }
+  return sum_n;
+}
+
+}  // namespace before
+
+// ---- Models of one contact update -------------------------------------------------------------
+
+enum class Variant { frictional, rolling, cohesion };
+enum class Kernel { specialised, full, before };
+
+/// The kernel's working set (B): the contact records and the four body arrays.
+std::size_t working_set_bytes(const Scene& sc) {
+  return sc.contacts.size() * sizeof(ContactSolve) + sc.bodies.size() * kBodyBytesRead;
+}
+
+/// Bytes moved per contact update (B), the compulsory traffic of one sweep when the working
+/// set does not stay in the cache between sweeps: every contact record is read whole (all
+/// of its cache lines are touched: sizeof(ContactSolve) = 160 B) and its impulses written
+/// (N, T: 16 B; S too with rolling friction: 24 B); every body is read once (v 16, w 8,
+/// inverse mass 16, inverse inertia 8: 48 B) and written once (v, w: 24 B) per sweep, that is
+/// 72 B x bodies / contacts per update (its later accesses in the sweep hit the cache: the
+/// 5003 bodies take 240 KB, the L2 holds 1 MB).
+double bytes_per_update(const Scene& sc, bool rolling) {
+  const double contact = sizeof(ContactSolve) + (rolling ? 24.0 : 16.0);
+  const double body = kBodyBytesRead + kBodyBytesWritten;
+  return contact + body * double(sc.bodies.size()) / double(sc.contacts.size());
+}
+
+/// Which exit of the 2x2 box QP (laws::box_qp_2x2) a contact's last local solve took, from
+/// its impulses: 0 point box, 1 free, 2-3 x0 at -c0 / +c0, 4-5 x1 at -c1 / +c1, 6-9 corners
+/// (--, -+, +-, ++). The tests tried before the exit: free 1, then 2 + 2 one-bound, 4 corners.
+int box_exit(const ContactSolve& c) {
+  const Real nn = c.rn + c.na, c0 = c.mu * nn, c1 = c.mu_r_l * nn;
+  if (c0 == 0 && c1 == 0) return 0;
+  const bool t_in = std::abs(c.rt) < c0, s_in = std::abs(c.rs) < c1;
+  if (t_in && s_in) return 1;
+  if (!t_in && s_in) return c.rt < 0 ? 2 : 3;
+  if (t_in && !s_in) return c.rs < 0 ? 4 : 5;
+  return 6 + (c.rt < 0 ? 0 : 2) + (c.rs < 0 ? 0 : 1);
+}
+
+/// Floating-point operations (add, subtract, multiply, divide; min/max and sign flips not
+/// counted) of one update, counted from the source of the sweep kernel and laws::solve_local,
+/// after the compiler's removal of products by the compile-time zeros (W_nt = 0, Na = 0 in
+/// a specialised kernel; x + 0.0 is kept, IEEE). `divisions` gets the divisions among them.
+///
+/// Specialised frictional (and frictional+cohesion, the same operations):
+///   dv = v_i - v_j 2; u_n = dv.n - W_nn N + s_n 6; u_t = dv.t + r_i w_i + r_j w_j - W_tt T + s_t
+///   10; N = max(-Na, -(u_n + 0) / W_nn) 2 (1 division); T = clamp(-(u_t + 0 N) / W_tt,
+///   +-mu (N + Na)) 5 (1 division); dN, dT 2; f = dN n + dT t 6; v_i, v_j += M^-1 f 8;
+///   w_i, w_j += I^-1 r dT 6; sum N 1: 48 flops, 2 divisions, 3 min/max.
+/// Specialised with rolling: the same rows (48 - 5 for the tangential clamp), + u_t -= W_tr S 2,
+///   u_r = w_i - w_j - W_tr T - W_rr S + s_r 6, N + Na 1, the QP's b0 = u_t + 0 N 2 and bounds
+///   2, dS 1, the rolling terms of w_i, w_j 2: 59 flops and 1 division, plus the 2x2 box QP:
+///   point box 0; free test 11 (2 divisions); each one-bound candidate tried 9 (1 division);
+///   each corner tried 12.
+/// Full kernel (W_nt terms, the fixed-point test of one pass): 59 + 4 (W_nt in u_n, u_t) +
+///   1 (W_nt T in the normal row) + 9 (the pass's change test) = 73 + the QP.
+/// Averaged over the scene's contacts with their current impulses.
+double flops_per_update(const std::vector<ContactSolve>& contacts, bool rolling_row, bool full,
+                        double& divisions) {
+  if (!rolling_row && !full) {
+    divisions = 2;
+    return 48;
+  }
+  // One-bound candidates and corners tried before each exit of box_exit().
+  static const int kOnes[10] = {0, 0, 1, 2, 3, 4, 4, 4, 4, 4};
+  static const int kCorners[10] = {0, 0, 0, 0, 0, 0, 1, 2, 3, 4};
+  double flops = 0, divs = 0;
+  for (const ContactSolve& c : contacts) {
+    const int e = box_exit(c);
+    double f = full ? 73.0 : 59.0, d = 1;
+    if (e >= 1) {
+      f += 11 + 9.0 * kOnes[e] + 12.0 * kCorners[e];
+      d += 2 + kOnes[e];
+    }
+    flops += f;
+    divs += d;
+  }
+  divisions = divs / double(contacts.size());
+  return flops / double(contacts.size());
+}
+
+/// Contacts and bodies for a variant: rolling friction mu_r l = 0.1 l on every contact, or
+/// bond-like adhesion Na = l sigma_a dt, sigma_a = 1e4 N/m^2, on the active contacts.
+void set_up(Variant variant, std::vector<ContactSolve>& contacts, KernelFeatures& f) {
   const Scene& sc = scene();
-  std::vector<ContactSolve> contacts = sc.contacts;
-  KernelFeatures f;
+  contacts = sc.contacts;
+  f = KernelFeatures{};
   if (variant == Variant::rolling) {
     f.rolling = true;
     for (std::size_t k = 0; k < contacts.size(); ++k) contacts[k].mu_r_l = 0.1 * sc.lever[k];
   } else if (variant == Variant::cohesion) {
-    // Bond-like adhesion on the active contacts: Na = l sigma_a dt, sigma_a = 1e4 N/m^2.
     f.cohesion = true;
     for (std::size_t k = 0; k < contacts.size(); ++k)
       if (contacts[k].rn > 0) contacts[k].na = sc.lever[k] * 1e4 * kDt;
   }
+}
+
+Real sweep_before(Variant variant, std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
+  switch (variant) {
+    case Variant::rolling:
+      return before::sweep<true, false>(contacts, bodies);
+    case Variant::cohesion:
+      return before::sweep<false, true>(contacts, bodies);
+    default:
+      return before::sweep<false, false>(contacts, bodies);
+  }
+}
+
+/// 1 when `sweeps` sweeps of the current kernel and of the one before the change, from the
+/// same start, end with equal impulses and velocities (==: a zero's sign may differ).
+double agrees_with_before(Variant variant, int sweeps) {
+  const Scene& sc = scene();
+  std::vector<ContactSolve> a, b;
+  KernelFeatures f;
+  set_up(variant, a, f);
+  b = a;
+  SolverBodies ba = sc.bodies, bb = sc.bodies;
+  Nlgs nlgs(NlgsSettings{}, f);
+  for (int k = 0; k < sweeps; ++k) {
+    nlgs.sweep(a, ba);
+    sweep_before(variant, b, bb);
+  }
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (a[k].rn != b[k].rn || a[k].rt != b[k].rt || a[k].rs != b[k].rs) return 0;
+  for (std::size_t k = 0; k < ba.size(); ++k)
+    if (ba.v[k] != bb.v[k] || ba.w[k] != bb.w[k]) return 0;
+  return 1;
+}
+
+/// One sweep per iteration with the kernel for the variant's features (or the full one, or
+/// the one before the change).
+void run_sweeps(benchmark::State& state, Variant variant, Kernel kernel) {
+  const Scene& sc = scene();
+  std::vector<ContactSolve> contacts;
+  KernelFeatures f;
+  set_up(variant, contacts, f);
   SolverBodies bodies = sc.bodies;
   NlgsSettings s;
-  s.force_full_kernel = full;
+  s.force_full_kernel = kernel == Kernel::full;
   Nlgs nlgs(s, f);
-  for (int k = 0; k < 20; ++k) nlgs.sweep(contacts, bodies);  // settle into this law
+  auto one = [&] {
+    return kernel == Kernel::before ? sweep_before(variant, contacts, bodies)
+                                    : nlgs.sweep(contacts, bodies);
+  };
+  for (int k = 0; k < 20; ++k) one();  // settle into this law
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(one());
+    benchmark::ClobberMemory();
+  }
+  const auto n = static_cast<double>(contacts.size());
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(contacts.size()));
+  state.counters["contacts"] = n;
+  state.counters["updates_per_s"] =
+      benchmark::Counter(n, benchmark::Counter::kIsIterationInvariantRate);
+  const bool rolling_row = variant == Variant::rolling || kernel == Kernel::full;
+  double divisions = 0;
+  state.counters["bytes_per_update"] = bytes_per_update(sc, rolling_row);
+  state.counters["flops_per_update"] =
+      flops_per_update(contacts, rolling_row, kernel == Kernel::full, divisions);
+  state.counters["divisions_per_update"] = divisions;
+  state.counters["working_set_bytes"] = static_cast<double>(working_set_bytes(sc));
+  if (kernel == Kernel::specialised)
+    state.counters["agrees_with_before"] = agrees_with_before(variant, 50);
+  state.SetLabel(kernel == Kernel::before ? "before:" + nlgs.kernel_name() : nlgs.kernel_name());
+}
+
+enum class Order { interleaved, morton, shuffled };
+
+/// Morton (Z-order) key of a point in [lo, hi]: 16 bits per axis, interleaved.
+std::uint32_t morton(const Vec2& x, const Vec2& lo, const Vec2& hi) {
+  auto spread = [](std::uint32_t v) {
+    v &= 0xFFFF;
+    v = (v | (v << 8)) & 0x00FF00FF;
+    v = (v | (v << 4)) & 0x0F0F0F0F;
+    v = (v | (v << 2)) & 0x33333333;
+    v = (v | (v << 1)) & 0x55555555;
+    return v;
+  };
+  const Vec2 u = (x - lo).cwiseQuotient(hi - lo) * 65535.0;
+  return spread(static_cast<std::uint32_t>(u.x())) |
+         (spread(static_cast<std::uint32_t>(u.y())) << 1);
+}
+
+/// The specialised kernel on the same contacts in another order (GS in another order: the
+/// iterates differ, so this measures the throughput of the order, not its convergence).
+void run_ordered(benchmark::State& state, Variant variant, Order order) {
+  const Scene& sc = scene();
+  std::vector<ContactSolve> keyed;
+  KernelFeatures f;
+  set_up(variant, keyed, f);
+  std::vector<std::size_t> perm(keyed.size());
+  for (std::size_t k = 0; k < perm.size(); ++k) perm[k] = k;
+  if (order == Order::interleaved) {
+    const std::size_t half = (perm.size() + 1) / 2;
+    perm.clear();
+    for (std::size_t k = 0; k < half; ++k) {
+      perm.push_back(k);
+      if (k + half < keyed.size()) perm.push_back(k + half);
+    }
+  } else if (order == Order::morton) {
+    Vec2 lo = sc.point[0], hi = sc.point[0];
+    for (const Vec2& p : sc.point) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    std::vector<std::uint32_t> code(perm.size());
+    for (std::size_t k = 0; k < perm.size(); ++k) code[k] = morton(sc.point[k], lo, hi);
+    std::stable_sort(perm.begin(), perm.end(),
+                     [&](std::size_t a, std::size_t b) { return code[a] < code[b]; });
+  } else {
+    std::mt19937_64 rng(7);
+    std::shuffle(perm.begin(), perm.end(), rng);
+  }
+  std::vector<ContactSolve> contacts(keyed.size());
+  for (std::size_t k = 0; k < perm.size(); ++k) contacts[k] = keyed[perm[k]];
+  SolverBodies bodies = sc.bodies;
+  Nlgs nlgs(NlgsSettings{}, f);
+  for (int k = 0; k < 20; ++k) nlgs.sweep(contacts, bodies);
   for (auto _ : state) {
     benchmark::DoNotOptimize(nlgs.sweep(contacts, bodies));
     benchmark::ClobberMemory();
@@ -183,32 +518,131 @@ void run_sweeps(benchmark::State& state, Variant variant, bool full) {
   state.SetLabel(nlgs.kernel_name());
 }
 
-void BM_Sweep_Specialised_Frictional(benchmark::State& s) {
-  run_sweeps(s, Variant::frictional, false);
-}
-void BM_Sweep_Full_Frictional(benchmark::State& s) {
-  run_sweeps(s, Variant::frictional, true);
-}
-void BM_Sweep_Specialised_Rolling(benchmark::State& s) {
-  run_sweeps(s, Variant::rolling, false);
-}
-void BM_Sweep_Full_Rolling(benchmark::State& s) {
-  run_sweeps(s, Variant::rolling, true);
-}
-void BM_Sweep_Specialised_Cohesion(benchmark::State& s) {
-  run_sweeps(s, Variant::cohesion, false);
-}
-void BM_Sweep_Full_Cohesion(benchmark::State& s) {
-  run_sweeps(s, Variant::cohesion, true);
+// ---- Machine limits -----------------------------------------------------------------------------
+
+/// STREAM copy b = a (16 B per element) or triad a = b + s c (24 B per element) over
+/// `bytes` of arrays in all; bytes counted as STREAM does (no write-allocate traffic).
+void run_stream(benchmark::State& state, bool triad, std::size_t bytes) {
+  const std::size_t n = bytes / (triad ? 24 : 16);
+  std::unique_ptr<double[]> a(new double[n]), b(new double[n]), c(new double[triad ? n : 1]);
+  for (std::size_t k = 0; k < n; ++k) {  // first touch
+    a[k] = 1.0;
+    b[k] = 2.0;
+    if (triad) c[k] = 0.5;
+  }
+  double* __restrict pa = a.get();
+  double* __restrict pb = b.get();
+  const double* __restrict pc = c.get();
+  const double s = 3.0;
+  for (auto _ : state) {
+    if (triad) {
+      for (std::size_t k = 0; k < n; ++k) pa[k] = pb[k] + s * pc[k];
+    } else {
+      for (std::size_t k = 0; k < n; ++k) pb[k] = pa[k];
+    }
+    benchmark::ClobberMemory();
+  }
+  const double moved = static_cast<double>(n) * (triad ? 24 : 16);
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * moved));
+  state.counters["array_bytes"] = static_cast<double>(bytes);
+  state.counters["bandwidth_GBps"] =
+      benchmark::Counter(moved / 1e9, benchmark::Counter::kIsIterationInvariantRate);
 }
 
-BENCHMARK(BM_Sweep_Specialised_Frictional)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Sweep_Full_Frictional)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Sweep_Specialised_Rolling)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Sweep_Full_Rolling)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Sweep_Specialised_Cohesion)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Sweep_Full_Cohesion)->Unit(benchmark::kMicrosecond);
+/// Scalar add + multiply throughput: 8 independent chains x = x * a + b (2 flops each), the
+/// roof of a scalar kernel without FMA (the default x86-64 target has none).
+void BM_Peak_ScalarFlops(benchmark::State& state) {
+  double x[8] = {1, 2, 3, 4, 5, 6, 7, 8};
+  const double a = 0.999999, b = 1e-7;
+  constexpr int kInner = 4096;
+  for (auto _ : state) {
+    for (int k = 0; k < kInner; ++k)
+      for (double& v : x) v = v * a + b;
+    benchmark::DoNotOptimize(x);
+  }
+  state.counters["flops_per_s"] =
+      benchmark::Counter(16.0 * kInner, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+/// Scalar division throughput: 8 independent chains x = a / x.
+void BM_Peak_ScalarDivisions(benchmark::State& state) {
+  double x[8] = {1, 2, 3, 4, 5, 6, 7, 8};
+  const double a = 1.0000001;
+  constexpr int kInner = 1024;
+  for (auto _ : state) {
+    for (int k = 0; k < kInner; ++k)
+      for (double& v : x) v = a / v;
+    benchmark::DoNotOptimize(x);
+  }
+  state.counters["divisions_per_s"] =
+      benchmark::Counter(8.0 * kInner, benchmark::Counter::kIsIterationInvariantRate);
+}
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  const Scene& sc = scene();  // settles now, so that the sizes are known
+  const std::size_t ws = working_set_bytes(sc);
+  std::fprintf(
+      stderr, "bench_kernel: working set %.2f MB (%zu contacts x %zu B + %zu bodies x %d B)\n",
+      ws / 1e6, sc.contacts.size(), sizeof(ContactSolve), sc.bodies.size(), kBodyBytesRead);
+  const struct {
+    const char* name;
+    Variant variant;
+    Kernel kernel;
+  } kernels[] = {{"BM_Sweep_Specialised_Frictional", Variant::frictional, Kernel::specialised},
+                 {"BM_Sweep_Full_Frictional", Variant::frictional, Kernel::full},
+                 {"BM_Sweep_Before_Frictional", Variant::frictional, Kernel::before},
+                 {"BM_Sweep_Specialised_Rolling", Variant::rolling, Kernel::specialised},
+                 {"BM_Sweep_Full_Rolling", Variant::rolling, Kernel::full},
+                 {"BM_Sweep_Before_Rolling", Variant::rolling, Kernel::before},
+                 {"BM_Sweep_Specialised_Cohesion", Variant::cohesion, Kernel::specialised},
+                 {"BM_Sweep_Full_Cohesion", Variant::cohesion, Kernel::full},
+                 {"BM_Sweep_Before_Cohesion", Variant::cohesion, Kernel::before}};
+  for (const auto& k : kernels) {
+    const Variant variant = k.variant;
+    const Kernel kernel = k.kernel;
+    benchmark::RegisterBenchmark(k.name, [variant, kernel](benchmark::State& s) {
+      run_sweeps(s, variant, kernel);
+    })->Unit(benchmark::kMicrosecond);
+  }
+  const struct {
+    const char* name;
+    Variant variant;
+    Order order;
+  } orders[] = {{"BM_Order_Interleaved_Frictional", Variant::frictional, Order::interleaved},
+                {"BM_Order_Morton_Frictional", Variant::frictional, Order::morton},
+                {"BM_Order_Shuffled_Frictional", Variant::frictional, Order::shuffled},
+                {"BM_Order_Interleaved_Rolling", Variant::rolling, Order::interleaved},
+                {"BM_Order_Morton_Rolling", Variant::rolling, Order::morton},
+                {"BM_Order_Shuffled_Rolling", Variant::rolling, Order::shuffled}};
+  for (const auto& o : orders) {
+    const Variant variant = o.variant;
+    const Order order = o.order;
+    benchmark::RegisterBenchmark(o.name, [variant, order](benchmark::State& s) {
+      run_ordered(s, variant, order);
+    })->Unit(benchmark::kMicrosecond);
+  }
+  // Arrays the size of the kernel's working set, 16 MB (the L3 of one core complex), 2 GB
+  // (beyond every cache, the 512 MB the VM reports as L3 included).
+  const struct {
+    const char* name;
+    std::size_t bytes;
+  } sizes[] = {{"working_set", ws}, {"16MB", std::size_t{16} << 20}, {"2GB", std::size_t{2} << 30}};
+  for (const auto& z : sizes) {
+    const std::size_t bytes = z.bytes;
+    benchmark::RegisterBenchmark((std::string("BM_Stream_Copy/") + z.name).c_str(),
+                                 [bytes](benchmark::State& s) { run_stream(s, false, bytes); })
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark((std::string("BM_Stream_Triad/") + z.name).c_str(),
+                                 [bytes](benchmark::State& s) { run_stream(s, true, bytes); })
+        ->Unit(benchmark::kMicrosecond);
+  }
+  benchmark::RegisterBenchmark("BM_Peak_ScalarFlops", BM_Peak_ScalarFlops);
+  benchmark::RegisterBenchmark("BM_Peak_ScalarDivisions", BM_Peak_ScalarDivisions);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -83,6 +83,45 @@ struct ContactInfo {
   Bond bond_data;
 };
 
+/// Index of a set of contact keys for look-ups by key in O(1): an open-addressing hash table
+/// (linear probing, at most half full) rebuilt once per step for the warm start. Keys must be
+/// unique. Look-ups only: the result does not depend on the table's layout.
+class KeyIndex {
+ public:
+  /// Indexes keys[k] -> k for every k.
+  void build(const std::vector<ContactKey>& keys);
+  /// Indexes info[k].key -> k for every k.
+  template <class Info>
+  void build_from(const std::vector<Info>& info) {
+    keys_.resize(info.size());
+    for (std::size_t k = 0; k < info.size(); ++k) keys_[k] = info[k].key;
+    build(keys_);
+  }
+  /// Index of `key`, or -1 when absent.
+  std::ptrdiff_t find(const ContactKey& key) const {
+    if (slots_.empty()) return -1;
+    for (std::size_t s = slot_of(key);; s = (s + 1) & mask_) {
+      const Slot& slot = slots_[s];
+      if (slot.index < 0) return -1;
+      if (slot.key == key) return slot.index;
+    }
+  }
+
+ private:
+  struct Slot {
+    ContactKey key;
+    std::int64_t index = -1;
+  };
+  std::size_t slot_of(const ContactKey& key) const {
+    const std::uint64_t h = static_cast<std::uint64_t>(key.a) * 0x9E3779B97F4A7C15ull ^
+                            static_cast<std::uint64_t>(key.b) * 0xC2B2AE3D27D4EB4Full;
+    return static_cast<std::size_t>(h ^ (h >> 29)) & mask_;
+  }
+  std::vector<Slot> slots_;
+  std::vector<ContactKey> keys_;
+  std::size_t mask_ = 0;
+};
+
 class ContactList {
  public:
   std::vector<ContactSolve>& solve() { return solve_; }

@@ -3,6 +3,7 @@
 // every (disk, wall piece) pair within the alert distance.
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include "talus/bodies/disk_store.hpp"
@@ -28,6 +29,16 @@ struct WallPair {
   Real distance;  ///< centre-to-wall distance (m)
 };
 
+/// The x component of PeriodicBox::minimum_image for a box of the given length: the same
+/// value (up to the sign of a zero), without the division and the call to std::round when the
+/// difference is already the nearest image, which is almost every candidate pair: for
+/// |d| <= L/4 the quotient d / L rounds to zero, and for |d / L| < 1/2 round gives zero.
+inline Real minimum_image_x(Real dx, Real length) {
+  if (std::abs(dx) <= 0.25 * length) return dx;
+  const Real q = dx / length;
+  return std::abs(q) < 0.5 ? dx : dx - length * std::round(q);
+}
+
 class CellList {
  public:
   /// Finds the disk pairs among disks [0, n) with gap < alert (m). Output sorted by (i, j).
@@ -46,12 +57,17 @@ class CellList {
 
  private:
   void cells_of(const Vec2& lo, const Vec2& hi, int& cx0, int& cx1, int& cy0, int& cy1) const;
+  /// Sorts pairs of disks [0, n) by (i, j) in linear time.
+  void sort_pairs(Index n, std::vector<DiskPair>& pairs);
   Real cell_size_ = 1;
   Real r_max_ = 0;
   Real x0_ = 0, y0_ = 0;
   int nx_ = 1, ny_ = 1;
   bool periodic_ = false;
   std::vector<Index> cell_start_, cell_items_;
+  std::vector<Real> cell_x_, cell_y_, cell_r_;  // centres and radii in cell order (m)
+  std::vector<Index> pair_start_, pair_fill_;   // counting sort of the pairs by i
+  std::vector<DiskPair> pair_buffer_;
 };
 
 }  // namespace talus::detection

@@ -35,6 +35,15 @@ struct LocalImpulse {
 /// definite, c >= 0), exactly: the unique KKT point among the nine active sets.
 inline void box_qp_2x2(Real a00, Real a01, Real a11, Real b0, Real b1, Real c0, Real c1, Real& x0,
                        Real& x1) {
+  // A point box (an inactive contact, N + Na = 0, or a frictionless link): x = 0, what the
+  // search below returns too (at the corner the gradient b points away from, hence the signs
+  // of the zeros), without its nine tests and six divisions: about 40 % of the contacts of a
+  // settled packing are inactive, and the tests' outcomes are what mispredicts there.
+  if (c0 == 0 && c1 == 0) {
+    x0 = std::copysign(Real(0), -b0);
+    x1 = std::copysign(Real(0), -b1);
+    return;
+  }
   // Free / free.
   const Real det = a00 * a11 - a01 * a01;
   x0 = (-b0 * a11 + b1 * a01) / det;

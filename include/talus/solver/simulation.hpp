@@ -126,6 +126,9 @@ class Simulation {
   StepSettings step_settings_;
   Nlgs nlgs_;
   contacts::ContactList contacts_;
+  contacts::ContactList prev_contacts_;  // last step's contacts while the new list is built
+  contacts::KeyIndex prev_index_;        // their keys, for the warm start
+  std::vector<char> prev_matched_;
   detection::CellList cells_;
   std::vector<detection::DiskPair> pairs_;
   std::vector<detection::WallPair> wall_pairs_;
