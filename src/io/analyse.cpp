@@ -1,5 +1,7 @@
 #include "talus/io/analyse.hpp"
 
+#include "talus/io/hdf5_file.hpp"
+
 #include <hdf5.h>
 
 #include <toml++/toml.h>
@@ -54,46 +56,8 @@ std::string index_name(std::int64_t k) {
 
 // ---- HDF5 helpers ----------------------------------------------------------------------------
 
-/// Owns an HDF5 id.
-class Id {
- public:
-  using Closer = herr_t (*)(hid_t);
-  Id(hid_t id, Closer c) : id_(id), close_(c) {}
-  ~Id() {
-    if (id_ >= 0) close_(id_);
-  }
-  Id(const Id&) = delete;
-  Id& operator=(const Id&) = delete;
-  Id(Id&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
-  hid_t get() const { return id_; }
-  bool ok() const { return id_ >= 0; }
-  /// Closes now; false when the close failed.
-  bool close() {
-    const herr_t s = id_ >= 0 ? close_(id_) : 0;
-    id_ = -1;
-    return s >= 0;
-  }
-
- private:
-  hid_t id_;
-  Closer close_;
-};
-
-/// Turns off the HDF5 error printout for the lifetime of the object.
-class QuietErrors {
- public:
-  QuietErrors() {
-    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  }
-  ~QuietErrors() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
-  QuietErrors(const QuietErrors&) = delete;
-  QuietErrors& operator=(const QuietErrors&) = delete;
-
- private:
-  H5E_auto2_t func_ = nullptr;
-  void* data_ = nullptr;
-};
+using h5::Id;
+using h5::QuietErrors;
 
 /// Strings of a string-typed attribute or dataset (fixed or variable length), one per element;
 /// none for a null dataspace. `read(mem_type, buffer)` reads the whole object.

@@ -96,16 +96,6 @@ solver::SolverBodies start_bodies(const ContactProblem& p,
   return b;
 }
 
-void set_delassus_block(ContactSolve& c, const Vec2& ai, const Vec2& aj, Real ii, Real ij) {
-  const Vec2 t = perp_cw(c.n);
-  const Vec2 nn = c.n.cwiseProduct(c.n), tt = t.cwiseProduct(t);
-  c.wnn = nn.dot(ai + aj);
-  c.wnt = c.n.x() * c.n.y() * ((ai.x() - ai.y()) + (aj.x() - aj.y()));
-  c.wtt = tt.dot(ai + aj) + c.ri * c.ri * ii + c.rj * c.rj * ij;
-  c.wtr = c.ri * ii - c.rj * ij;
-  c.wrr = ii + ij;
-}
-
 Solution solution_of(const std::vector<ContactSolve>& contacts, const solver::SolverBodies& b) {
   Solution s;
   s.rn.resize(contacts.size());

@@ -58,8 +58,8 @@ ProblemDdm::ProblemDdm(const ContactProblem& p, const std::vector<ContactSolve>&
     bodies_.inv_inertia[b] *= multiplicity_[b];
   }
   for (ContactSolve& c : contacts_)
-    set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j], bodies_.inv_inertia[c.i],
-                       bodies_.inv_inertia[c.j]);
+    solver::set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j],
+                               bodies_.inv_inertia[c.i], bodies_.inv_inertia[c.j]);
   buffer_.resize(3 * interface_.size());
   // Start velocities: each copy gets its contacts' share, then the copies are glued.
   solver::Nlgs::apply_impulses(contacts_, bodies_);

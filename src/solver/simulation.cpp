@@ -7,6 +7,7 @@
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
 #include "talus/detection/cell_list.hpp"
+#include "talus/solver/delassus.hpp"
 
 namespace talus::solver {
 
@@ -312,14 +313,8 @@ void Simulation::build_local_blocks() {
     ContactInfo& ci = info[k];
     const contacts::PairLaw& law = laws_.at_index(ci.law);
     const Vec2 t = perp_cw(c.n);
-    const Vec2 ai = bodies_.inv_mass[c.i], aj = bodies_.inv_mass[c.j];
-    const Real ii = bodies_.inv_inertia[c.i], ij = bodies_.inv_inertia[c.j];
-    const Vec2 nn = c.n.cwiseProduct(c.n), tt = t.cwiseProduct(t);
-    c.wnn = nn.dot(ai + aj);
-    c.wnt = c.n.x() * c.n.y() * ((ai.x() - ai.y()) + (aj.x() - aj.y()));
-    c.wtt = tt.dot(ai + aj) + c.ri * c.ri * ii + c.rj * c.rj * ij;
-    c.wtr = c.ri * ii - c.rj * ij;
-    c.wrr = ii + ij;
+    set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j], bodies_.inv_inertia[c.i],
+                       bodies_.inv_inertia[c.j]);
     // Velocities at the start of the step (v_minus_ holds them).
     const Vec2 dv = v_minus_[c.i] - v_minus_[c.j];
     const Real un = dv.dot(c.n);

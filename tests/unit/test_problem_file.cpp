@@ -59,8 +59,8 @@ ContactProblem two_disks() {
   pair.rt = -0.25;
   pair.rs = 0.125;
   for (auto* c : {&floor, &pair})
-    talus::problem::set_delassus_block(*c, p.free.inv_mass[c->i], p.free.inv_mass[c->j],
-                                       p.free.inv_inertia[c->i], p.free.inv_inertia[c->j]);
+    talus::solver::set_delassus_block(*c, p.free.inv_mass[c->i], p.free.inv_mass[c->j],
+                                      p.free.inv_inertia[c->i], p.free.inv_inertia[c->j]);
   p.contacts = {floor, pair};
   p.lever = {1, 2};
   p.keys = {{0, talus::contacts::wall_key(0, 0)}, {0, 1}};

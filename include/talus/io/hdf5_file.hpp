@@ -26,8 +26,15 @@ class Id {
   }
   Id(const Id&) = delete;
   Id& operator=(const Id&) = delete;
+  Id(Id&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
   hid_t get() const { return id_; }
   bool ok() const { return id_ >= 0; }
+  /// Closes now; false when the close failed.
+  bool close() {
+    const herr_t s = id_ >= 0 ? close_(id_) : 0;
+    id_ = -1;
+    return s >= 0;
+  }
 
  private:
   hid_t id_;

@@ -18,6 +18,7 @@
 
 #include "talus/contacts/contact_list.hpp"
 #include "talus/core/types.hpp"
+#include "talus/solver/delassus.hpp"
 #include "talus/solver/nlgs.hpp"
 
 namespace talus::solver {
@@ -59,11 +60,6 @@ void validate(const ContactProblem& p, const std::string& where);
 /// v = v_free + M^-1 H^T r.
 solver::SolverBodies start_bodies(const ContactProblem& p,
                                   const std::vector<contacts::ContactSolve>& contacts);
-
-/// Recomputes a contact's local Delassus block from inverse masses and inertias (as the time
-/// step does): used when the masses are split between ranks.
-void set_delassus_block(contacts::ContactSolve& c, const Vec2& inv_mass_i, const Vec2& inv_mass_j,
-                        Real inv_inertia_i, Real inv_inertia_j);
 
 /// A solution of a problem: impulses per contact and the resulting velocities.
 struct Solution {
