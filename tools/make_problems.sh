@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Saves the three one-step contact problems of the solver study (docs/solver_accuracy.md):
 #   biaxial  - input/biaxial_small.toml (400 cemented disks with rolling friction, membranes),
-#              the step 2500 of the shear phase (t = 0.5 s, near the peak)
+#              step 2500, in the confinement phase (the first 4012 steps of the test;
+#              bonds and membrane links are in place, the shear has not started)
 #   shear    - input/shear_small.toml (600 frictional disks with rolling friction, periodic),
 #              step 12000 (gamma about 0.54, critical state)
 #   column   - input/problems/column.toml (1000 frictional disks settled in a narrow box),
