@@ -14,7 +14,9 @@ and the tables OUT/work_precision.md (time to reach 1e-3, 1e-4, 1e-6; what each 
 criterion guarantees).
 
 Usage: /usr/bin/python3 tools/work_precision.py [--problems DIR] [--out DIR] [--build DIR]
-          [--budget S] [--ref-budget S] [--only NAME,...] [--plots-only]
+          [--budget S] [--ref-budget S] [--only NAME,...] [--plots-only] [--add-tresca]
+          [--sweep-timing]
+--only reruns some problems and keeps the others' results in the JSON.
 """
 import argparse
 import csv
@@ -350,6 +352,12 @@ def main():
         meta = {"git": git, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                 "loadavg_start": os.getloadavg()[0], "nproc": os.cpu_count(),
                 "budget_s": a.budget, "ref_budget_s": a.ref_budget}
+        if a.only and os.path.exists(jpath):
+            # A partial rerun keeps the other problems' results (and says so in the metadata).
+            old = json.load(open(jpath))
+            kept = [r for r in old["results"] if r["problem"] not in names]
+            meta["kept_from"] = {r["problem"]: old["meta"] for r in kept}
+            results = sorted(kept + results, key=lambda r: ("biaxial", "shear", "column").index(r["problem"]))
         json.dump({"meta": meta, "results": results}, open(jpath, "w"), indent=1)
     for r in results:
         print("plot:", plot(out, r["problem"]))
