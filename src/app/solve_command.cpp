@@ -29,7 +29,9 @@ const char* kSolveHelp =
     "      nlgs: fixed order (on several ranks: the parallel DDM-NLGS); shuffled: one\n"
     "      random order; relaxed: over-relaxation W (default 1.3); tao: PETSc/Tao global\n"
     "      solver (bound-constrained QP, Tresca fixed point for friction; with\n"
-    "      --tresca-bounds, one Tresca QP with its bounds from SOL.h5's normal impulses)\n";
+    "      --tresca-bounds, one Tresca QP with its bounds from SOL.h5's normal impulses).\n"
+    "      Defaults: --max-iterations 100000, --max-seconds 600, --tao-type tron,\n"
+    "      --sample-growth 1.05 (trace rows at iterations 1..10, then every 5 %)\n";
 
 namespace {
 
