@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Saves the three one-step contact problems of the solver study (docs/solver_accuracy.md):
 #   biaxial  - input/biaxial_small.toml (400 cemented disks with rolling friction, membranes),
-#              step 2500, in the confinement phase (the first 4012 steps of the test;
-#              bonds and membrane links are in place, the shear has not started)
+#              step 6800: the test counts its 4012 confinement steps, so this is the 2788th
+#              shear step, eps_q = 0.027, just past the peak (0.024), bonds breaking
 #   shear    - input/shear_small.toml (600 frictional disks with rolling friction, periodic),
 #              step 12000 (gamma about 0.54, critical state)
 #   column   - input/problems/column.toml (1000 frictional disks settled in a narrow box),
@@ -54,6 +54,6 @@ for s in input/biaxial_small.toml input/shear_small.toml; do
   sample=$(sed -n 's/^file *= *"\(prepared\/[^"]*\)".*/\1/p' "$s" | head -1)
   if [[ -n "$sample" && ! -f "$sample" ]]; then "$talus" prepare "$s" -q; fi
 done
-make_one biaxial input/biaxial_small.toml 2500 --set biaxial.axial_strain=0.03
+make_one biaxial input/biaxial_small.toml 6800 --set biaxial.axial_strain=0.03
 make_one shear input/shear_small.toml 12000 --set shear.gamma=0.6
 make_one column input/problems/column.toml 5000
