@@ -49,16 +49,21 @@ void check_format(const Reader& r, const char* format) {
   }
 }
 
+/// The attributes every problem and solution file starts with (what check_format reads).
+void write_header(const Writer& w, const char* format, const std::string& source) {
+  w.attr_str(w.file, "format", format);
+  w.attr_i64(w.file, "format_version", kVersion);
+  w.attr_str(w.file, "talus_version", version_text());
+  w.attr_str(w.file, "source", source);
+}
+
 }  // namespace
 
 void write_problem(const std::string& path, const ContactProblem& p) {
   validate(p, "write_problem(" + path + ")");
   io::h5::write_file_atomically(path, [&](const Writer& w) {
     const hid_t root = w.file;
-    w.attr_str(root, "format", kProblemFormat);
-    w.attr_i64(root, "format_version", kVersion);
-    w.attr_str(root, "talus_version", version_text());
-    w.attr_str(root, "source", p.source);
+    write_header(w, kProblemFormat, p.source);
     w.attr_i64(root, "step", p.step);
     w.attr_f64(root, "dt", p.dt);
     w.attr_i64(root, "n_disks", p.n_disks);
@@ -185,10 +190,7 @@ void write_solution(const std::string& path, const ContactProblem& p, const Solu
                 "write_solution: the solution does not fit the problem");
   io::h5::write_file_atomically(path, [&](const Writer& w) {
     const hid_t root = w.file;
-    w.attr_str(root, "format", kSolutionFormat);
-    w.attr_i64(root, "format_version", kVersion);
-    w.attr_str(root, "talus_version", version_text());
-    w.attr_str(root, "source", p.source);
+    write_header(w, kSolutionFormat, p.source);
     w.attr_str(root, "method", s.method);
     w.attr_f64(root, "residual", s.residual);
     w.attr_i64(root, "iterations", s.iterations);
