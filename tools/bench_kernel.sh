@@ -4,7 +4,8 @@
 # every row alike), writes docs/bench/kernel.json, prints the medians, the specialised/full and
 # after/before ratios, the bytes and flops per update with the bandwidth- and compute-bound
 # limits measured in the same run and the ratios to them (docs/performance.md, "Sweep
-# kernel"), and plots docs/bench/kernel.png (median contact updates per second per kernel).
+# kernel"), the cost of the sweep schedule, and plots docs/bench/kernel.png (median contact
+# updates per second per kernel).
 # Usage: tools/bench_kernel.sh [build-dir]   (default: build/unit)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -41,8 +42,8 @@ for b in data["benchmarks"]:
     else:
         other[name.replace("BM_", "")] = b
 # Rows in a fixed order (the JSON follows the random interleaving): per scene, specialised,
-# full, before.
-rank = {"Specialised": 0, "Full": 1, "Before": 2}
+# list order, full, before.
+rank = {"Specialised": 0, "ListOrder": 1, "Full": 2, "Before": 3}
 scenes = {"Frictional": 0, "Rolling": 1, "Cohesion": 2}
 med = dict(sorted(med.items(), key=lambda kv: (scenes.get(kv[0].split("_", 1)[1], 9),
                                                rank.get(kv[0].split("_", 1)[0], 9))))
@@ -75,12 +76,22 @@ for name, b in med.items():
 print()
 for scene in ("Frictional", "Rolling", "Cohesion"):
     s, f, o = med.get("Specialised_" + scene), med.get("Full_" + scene), med.get("Before_" + scene)
+    lo = med.get("ListOrder_" + scene)
     if s and f:
         print(f"{scene.lower()}: specialised / full = {s['updates_per_s'] / f['updates_per_s']:.2f} (updates/s ratio)")
     if s and o:
         print(f"{scene.lower()}: specialised / Before_ (the benchmark's copy of the old kernel) = "
-              f"{s['updates_per_s'] / o['updates_per_s']:.2f}"
-              f" (same results: {'yes' if s.get('agrees_with_before', 0) == 1 else 'NO'})")
+              f"{s['updates_per_s'] / o['updates_per_s']:.2f}; residual after 200 sweeps from zero "
+              f"{s.get('residual_200_cold', float('nan')):.3e} against {o.get('residual_200_cold', float('nan')):.3e}")
+    if s and lo:
+        print(f"{scene.lower()}: schedule / list order (same kernel) = "
+              f"{s['updates_per_s'] / lo['updates_per_s']:.2f}"
+              f" (same iterates: {'yes' if s.get('same_as_list_order', 0) == 1 else 'NO'})")
+sch = other.get("Schedule")
+if sch:
+    print(f"schedule: {sch['real_time']:.1f} {sch['time_unit']} per list of {int(sch['contacts'])} contacts; "
+          f"consecutive contacts sharing a moving body: {sch['chained_in_list_order']:.3f} in list order, "
+          f"{sch['chained_in_schedule']:.3f} in the schedule")
 orders = {k.replace("Order_", ""): v for k, v in other.items() if k.startswith("Order_")}
 if orders:
     print()
@@ -95,7 +106,8 @@ med = {k: (v["real_time"], v["time_unit"], v["updates_per_s"], int(v["contacts"]
 
 names = list(med)
 vals = [med[n][2] / 1e6 for n in names]
-colors = ["tab:blue" if n.startswith("Specialised") else "tab:orange" if n.startswith("Before") else "tab:gray" for n in names]
+colors = ["tab:blue" if n.startswith("Specialised") else "tab:orange" if n.startswith("Before")
+          else "tab:green" if n.startswith("ListOrder") else "tab:gray" for n in names]
 fig, ax = plt.subplots(figsize=(8, 4))
 ax.bar(range(len(names)), vals, color=colors)
 ax.set_xticks(range(len(names)))

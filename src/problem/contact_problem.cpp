@@ -84,8 +84,8 @@ void validate(const ContactProblem& p, const std::string& where) {
     for (Real v : vals)
       if (!std::isfinite(v)) fail(os.str() + " has a non-finite value");
     if (std::abs(c.n.norm() - 1) > 1e-9) fail(os.str() + " has a normal that is not a unit vector");
-    if (!(c.wnn > 0) || c.mu < 0 || c.mu_r_l < 0 || c.na < 0 || !(p.lever[k] > 0))
-      fail(os.str() + " has W_nn <= 0, a negative friction or adhesion, or a lever <= 0");
+    if (!(c.wnn > 0) || !(c.wtt > 0) || c.mu < 0 || c.mu_r_l < 0 || c.na < 0 || !(p.lever[k] > 0))
+      fail(os.str() + " has W_nn or W_tt <= 0, a negative friction or adhesion, or a lever <= 0");
   }
 }
 

@@ -4,6 +4,7 @@
 
 #include "talus/core/build_info.hpp"
 #include "talus/io/hdf5_file.hpp"
+#include "talus/solver/delassus.hpp"
 
 namespace talus::problem {
 
@@ -169,6 +170,7 @@ ContactProblem read_problem(const std::string& path) {
     c.wtt = block[5 * k + 2];
     c.wtr = block[5 * k + 3];
     c.wrr = block[5 * k + 4];
+    solver::set_inverse_diagonal(c);  // validate() refuses a non-positive diagonal
     c.shift_n = shift[3 * k];
     c.shift_t = shift[3 * k + 1];
     c.shift_r = shift[3 * k + 2];

@@ -82,6 +82,8 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
   ns.relaxation = variant.relaxation;
   solver::Nlgs nlgs(ns, p.features);
   solver::SolverBodies& bodies = ddm.bodies();
+  std::vector<std::uint32_t> order;
+  nlgs.schedule(contacts, bodies, order);
   solver::Coupling* coupling = out.ranks > 1 ? &ddm : nullptr;
   Sampler sample(settings.sample_growth);
   Progress progress;
@@ -103,7 +105,7 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
       }
     }
     const double t0 = now();
-    const Real sum_n = nlgs.sweep(contacts, bodies);
+    const Real sum_n = nlgs.sweep(contacts, bodies, order);
     double glue = 0;
     if (coupling) coupling->average_interface(bodies, glue);
     double dt = now() - t0;

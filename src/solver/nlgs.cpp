@@ -28,29 +28,42 @@ inline Real w_norm2(const ContactSolve& c, Real dn, Real dt, Real ds) {
          c.wrr * ds * ds;
 }
 
-/// The sweep kernel. Template parameters are the scene's features, so that a frictional,
-/// non-cohesive scene runs the shortest loop (no rolling row, no adhesion loads).
+/// One contact update of the sweep kernel: the exact local solve with the other contacts
+/// frozen, then the bodies' velocities. Without the W_nt coupling the rows are solved in the
+/// incremental form N' = max(-Na, N - u_n / W_nn), T' = clamp(T - u_t / W_tt, +-mu (N' + Na))
+/// from the current local velocities u (impulses included), multiplying by the stored
+/// reciprocals: a division on the chain from one update to the next costs several times a
+/// product's latency.
 template <bool Rolling, bool Cohesion, bool Coupled, bool Measure>
-SweepMeasures sweep_kernel(std::vector<ContactSolve>& contacts, SolverBodies& bodies,
-                           Real relaxation) {
-  SweepMeasures m;
-  Vec2* __restrict v = bodies.v.data();
-  Real* __restrict w = bodies.w.data();
-  const Vec2* __restrict im = bodies.inv_mass.data();
-  const Real* __restrict ii = bodies.inv_inertia.data();
-  const bool relax = relaxation != 1.0;
-  for (ContactSolve& c : contacts) {
-    const Index i = c.i, j = c.j;
-    const Vec2 t = perp_cw(c.n);
-    const Vec2 dv = v[i] - v[j];
+inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict w,
+                           const Vec2* __restrict im, const Real* __restrict ii, Real relaxation,
+                           SweepMeasures& m) {
+  const Index i = c.i, j = c.j;
+  const Vec2 t = perp_cw(c.n);
+  const Vec2 dv = v[i] - v[j];
+  laws::LocalImpulse r;
+  if constexpr (!Coupled) {
+    const Real un = dv.dot(c.n) + c.shift_n;  // current local velocities
+    const Real ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] + c.shift_t;
+    r.n = std::max(Cohesion ? -c.na : 0.0, c.rn - un * c.inv_wnn);
+    const Real nn = Cohesion ? r.n + c.na : r.n;
+    if constexpr (Rolling) {
+      // The 2x2 box QP over (T, S) takes the free velocities (this contact's T, S removed).
+      const Real ur = w[i] - w[j] + c.shift_r;
+      laws::box_qp_2x2(c.wtt, c.wtr, c.wrr, ut - c.wtt * c.rt - c.wtr * c.rs,
+                       ur - c.wtr * c.rt - c.wrr * c.rs, c.mu * nn, c.mu_r_l * nn, r.t, r.s);
+    } else {
+      const Real bound = c.mu * nn;
+      r.t = std::clamp(c.rt - ut * c.inv_wtt, -bound, bound);
+    }
+  } else {
     // Current local velocities, then the free part (without this contact's impulse).
     laws::LocalProblem p;
     p.wnn = c.wnn;
     p.wtt = c.wtt;
-    if constexpr (Coupled) p.wnt = c.wnt;
-    p.un = dv.dot(c.n) - c.wnn * c.rn - (Coupled ? c.wnt * c.rt : 0.0) + c.shift_n;
-    p.ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] - c.wtt * c.rt - (Coupled ? c.wnt * c.rn : 0.0) +
-           c.shift_t;
+    p.wnt = c.wnt;
+    p.un = dv.dot(c.n) - c.wnn * c.rn - c.wnt * c.rt + c.shift_n;
+    p.ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] - c.wtt * c.rt - c.wnt * c.rn + c.shift_t;
     if constexpr (Rolling) {
       p.wtr = c.wtr;
       p.wrr = c.wrr;
@@ -60,37 +73,62 @@ SweepMeasures sweep_kernel(std::vector<ContactSolve>& contacts, SolverBodies& bo
     }
     p.mu = c.mu;
     if constexpr (Cohesion) p.na = c.na;
-    laws::LocalImpulse r = laws::solve_local<Rolling, Coupled>(p);
-    if (relax) {
-      r.n = (1 - relaxation) * c.rn + relaxation * r.n;
-      r.t = (1 - relaxation) * c.rt + relaxation * r.t;
-      r.s = (1 - relaxation) * c.rs + relaxation * r.s;
-    }
-    const Real dn = r.n - c.rn, dt = r.t - c.rt;
-    const Real ds = Rolling ? r.s - c.rs : 0.0;
-    const Vec2 f = dn * c.n + dt * t;
-    v[i] += im[i].cwiseProduct(f);
-    v[j] -= im[j].cwiseProduct(f);
-    if constexpr (Rolling) {
-      w[i] += ii[i] * (c.ri * dt + ds);
-      w[j] += ii[j] * (c.rj * dt - ds);
-    } else {
-      w[i] += ii[i] * (c.ri * dt);
-      w[j] += ii[j] * (c.rj * dt);
-    }
-    c.rn = r.n;
-    c.rt = r.t;
-    if constexpr (Rolling) c.rs = r.s;
-    m.sum_n += r.n;
-    if constexpr (Measure) {
-      m.dr_w_dr += w_norm2(c, dn, dt, ds);
-      m.r_w_r += w_norm2(c, c.rn, c.rt, c.rs);
-    }
+    r = laws::solve_local<Rolling, true>(p);
+  }
+  if (relaxation != 1.0) {
+    r.n = (1 - relaxation) * c.rn + relaxation * r.n;
+    r.t = (1 - relaxation) * c.rt + relaxation * r.t;
+    r.s = (1 - relaxation) * c.rs + relaxation * r.s;
+  }
+  const Real dn = r.n - c.rn, dt = r.t - c.rt;
+  const Real ds = Rolling ? r.s - c.rs : 0.0;
+  const Vec2 f = dn * c.n + dt * t;
+  v[i] += im[i].cwiseProduct(f);
+  v[j] -= im[j].cwiseProduct(f);
+  if constexpr (Rolling) {
+    w[i] += ii[i] * (c.ri * dt + ds);
+    w[j] += ii[j] * (c.rj * dt - ds);
+  } else {
+    w[i] += ii[i] * (c.ri * dt);
+    w[j] += ii[j] * (c.rj * dt);
+  }
+  c.rn = r.n;
+  c.rt = r.t;
+  if constexpr (Rolling) c.rs = r.s;
+  m.sum_n += r.n;
+  if constexpr (Measure) {
+    m.dr_w_dr += w_norm2(c, dn, dt, ds);
+    m.r_w_r += w_norm2(c, c.rn, c.rt, c.rs);
+  }
+}
+
+/// The sweep kernel. Template parameters are the scene's features, so that a frictional,
+/// non-cohesive scene runs the shortest loop (no rolling row, no adhesion loads). Contacts
+/// are taken in the order of `order` (Nlgs::schedule: the list order's Gauss-Seidel sweep,
+/// with independent neighbours swapped so the core can overlap consecutive updates), or in
+/// list order when it is null.
+template <bool Rolling, bool Cohesion, bool Coupled, bool Measure>
+SweepMeasures sweep_kernel(std::vector<ContactSolve>& contacts, SolverBodies& bodies,
+                           const std::uint32_t* order, Real relaxation) {
+  SweepMeasures m;
+  Vec2* __restrict v = bodies.v.data();
+  Real* __restrict w = bodies.w.data();
+  const Vec2* __restrict im = bodies.inv_mass.data();
+  const Real* __restrict ii = bodies.inv_inertia.data();
+  ContactSolve* const c = contacts.data();
+  const std::size_t n = contacts.size();
+  if (order) {
+    for (std::size_t k = 0; k < n; ++k)
+      update_contact<Rolling, Cohesion, Coupled, Measure>(c[order[k]], v, w, im, ii, relaxation, m);
+  } else {
+    for (std::size_t k = 0; k < n; ++k)
+      update_contact<Rolling, Cohesion, Coupled, Measure>(c[k], v, w, im, ii, relaxation, m);
   }
   return m;
 }
 
-using KernelFn = SweepMeasures (*)(std::vector<ContactSolve>&, SolverBodies&, Real);
+using KernelFn = SweepMeasures (*)(std::vector<ContactSolve>&, SolverBodies&, const std::uint32_t*,
+                                   Real);
 
 template <bool Measure>
 KernelFn pick_kernel(const KernelFeatures& f) {
@@ -150,8 +188,62 @@ void Nlgs::apply_impulses(const std::vector<ContactSolve>& contacts, SolverBodie
   }
 }
 
+void Nlgs::schedule(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+                    std::vector<std::uint32_t>& order) {
+  // Gauss-Seidel's result depends only on the relative order of updates that share a moving
+  // body: updates on disjoint bodies read and write disjoint data, so swapping them gives the
+  // same iterates, bit for bit (a fixed wall, zero inverse mass and inertia, is written with
+  // zero changes: it links nothing). In key order a body's contacts come together and each
+  // update waits for the previous one through their shared body; this order swaps such a
+  // contact with the next one when that one is independent of both, so that consecutive
+  // updates are independent. One pass, a look-ahead of one contact.
+  const std::size_t n = contacts.size();
+  order.resize(n);
+  if (n == 0) return;
+  // The moving bodies of each contact; a fixed one gets a number no other contact has.
+  auto moving = [&](Index b) {
+    const auto k = static_cast<std::size_t>(b);
+    return bodies.inv_mass[k].x() != 0 || bodies.inv_mass[k].y() != 0 || bodies.inv_inertia[k] != 0;
+  };
+  std::vector<std::int64_t>& ends = schedule_ends_;
+  ends.resize(2 * n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto& c = contacts[k];
+    const auto sk = static_cast<std::int64_t>(k);
+    ends[2 * k] = moving(c.i) ? c.i : -1 - 2 * sk;
+    ends[2 * k + 1] = moving(c.j) ? c.j : -2 - 2 * sk;
+  }
+  auto shares = [&](std::size_t a, std::size_t b) {
+    const std::int64_t ai = ends[2 * a], aj = ends[2 * a + 1];
+    const std::int64_t bi = ends[2 * b], bj = ends[2 * b + 1];
+    return ai == bi || ai == bj || aj == bi || aj == bj;
+  };
+  std::size_t out = 0, last = 0;
+  order[out++] = 0;
+  std::size_t k = 1;
+  while (k < n) {
+    if (k + 1 < n && shares(k, last) && !shares(k + 1, last) && !shares(k + 1, k)) {
+      order[out++] = static_cast<std::uint32_t>(k + 1);
+      order[out++] = static_cast<std::uint32_t>(k);
+      k += 2;
+    } else {
+      order[out++] = static_cast<std::uint32_t>(k);
+      k += 1;
+    }
+    last = order[out - 1];
+  }
+}
+
 Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
-  return pick_kernel<false>(effective(settings_, features_))(contacts, bodies, settings_.relaxation)
+  schedule(contacts, bodies, order_);
+  return sweep(contacts, bodies, order_);
+}
+
+Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies,
+                 const std::vector<std::uint32_t>& order) {
+  TALUS_REQUIRE(order.size() == contacts.size(), "NLGS sweep order of another contact list");
+  return pick_kernel<false>(effective(settings_, features_))(contacts, bodies, order.data(),
+                                                             settings_.relaxation)
       .sum_n;
 }
 
@@ -235,8 +327,12 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
   for (const auto& c : contacts) local_now += c.rn;
   for (int s = 1; s <= settings_.max_sweeps; ++s) {
     const bool check = (s % settings_.check_every == 0) || s == settings_.max_sweeps;
-    const SweepMeasures m = check ? measured(contacts, bodies, settings_.relaxation)
-                                  : plain(contacts, bodies, settings_.relaxation);
+    // The first sweep in list order (a step that needs one sweep does not pay for the
+    // schedule); the next ones in the schedule's order: the same iterates, faster.
+    if (s == 2) schedule(contacts, bodies, order_);
+    const std::uint32_t* order = s == 1 ? nullptr : order_.data();
+    const SweepMeasures m = check ? measured(contacts, bodies, order, settings_.relaxation)
+                                  : plain(contacts, bodies, order, settings_.relaxation);
     double glue = 0;
     if (coupling) coupling->average_interface(bodies, glue);
     report.sweeps = s;

@@ -178,70 +178,13 @@ const Scene& scene() {
   return sc;
 }
 
-// ---- The kernel before the point-box fast path (reference for the before/after ratio) -------
-// A copy of laws::solve_local and of the specialised sweep loop as they were before (the
-// nine-case search of the 2x2 box QP also for a point box, N + Na = 0). Only the specialised
-// non-coupled variants.
+// ---- The kernel before the interleaved order and the reciprocals (reference for the ratio) ----
+// A copy of the specialised sweep loop of commit c5828ac: contacts in key order, the local
+// solve of laws::solve_local (divisions by W_nn and W_tt). Only the non-coupled variants.
 namespace before {
 
 using talus::laws::LocalImpulse;
 using talus::laws::LocalProblem;
-
-inline void box_qp_2x2(Real a00, Real a01, Real a11, Real b0, Real b1, Real c0, Real c1, Real& x0,
-                       Real& x1) {
-  const Real det = a00 * a11 - a01 * a01;
-  x0 = (-b0 * a11 + b1 * a01) / det;
-  x1 = (-b1 * a00 + b0 * a01) / det;
-  if (std::abs(x0) <= c0 && std::abs(x1) <= c1) return;
-  for (int s = -1; s <= 1; s += 2) {
-    const Real y0 = s * c0;
-    const Real y1 = -(b1 + a01 * y0) / a11;
-    const Real g0 = a00 * y0 + a01 * y1 + b0;
-    if (std::abs(y1) <= c1 && s * g0 <= 0) {
-      x0 = y0;
-      x1 = y1;
-      return;
-    }
-  }
-  for (int s = -1; s <= 1; s += 2) {
-    const Real y1 = s * c1;
-    const Real y0 = -(b0 + a01 * y1) / a00;
-    const Real g1 = a01 * y0 + a11 * y1 + b1;
-    if (std::abs(y0) <= c0 && s * g1 <= 0) {
-      x0 = y0;
-      x1 = y1;
-      return;
-    }
-  }
-  for (int s0 = -1; s0 <= 1; s0 += 2) {
-    for (int s1 = -1; s1 <= 1; s1 += 2) {
-      const Real y0 = s0 * c0, y1 = s1 * c1;
-      const Real g0 = a00 * y0 + a01 * y1 + b0;
-      const Real g1 = a01 * y0 + a11 * y1 + b1;
-      if (s0 * g0 <= 0 && s1 * g1 <= 0) {
-        x0 = y0;
-        x1 = y1;
-        return;
-      }
-    }
-  }
-  x0 = std::clamp(x0, -c0, c0);
-  x1 = std::clamp(x1, -c1, c1);
-}
-
-template <bool Rolling>
-inline LocalImpulse solve_local(const LocalProblem& p) {
-  LocalImpulse r;
-  r.n = std::max(-p.na, -(p.un + p.wnt * r.t) / p.wnn);
-  const Real nn = r.n + p.na;
-  if constexpr (Rolling) {
-    box_qp_2x2(p.wtt, p.wtr, p.wrr, p.ut + p.wnt * r.n, p.ur, p.mu * nn, p.mu_r_l * nn, r.t, r.s);
-  } else {
-    const Real bound = p.mu * (r.n + p.na);
-    r.t = std::clamp(-(p.ut + p.wnt * r.n) / p.wtt, -bound, bound);
-  }
-  return r;
-}
 
 template <bool Rolling, bool Cohesion>
 Real sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
@@ -268,7 +211,7 @@ Real sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
     }
     p.mu = c.mu;
     if constexpr (Cohesion) p.na = c.na;
-    const LocalImpulse r = solve_local<Rolling>(p);
+    const LocalImpulse r = talus::laws::solve_local<Rolling, false>(p);
     const Real dn = r.n - c.rn, dt = r.t - c.rt;
     const Real ds = Rolling ? r.s - c.rs : 0.0;
     const Vec2 f = dn * c.n + dt * t;
@@ -294,7 +237,7 @@ Real sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
 // ---- Models of one contact update -------------------------------------------------------------
 
 enum class Variant { frictional, rolling, cohesion };
-enum class Kernel { specialised, full, before };
+enum class Kernel { specialised, full, before, list_order };
 
 /// The kernel's working set (B): the contact records and the four body arrays.
 std::size_t working_set_bytes(const Scene& sc) {
@@ -396,9 +339,43 @@ Real sweep_before(Variant variant, std::vector<ContactSolve>& contacts, SolverBo
   }
 }
 
-/// 1 when `sweeps` sweeps of the current kernel and of the one before the change, from the
-/// same start, end with equal impulses and velocities (==: a zero's sign may differ).
-double agrees_with_before(Variant variant, int sweeps) {
+/// The contact-law residual (Nlgs::residual) after `sweeps` sweeps from a cold start (zero
+/// impulses, the free velocities) with the current kernel or the one before the change: the
+/// two orders give other iterates, so what is compared is how far each gets per sweep.
+double residual_after(Variant variant, int sweeps, bool before_kernel) {
+  const Scene& sc = scene();
+  std::vector<ContactSolve> contacts;
+  KernelFeatures f;
+  set_up(variant, contacts, f);
+  SolverBodies bodies = sc.bodies;
+  for (ContactSolve& c : contacts) {  // remove the impulses from the velocities
+    c.rn = -c.rn;
+    c.rt = -c.rt;
+    c.rs = -c.rs;
+  }
+  Nlgs::apply_impulses(contacts, bodies);
+  for (ContactSolve& c : contacts) c.rn = c.rt = c.rs = 0;
+  Nlgs nlgs(NlgsSettings{}, f);
+  std::vector<std::uint32_t> order;
+  nlgs.schedule(contacts, bodies, order);
+  for (int k = 0; k < sweeps; ++k) {
+    if (before_kernel)
+      sweep_before(variant, contacts, bodies);
+    else
+      nlgs.sweep(contacts, bodies, order);
+  }
+  return Nlgs::residual(contacts, bodies, f.rolling);
+}
+
+std::vector<std::uint32_t> list_order(std::size_t n) {
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t k = 0; k < n; ++k) order[k] = static_cast<std::uint32_t>(k);
+  return order;
+}
+
+/// 1 when `sweeps` sweeps in the schedule's order and in list order, from the same start,
+/// end with equal impulses and velocities (the schedule only swaps independent updates).
+double same_as_list_order(Variant variant, int sweeps) {
   const Scene& sc = scene();
   std::vector<ContactSolve> a, b;
   KernelFeatures f;
@@ -406,9 +383,12 @@ double agrees_with_before(Variant variant, int sweeps) {
   b = a;
   SolverBodies ba = sc.bodies, bb = sc.bodies;
   Nlgs nlgs(NlgsSettings{}, f);
+  std::vector<std::uint32_t> order;
+  nlgs.schedule(a, ba, order);
+  const auto plain = list_order(a.size());
   for (int k = 0; k < sweeps; ++k) {
-    nlgs.sweep(a, ba);
-    sweep_before(variant, b, bb);
+    nlgs.sweep(a, ba, order);
+    nlgs.sweep(b, bb, plain);
   }
   for (std::size_t k = 0; k < a.size(); ++k)
     if (a[k].rn != b[k].rn || a[k].rt != b[k].rt || a[k].rs != b[k].rs) return 0;
@@ -428,9 +408,14 @@ void run_sweeps(benchmark::State& state, Variant variant, Kernel kernel) {
   NlgsSettings s;
   s.force_full_kernel = kernel == Kernel::full;
   Nlgs nlgs(s, f);
+  std::vector<std::uint32_t> order;
+  if (kernel == Kernel::list_order)
+    order = list_order(contacts.size());
+  else
+    nlgs.schedule(contacts, bodies, order);
   auto one = [&] {
     return kernel == Kernel::before ? sweep_before(variant, contacts, bodies)
-                                    : nlgs.sweep(contacts, bodies);
+                                    : nlgs.sweep(contacts, bodies, order);
   };
   for (int k = 0; k < 20; ++k) one();  // settle into this law
   for (auto _ : state) {
@@ -449,9 +434,13 @@ void run_sweeps(benchmark::State& state, Variant variant, Kernel kernel) {
       flops_per_update(contacts, rolling_row, kernel == Kernel::full, divisions);
   state.counters["divisions_per_update"] = divisions;
   state.counters["working_set_bytes"] = static_cast<double>(working_set_bytes(sc));
+  if (kernel == Kernel::specialised || kernel == Kernel::before)
+    state.counters["residual_200_cold"] = residual_after(variant, 200, kernel == Kernel::before);
   if (kernel == Kernel::specialised)
-    state.counters["agrees_with_before"] = agrees_with_before(variant, 50);
-  state.SetLabel(kernel == Kernel::before ? "before:" + nlgs.kernel_name() : nlgs.kernel_name());
+    state.counters["same_as_list_order"] = same_as_list_order(variant, 50);
+  state.SetLabel(kernel == Kernel::before       ? "before:" + nlgs.kernel_name()
+                 : kernel == Kernel::list_order ? "list order:" + nlgs.kernel_name()
+                                                : nlgs.kernel_name());
 }
 
 enum class Order { interleaved, morton, shuffled };
@@ -505,9 +494,11 @@ void run_ordered(benchmark::State& state, Variant variant, Order order) {
   for (std::size_t k = 0; k < perm.size(); ++k) contacts[k] = keyed[perm[k]];
   SolverBodies bodies = sc.bodies;
   Nlgs nlgs(NlgsSettings{}, f);
-  for (int k = 0; k < 20; ++k) nlgs.sweep(contacts, bodies);
+  std::vector<std::uint32_t> schedule;
+  nlgs.schedule(contacts, bodies, schedule);
+  for (int k = 0; k < 20; ++k) nlgs.sweep(contacts, bodies, schedule);
   for (auto _ : state) {
-    benchmark::DoNotOptimize(nlgs.sweep(contacts, bodies));
+    benchmark::DoNotOptimize(nlgs.sweep(contacts, bodies, schedule));
     benchmark::ClobberMemory();
   }
   const auto n = static_cast<double>(contacts.size());
@@ -547,6 +538,37 @@ void run_stream(benchmark::State& state, bool triad, std::size_t bytes) {
   state.counters["array_bytes"] = static_cast<double>(bytes);
   state.counters["bandwidth_GBps"] =
       benchmark::Counter(moved / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+/// The cost of Nlgs::schedule (once per solve, before the sweeps) on the benchmark's list, and
+/// the fraction of its contacts that follow one sharing a moving body, in list order and in
+/// the schedule's order.
+void BM_Schedule(benchmark::State& state) {
+  const Scene& sc = scene();
+  Nlgs nlgs(NlgsSettings{}, KernelFeatures{});
+  std::vector<std::uint32_t> order;
+  for (auto _ : state) {
+    nlgs.schedule(sc.contacts, sc.bodies, order);
+    benchmark::ClobberMemory();
+  }
+  auto moving = [&](Index b) {
+    return sc.bodies.inv_mass[b] != Vec2::Zero() || sc.bodies.inv_inertia[b] != 0;
+  };
+  auto chained = [&](const ContactSolve& a, const ContactSolve& b) {
+    for (Index x : {a.i, a.j})
+      for (Index y : {b.i, b.j})
+        if (x == y && moving(x)) return true;
+    return false;
+  };
+  double in_list = 0, in_schedule = 0;
+  for (std::size_t k = 1; k < order.size(); ++k) {
+    in_list += chained(sc.contacts[k - 1], sc.contacts[k]);
+    in_schedule += chained(sc.contacts[order[k - 1]], sc.contacts[order[k]]);
+  }
+  const auto n = static_cast<double>(sc.contacts.size());
+  state.counters["contacts"] = n;
+  state.counters["chained_in_list_order"] = in_list / (n - 1);
+  state.counters["chained_in_schedule"] = in_schedule / (n - 1);
 }
 
 /// Scalar add + multiply throughput: 8 independent chains x = x * a + b (2 flops each), the
@@ -595,12 +617,15 @@ int main(int argc, char** argv) {
   } kernels[] = {{"BM_Sweep_Specialised_Frictional", Variant::frictional, Kernel::specialised},
                  {"BM_Sweep_Full_Frictional", Variant::frictional, Kernel::full},
                  {"BM_Sweep_Before_Frictional", Variant::frictional, Kernel::before},
+                 {"BM_Sweep_ListOrder_Frictional", Variant::frictional, Kernel::list_order},
                  {"BM_Sweep_Specialised_Rolling", Variant::rolling, Kernel::specialised},
                  {"BM_Sweep_Full_Rolling", Variant::rolling, Kernel::full},
                  {"BM_Sweep_Before_Rolling", Variant::rolling, Kernel::before},
+                 {"BM_Sweep_ListOrder_Rolling", Variant::rolling, Kernel::list_order},
                  {"BM_Sweep_Specialised_Cohesion", Variant::cohesion, Kernel::specialised},
                  {"BM_Sweep_Full_Cohesion", Variant::cohesion, Kernel::full},
-                 {"BM_Sweep_Before_Cohesion", Variant::cohesion, Kernel::before}};
+                 {"BM_Sweep_Before_Cohesion", Variant::cohesion, Kernel::before},
+                 {"BM_Sweep_ListOrder_Cohesion", Variant::cohesion, Kernel::list_order}};
   for (const auto& k : kernels) {
     const Variant variant = k.variant;
     const Kernel kernel = k.kernel;
@@ -640,6 +665,7 @@ int main(int argc, char** argv) {
                                  [bytes](benchmark::State& s) { run_stream(s, true, bytes); })
         ->Unit(benchmark::kMicrosecond);
   }
+  benchmark::RegisterBenchmark("BM_Schedule", BM_Schedule)->Unit(benchmark::kMicrosecond);
   benchmark::RegisterBenchmark("BM_Peak_ScalarFlops", BM_Peak_ScalarFlops);
   benchmark::RegisterBenchmark("BM_Peak_ScalarDivisions", BM_Peak_ScalarDivisions);
   benchmark::RunSpecifiedBenchmarks();

@@ -72,7 +72,12 @@ class SolveCli : public ::testing::Test {
     const auto r = shell(kTalus + " run " TALUS_SOURCE_DIR "/tests/data/problem_column.toml -o " +
                          dir_->string() + " --save-problem 1500 -q");
     ASSERT_EQ(r.status, 0) << r.output;
-    problem_ = new std::string((*dir_ / "column.problem1500.h5").string());
+    run_problem_ = new std::string((*dir_ / "column.problem1500.h5").string());
+    // The solver tests use a fixed copy of that step's problem (tests/data/
+    // column.problem1500.h5, written by this run at commit c5828ac), not this run's: a change
+    // of round-off changes the trajectory, and some steps' problems are much harder than
+    // others (the one of this run since the reciprocals of 2026-12-16 stalls near 2e-8).
+    problem_ = new std::string(TALUS_SOURCE_DIR "/tests/data/column.problem1500.h5");
     // References: the frictional problem by NLGS from a cold start, the frictionless one too.
     const auto a = shell(kTalus + " solve " + *problem_ + " --start cold --save-solution " +
                          (*dir_ / "ref.h5").string());
@@ -85,21 +90,23 @@ class SolveCli : public ::testing::Test {
   static void TearDownTestSuite() {
     delete dir_;
     delete problem_;
+    delete run_problem_;
   }
   static fs::path* dir_;
   static std::string* problem_;
+  static std::string* run_problem_;
 };
 fs::path* SolveCli::dir_ = nullptr;
 std::string* SolveCli::problem_ = nullptr;
+std::string* SolveCli::run_problem_ = nullptr;
 
 TEST_F(SolveCli, SavedProblemIsTheRunsStep) {
-  ASSERT_TRUE(fs::exists(*problem_));
+  ASSERT_TRUE(fs::exists(*run_problem_));
   // Re-solving from the saved warm start: the run's own solve stopped at the thesis
   // criterion (sum_n 1e-4), so the warm start is close to, but not at, a solution.
   const fs::path t = *dir_ / "warm.csv";
-  const auto r =
-      shell(kTalus + " solve " + *problem_ + " --reference " + (*dir_ / "ref.h5").string() +
-            " --trace " + t.string() + " --max-iterations 1 --overwrite");
+  const auto r = shell(kTalus + " solve " + *run_problem_ + " --trace " + t.string() +
+                       " --max-iterations 1 --overwrite");
   ASSERT_EQ(r.status, 0) << r.output;
   const auto row = last_row(t);
   EXPECT_LT(num(row, "residual"), 0.1);

@@ -224,6 +224,71 @@ TEST(Nlgs, SpecialisedAndFullKernelsGiveTheSameSolution) {
   expect_same_solution(d1, e1, d2, e2, 1e-12);
 }
 
+// The sweep's schedule swaps only updates on disjoint moving bodies: a permutation that keeps
+// the list order of every two contacts sharing a moving body, so that Gauss-Seidel gives the
+// list order's iterates bit for bit, and consecutive updates share a body far less often.
+TEST(Nlgs, ScheduleKeepsTheListOrdersIterates) {
+  talus::contacts::PairLaw law = frictional_law();
+  law.rolling_friction = 0.1;
+  const Problem p = settled_problem(150, law, 60, 5);
+  const auto& cs = p.contacts.solve();
+  ASSERT_GT(cs.size(), 150u);
+  Nlgs nlgs(tight(), p.features);
+  std::vector<std::uint32_t> order;
+  nlgs.schedule(cs, p.bodies, order);
+  ASSERT_EQ(order.size(), cs.size());
+  std::vector<std::size_t> pos(cs.size(), cs.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    ASSERT_LT(order[k], cs.size());
+    ASSERT_EQ(pos[order[k]], cs.size()) << "contact " << order[k] << " twice";
+    pos[order[k]] = k;
+  }
+  auto moving = [&](Index b) {
+    return p.bodies.inv_mass[b] != Vec2::Zero() || p.bodies.inv_inertia[b] != 0;
+  };
+  auto share = [&](const ContactSolve& a, const ContactSolve& b) {
+    for (Index x : {a.i, a.j})
+      for (Index y : {b.i, b.j})
+        if (x == y && moving(x)) return true;
+    return false;
+  };
+  std::size_t swapped = 0, chained_list = 0, chained_schedule = 0;
+  for (std::size_t a = 0; a < cs.size(); ++a) {
+    swapped += pos[a] != a;
+    for (std::size_t b = a + 1; b < cs.size(); ++b)
+      if (share(cs[a], cs[b])) {
+        EXPECT_LT(pos[a], pos[b]) << "contacts " << a << ", " << b;
+      }
+    if (a > 0) {
+      chained_list += share(cs[a - 1], cs[a]);
+      chained_schedule += share(cs[order[a - 1]], cs[order[a]]);
+    }
+  }
+  EXPECT_GT(swapped, cs.size() / 10);
+  EXPECT_LT(2 * chained_schedule, chained_list);
+  // The same iterates, sweep by sweep, bit for bit.
+  std::vector<std::uint32_t> plain(cs.size());
+  for (std::size_t k = 0; k < plain.size(); ++k) plain[k] = static_cast<std::uint32_t>(k);
+  ContactList d1 = p.contacts, d2 = p.contacts;
+  SolverBodies e1 = p.bodies, e2 = p.bodies;
+  for (int k = 0; k < 30; ++k) {
+    nlgs.sweep(d1.solve(), e1, order);
+    nlgs.sweep(d2.solve(), e2, plain);
+  }
+  for (std::size_t c = 0; c < cs.size(); ++c) {
+    EXPECT_EQ(d1.solve()[c].rn, d2.solve()[c].rn) << "contact " << c;
+    EXPECT_EQ(d1.solve()[c].rt, d2.solve()[c].rt) << "contact " << c;
+    EXPECT_EQ(d1.solve()[c].rs, d2.solve()[c].rs) << "contact " << c;
+  }
+  for (std::size_t b = 0; b < e1.size(); ++b) {
+    EXPECT_EQ(e1.v[b], e2.v[b]) << "body " << b;
+    EXPECT_EQ(e1.w[b], e2.w[b]) << "body " << b;
+  }
+  // A list of another length is refused.
+  order.pop_back();
+  EXPECT_THROW(nlgs.sweep(d1.solve(), e1, order), std::exception);
+}
+
 TEST(Nlgs, SpecialisedAndFullKernelsAgreeWithRollingAndCohesion) {
   talus::contacts::PairLaw law = frictional_law();
   law.rolling_friction = 0.1;

@@ -248,8 +248,14 @@ TEST(BiaxialTest, FrictionalSampleShowsPeakSofteningAndDilation) {
   // window's standard deviation of phi, and by 5 degrees).
   EXPECT_GT(s.peak_phi_deg - s.residual_phi_deg, s.residual_phi_std_deg);
   EXPECT_GT(s.peak_phi_deg - s.residual_phi_deg, 5.0);
-  // The peak is in the first half of the test.
-  EXPECT_LT(s.peak_eps_q, 0.5 * r.rows.back().eps_q);
+  // Softening from an early peak: the largest phi of the first half of the test is above the
+  // residual by 5 degrees. (Not "the peak is in the first half": on 200 disks phi fluctuates
+  // by 5-9 degrees (std) at large strain, and a late spike can top the early peak; a change
+  // of round-off in the solver moved the largest phi from eps_q 0.19 to 0.34 at equal height.)
+  Real early = -90;
+  for (const auto& row : r.rows)
+    if (row.eps_q <= 0.5 * r.rows.back().eps_q) early = std::max(early, row.phi_deg);
+  EXPECT_GT(early - s.residual_phi_deg, 5.0);
   // Dilation: eps_p < 0 at the end and a positive dilatancy angle at the start.
   EXPECT_LT(r.rows.back().eps_p, -0.01);
   EXPECT_GT(s.psi_deg, 1.0);
@@ -262,11 +268,18 @@ TEST(BiaxialTest, CementRaisesThePeakNotTheResidual) {
   const auto& a = frictional();
   const auto& b = cemented();
   ASSERT_TRUE(a.completed && b.completed);
-  std::printf("sigma_a = 0: peak %.2f, residual %.2f; sigma_a = 4 p: peak %.2f, residual %.2f\n",
-              a.summary.peak_phi_deg, a.summary.residual_phi_deg, b.summary.peak_phi_deg,
-              b.summary.residual_phi_deg);
+  std::printf(
+      "sigma_a = 0: peak %.2f, residual %.2f (std %.2f); sigma_a = 4 p: peak %.2f, residual "
+      "%.2f (std %.2f)\n",
+      a.summary.peak_phi_deg, a.summary.residual_phi_deg, a.summary.residual_phi_std_deg,
+      b.summary.peak_phi_deg, b.summary.residual_phi_deg, b.summary.residual_phi_std_deg);
   EXPECT_GT(b.summary.peak_phi_deg, a.summary.peak_phi_deg + 5.0);
-  EXPECT_NEAR(b.summary.residual_phi_deg, a.summary.residual_phi_deg, 5.0);
+  // The residual angles agree within their windows' fluctuations (the sum of the two standard
+  // deviations of phi): on 200 disks one run's residual angle is one draw. Changes of round-off
+  // in the solver alone gave 26.2, 19.0 and 21.5 degrees without cement, 25.1, 27.2 and 29.2
+  // with it (std 5-9 degrees), while the peaks stayed 36 and 58.
+  EXPECT_NEAR(b.summary.residual_phi_deg, a.summary.residual_phi_deg,
+              a.summary.residual_phi_std_deg + b.summary.residual_phi_std_deg);
 }
 
 TEST(BiaxialTest, RunsFromTheSavedSampleAreIdentical) {

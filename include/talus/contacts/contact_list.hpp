@@ -53,6 +53,7 @@ struct ContactSolve {
   Vec2 n = Vec2::Zero();  ///< unit normal; tangent t = perp_cw(n)
   Real ri = 0, rj = 0;    ///< lever arms of the tangential velocity (rj = 0 on a wall)
   Real wnn = 0, wnt = 0, wtt = 0, wtr = 0, wrr = 0;  ///< local Delassus block (W_nr = 0)
+  Real inv_wnn = 0, inv_wtt = 0;  ///< 1 / W_nn, 1 / W_tt (solver::set_delassus_block sets them)
   Real shift_n = 0, shift_t = 0, shift_r = 0;  ///< restitution and gap terms of the formal velocity
   Real mu = 0;                                 ///< mu_s
   Real mu_r_l = 0;                             ///< mu_r * l (m)

@@ -8,6 +8,13 @@
 
 namespace talus::solver {
 
+/// The reciprocals of the block's diagonal the sweep multiplies by (W_nn, W_tt > 0: every
+/// contact has a disk, of finite mass).
+inline void set_inverse_diagonal(contacts::ContactSolve& c) {
+  c.inv_wnn = 1 / c.wnn;
+  c.inv_wtt = 1 / c.wtt;
+}
+
 inline void set_delassus_block(contacts::ContactSolve& c, const Vec2& ai, const Vec2& aj, Real ii,
                                Real ij) {
   const Vec2 t = perp_cw(c.n);
@@ -17,6 +24,7 @@ inline void set_delassus_block(contacts::ContactSolve& c, const Vec2& ai, const 
   c.wtt = tt.dot(ai + aj) + c.ri * c.ri * ii + c.rj * c.rj * ij;
   c.wtr = c.ri * ii - c.rj * ij;
   c.wrr = ii + ij;
+  set_inverse_diagonal(c);
 }
 
 }  // namespace talus::solver

@@ -85,7 +85,18 @@ class Nlgs {
                     Coupling* coupling = nullptr);
 
   /// One sweep over all contacts (used by solve, tests and benchmarks). Returns sum N.
+  /// Computes the schedule first; repeated sweeps of one list should use the form below.
   Real sweep(std::vector<contacts::ContactSolve>& contacts, SolverBodies& bodies);
+  /// One sweep in the order of `order`, a schedule of this contact list.
+  Real sweep(std::vector<contacts::ContactSolve>& contacts, SolverBodies& bodies,
+             const std::vector<std::uint32_t>& order);
+  /// The sweep order: the contacts in list order, except that a contact sharing a moving
+  /// body with the one before it is swapped with the next contact when that one shares a
+  /// moving body with neither. Gauss-Seidel gives the same iterates as in list order (the
+  /// swapped updates touch disjoint bodies) while consecutive updates can overlap in the
+  /// core. Must be recomputed when the list or the bodies' fixed/moving status changes.
+  void schedule(const std::vector<contacts::ContactSolve>& contacts, const SolverBodies& bodies,
+                std::vector<std::uint32_t>& order);
   /// Relative contact-law residual of the current iterate (no update).
   static Real residual(const std::vector<contacts::ContactSolve>& contacts,
                        const SolverBodies& bodies, bool rolling);
@@ -103,6 +114,8 @@ class Nlgs {
   NlgsSettings settings_;
   KernelFeatures features_;
   std::int64_t not_converged_ = 0;
+  std::vector<std::uint32_t> order_;         // the sweep order of the current list
+  std::vector<std::int64_t> schedule_ends_;  // schedule(): moving bodies per contact
 };
 
 }  // namespace talus::solver
