@@ -1,3 +1,4 @@
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iomanip>
@@ -20,8 +21,8 @@ const char* kSolveHelp =
     "              [--max-iterations N] [--max-seconds S] [--omega W] [--seed S]\n"
     "              [--reference REF.h5] [--trace OUT.csv] [--label NAME]\n"
     "              [--save-solution OUT.h5] [--overwrite] [--tao-type TYPE]\n"
-    "              [--petsc-options 'OPTS'] [--start warm|cold] [--frictionless]\n"
-    "              [--tresca-bounds SOL.h5] [--sample-growth G]\n"
+    "              [--tao-scaling jacobi|none] [--petsc-options 'OPTS'] [--start warm|cold]\n"
+    "              [--frictionless] [--tresca-bounds SOL.h5] [--sample-growth G]\n"
     "      solve a contact problem saved by `talus run --save-problem`, from its warm\n"
     "      start (cold: from zero impulses), until the contact-law residual is below T\n"
     "      (default 1e-10), recording the error against solver time (errors against\n"
@@ -29,9 +30,12 @@ const char* kSolveHelp =
     "      nlgs: fixed order (on several ranks: the parallel DDM-NLGS); shuffled: one\n"
     "      random order; relaxed: over-relaxation W (default 1.3); tao: PETSc/Tao global\n"
     "      solver (bound-constrained QP, Tresca fixed point for friction; with\n"
-    "      --tresca-bounds, one Tresca QP with its bounds from SOL.h5's normal impulses).\n"
+    "      --tresca-bounds, one Tresca QP with its bounds from SOL.h5's normal impulses,\n"
+    "      solved until its own natural-map residual is below T). --tao-scaling: the\n"
+    "      QP's variables scaled by diag(W)^-1/2 (jacobi) or not (none).\n"
     "      Defaults: --max-iterations 100000, --max-seconds 600, --tao-type tron,\n"
-    "      --sample-growth 1.05 (trace rows at iterations 1..10, then every 5 %)\n";
+    "      --tao-scaling jacobi, --sample-growth 1.05 (trace rows at iterations 1..10,\n"
+    "      then every 5 %)\n";
 
 namespace {
 
@@ -40,6 +44,7 @@ struct SolveOptions {
                        petsc_options, tresca;
   problem::TraceSettings trace_settings;
   Real omega = 1.3;
+  bool tao_scaling = true;
   std::uint64_t seed = 1;
   bool overwrite = false;
   bool cold = false;          ///< start from zero impulses instead of the saved warm start
@@ -75,6 +80,10 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       return v && parse_real(*v, out);
     };
     double x = 0;
+    if (a == "--help" || a == "-h") {
+      if (rank == 0) std::fputs(kSolveHelp, stdout);
+      return 0;
+    }
     if (a == "--method") {
       const std::string* v = value();
       if (!v) return usage("--method needs nlgs, shuffled, relaxed or tao", rank);
@@ -94,6 +103,11 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
     } else if (a == "--omega") {
       if (!number(x) || !(x > 0 && x < 2)) return usage("--omega needs a number in (0, 2)", rank);
       o.omega = x;
+    } else if (a == "--tao-scaling") {
+      const std::string* v = value();
+      if (!v || (*v != "jacobi" && *v != "none"))
+        return usage("--tao-scaling needs jacobi or none", rank);
+      o.tao_scaling = *v == "jacobi";
     } else if (a == "--seed") {
       if (!number(x) || x < 0) return usage("--seed needs a number >= 0", rank);
       o.seed = static_cast<std::uint64_t>(x);
@@ -177,6 +191,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       ts.max_inner =
           static_cast<int>(std::min<std::int64_t>(o.trace_settings.max_iterations, 1 << 30));
       ts.petsc_options = o.petsc_options;
+      ts.scale = o.tao_scaling;
       problem::Solution bounds;
       if (!o.tresca.empty()) {
         bounds = problem::read_solution(o.tresca, p);

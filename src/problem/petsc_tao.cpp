@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <sstream>
 
@@ -58,10 +59,12 @@ struct Context {
   const Solution* reference = nullptr;
   const TaoSettings* settings = nullptr;
   MPI_Comm comm = MPI_COMM_NULL;
-  int dofs = 2;  // per contact: N, T (and S with rolling)
-  Mat W = nullptr;
-  Vec b = nullptr;
+  int dofs = 2;     // per contact: N, T (and S with rolling)
+  Mat W = nullptr;  ///< D W D
+  Vec b = nullptr;  ///< D b
   Vec work = nullptr;
+  Vec scale = nullptr;  ///< D: r = D y
+  Vec rwork = nullptr;
   VecScatter to_all = nullptr;
   Vec all = nullptr;
   TraceResult* out = nullptr;
@@ -76,9 +79,11 @@ struct Context {
 };
 
 /// Full impulse vector on every rank, into the problem's contacts.
+/// x holds the scaled variables y; the impulses are r = D y.
 std::vector<contacts::ContactSolve> gather(Context& c, Vec x) {
-  check(VecScatterBegin(c.to_all, x, c.all, INSERT_VALUES, SCATTER_FORWARD), "scatter");
-  check(VecScatterEnd(c.to_all, x, c.all, INSERT_VALUES, SCATTER_FORWARD), "scatter");
+  check(VecPointwiseMult(c.rwork, x, c.scale), "VecPointwiseMult");
+  check(VecScatterBegin(c.to_all, c.rwork, c.all, INSERT_VALUES, SCATTER_FORWARD), "scatter");
+  check(VecScatterEnd(c.to_all, c.rwork, c.all, INSERT_VALUES, SCATTER_FORWARD), "scatter");
   const PetscScalar* a = nullptr;
   check(VecGetArrayRead(c.all, &a), "VecGetArrayRead");
   std::vector<contacts::ContactSolve> cs = c.p->contacts;
@@ -123,26 +128,27 @@ PetscErrorCode hessian(Tao, Vec, Mat, Mat, void*) {
   return 0;  // W is constant
 }
 
+/// Counts an inner iteration and samples the trace; true when the time budget is spent.
+bool on_iteration(Context& c, Vec x) {
+  ++c.inner_total;
+  if (!(*c.sample)(c.inner_total)) return false;
+  const auto cs = gather(c, x);
+  TracePoint tp = measure(c, cs);
+  c.out->points.push_back(tp);
+  c.progress.report(tp);
+  if (tp.seconds > c.settings->max_seconds) c.stop = true;
+  return c.stop;
+}
+
 PetscErrorCode monitor(Tao tao, void* ctx) {
   auto* c = static_cast<Context*>(ctx);
-  const double enter = now();
-  c->solver_seconds += enter - c->last_exit;
+  c->solver_seconds += now() - c->last_exit;
   PetscInt its = 0;
   PetscCall(TaoGetIterationNumber(tao, &its));
   if (its > 0) {
-    ++c->inner_total;
-    if ((*c->sample)(c->inner_total)) {
-      Vec x = nullptr;
-      PetscCall(TaoGetSolution(tao, &x));
-      const auto cs = gather(*c, x);
-      TracePoint tp = measure(*c, cs);
-      c->out->points.push_back(tp);
-      c->progress.report(tp);
-      if (tp.seconds > c->settings->max_seconds) {
-        c->stop = true;
-        PetscCall(TaoSetConvergedReason(tao, TAO_CONVERGED_USER));
-      }
-    }
+    Vec x = nullptr;
+    PetscCall(TaoGetSolution(tao, &x));
+    if (on_iteration(*c, x)) PetscCall(TaoSetConvergedReason(tao, TAO_CONVERGED_USER));
   }
   c->last_exit = now();
   return 0;
@@ -229,11 +235,26 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
   }
   check(VecAssemblyBegin(b.obj), "VecAssembly");
   check(VecAssemblyEnd(b.obj), "VecAssembly");
-  check(VecDuplicate(b.obj, &x.obj), "VecDuplicate");
-  check(VecDuplicate(b.obj, &lo.obj), "VecDuplicate");
-  check(VecDuplicate(b.obj, &hi.obj), "VecDuplicate");
-  check(VecDuplicate(b.obj, &work.obj), "VecDuplicate");
-  // Warm start, clamped to N >= -Na.
+  Own<Vec, VecDestroy> scale, grad, rwork;
+  for (Vec* v : {&x.obj, &lo.obj, &hi.obj, &work.obj, &scale.obj, &grad.obj, &rwork.obj})
+    check(VecDuplicate(b.obj, v), "VecDuplicate");
+  // Jacobi scaling r = D y, D = diag(W)^-1/2: the scaled Hessian D W D has a unit diagonal
+  // (the N, T and S rows of W differ by orders of magnitude).
+  if (settings.scale) {
+    check(MatGetDiagonal(W.obj, scale.obj), "MatGetDiagonal");
+    PetscScalar* s = nullptr;
+    check(VecGetArray(scale.obj, &s), "VecGetArray");
+    for (PetscInt q = 0; q < d * (c_hi - c_lo); ++q) {
+      if (!(s[q] > 0)) throw RuntimeError("PETSc/Tao: a contact row of W has a zero diagonal");
+      s[q] = 1 / std::sqrt(s[q]);
+    }
+    check(VecRestoreArray(scale.obj, &s), "VecRestoreArray");
+    check(MatDiagonalScale(W.obj, scale.obj, scale.obj), "MatDiagonalScale");
+    check(VecPointwiseMult(b.obj, b.obj, scale.obj), "VecPointwiseMult");
+  } else {
+    check(VecSet(scale.obj, 1.0), "VecSet");
+  }
+  // Warm start, clamped to N >= -Na, in the scaled variables.
   for (PetscInt k = c_lo; k < c_hi; ++k) {
     const auto& cs = p.contacts[static_cast<std::size_t>(k)];
     const PetscInt idx[3] = {d * k, d * k + 1, d * k + 2};
@@ -242,89 +263,120 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
   }
   check(VecAssemblyBegin(x.obj), "VecAssembly");
   check(VecAssemblyEnd(x.obj), "VecAssembly");
+  check(VecPointwiseDivide(x.obj, x.obj, scale.obj), "VecPointwiseDivide");
   Own<VecScatter, VecScatterDestroy> to_all;
   check(VecScatterCreateToAll(x.obj, &to_all.obj, &all.obj), "VecScatterCreateToAll");
   c.W = W.obj;
   c.b = b.obj;
   c.work = work.obj;
+  c.scale = scale.obj;
+  c.rwork = rwork.obj;
   c.to_all = to_all.obj;
   c.all = all.obj;
 
   PetscReal bnorm = 0;
   check(VecNorm(b.obj, NORM_2, &bnorm), "VecNorm");
+  bnorm = std::max(bnorm, PetscReal(1e-300));
+  // The natural-map residual of the (unregularised) bound-constrained QP in the scaled
+  // variables, |y - P(y - (D W D y + D b))| / |D b|: zero exactly at a solution of the QP.
+  auto qp_residual = [&]() {
+    check(MatMult(W.obj, x.obj, grad.obj), "MatMult");
+    check(VecAXPY(grad.obj, 1.0, b.obj), "VecAXPY");
+    check(VecAYPX(grad.obj, -1.0, x.obj), "VecAYPX");
+    check(VecMedian(lo.obj, grad.obj, hi.obj, grad.obj), "VecMedian");
+    check(VecAXPY(grad.obj, -1.0, x.obj), "VecAXPY");
+    PetscReal r = 0;
+    check(VecNorm(grad.obj, NORM_2, &r), "VecNorm");
+    return r / bnorm;
+  };
+  Own<Tao, TaoDestroy> tao;
+  check(TaoCreate(comm, &tao.obj), "TaoCreate");
+  check(TaoSetType(tao.obj, settings.type.c_str()), "TaoSetType");
+  check(TaoSetObjectiveAndGradient(tao.obj, nullptr, objective_gradient, &c),
+        "TaoSetObjectiveAndGradient");
+  check(TaoSetHessian(tao.obj, W.obj, W.obj, hessian, &c), "TaoSetHessian");
+  check(TaoSetMonitor(tao.obj, monitor, &c, nullptr), "TaoSetMonitor");
+
   Sampler sample(settings.sample_growth);
   c.sample = &sample;
   const PetscReal inf = PETSC_INFINITY;
   c.last_exit = now();
   const bool friction = std::any_of(p.contacts.begin(), p.contacts.end(),
                                     [](const auto& k) { return k.mu > 0 || k.mu_r_l > 0; });
-  Real last_residual = friction && !settings.tresca_bounds ? 1.0 : 0.0;
+  // One QP (no friction, or the Tresca check), or the Tresca fixed point over N_k.
+  const bool one_qp = !friction || settings.tresca_bounds;
+  Real qp_res = std::numeric_limits<Real>::quiet_NaN();
   for (int outer = 1; outer <= settings.max_outer && !c.stop; ++outer) {
     c.outer = outer;
-    // Tresca bounds from the current normal impulses.
-    const PetscScalar* xa = nullptr;
-    PetscScalar *la = nullptr, *ha = nullptr;
-    check(VecGetArrayRead(x.obj, &xa), "VecGetArrayRead");
-    check(VecGetArray(lo.obj, &la), "VecGetArray");
-    check(VecGetArray(hi.obj, &ha), "VecGetArray");
-    for (PetscInt k = c_lo; k < c_hi; ++k) {
-      const auto& cs = p.contacts[static_cast<std::size_t>(k)];
-      const PetscInt o = d * (k - c_lo);
-      const bool held = cs.na > 1e20;  // membrane links: any tension
-      const Real n_k =
-          settings.tresca_bounds ? settings.tresca_bounds->rn[static_cast<std::size_t>(k)] : xa[o];
-      const Real nn = held ? 0.0 : std::max(0.0, n_k + cs.na);
-      la[o] = held ? -inf : -cs.na;
-      ha[o] = inf;
-      la[o + 1] = -cs.mu * nn;
-      ha[o + 1] = cs.mu * nn;
-      if (d == 3) {
-        la[o + 2] = -cs.mu_r_l * nn;
-        ha[o + 2] = cs.mu_r_l * nn;
+    // Tresca bounds from the current normal impulses (or the fixed ones of the check).
+    if (outer == 1 || !one_qp) {
+      const PetscScalar *xa = nullptr, *sa = nullptr;
+      PetscScalar *la = nullptr, *ha = nullptr;
+      check(VecGetArrayRead(x.obj, &xa), "VecGetArrayRead");
+      check(VecGetArrayRead(scale.obj, &sa), "VecGetArrayRead");
+      check(VecGetArray(lo.obj, &la), "VecGetArray");
+      check(VecGetArray(hi.obj, &ha), "VecGetArray");
+      for (PetscInt k = c_lo; k < c_hi; ++k) {
+        const auto& cs = p.contacts[static_cast<std::size_t>(k)];
+        const PetscInt o = d * (k - c_lo);
+        const bool held = cs.na > 1e20;  // membrane links: any tension
+        const Real n_k = settings.tresca_bounds
+                             ? settings.tresca_bounds->rn[static_cast<std::size_t>(k)]
+                             : xa[o] * sa[o];
+        const Real nn = held ? 0.0 : std::max(0.0, n_k + cs.na);
+        la[o] = held ? -inf : -cs.na / sa[o];
+        ha[o] = inf;
+        la[o + 1] = -cs.mu * nn / sa[o + 1];
+        ha[o + 1] = cs.mu * nn / sa[o + 1];
+        if (d == 3) {
+          la[o + 2] = -cs.mu_r_l * nn / sa[o + 2];
+          ha[o + 2] = cs.mu_r_l * nn / sa[o + 2];
+        }
       }
+      check(VecRestoreArrayRead(x.obj, &xa), "VecRestoreArrayRead");
+      check(VecRestoreArrayRead(scale.obj, &sa), "VecRestoreArrayRead");
+      check(VecRestoreArray(lo.obj, &la), "VecRestoreArray");
+      check(VecRestoreArray(hi.obj, &ha), "VecRestoreArray");
     }
-    check(VecRestoreArrayRead(x.obj, &xa), "VecRestoreArrayRead");
-    check(VecRestoreArray(lo.obj, &la), "VecRestoreArray");
-    check(VecRestoreArray(hi.obj, &ha), "VecRestoreArray");
     // Project the start into the box.
     check(VecMedian(lo.obj, x.obj, hi.obj, x.obj), "VecMedian");
-
-    Own<Tao, TaoDestroy> tao;
-    check(TaoCreate(comm, &tao.obj), "TaoCreate");
-    check(TaoSetType(tao.obj, settings.type.c_str()), "TaoSetType");
+    // The Tresca fixed point's inner problems are solved inexactly: each only until its
+    // projected gradient has fallen by the factor inner_reduction (Tao's gttol) or below
+    // the final tolerance; a single QP to the final tolerance. Floored at 1e-14 |D b|: the
+    // round-off of the gradient is not far below, and a lower request is never met.
+    const PetscReal gatol = std::max(1e-3 * settings.tolerance, 1e-14) * bnorm;
+    const PetscReal gttol = one_qp ? 0.0 : settings.inner_reduction;
     check(TaoSetSolution(tao.obj, x.obj), "TaoSetSolution");
-    check(TaoSetObjectiveAndGradient(tao.obj, nullptr, objective_gradient, &c),
-          "TaoSetObjectiveAndGradient");
-    check(TaoSetHessian(tao.obj, W.obj, W.obj, hessian, &c), "TaoSetHessian");
     check(TaoSetVariableBounds(tao.obj, lo.obj, hi.obj), "TaoSetVariableBounds");
-    // Inexact outer iterations: each Tresca problem is solved only as far as the Coulomb
-    // residual of the last outer iterate warrants, down to the final tolerance.
-    const Real target = settings.tresca_bounds ? settings.tolerance
-                                               : std::max(settings.tolerance, 1e-2 * last_residual);
-    check(TaoSetTolerances(tao.obj, 1e-3 * target * std::max(bnorm, 1e-300), 0, 0),
-          "TaoSetTolerances");
+    check(TaoSetTolerances(tao.obj, gatol, 0, gttol), "TaoSetTolerances");
     check(TaoSetMaximumIterations(tao.obj, settings.max_inner), "TaoSetMaximumIterations");
     check(TaoSetMaximumFunctionEvaluations(tao.obj, 10 * static_cast<PetscInt>(settings.max_inner)),
           "TaoSetMaximumFunctionEvaluations");
-    check(TaoSetMonitor(tao.obj, monitor, &c, nullptr), "TaoSetMonitor");
-    check(TaoSetFromOptions(tao.obj), "TaoSetFromOptions");
+    if (outer == 1) check(TaoSetFromOptions(tao.obj), "TaoSetFromOptions");
     check(TaoSolve(tao.obj), "TaoSolve");
     TaoConvergedReason reason = TAO_CONTINUE_ITERATING;
     check(TaoGetConvergedReason(tao.obj, &reason), "TaoGetConvergedReason");
     out.note = std::string("Tao's last solve stopped: ") + TaoConvergedReasons[reason];
     c.solver_seconds += now() - c.last_exit;
-    // The Coulomb problem's residual decides the outer loop.
+    // The Coulomb problem's residual decides the outer loop; for the Tresca check, the
+    // Tresca QP's own residual.
     const auto cs = gather(c, x.obj);
     TracePoint tp = measure(c, cs);
     out.points.push_back(tp);
+    c.progress.report(tp);
+    qp_res = qp_residual();
     c.last_exit = now();
-    last_residual = tp.error.residual;
-    if (tp.error.residual < settings.tolerance) {
+    if ((settings.tresca_bounds ? qp_res : tp.error.residual) < settings.tolerance) {
       out.converged = true;
       break;
     }
-    if (!friction || settings.tresca_bounds) break;  // one bound-constrained QP asked for
+    if (one_qp) break;  // one bound-constrained QP asked for
     if (tp.seconds > settings.max_seconds) break;
+  }
+  {
+    std::ostringstream os;
+    os << std::setprecision(3) << out.note << "; bound-constrained QP residual " << qp_res;
+    out.note = os.str();
   }
   const auto cs = gather(c, x.obj);
   out.solution = solution_of(cs, start_bodies(p, cs));

@@ -175,6 +175,31 @@ TEST_F(SolveCli, TaoTrescaCheckConfirmsTheFrictionalReference) {
   EXPECT_GT(diff[1], 1e-2);
 }
 
+TEST_F(SolveCli, TaoTrescaCheckSolvesItsQpToTheTolerance) {
+  if (!talus::have_petsc()) GTEST_SKIP() << "built without PETSc";
+  // The Tresca check stops on the natural-map residual of its own QP and says so. It used
+  // to test the Coulomb residual of Tao's impulses instead, which that QP does not fix (1e-2
+  // here): it never converged, ran to its caps and asked Tao for a projected gradient below
+  // round-off. With the Jacobi scaling (the default) BLMVM brings the QP residual below 1e-9
+  // in 1400 (1 rank) and 14 000 (2 ranks) iterations; the velocities agree with the NLGS
+  // reference's (residual 8.4e-11) to 2.2e-7 and 1.4e-7 (measured 2026-12-16).
+  const std::string ref = (*dir_ / "ref.h5").string();
+  for (const int n : {1, 2}) {
+    const fs::path t = *dir_ / ("tresca_qp_" + std::to_string(n) + ".csv");
+    const auto r = shell((n == 1 ? kTalus : mpi(n)) + " solve " + *problem_ +
+                         " --start cold --method tao --tao-type blmvm --tresca-bounds " + ref +
+                         " --reference " + ref + " --tolerance 1e-9 --max-iterations 50000" +
+                         " --trace " + t.string() + " --overwrite");
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("solve: converged"), std::string::npos) << r.output;
+    const std::string key = "bound-constrained QP residual ";
+    const auto at = r.output.find(key);
+    ASSERT_NE(at, std::string::npos) << r.output;
+    EXPECT_LT(std::stod(r.output.substr(at + key.size())), 1e-9) << r.output;
+    EXPECT_LT(num(last_row(t), "velocity_error"), 1e-6) << n << " ranks: " << r.output;
+  }
+}
+
 TEST_F(SolveCli, DdmTwoRanksIsBitReproducibleAndConverges) {
   std::string traces[2];
   for (int k = 0; k < 2; ++k) {
@@ -219,6 +244,9 @@ TEST_F(SolveCli, BadInputIsRefusedWithClearMessages) {
   // Unknown method, bad numbers.
   EXPECT_EQ(shell(kTalus + " solve " + *problem_ + " --method magic").status, 2);
   EXPECT_EQ(shell(kTalus + " solve " + *problem_ + " --omega 2.5").status, 2);
+  r = shell(kTalus + " solve " + *problem_ + " --method tao --tao-scaling diag");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("--tao-scaling needs jacobi or none"), std::string::npos) << r.output;
   // --save-problem needs a serial run, and a step the run reaches.
   const fs::path out = *dir_ / "par";
   r = shell(mpi(2) + " run " TALUS_SOURCE_DIR "/tests/data/problem_column.toml -o " + out.string() +

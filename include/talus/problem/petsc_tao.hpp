@@ -23,12 +23,17 @@ namespace talus::problem {
 
 struct TaoSettings {
   std::string type = "tron";  ///< any bound-constrained Tao type: tron, gpcg, blmvm, bqnls, ...
-  Real tolerance = 1e-10;     ///< on the contact-law residual
-  int max_outer = 500;        ///< Tresca fixed-point iterations
+  Real tolerance = 1e-10;     ///< on the contact-law residual (Tresca check: the QP's residual)
+  int max_outer = 1000000;    ///< Tresca fixed-point iterations (max_seconds bounds them)
   int max_inner = 20000;      ///< Tao iterations per outer iteration
+  /// Tresca fixed point: each inner QP until its projected gradient has fallen by this factor.
+  Real inner_reduction = 1e-2;
   double max_seconds = 600;
   double sample_growth = 1.05;
   std::string petsc_options;  ///< extra PETSc options, e.g. "-tao_view"
+  /// Jacobi scaling of the variables, r = D y with D = diag(W)^-1/2 (the N, T and S/l rows
+  /// of W differ by orders of magnitude).
+  bool scale = true;
   /// When set: one Tresca problem only, with its bounds from these normal impulses (a check
   /// of a Coulomb solution: if it is one, the Tresca QP from its N has the same velocities).
   const Solution* tresca_bounds = nullptr;
