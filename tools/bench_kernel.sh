@@ -6,24 +6,29 @@
 # limits measured in the same run and the ratios to them (docs/performance.md, "Sweep
 # kernel"), the cost of the sweep schedule, and plots docs/bench/kernel.png (median contact
 # updates per second per kernel).
-# Usage: tools/bench_kernel.sh [build-dir]   (default: build/unit)
+# Usage: tools/bench_kernel.sh [--report-only] [build-dir]   (default: build/unit)
+#   --report-only: no run; the tables and the plot from the existing docs/bench/kernel.json
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+report_only=0
+if [[ "${1:-}" == "--report-only" ]]; then report_only=1; shift; fi
 build="${1:-$root/build/unit}"
 python=/usr/bin/python3  # Debian's python3: numpy and matplotlib are installed there
 
-if [[ ! -x "$build/tests/bench/bench_kernel" ]] || [[ -n "$(find "$root/src" "$root/include" \
-    "$root/tests/bench/bench_kernel.cpp" -newer "$build/tests/bench/bench_kernel" -print -quit)" ]]; then
+if [[ $report_only -eq 0 ]] && { [[ ! -x "$build/tests/bench/bench_kernel" ]] || [[ -n "$(find "$root/src" "$root/include" \
+    "$root/tests/bench/bench_kernel.cpp" -newer "$build/tests/bench/bench_kernel" -print -quit)" ]]; }; then
   cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
   cmake --build "$build" -j"$(nproc)" --target bench_kernel
 fi
 
 mkdir -p "$root/docs/bench"
 json="$root/docs/bench/kernel.json"
-echo "load before: $(uptime)"
-"$build/tests/bench/bench_kernel" --benchmark_repetitions=5 --benchmark_enable_random_interleaving=true \
-  --benchmark_report_aggregates_only=true --benchmark_out="$json" --benchmark_out_format=json
-echo "load after: $(uptime)"
+if [[ $report_only -eq 0 ]]; then
+  echo "load before: $(uptime)"
+  "$build/tests/bench/bench_kernel" --benchmark_repetitions=5 --benchmark_enable_random_interleaving=true \
+    --benchmark_report_aggregates_only=true --benchmark_out="$json" --benchmark_out_format=json
+  echo "load after: $(uptime)"
+fi
 
 "$python" - "$json" "$root/docs/bench/kernel.png" <<'PY'
 import json, sys
@@ -68,10 +73,11 @@ for name, b in med.items():
     lim_ws = bw.get("working_set", float("nan")) * 1e9 / bpu
     lim_mem = bw.get("2GB", float("nan")) * 1e9 / bpu
     lim_f = flops_s / fpu
-    lim_d = divs_s / dpu
+    lim_d = divs_s / dpu if dpu > 0 else float("inf")
     print(f"| {kind.lower()} ({b.get('label', '')}) | {scene.lower()} ({int(b['contacts'])}) | "
           f"{b['real_time']:.1f} {b['time_unit']} | {ups / 1e6:.1f} M/s | {bpu:.0f} | {fpu:.0f} | {dpu:.1f} | "
-          f"{lim_ws / 1e6:.0f} M/s | {lim_mem / 1e6:.0f} M/s | {lim_f / 1e6:.0f} M/s | {lim_d / 1e6:.0f} M/s | "
+          f"{lim_ws / 1e6:.0f} M/s | {lim_mem / 1e6:.0f} M/s | {lim_f / 1e6:.0f} M/s | "
+          f"{'none' if lim_d == float('inf') else f'{lim_d / 1e6:.0f} M/s'} | "
           f"{ups / lim_ws:.2f} | {ups / lim_mem:.2f} |")
 print()
 for scene in ("Frictional", "Rolling", "Cohesion"):

@@ -3,10 +3,13 @@
 //
 // - the kernel specialised to the scene's features versus the all-features kernel
 //   (NlgsSettings::force_full_kernel), on the same contacts, frictional, with rolling friction
-//   and with cohesion; and the kernel as it was before the point-box fast path of the 2x2 box
-//   QP (`Before_*`, a copy of the old local solve kept here as the reference), so that the
-//   before/after ratio is measured side by side (the frictional and cohesion rows run the
-//   same code before and after: a check of the harness);
+//   and with cohesion; the same kernel in list order (`ListOrder_*`: without the sweep
+//   schedule of Nlgs::schedule, which gives the same iterates); and the kernel of commit
+//   c5828ac (`Before_*`: key order, divisions by W_nn and W_tt; a copy kept here), so that the
+//   before/after ratios are measured side by side, with the residual each reaches in 200
+//   sweeps from zero impulses (the same: the reciprocals change only round-off);
+// - the cost of the schedule itself (`Schedule`) and how many consecutive updates share a
+//   moving body in list order and in the schedule;
 // - the specialised kernels on the same contacts in other orders (`Order_*`): interleaved
 //   (contact k of the first half, then contact k of the second), a space-filling (Morton)
 //   order of the contact points, and shuffled; the talus order is by key (disk i's contacts
@@ -246,7 +249,7 @@ std::size_t working_set_bytes(const Scene& sc) {
 
 /// Bytes moved per contact update (B), the compulsory traffic of one sweep when the working
 /// set does not stay in the cache between sweeps: every contact record is read whole (all
-/// of its cache lines are touched: sizeof(ContactSolve) = 160 B) and its impulses written
+/// of its cache lines are touched: sizeof(ContactSolve) = 176 B) and its impulses written
 /// (N, T: 16 B; S too with rolling friction: 24 B); every body is read once (v 16, w 8,
 /// inverse mass 16, inverse inertia 8: 48 B) and written once (v, w: 24 B) per sweep, that is
 /// 72 B x bodies / contacts per update (its later accesses in the sweep hit the cache: the
@@ -275,24 +278,26 @@ int box_exit(const ContactSolve& c) {
 /// after the compiler's removal of products by the compile-time zeros (W_nt = 0, Na = 0 in
 /// a specialised kernel; x + 0.0 is kept, IEEE). `divisions` gets the divisions among them.
 ///
-/// Specialised frictional (and frictional+cohesion, the same operations):
-///   dv = v_i - v_j 2; u_n = dv.n - W_nn N + s_n 6; u_t = dv.t + r_i w_i + r_j w_j - W_tt T + s_t
-///   10; N = max(-Na, -(u_n + 0) / W_nn) 2 (1 division); T = clamp(-(u_t + 0 N) / W_tt,
-///   +-mu (N + Na)) 5 (1 division); dN, dT 2; f = dN n + dT t 6; v_i, v_j += M^-1 f 8;
-///   w_i, w_j += I^-1 r dT 6; sum N 1: 48 flops, 2 divisions, 3 min/max.
-/// Specialised with rolling: the same rows (48 - 5 for the tangential clamp), + u_t -= W_tr S 2,
-///   u_r = w_i - w_j - W_tr T - W_rr S + s_r 6, N + Na 1, the QP's b0 = u_t + 0 N 2 and bounds
-///   2, dS 1, the rolling terms of w_i, w_j 2: 59 flops and 1 division, plus the 2x2 box QP:
-///   point box 0; free test 11 (2 divisions); each one-bound candidate tried 9 (1 division);
-///   each corner tried 12.
-/// Full kernel (W_nt terms, the fixed-point test of one pass): 59 + 4 (W_nt in u_n, u_t) +
-///   1 (W_nt T in the normal row) + 9 (the pass's change test) = 73 + the QP.
+/// Specialised frictional (incremental rows with the stored reciprocals, nlgs.cpp):
+///   dv = v_i - v_j 2; u_n = dv.n + s_n 4; u_t = dv.t + r_i w_i + r_j w_j + s_t 8;
+///   N = max(-Na, N - u_n / W_nn) 2 (a product by 1 / W_nn); bound mu N 1; T = clamp(T - u_t /
+///   W_tt, +-bound) 2; dN, dT 2; f = dN n + dT t 6; v_i, v_j += M^-1 f 8; w_i, w_j += I^-1 r dT
+///   6; sum N 1: 42 flops, no division, 3 min/max; with cohesion N + Na 1 more (43).
+/// Specialised with rolling: dv, u_n, u_t, N as above 16; the QP's b0 = u_t - W_tt T - W_tr S
+///   4, u_r = w_i - w_j + s_r 2, b1 = u_r - W_tr T - W_rr S 4, bounds 2; dN, dT, dS 3; f 6;
+///   v_i, v_j 8; w_i, w_j += I^-1 (r dT +- dS) 8; sum N 1: 54 flops and no division, plus the
+///   2x2 box QP: point box 0; free test 11 (2 divisions); each one-bound candidate tried 9 (1
+///   division); each corner tried 12.
+/// The kernel before (c5828ac, the Before_ rows): the rows in free velocities, divided by
+///   W_nn and W_tt: frictional 48 flops and 2 divisions, rolling 59 and 1 + the QP.
+/// Full kernel (unchanged: the local problem in free velocities, divisions by W_nn, the W_nt
+///   terms, the fixed-point test of one pass): 73 flops and 1 division + the QP.
 /// Averaged over the scene's contacts with their current impulses.
 double flops_per_update(const std::vector<ContactSolve>& contacts, bool rolling_row, bool full,
-                        double& divisions) {
+                        bool cohesion, bool before, double& divisions) {
   if (!rolling_row && !full) {
-    divisions = 2;
-    return 48;
+    divisions = before ? 2 : 0;
+    return before ? 48 : cohesion ? 43 : 42;
   }
   // One-bound candidates and corners tried before each exit of box_exit().
   static const int kOnes[10] = {0, 0, 1, 2, 3, 4, 4, 4, 4, 4};
@@ -300,7 +305,7 @@ double flops_per_update(const std::vector<ContactSolve>& contacts, bool rolling_
   double flops = 0, divs = 0;
   for (const ContactSolve& c : contacts) {
     const int e = box_exit(c);
-    double f = full ? 73.0 : 59.0, d = 1;
+    double f = full ? 73.0 : before ? 59.0 : 54.0, d = full || before ? 1 : 0;
     if (e >= 1) {
       f += 11 + 9.0 * kOnes[e] + 12.0 * kCorners[e];
       d += 2 + kOnes[e];
@@ -431,7 +436,8 @@ void run_sweeps(benchmark::State& state, Variant variant, Kernel kernel) {
   double divisions = 0;
   state.counters["bytes_per_update"] = bytes_per_update(sc, rolling_row);
   state.counters["flops_per_update"] =
-      flops_per_update(contacts, rolling_row, kernel == Kernel::full, divisions);
+      flops_per_update(contacts, rolling_row, kernel == Kernel::full, variant == Variant::cohesion,
+                       kernel == Kernel::before, divisions);
   state.counters["divisions_per_update"] = divisions;
   state.counters["working_set_bytes"] = static_cast<double>(working_set_bytes(sc));
   if (kernel == Kernel::specialised || kernel == Kernel::before)
