@@ -235,8 +235,9 @@ void Nlgs::schedule(const std::vector<ContactSolve>& contacts, const SolverBodie
 }
 
 Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
-  schedule(contacts, bodies, order_);
-  return sweep(contacts, bodies, order_);
+  return pick_kernel<false>(effective(settings_, features_))(contacts, bodies, nullptr,
+                                                             settings_.relaxation)
+      .sum_n;
 }
 
 Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies,

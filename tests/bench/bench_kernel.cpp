@@ -372,12 +372,6 @@ double residual_after(Variant variant, int sweeps, bool before_kernel) {
   return Nlgs::residual(contacts, bodies, f.rolling);
 }
 
-std::vector<std::uint32_t> list_order(std::size_t n) {
-  std::vector<std::uint32_t> order(n);
-  for (std::size_t k = 0; k < n; ++k) order[k] = static_cast<std::uint32_t>(k);
-  return order;
-}
-
 /// 1 when `sweeps` sweeps in the schedule's order and in list order, from the same start,
 /// end with equal impulses and velocities (the schedule only swaps independent updates).
 double same_as_list_order(Variant variant, int sweeps) {
@@ -390,10 +384,9 @@ double same_as_list_order(Variant variant, int sweeps) {
   Nlgs nlgs(NlgsSettings{}, f);
   std::vector<std::uint32_t> order;
   nlgs.schedule(a, ba, order);
-  const auto plain = list_order(a.size());
   for (int k = 0; k < sweeps; ++k) {
     nlgs.sweep(a, ba, order);
-    nlgs.sweep(b, bb, plain);
+    nlgs.sweep(b, bb);  // list order
   }
   for (std::size_t k = 0; k < a.size(); ++k)
     if (a[k].rn != b[k].rn || a[k].rt != b[k].rt || a[k].rs != b[k].rs) return 0;
@@ -414,13 +407,11 @@ void run_sweeps(benchmark::State& state, Variant variant, Kernel kernel) {
   s.force_full_kernel = kernel == Kernel::full;
   Nlgs nlgs(s, f);
   std::vector<std::uint32_t> order;
-  if (kernel == Kernel::list_order)
-    order = list_order(contacts.size());
-  else
-    nlgs.schedule(contacts, bodies, order);
+  nlgs.schedule(contacts, bodies, order);
   auto one = [&] {
-    return kernel == Kernel::before ? sweep_before(variant, contacts, bodies)
-                                    : nlgs.sweep(contacts, bodies, order);
+    if (kernel == Kernel::before) return sweep_before(variant, contacts, bodies);
+    if (kernel == Kernel::list_order) return nlgs.sweep(contacts, bodies);
+    return nlgs.sweep(contacts, bodies, order);
   };
   for (int k = 0; k < 20; ++k) one();  // settle into this law
   for (auto _ : state) {

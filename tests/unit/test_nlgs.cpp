@@ -267,13 +267,11 @@ TEST(Nlgs, ScheduleKeepsTheListOrdersIterates) {
   EXPECT_GT(swapped, cs.size() / 10);
   EXPECT_LT(2 * chained_schedule, chained_list);
   // The same iterates, sweep by sweep, bit for bit.
-  std::vector<std::uint32_t> plain(cs.size());
-  for (std::size_t k = 0; k < plain.size(); ++k) plain[k] = static_cast<std::uint32_t>(k);
   ContactList d1 = p.contacts, d2 = p.contacts;
   SolverBodies e1 = p.bodies, e2 = p.bodies;
   for (int k = 0; k < 30; ++k) {
     nlgs.sweep(d1.solve(), e1, order);
-    nlgs.sweep(d2.solve(), e2, plain);
+    nlgs.sweep(d2.solve(), e2);  // list order
   }
   for (std::size_t c = 0; c < cs.size(); ++c) {
     EXPECT_EQ(d1.solve()[c].rn, d2.solve()[c].rn) << "contact " << c;

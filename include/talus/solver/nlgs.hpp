@@ -84,10 +84,10 @@ class Nlgs {
   SolveReport solve(contacts::ContactList& contacts, SolverBodies& bodies, std::int64_t step,
                     Coupling* coupling = nullptr);
 
-  /// One sweep over all contacts (used by solve, tests and benchmarks). Returns sum N.
-  /// Computes the schedule first; repeated sweeps of one list should use the form below.
+  /// One sweep over all contacts in list order (tests and benchmarks). Returns sum N.
   Real sweep(std::vector<contacts::ContactSolve>& contacts, SolverBodies& bodies);
-  /// One sweep in the order of `order`, a schedule of this contact list.
+  /// One sweep in the order of `order`, a schedule of this contact list: the same iterates
+  /// as the list order, faster once the schedule is paid for (repeated sweeps of one list).
   Real sweep(std::vector<contacts::ContactSolve>& contacts, SolverBodies& bodies,
              const std::vector<std::uint32_t>& order);
   /// The sweep order: the contacts in list order, except that a contact sharing a moving
