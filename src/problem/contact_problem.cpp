@@ -86,6 +86,9 @@ void validate(const ContactProblem& p, const std::string& where) {
     if (std::abs(c.n.norm() - 1) > 1e-9) fail(os.str() + " has a normal that is not a unit vector");
     if (!(c.wnn > 0) || !(c.wtt > 0) || c.mu < 0 || c.mu_r_l < 0 || c.na < 0 || !(p.lever[k] > 0))
       fail(os.str() + " has W_nn or W_tt <= 0, a negative friction or adhesion, or a lever <= 0");
+    // The rolling kernel's 2x2 solve divides by W_rr and by the (T, S) block's determinant.
+    if (!(c.wrr > 0) || !(c.wtt * c.wrr - c.wtr * c.wtr > 0))
+      fail(os.str() + " has W_rr <= 0 or a (T, S) block W_tt W_rr - W_tr^2 <= 0");
   }
 }
 

@@ -50,8 +50,9 @@ inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict
     if constexpr (Rolling) {
       // The 2x2 box QP over (T, S) takes the free velocities (this contact's T, S removed).
       const Real ur = w[i] - w[j] + c.shift_r;
-      laws::box_qp_2x2(c.wtt, c.wtr, c.wrr, ut - c.wtt * c.rt - c.wtr * c.rs,
-                       ur - c.wtr * c.rt - c.wrr * c.rs, c.mu * nn, c.mu_r_l * nn, r.t, r.s);
+      laws::box_qp_2x2_reciprocal(
+          c.wtt, c.wtr, c.inv_wtt, c.inv_wrr, c.inv_det_tr, ut - c.wtt * c.rt - c.wtr * c.rs,
+          ur - c.wtr * c.rt - c.wrr * c.rs, c.mu * nn, c.mu_r_l * nn, r.t, r.s);
     } else {
       const Real bound = c.mu * nn;
       r.t = std::clamp(c.rt - ut * c.inv_wtt, -bound, bound);

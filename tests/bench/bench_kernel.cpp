@@ -247,15 +247,20 @@ std::size_t working_set_bytes(const Scene& sc) {
   return sc.contacts.size() * sizeof(ContactSolve) + sc.bodies.size() * kBodyBytesRead;
 }
 
+/// The bytes of a contact record a kernel without the rolling row reads: the first two of its
+/// three cache lines (contact_list.hpp lays ContactSolve out so).
+constexpr double kRecordBytesWithoutRolling = 128;
+
 /// Bytes moved per contact update (B), the compulsory traffic of one sweep when the working
-/// set does not stay in the cache between sweeps: every contact record is read whole (all
-/// of its cache lines are touched: sizeof(ContactSolve) = 176 B) and its impulses written
-/// (N, T: 16 B; S too with rolling friction: 24 B); every body is read once (v 16, w 8,
+/// set does not stay in the cache between sweeps: the cache lines of a contact record the
+/// kernel touches are read (with the rolling row all three, sizeof(ContactSolve) = 192 B;
+/// without it the first two, 128 B) and its impulses written (N, T: 16 B; S too with
+/// rolling friction: 24 B); every body is read once (v 16, w 8,
 /// inverse mass 16, inverse inertia 8: 48 B) and written once (v, w: 24 B) per sweep, that is
 /// 72 B x bodies / contacts per update (its later accesses in the sweep hit the cache: the
 /// 5003 bodies take 240 KB, the L2 holds 1 MB).
 double bytes_per_update(const Scene& sc, bool rolling) {
-  const double contact = sizeof(ContactSolve) + (rolling ? 24.0 : 16.0);
+  const double contact = rolling ? sizeof(ContactSolve) + 24.0 : kRecordBytesWithoutRolling + 16;
   const double body = kBodyBytesRead + kBodyBytesWritten;
   return contact + body * double(sc.bodies.size()) / double(sc.contacts.size());
 }
@@ -285,10 +290,12 @@ int box_exit(const ContactSolve& c) {
 ///   6; sum N 1: 42 flops, no division, 3 min/max; with cohesion N + Na 1 more (43).
 /// Specialised with rolling: dv, u_n, u_t, N as above 16; the QP's b0 = u_t - W_tt T - W_tr S
 ///   4, u_r = w_i - w_j + s_r 2, b1 = u_r - W_tr T - W_rr S 4, bounds 2; dN, dT, dS 3; f 6;
-///   v_i, v_j 8; w_i, w_j += I^-1 (r dT +- dS) 8; sum N 1: 54 flops and no division, plus the
-///   2x2 box QP: point box 0; free test 11 (2 divisions); each one-bound candidate tried 9 (1
-///   division); each corner tried 12.
-/// The kernel before (c5828ac, the Before_ rows): the rows in free velocities, divided by
+///   v_i, v_j 8; w_i, w_j += I^-1 (r dT +- dS) 8; sum N 1: 54 flops, plus the 2x2 box QP
+///   by elimination with the stored reciprocals (laws::box_qp_2x2_reciprocal, the same work
+///   for every contact): free x1 4, x0 from the clamped x1 3, x1 from x0 3: 64 flops, no division.
+/// laws::box_qp_2x2 (the full and the before kernels): point box 0; free test 11 (2
+///   divisions); each one-bound candidate tried 9 (1 division); each corner tried 12.
+/// The kernel of c5828ac (the Before_ rows): the rows in free velocities, divided by
 ///   W_nn and W_tt: frictional 48 flops and 2 divisions, rolling 59 and 1 + the QP.
 /// Full kernel (unchanged: the local problem in free velocities, divisions by W_nn, the W_nt
 ///   terms, the fixed-point test of one pass): 73 flops and 1 division + the QP.
@@ -299,13 +306,17 @@ double flops_per_update(const std::vector<ContactSolve>& contacts, bool rolling_
     divisions = before ? 2 : 0;
     return before ? 48 : cohesion ? 43 : 42;
   }
+  if (!full && !before) {  // the specialised rolling kernel: no exits
+    divisions = 0;
+    return 64;
+  }
   // One-bound candidates and corners tried before each exit of box_exit().
   static const int kOnes[10] = {0, 0, 1, 2, 3, 4, 4, 4, 4, 4};
   static const int kCorners[10] = {0, 0, 0, 0, 0, 0, 1, 2, 3, 4};
   double flops = 0, divs = 0;
   for (const ContactSolve& c : contacts) {
     const int e = box_exit(c);
-    double f = full ? 73.0 : before ? 59.0 : 54.0, d = full || before ? 1 : 0;
+    double f = full ? 73.0 : 59.0, d = 1;
     if (e >= 1) {
       f += 11 + 9.0 * kOnes[e] + 12.0 * kCorners[e];
       d += 2 + kOnes[e];

@@ -11,6 +11,7 @@
 
 using talus::Real;
 using talus::laws::box_qp_2x2;
+using talus::laws::box_qp_2x2_reciprocal;
 using talus::laws::LocalImpulse;
 using talus::laws::LocalProblem;
 using talus::laws::solve_local;
@@ -363,6 +364,51 @@ TEST(BoxQp2x2, MatchesBruteForceOnRandomSpdProblems) {
   EXPECT_GT(n_interior, 20);
   EXPECT_GT(n_one_bound, 20);
   EXPECT_GT(n_corner, 20);
+}
+
+// The branch-free elimination (the rolling kernel's form) against the active-set search, on
+// blocks like a contact's (W_tt, W_tr, W_rr spanning orders of magnitude, nearly singular
+// ones included) and on every family of active sets, and against the reference minimiser.
+TEST(BoxQp2x2, ReciprocalFormMatchesTheActiveSetSearch) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<Real> u01(0, 1), sym(-1, 1);
+  int families[3] = {0, 0, 0};
+  for (int k = 0; k < 20000; ++k) {
+    const Real a00 = std::exp(6 * sym(rng)), a11 = std::exp(6 * sym(rng));
+    const Real a01 = sym(rng) * (1 - std::pow(10.0, -6 * u01(rng))) * std::sqrt(a00 * a11);
+    const Real det = a00 * a11 - a01 * a01;
+    const Real b0 = 3 * sym(rng) * a00, b1 = 3 * sym(rng) * a11;
+    Real c0 = u01(rng), c1 = u01(rng);
+    if (k % 5 == 0) c0 = 0;  // an inactive contact, or mu = 0
+    if (k % 7 == 0) c1 = 0;  // mu_r = 0
+    Real x0, x1, y0, y1;
+    box_qp_2x2(a00, a01, a11, b0, b1, c0, c1, x0, x1);
+    box_qp_2x2_reciprocal(a00, a01, 1 / a00, 1 / a11, 1 / det, b0, b1, c0, c1, y0, y1);
+    ASSERT_LE(std::abs(y0), c0) << "case " << k;
+    ASSERT_LE(std::abs(y1), c1) << "case " << k;
+    // Both are exact: they differ by round-off amplified by the block's condition number.
+    const Real cond = (a00 + a11) * (a00 + a11) / det;
+    const Real tol = 1e-14 * cond * (1 + std::abs(x0) + std::abs(x1));
+    EXPECT_NEAR(y0, x0, tol) << "case " << k;
+    EXPECT_NEAR(y1, x1, tol) << "case " << k;
+    const Real f = qp_objective(a00, a01, a11, b0, b1, x0, x1);
+    EXPECT_LE(qp_objective(a00, a01, a11, b0, b1, y0, y1) - f, 1e-13 * (1 + std::abs(f)))
+        << "case " << k;
+    const int at_bound = (c0 > 0 && std::abs(x0) == c0) + (c1 > 0 && std::abs(x1) == c1);
+    families[at_bound]++;
+  }
+  for (int f : families) EXPECT_GT(f, 1000);
+  // And against projected gradient on well-conditioned blocks.
+  for (int k = 0; k < 300; ++k) {
+    const Real a00 = 0.5 + u01(rng), a11 = 0.5 + u01(rng), a01 = 0.4 * sym(rng);
+    const Real b0 = 3 * sym(rng), b1 = 3 * sym(rng), c0 = u01(rng), c1 = u01(rng);
+    Real x0, x1, y0, y1;
+    box_qp_2x2_reciprocal(a00, a01, 1 / a00, 1 / a11, 1 / (a00 * a11 - a01 * a01), b0, b1, c0, c1,
+                          x0, x1);
+    projected_gradient(a00, a01, a11, b0, b1, c0, c1, y0, y1);
+    EXPECT_NEAR(x0, y0, 1e-10) << "case " << k;
+    EXPECT_NEAR(x1, y1, 1e-10) << "case " << k;
+  }
 }
 
 TEST(BoxQp2x2, FreeMinimumInsideTheBoxIsReturnedExactly) {

@@ -48,18 +48,30 @@ inline bool is_held(BondState s) {
 }
 
 /// What one NLGS update reads and writes. Body indices are solver indices (disks, then walls).
-struct ContactSolve {
-  Index i = 0, j = 0;     ///< n points from j to i
-  Vec2 n = Vec2::Zero();  ///< unit normal; tangent t = perp_cw(n)
-  Real ri = 0, rj = 0;    ///< lever arms of the tangential velocity (rj = 0 on a wall)
-  Real wnn = 0, wnt = 0, wtt = 0, wtr = 0, wrr = 0;  ///< local Delassus block (W_nr = 0)
-  Real inv_wnn = 0, inv_wtt = 0;  ///< 1 / W_nn, 1 / W_tt (solver::set_delassus_block sets them)
-  Real shift_n = 0, shift_t = 0, shift_r = 0;  ///< restitution and gap terms of the formal velocity
-  Real mu = 0;                                 ///< mu_s
-  Real mu_r_l = 0;                             ///< mu_r * l (m)
-  Real na = 0;                                 ///< adhesion impulse Na = f_a dt (N s/m)
-  Real rn = 0, rt = 0, rs = 0;                 ///< impulses N, T (N s/m), S (N s)
+/// Laid out for the sweep: 64-byte aligned, 192 B (three cache lines), with everything the
+/// frictional kernel reads in the first two lines and the rolling row's data in the third,
+/// so that a frictional sweep touches 128 B of each record instead of its whole size.
+struct alignas(64) ContactSolve {
+  // Cache lines 0-1: the frictional and cohesive update, and the W_nt coupling.
+  Vec2 n = Vec2::Zero();           ///< unit normal; tangent t = perp_cw(n)
+  Real ri = 0, rj = 0;             ///< lever arms of the tangential velocity (rj = 0 on a wall)
+  Index i = 0, j = 0;              ///< n points from j to i
+  Real shift_n = 0, shift_t = 0;   ///< restitution and gap terms of the formal velocity
+  Real inv_wnn = 0, inv_wtt = 0;   ///< 1 / W_nn, 1 / W_tt (solver::set_inverse_diagonal)
+  Real mu = 0;                     ///< mu_s
+  Real na = 0;                     ///< adhesion impulse Na = f_a dt (N s/m)
+  Real rn = 0, rt = 0;             ///< impulses N, T (N s/m)
+  Real wnn = 0, wtt = 0, wnt = 0;  ///< local Delassus block (W_nr = 0)
+  // Cache line 2: the rolling row.
+  Real wtr = 0, wrr = 0;
+  /// 1 / W_rr and 1 / (W_tt W_rr - W_tr^2), for the rolling kernel's 2x2 box QP
+  /// (solver::set_inverse_diagonal).
+  Real inv_wrr = 0, inv_det_tr = 0;
+  Real shift_r = 0;  ///< rolling part of the formal velocity's shift
+  Real mu_r_l = 0;   ///< mu_r * l (m)
+  Real rs = 0;       ///< rolling impulse S (N s)
 };
+static_assert(sizeof(ContactSolve) == 192, "ContactSolve: three cache lines");
 
 /// Bond data: the initial contact point as a material point of each body.
 struct Bond {

@@ -88,6 +88,25 @@ inline void box_qp_2x2(Real a00, Real a01, Real a11, Real b0, Real b1, Real c0, 
   x1 = std::clamp(x1, -c1, c1);
 }
 
+/// The same minimiser without branches or divisions, from the stored reciprocals 1 / a00,
+/// 1 / a11 and 1 / det (det = a00 a11 - a01^2 > 0): the sweep kernel's form. Eliminating x1,
+/// phi(x0) = min over |x1| <= c1 is convex with phi'(x0) = a00 x0 + a01 x1*(x0) + b0, where
+/// x1*(x0) = clamp(-(b1 + a01 x0) / a11, +-c1); phi' is continuous, piecewise linear and
+/// increasing. When the free minimiser's x1 is inside its bounds, phi' vanishes at the free
+/// x0 = -(b0 + a01 x1_free) / a00; otherwise on the piece where x1 sits at the bound the
+/// free x1 overshoots (phi' is positive on the inner piece beyond the free x0), at
+/// x0 = -(b0 + a01 x1_bound) / a00: in both cases at -(b0 + a01 clamp(x1_free)) / a00. Then
+/// x0 = clamp(that, +-c0) and x1 = x1*(x0): 10 flops and three clamps, where box_qp_2x2
+/// tries up to nine active sets with up to six divisions. (The clamps are left to the
+/// compiler, which makes some of them branches: forced to min/max instructions they made the
+/// sweep 10-20 % slower, a longer dependency chain through the bodies' velocities.)
+inline void box_qp_2x2_reciprocal(Real a00, Real a01, Real inv_a00, Real inv_a11, Real inv_det,
+                                  Real b0, Real b1, Real c0, Real c1, Real& x0, Real& x1) {
+  const Real x1_free = (a01 * b0 - a00 * b1) * inv_det;
+  x0 = std::clamp(-(b0 + a01 * std::clamp(x1_free, -c1, c1)) * inv_a00, -c0, c0);
+  x1 = std::clamp(-(b1 + a01 * x0) * inv_a11, -c1, c1);
+}
+
 /// Normal part: N = max(-Na, -(u_n + W_nt T) / W_nn).
 inline Real solve_normal(const LocalProblem& p, Real t) {
   return std::max(-p.na, -(p.un + p.wnt * t) / p.wnn);

@@ -8,11 +8,16 @@
 
 namespace talus::solver {
 
-/// The reciprocals of the block's diagonal the sweep multiplies by (W_nn, W_tt > 0: every
-/// contact has a disk, of finite mass).
+/// The reciprocals the sweep multiplies by: of the block's diagonal (W_nn, W_tt > 0: every
+/// contact has a disk, of finite mass), and of W_rr and of the (T, S) block's determinant for
+/// the rolling row (W_rr > 0 and det > 0 for a disk, whose inertia is finite; a contact whose
+/// determinant is not positive gets 0, which problem validation refuses for rolling contacts).
 inline void set_inverse_diagonal(contacts::ContactSolve& c) {
   c.inv_wnn = 1 / c.wnn;
   c.inv_wtt = 1 / c.wtt;
+  const Real det = c.wtt * c.wrr - c.wtr * c.wtr;
+  c.inv_wrr = c.wrr > 0 ? 1 / c.wrr : 0;
+  c.inv_det_tr = det > 0 ? 1 / det : 0;
 }
 
 inline void set_delassus_block(contacts::ContactSolve& c, const Vec2& ai, const Vec2& aj, Real ii,
