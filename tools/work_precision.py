@@ -161,25 +161,31 @@ def study(talus, name, problem, out, budget, ref_budget):
     return res
 
 
+# The Tresca check's Tao types and their tolerances on the QP's natural-map residual: BLMVM
+# (first order) and BQPIP (interior point with exact Newton solves, which reaches round-off).
+TRESCA_TYPES = (("blmvm", "1e-12"), ("bqpip", "1e-13"))
+
+
 def tresca_check(talus, name, problem, out, budget):
     """Tao on the one Tresca QP whose bounds come from the NLGS reference's normal impulses:
     if the reference solves the Coulomb problem, this QP has the same velocities (it is
-    strictly convex in them). BLMVM, at 1 and 2 ranks."""
+    strictly convex in them). BLMVM and BQPIP, at 1 and 2 ranks."""
     d = os.path.join(out, name)
     ref = os.path.join(d, "reference.h5")
     start = ["--start", START.get(name, "warm")]
     chk = {}
-    for ranks in (1, 2):
-        csvp = os.path.join(d, f"tresca_check_{ranks}.csv")
-        solve(talus, ranks, problem, ["--method", "tao", "--tao-type", "blmvm", "--tresca-bounds",
-                                      ref, "--reference", ref, "--tolerance", "1e-12",
-                                      "--max-seconds", str(2 * budget), "--trace", csvp,
-                                      "--overwrite", "-q"] + start)
-        t = read_trace(csvp)
-        chk[f"tao_{ranks}"] = {"iterations": int(t["iteration"][-1]),
-                               "seconds": float(t["seconds"][-1]),
-                               "velocity_difference": float(t["velocity_error"][-1]),
-                               "impulse_difference": float(t["impulse_error"][-1])}
+    for tao_type, tol in TRESCA_TYPES:
+        for ranks in (1, 2):
+            csvp = os.path.join(d, f"tresca_check_{tao_type}_{ranks}.csv")
+            solve(talus, ranks, problem, ["--method", "tao", "--tao-type", tao_type,
+                                          "--tresca-bounds", ref, "--reference", ref,
+                                          "--tolerance", tol, "--max-seconds", str(2 * budget),
+                                          "--trace", csvp, "--overwrite", "-q"] + start)
+            t = read_trace(csvp)
+            chk[f"{tao_type}_{ranks}"] = {"iterations": int(t["iteration"][-1]),
+                                          "seconds": float(t["seconds"][-1]),
+                                          "velocity_difference": float(t["velocity_error"][-1]),
+                                          "impulse_difference": float(t["impulse_error"][-1])}
     return chk
 
 
@@ -260,9 +266,11 @@ def tables(results):
                                  f"{v['velocity_difference']:.1e} (velocities)"
                                  for k, v in fl.items() if k.startswith("tao")) + ".\n")
         if "tresca_check" in r:
-            lines.append("Tresca check (Tao BLMVM on the QP with the reference's normal impulses as "
+            # Keys "<type>_<ranks>"; "tao_<ranks>" in results written before BQPIP was added.
+            lines.append("Tresca check (Tao on the QP with the reference's normal impulses as "
                          "bounds; same velocities if the reference is a Coulomb solution): "
-                         + "; ".join(f"{k[-1]} rank(s): velocities differ by "
+                         + "; ".join(f"{k.rsplit('_', 1)[0].replace('tao', 'blmvm').upper()} on "
+                                     f"{k[-1]} rank(s): velocities differ by "
                                      f"{v['velocity_difference']:.1e}, impulses by "
                                      f"{v['impulse_difference']:.1e} ({v['iterations']} iterations, "
                                      f"{v['seconds']:.3g} s)"

@@ -23,6 +23,7 @@ const char* kSolveHelp =
     "              [--save-solution OUT.h5] [--overwrite] [--tao-type TYPE]\n"
     "              [--tao-scaling jacobi|none] [--petsc-options 'OPTS'] [--start warm|cold]\n"
     "              [--frictionless] [--tresca-bounds SOL.h5] [--sample-growth G]\n"
+    "              [--tao-box F]\n"
     "      solve a contact problem saved by `talus run --save-problem`, from its warm\n"
     "      start (cold: from zero impulses), until the contact-law residual is below T\n"
     "      (default 1e-10), recording the error against solver time (errors against\n"
@@ -33,9 +34,14 @@ const char* kSolveHelp =
     "      --tresca-bounds, one Tresca QP with its bounds from SOL.h5's normal impulses,\n"
     "      solved until its own natural-map residual is below T). --tao-scaling: the\n"
     "      QP's variables scaled by diag(W)^-1/2 (jacobi) or not (none).\n"
+    "      --tao-type bqpip: interior point, Newton systems by MUMPS's Cholesky\n"
+    "      factorisation (-ksp_type/-pc_type/-pc_factor_mat_solver_type override it),\n"
+    "      fixed variables removed, each infinite bound replaced by F times the largest\n"
+    "      magnitude of the scaled QP's data (an error if the solution uses half of it),\n"
+    "      stopped on the QP's natural-map residual or after 50 iterations without gain.\n"
     "      Defaults: --max-iterations 100000, --max-seconds 600, --tao-type tron,\n"
-    "      --tao-scaling jacobi, --sample-growth 1.05 (trace rows at iterations 1..10,\n"
-    "      then every 5 %)\n";
+    "      --tao-scaling jacobi, --tao-box 1000, --sample-growth 1.05 (trace rows at\n"
+    "      iterations 1..10, then every 5 %)\n";
 
 namespace {
 
@@ -44,6 +50,7 @@ struct SolveOptions {
                        petsc_options, tresca;
   problem::TraceSettings trace_settings;
   Real omega = 1.3;
+  Real tao_box = 1e3;
   bool tao_scaling = true;
   std::uint64_t seed = 1;
   bool overwrite = false;
@@ -103,6 +110,9 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
     } else if (a == "--omega") {
       if (!number(x) || !(x > 0 && x < 2)) return usage("--omega needs a number in (0, 2)", rank);
       o.omega = x;
+    } else if (a == "--tao-box") {
+      if (!number(x) || !(x > 1)) return usage("--tao-box needs a number > 1", rank);
+      o.tao_box = x;
     } else if (a == "--tao-scaling") {
       const std::string* v = value();
       if (!v || (*v != "jacobi" && *v != "none"))
@@ -192,6 +202,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
           static_cast<int>(std::min<std::int64_t>(o.trace_settings.max_iterations, 1 << 30));
       ts.petsc_options = o.petsc_options;
       ts.scale = o.tao_scaling;
+      ts.box_factor = o.tao_box;
       problem::Solution bounds;
       if (!o.tresca.empty()) {
         bounds = problem::read_solution(o.tresca, p);

@@ -1,5 +1,6 @@
 #include "talus/problem/petsc_tao.hpp"
 
+#include <petscksp.h>
 #include <petscmat.h>
 #include <petsctao.h>
 
@@ -76,6 +77,24 @@ struct Context {
   double last_exit = 0;
   bool stop = false;
   Progress progress;
+  /// Interior-point types (bqpip): their own stopping test on the natural-map residual of
+  /// the QP (with the true, possibly infinite bounds), and the best iterate seen.
+  bool interior = false;
+  Vec lo = nullptr, hi = nullptr;  ///< the QP's true bounds (infinite where it has none)
+  Vec grad = nullptr;
+  PetscReal bnorm = 1;
+  Real ip_target = 0;
+  Real ip_best = std::numeric_limits<Real>::infinity();
+  std::int64_t ip_best_at = 0;
+  std::int64_t ip_its = 0;
+  Vec ip_best_x = nullptr;
+  /// The QP Tao sees: W, b, work (all variables) or, for interior-point types, the reduced
+  /// QP over the variables that are not fixed (lower bound = upper bound), keep their
+  /// indices and full the full iterate they are copied into.
+  Mat Wt = nullptr;
+  Vec bt = nullptr, twork = nullptr;
+  IS keep = nullptr;
+  Vec full = nullptr;
 };
 
 /// Full impulse vector on every rank, into the problem's contacts.
@@ -112,14 +131,32 @@ TracePoint measure(Context& c, const std::vector<contacts::ContactSolve>& cs) {
   return tp;
 }
 
+/// An infinite bound (PETSC_INFINITY is a finite double, PETSC_MAX_REAL / 4).
+bool unbounded(PetscReal v) {
+  return !(std::abs(v) < 1e300);
+}
+
+/// The natural-map residual of the bound-constrained QP in the scaled variables (its true
+/// bounds), |y - P(y - (D W D y + D b))| / |D b|: zero exactly at a solution of the QP.
+PetscErrorCode natural_residual(Context& c, Vec x, PetscReal* r) {
+  PetscCall(MatMult(c.W, x, c.grad));
+  PetscCall(VecAXPY(c.grad, 1.0, c.b));
+  PetscCall(VecAYPX(c.grad, -1.0, x));
+  PetscCall(VecMedian(c.lo, c.grad, c.hi, c.grad));
+  PetscCall(VecAXPY(c.grad, -1.0, x));
+  PetscCall(VecNorm(c.grad, NORM_2, r));
+  *r /= c.bnorm;
+  return 0;
+}
+
 PetscErrorCode objective_gradient(Tao, Vec x, PetscReal* f, Vec g, void* ctx) {
   auto* c = static_cast<Context*>(ctx);
   // g = W x + b; f = 0.5 x^T W x + b^T x = 0.5 x^T (g + b).
-  PetscCall(MatMult(c->W, x, g));
-  PetscCall(VecAXPY(g, 1.0, c->b));
-  PetscCall(VecWAXPY(c->work, 1.0, g, c->b));
+  PetscCall(MatMult(c->Wt, x, g));
+  PetscCall(VecAXPY(g, 1.0, c->bt));
+  PetscCall(VecWAXPY(c->twork, 1.0, g, c->bt));
   PetscScalar dot = 0;
-  PetscCall(VecDot(x, c->work, &dot));
+  PetscCall(VecDot(x, c->twork, &dot));
   *f = 0.5 * dot;
   return 0;
 }
@@ -142,12 +179,35 @@ bool on_iteration(Context& c, Vec x) {
 
 PetscErrorCode monitor(Tao tao, void* ctx) {
   auto* c = static_cast<Context*>(ctx);
+  if (c->interior) {
+    // BQPIP's own test, sqrt(duality gap + dual infeasibility) against gatol, cannot reach
+    // round-off (the square root of the gap): stop on the QP's natural-map residual instead,
+    // or when it has not improved for kStall iterations; keep the best iterate.
+    constexpr std::int64_t kStall = 50;
+    Vec x = nullptr;
+    PetscCall(TaoGetSolution(tao, &x));
+    if (c->keep) {
+      PetscCall(VecISCopy(c->full, c->keep, SCATTER_FORWARD, x));
+      x = c->full;
+    }
+    PetscReal r = 0;
+    PetscCall(natural_residual(*c, x, &r));
+    ++c->ip_its;
+    if (r < c->ip_best) {
+      c->ip_best = r;
+      c->ip_best_at = c->ip_its;
+      PetscCall(VecCopy(x, c->ip_best_x));
+    }
+    if (r < c->ip_target || c->ip_its - c->ip_best_at >= kStall)
+      PetscCall(TaoSetConvergedReason(tao, TAO_CONVERGED_USER));
+  }
   c->solver_seconds += now() - c->last_exit;
   PetscInt its = 0;
   PetscCall(TaoGetIterationNumber(tao, &its));
   if (its > 0) {
     Vec x = nullptr;
     PetscCall(TaoGetSolution(tao, &x));
+    if (c->keep) x = c->full;  // copied above
     if (on_iteration(*c, x)) PetscCall(TaoSetConvergedReason(tao, TAO_CONVERGED_USER));
   }
   c->last_exit = now();
@@ -266,8 +326,9 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
   check(VecPointwiseDivide(x.obj, x.obj, scale.obj), "VecPointwiseDivide");
   Own<VecScatter, VecScatterDestroy> to_all;
   check(VecScatterCreateToAll(x.obj, &to_all.obj, &all.obj), "VecScatterCreateToAll");
-  c.W = W.obj;
-  c.b = b.obj;
+  c.W = c.Wt = W.obj;
+  c.b = c.bt = b.obj;
+  c.twork = work.obj;
   c.work = work.obj;
   c.scale = scale.obj;
   c.rwork = rwork.obj;
@@ -277,26 +338,181 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
   PetscReal bnorm = 0;
   check(VecNorm(b.obj, NORM_2, &bnorm), "VecNorm");
   bnorm = std::max(bnorm, PetscReal(1e-300));
-  // The natural-map residual of the (unregularised) bound-constrained QP in the scaled
-  // variables, |y - P(y - (D W D y + D b))| / |D b|: zero exactly at a solution of the QP.
+  c.lo = lo.obj;
+  c.hi = hi.obj;
+  c.grad = grad.obj;
+  c.bnorm = bnorm;
   auto qp_residual = [&]() {
-    check(MatMult(W.obj, x.obj, grad.obj), "MatMult");
-    check(VecAXPY(grad.obj, 1.0, b.obj), "VecAXPY");
-    check(VecAYPX(grad.obj, -1.0, x.obj), "VecAYPX");
-    check(VecMedian(lo.obj, grad.obj, hi.obj, grad.obj), "VecMedian");
-    check(VecAXPY(grad.obj, -1.0, x.obj), "VecAXPY");
     PetscReal r = 0;
-    check(VecNorm(grad.obj, NORM_2, &r), "VecNorm");
-    return r / bnorm;
+    check(natural_residual(c, x.obj, &r), "natural_residual");
+    return r;
+  };
+  // Interior-point types take finite bounds only (BQPIP fails on infinite ones, "Inf or
+  // NaN"): they get their own copies with every infinite bound replaced by a finite one.
+  c.interior = settings.type == "bqpip";
+  Own<Vec, VecDestroy> lo_ip, hi_ip, best;
+  if (c.interior) {
+    for (Vec* v : {&lo_ip.obj, &hi_ip.obj, &best.obj})
+      check(VecDuplicate(b.obj, v), "VecDuplicate");
+    c.ip_best_x = best.obj;
+  }
+  Real box = 0, max_box_use = 0;
+  // The stand-in for an infinite bound: box_factor times the largest magnitude the QP
+  // knows of in the scaled variables (finite bounds, the start, |D b|_inf — one contact's
+  // unconstrained impulse, the scaled diagonal being 1 — and the check's normal impulses).
+  // It must be inactive at the solution: checked after the solve.
+  auto finite_bounds = [&](Vec xs, Vec lo_f, Vec hi_f) {
+    const PetscScalar *la = nullptr, *ha = nullptr, *xa = nullptr, *ba = nullptr, *sa = nullptr;
+    check(VecGetArrayRead(lo.obj, &la), "VecGetArrayRead");
+    check(VecGetArrayRead(hi.obj, &ha), "VecGetArrayRead");
+    check(VecGetArrayRead(xs, &xa), "VecGetArrayRead");
+    check(VecGetArrayRead(b.obj, &ba), "VecGetArrayRead");
+    check(VecGetArrayRead(scale.obj, &sa), "VecGetArrayRead");
+    PetscReal big = 0;
+    const PetscInt n_local = d * (c_hi - c_lo);
+    for (PetscInt q = 0; q < n_local; ++q) {
+      for (const PetscReal v : {la[q], ha[q], xa[q], ba[q]})
+        if (!unbounded(v)) big = std::max(big, std::abs(v));
+    }
+    if (settings.tresca_bounds)
+      for (PetscInt k = c_lo; k < c_hi; ++k)
+        big = std::max(big, std::abs(settings.tresca_bounds->rn[static_cast<std::size_t>(k)] /
+                                     sa[d * (k - c_lo)]));
+    check(VecRestoreArrayRead(lo.obj, &la), "VecRestoreArrayRead");
+    check(VecRestoreArrayRead(hi.obj, &ha), "VecRestoreArrayRead");
+    check(VecRestoreArrayRead(xs, &xa), "VecRestoreArrayRead");
+    check(VecRestoreArrayRead(b.obj, &ba), "VecRestoreArrayRead");
+    check(VecRestoreArrayRead(scale.obj, &sa), "VecRestoreArrayRead");
+    MPI_Allreduce(MPI_IN_PLACE, &big, 1, MPI_DOUBLE, MPI_MAX, comm);
+    big = settings.box_factor * std::max(big, PetscReal(1e-300));
+    check(VecCopy(lo.obj, lo_f), "VecCopy");
+    check(VecCopy(hi.obj, hi_f), "VecCopy");
+    PetscScalar *lf = nullptr, *hf = nullptr;
+    check(VecGetArray(lo_f, &lf), "VecGetArray");
+    check(VecGetArray(hi_f, &hf), "VecGetArray");
+    for (PetscInt q = 0; q < n_local; ++q) {
+      if (unbounded(lf[q])) lf[q] = -big;
+      if (unbounded(hf[q])) hf[q] = big;
+    }
+    check(VecRestoreArray(lo_f, &lf), "VecRestoreArray");
+    check(VecRestoreArray(hi_f, &hf), "VecRestoreArray");
+    return big;
+  };
+  // How much of the finite stand-in the solution uses: max |y_i| / box over the variables
+  // whose true bound is infinite (0 when there are none).
+  auto box_use = [&](Vec xs) {
+    const PetscScalar *la = nullptr, *ha = nullptr, *xa = nullptr;
+    check(VecGetArrayRead(lo.obj, &la), "VecGetArrayRead");
+    check(VecGetArrayRead(hi.obj, &ha), "VecGetArrayRead");
+    check(VecGetArrayRead(xs, &xa), "VecGetArrayRead");
+    PetscReal use = 0;
+    for (PetscInt q = 0; q < d * (c_hi - c_lo); ++q)
+      if (unbounded(la[q]) || unbounded(ha[q])) use = std::max(use, std::abs(xa[q]));
+    check(VecRestoreArrayRead(lo.obj, &la), "VecRestoreArrayRead");
+    check(VecRestoreArrayRead(hi.obj, &ha), "VecRestoreArrayRead");
+    check(VecRestoreArrayRead(xs, &xa), "VecRestoreArrayRead");
+    MPI_Allreduce(MPI_IN_PLACE, &use, 1, MPI_DOUBLE, MPI_MAX, comm);
+    return use / box;
+  };
+  // A Tao of the configured type on the QP with Hessian H (W, or its reduced block).
+  auto make_tao = [&](Tao* t, Mat H) {
+    check(TaoCreate(comm, t), "TaoCreate");
+    check(TaoSetType(*t, settings.type.c_str()), "TaoSetType");
+    if (c.interior) {
+      // The Newton systems of an interior-point method, W + diag(z/g + s/t), are solved
+      // exactly by default: a sparse Cholesky factorisation by MUMPS (BQPIP's default, CG
+      // to a relative mu/10, cannot give round-off). The options -ksp_type, -pc_type and
+      // -pc_factor_mat_solver_type (BQPIP's KSP has the Tao's prefix) override it.
+      KSP ksp = nullptr;
+      PC pc = nullptr;
+      check(TaoGetKSP(*t, &ksp), "TaoGetKSP");
+      check(KSPSetType(ksp, KSPPREONLY), "KSPSetType");
+      check(KSPGetPC(ksp, &pc), "KSPGetPC");
+      check(PCSetType(pc, PCCHOLESKY), "PCSetType");
+      check(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS), "PCFactorSetMatSolverType");
+    }
+    check(TaoSetObjectiveAndGradient(*t, nullptr, objective_gradient, &c),
+          "TaoSetObjectiveAndGradient");
+    check(TaoSetHessian(*t, H, H, hessian, &c), "TaoSetHessian");
+    check(TaoSetMonitor(*t, monitor, &c, nullptr), "TaoSetMonitor");
   };
   Own<Tao, TaoDestroy> tao;
-  check(TaoCreate(comm, &tao.obj), "TaoCreate");
-  check(TaoSetType(tao.obj, settings.type.c_str()), "TaoSetType");
-  check(TaoSetObjectiveAndGradient(tao.obj, nullptr, objective_gradient, &c),
-        "TaoSetObjectiveAndGradient");
-  check(TaoSetHessian(tao.obj, W.obj, W.obj, hessian, &c), "TaoSetHessian");
-  check(TaoSetMonitor(tao.obj, monitor, &c, nullptr), "TaoSetMonitor");
-
+  if (!c.interior) make_tao(&tao.obj, W.obj);
+  // Interior-point types: one QP over the variables that are not fixed (BQPIP cannot keep
+  // a variable with equal bounds strictly inside them: its slacks g + t = 0 degenerate).
+  // Its start is x's kept part (x in the box); the best iterate seen ends in x.
+  auto solve_reduced = [&](Vec lo_f, Vec hi_f) {
+    const PetscInt n_local = d * (c_hi - c_lo);
+    PetscInt first = 0;
+    check(VecGetOwnershipRange(x.obj, &first, nullptr), "VecGetOwnershipRange");
+    std::vector<PetscInt> idx;
+    Own<Vec, VecDestroy> xf, bf;
+    check(VecDuplicate(x.obj, &xf.obj), "VecDuplicate");
+    check(VecDuplicate(x.obj, &bf.obj), "VecDuplicate");
+    {
+      const PetscScalar *la = nullptr, *ha = nullptr, *xa = nullptr;
+      PetscScalar* fa = nullptr;
+      check(VecGetArrayRead(lo_f, &la), "VecGetArrayRead");
+      check(VecGetArrayRead(hi_f, &ha), "VecGetArrayRead");
+      check(VecGetArrayRead(x.obj, &xa), "VecGetArrayRead");
+      check(VecGetArray(xf.obj, &fa), "VecGetArray");
+      for (PetscInt q = 0; q < n_local; ++q) {
+        const bool fixed = !(la[q] < ha[q]);
+        fa[q] = fixed ? xa[q] : 0.0;  // the fixed variables' values (x is in the box)
+        if (!fixed) idx.push_back(first + q);
+      }
+      check(VecRestoreArrayRead(lo_f, &la), "VecRestoreArrayRead");
+      check(VecRestoreArrayRead(hi_f, &ha), "VecRestoreArrayRead");
+      check(VecRestoreArrayRead(x.obj, &xa), "VecRestoreArrayRead");
+      check(VecRestoreArray(xf.obj, &fa), "VecRestoreArray");
+    }
+    PetscInt kept = static_cast<PetscInt>(idx.size());
+    MPI_Allreduce(MPI_IN_PLACE, &kept, 1, MPIU_INT, MPI_SUM, comm);
+    if (kept == 0) return TAO_CONVERGED_USER;  // every variable is fixed: x solves the QP
+    Own<IS, ISDestroy> keep;
+    check(ISCreateGeneral(comm, static_cast<PetscInt>(idx.size()), idx.data(), PETSC_COPY_VALUES,
+                          &keep.obj),
+          "ISCreateGeneral");
+    // The reduced QP: W_KK, (b + W x_fixed)_K, bounds and start restricted to K.
+    check(MatMult(W.obj, xf.obj, bf.obj), "MatMult");
+    check(VecAXPY(bf.obj, 1.0, b.obj), "VecAXPY");
+    Own<Mat, MatDestroy> wr;
+    check(MatCreateSubMatrix(W.obj, keep.obj, keep.obj, MAT_INITIAL_MATRIX, &wr.obj),
+          "MatCreateSubMatrix");
+    Own<Vec, VecDestroy> xr, br, lr, hr, tw;
+    check(MatCreateVecs(wr.obj, &xr.obj, &br.obj), "MatCreateVecs");
+    for (Vec* v : {&lr.obj, &hr.obj, &tw.obj}) check(VecDuplicate(xr.obj, v), "VecDuplicate");
+    const std::pair<Vec, Vec> copies[] = {
+        {x.obj, xr.obj}, {bf.obj, br.obj}, {lo_f, lr.obj}, {hi_f, hr.obj}};
+    for (const auto& [from, to] : copies)
+      check(VecISCopy(from, keep.obj, SCATTER_REVERSE, to), "VecISCopy");
+    c.Wt = wr.obj;
+    c.bt = br.obj;
+    c.twork = tw.obj;
+    c.keep = keep.obj;
+    c.full = x.obj;  // the monitor copies the reduced iterate into x (fixed part kept)
+    Own<Tao, TaoDestroy> t;
+    make_tao(&t.obj, wr.obj);
+    check(TaoSetSolution(t.obj, xr.obj), "TaoSetSolution");
+    check(TaoSetVariableBounds(t.obj, lr.obj, hr.obj), "TaoSetVariableBounds");
+    // BQPIP's own test, sqrt(duality gap + dual infeasibility) <= gatol, is off: the
+    // monitor stops it on the QP's natural-map residual.
+    check(TaoSetTolerances(t.obj, 0, 0, 0), "TaoSetTolerances");
+    check(TaoSetConstraintTolerances(t.obj, 0, 0), "TaoSetConstraintTolerances");
+    check(TaoSetMaximumIterations(t.obj, settings.max_inner), "TaoSetMaximumIterations");
+    check(TaoSetFromOptions(t.obj), "TaoSetFromOptions");
+    check(TaoSolve(t.obj), "TaoSolve");
+    TaoConvergedReason reason = TAO_CONTINUE_ITERATING;
+    check(TaoGetConvergedReason(t.obj, &reason), "TaoGetConvergedReason");
+    c.Wt = W.obj;
+    c.bt = b.obj;
+    c.twork = work.obj;
+    c.keep = nullptr;
+    c.full = nullptr;
+    // The best iterate, not the last: the steps go astray once the barrier is at round-off.
+    if (std::isfinite(c.ip_best)) check(VecCopy(best.obj, x.obj), "VecCopy");
+    return reason;
+  };
   Sampler sample(settings.sample_growth);
   c.sample = &sample;
   const PetscReal inf = PETSC_INFINITY;
@@ -340,22 +556,42 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
     }
     // Project the start into the box.
     check(VecMedian(lo.obj, x.obj, hi.obj, x.obj), "VecMedian");
+    if (c.interior) box = finite_bounds(x.obj, lo_ip.obj, hi_ip.obj);
     // The Tresca fixed point's inner problems are solved inexactly: each only until its
     // projected gradient has fallen by the factor inner_reduction (Tao's gttol) or below
     // the final tolerance; a single QP to the final tolerance. Floored at 1e-14 |D b|: the
     // round-off of the gradient is not far below, and a lower request is never met.
     const PetscReal gatol = std::max(1e-3 * settings.tolerance, 1e-14) * bnorm;
     const PetscReal gttol = one_qp ? 0.0 : settings.inner_reduction;
-    check(TaoSetSolution(tao.obj, x.obj), "TaoSetSolution");
-    check(TaoSetVariableBounds(tao.obj, lo.obj, hi.obj), "TaoSetVariableBounds");
-    check(TaoSetTolerances(tao.obj, gatol, 0, gttol), "TaoSetTolerances");
-    check(TaoSetMaximumIterations(tao.obj, settings.max_inner), "TaoSetMaximumIterations");
-    check(TaoSetMaximumFunctionEvaluations(tao.obj, 10 * static_cast<PetscInt>(settings.max_inner)),
-          "TaoSetMaximumFunctionEvaluations");
-    if (outer == 1) check(TaoSetFromOptions(tao.obj), "TaoSetFromOptions");
-    check(TaoSolve(tao.obj), "TaoSolve");
     TaoConvergedReason reason = TAO_CONTINUE_ITERATING;
-    check(TaoGetConvergedReason(tao.obj, &reason), "TaoGetConvergedReason");
+    if (c.interior) {
+      c.ip_target =
+          settings.tresca_bounds ? settings.tolerance : std::max(1e-3 * settings.tolerance, 1e-14);
+      c.ip_best = std::numeric_limits<Real>::infinity();
+      c.ip_best_at = c.ip_its = 0;
+      reason = solve_reduced(lo_ip.obj, hi_ip.obj);
+      max_box_use = std::max(max_box_use, box_use(x.obj));
+      if (max_box_use > 0.5) {
+        std::ostringstream os;
+        os << std::setprecision(3) << "PETSc/Tao " << settings.type << ": the solution uses "
+           << max_box_use << " of the finite bound +-" << box
+           << " that stands in for an infinite one: it may be active (pass a larger --tao-box "
+              "than "
+           << settings.box_factor << ")";
+        throw RuntimeError(os.str());
+      }
+    } else {
+      check(TaoSetSolution(tao.obj, x.obj), "TaoSetSolution");
+      check(TaoSetVariableBounds(tao.obj, lo.obj, hi.obj), "TaoSetVariableBounds");
+      check(TaoSetTolerances(tao.obj, gatol, 0, gttol), "TaoSetTolerances");
+      check(TaoSetMaximumIterations(tao.obj, settings.max_inner), "TaoSetMaximumIterations");
+      check(
+          TaoSetMaximumFunctionEvaluations(tao.obj, 10 * static_cast<PetscInt>(settings.max_inner)),
+          "TaoSetMaximumFunctionEvaluations");
+      if (outer == 1) check(TaoSetFromOptions(tao.obj), "TaoSetFromOptions");
+      check(TaoSolve(tao.obj), "TaoSolve");
+      check(TaoGetConvergedReason(tao.obj, &reason), "TaoGetConvergedReason");
+    }
     out.note = std::string("Tao's last solve stopped: ") + TaoConvergedReasons[reason];
     c.solver_seconds += now() - c.last_exit;
     // The Coulomb problem's residual decides the outer loop; for the Tresca check, the
@@ -376,6 +612,9 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
   {
     std::ostringstream os;
     os << std::setprecision(3) << out.note << "; bound-constrained QP residual " << qp_res;
+    if (c.interior)
+      os << "; infinite bounds replaced by +-" << box << " (scaled), of which the solution uses "
+         << max_box_use;
     out.note = os.str();
   }
   const auto cs = gather(c, x.obj);

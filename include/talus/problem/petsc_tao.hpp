@@ -22,10 +22,13 @@
 namespace talus::problem {
 
 struct TaoSettings {
-  std::string type = "tron";  ///< any bound-constrained Tao type: tron, gpcg, blmvm, bqnls, ...
-  Real tolerance = 1e-10;     ///< on the contact-law residual (Tresca check: the QP's residual)
-  int max_outer = 1000000;    ///< Tresca fixed-point iterations (max_seconds bounds them)
-  int max_inner = 20000;      ///< Tao iterations per outer iteration
+  /// Any bound-constrained Tao type: tron, gpcg, blmvm, bqnls, ...; bqpip (interior point)
+  /// with its Newton systems solved by MUMPS's Cholesky factorisation and its infinite
+  /// bounds made finite (box_factor), stopped on the QP's natural-map residual.
+  std::string type = "tron";
+  Real tolerance = 1e-10;   ///< on the contact-law residual (Tresca check: the QP's residual)
+  int max_outer = 1000000;  ///< Tresca fixed-point iterations (max_seconds bounds them)
+  int max_inner = 20000;    ///< Tao iterations per outer iteration
   /// Tresca fixed point: each inner QP until its projected gradient has fallen by this factor.
   Real inner_reduction = 1e-2;
   double max_seconds = 600;
@@ -34,6 +37,11 @@ struct TaoSettings {
   /// Jacobi scaling of the variables, r = D y with D = diag(W)^-1/2 (the N, T and S/l rows
   /// of W differ by orders of magnitude).
   bool scale = true;
+  /// Interior-point types (bqpip), which take finite bounds only: each infinite bound
+  /// (N's upper one; both of a membrane link's N) is replaced by box_factor times the
+  /// largest magnitude of the scaled QP's data (finite bounds, start, |D b|, the check's N).
+  /// The solve fails if the solution comes within half of such a bound (it would be active).
+  Real box_factor = 1e3;
   /// When set: one Tresca problem only, with its bounds from these normal impulses (a check
   /// of a Coulomb solution: if it is one, the Tresca QP from its N has the same velocities).
   const Solution* tresca_bounds = nullptr;
