@@ -61,7 +61,15 @@ ProblemDdm::ProblemDdm(const ContactProblem& p, const std::vector<ContactSolve>&
     solver::set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j],
                                bodies_.inv_inertia[c.i], bodies_.inv_inertia[c.j]);
   buffer_.resize(3 * interface_.size());
+  free_v_ = p.free.v;
+  free_w_ = p.free.w;
   // Start velocities: each copy gets its contacts' share, then the copies are glued.
+  rebuild_bodies();
+}
+
+void ProblemDdm::rebuild_bodies() {
+  bodies_.v = free_v_;
+  bodies_.w = free_w_;
   solver::Nlgs::apply_impulses(contacts_, bodies_);
   double glue = 0;
   average_interface(bodies_, glue);

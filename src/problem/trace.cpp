@@ -114,6 +114,12 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
       sum_prev = sum_n;
       continue;
     }
+    // The velocities from the impulses again before they are measured: the residual is
+    // then that of the impulses (what is saved), and the sweeps go on without the
+    // round-off their incremental updates have accumulated (ProblemDdm::rebuild_bodies).
+    const double t1 = now();
+    ddm.rebuild_bodies();
+    dt += now() - t1;
     seconds += dt;
     double sec = seconds;
     if (many) MPI_Allreduce(MPI_IN_PLACE, &sec, 1, MPI_DOUBLE, MPI_MAX, comm);

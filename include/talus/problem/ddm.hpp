@@ -38,6 +38,13 @@ class ProblemDdm final : public solver::Coupling {
   std::size_t n_interface() const { return interface_.size(); }
   /// Puts impulses into the problem's contact order on every rank (collective).
   std::vector<contacts::ContactSolve> gather_contacts(const ContactProblem& p);
+  /// Recomputes the bodies' velocities from the free ones and the current impulses (each
+  /// copy its contacts' share, then glued; collective). The sweeps update the velocities
+  /// incrementally, v += M^-1 H^T dr, and the round-off of those updates accumulates: after
+  /// millions of sweeps the velocities are no longer the impulses' own (on the biaxial
+  /// problem 1.5e-8 of the step's velocity change after 8.3 million sweeps), and a residual
+  /// measured on them is not that of the impulses.
+  void rebuild_bodies();
 
   void sum(double* values, int n) override;
   void max(double* values, int n) override;
@@ -52,6 +59,8 @@ class ProblemDdm final : public solver::Coupling {
   std::vector<contacts::ContactSolve> contacts_;
   std::vector<std::size_t> ids_;
   solver::SolverBodies bodies_;
+  std::vector<Vec2> free_v_;  ///< the problem's free velocities
+  std::vector<Real> free_w_;
   std::vector<char> counted_, touched_;
   std::vector<Index> interface_;  ///< bodies with m >= 2 (the same list on every rank)
   std::vector<int> multiplicity_;
