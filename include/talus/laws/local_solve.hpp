@@ -88,7 +88,7 @@ inline void box_qp_2x2(Real a00, Real a01, Real a11, Real b0, Real b1, Real c0, 
   x1 = std::clamp(x1, -c1, c1);
 }
 
-/// The same minimiser without branches or divisions, from the stored reciprocals 1 / a00,
+/// The same minimiser without divisions or an active-set search, from the stored 1 / a00,
 /// 1 / a11 and 1 / det (det = a00 a11 - a01^2 > 0): the sweep kernel's form. Eliminating x1,
 /// phi(x0) = min over |x1| <= c1 is convex with phi'(x0) = a00 x0 + a01 x1*(x0) + b0, where
 /// x1*(x0) = clamp(-(b1 + a01 x0) / a11, +-c1); phi' is continuous, piecewise linear and
