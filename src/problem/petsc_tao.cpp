@@ -60,10 +60,9 @@ struct Context {
   const Solution* reference = nullptr;
   const TaoSettings* settings = nullptr;
   MPI_Comm comm = MPI_COMM_NULL;
-  int dofs = 2;     // per contact: N, T (and S with rolling)
-  Mat W = nullptr;  ///< D W D
-  Vec b = nullptr;  ///< D b
-  Vec work = nullptr;
+  int dofs = 2;         // per contact: N, T (and S with rolling)
+  Mat W = nullptr;      ///< D W D
+  Vec b = nullptr;      ///< D b
   Vec scale = nullptr;  ///< D: r = D y
   Vec rwork = nullptr;
   VecScatter to_all = nullptr;
@@ -88,8 +87,8 @@ struct Context {
   std::int64_t ip_best_at = 0;
   std::int64_t ip_its = 0;
   Vec ip_best_x = nullptr;
-  /// The QP Tao sees: W, b, work (all variables) or, for interior-point types, the reduced
-  /// QP over the variables that are not fixed (lower bound = upper bound), keep their
+  /// The QP Tao sees: W, b and a work vector (all variables) or, for interior-point types, the
+  /// reduced QP over the variables that are not fixed (lower bound = upper bound), keep their
   /// indices and full the full iterate they are copied into.
   Mat Wt = nullptr;
   Vec bt = nullptr, twork = nullptr;
@@ -329,7 +328,6 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
   c.W = c.Wt = W.obj;
   c.b = c.bt = b.obj;
   c.twork = work.obj;
-  c.work = work.obj;
   c.scale = scale.obj;
   c.rwork = rwork.obj;
   c.to_all = to_all.obj;
