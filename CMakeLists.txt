@@ -55,19 +55,27 @@ if(TALUS_SANITIZE)
 endif()
 
 # ---- version --------------------------------------------------------------------------------
-execute_process(COMMAND git rev-parse --short=12 HEAD
-                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE TALUS_GIT_HASH OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET RESULT_VARIABLE git_result)
-if(NOT git_result EQUAL 0 OR TALUS_GIT_HASH STREQUAL "")
-  set(TALUS_GIT_HASH "unknown")
-endif()
+# The stamp (version, git hash, "-dirty" for a modified tree, build type, compiler, PETSc) is
+# rewritten from the tree's git state at every build by src/core/build_info.cmake, not only at
+# configure time, so that output files name the code that wrote them.
 if(TALUS_HAVE_PETSC)
   set(TALUS_HAVE_PETSC_BOOL true)
 else()
   set(TALUS_HAVE_PETSC_BOOL false)
 endif()
-configure_file(src/core/build_info.cpp.in ${CMAKE_BINARY_DIR}/generated/build_info.cpp @ONLY)
+set(talus_build_info_args
+    -DSRC=${CMAKE_SOURCE_DIR} -DIN=${CMAKE_SOURCE_DIR}/src/core/build_info.cpp.in
+    -DOUT=${CMAKE_BINARY_DIR}/generated/build_info.cpp -DPROJECT_VERSION=${PROJECT_VERSION}
+    -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE} -DCMAKE_CXX_COMPILER_ID=${CMAKE_CXX_COMPILER_ID}
+    -DCMAKE_CXX_COMPILER_VERSION=${CMAKE_CXX_COMPILER_VERSION}
+    -DTALUS_HAVE_PETSC_BOOL=${TALUS_HAVE_PETSC_BOOL})
+execute_process(COMMAND ${CMAKE_COMMAND} ${talus_build_info_args} -P
+                        ${CMAKE_SOURCE_DIR}/src/core/build_info.cmake)
+add_custom_target(talus_build_info
+                  COMMAND ${CMAKE_COMMAND} ${talus_build_info_args} -P
+                          ${CMAKE_SOURCE_DIR}/src/core/build_info.cmake
+                  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/build_info.cpp
+                  COMMENT "talus version stamp" VERBATIM)
 
 # ---- library --------------------------------------------------------------------------------
 file(GLOB_RECURSE talus_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
@@ -76,6 +84,7 @@ if(NOT TALUS_HAVE_PETSC)
   list(FILTER talus_sources EXCLUDE REGEX "/petsc_")
 endif()
 add_library(talus_lib STATIC ${talus_sources} ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
+add_dependencies(talus_lib talus_build_info)
 target_include_directories(talus_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_include_directories(talus_lib SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(talus_lib PUBLIC ${HDF5_C_DEFINITIONS} TOML_HEADER_ONLY=0

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "shell.hpp"
+#include "talus/core/build_info.hpp"
 
 namespace fs = std::filesystem;
 
@@ -71,6 +72,19 @@ TEST(Cli, VersionAndHelp) {
   EXPECT_EQ(run("frobnicate").status, 2);
   EXPECT_EQ(run("run").status, 2);
   EXPECT_EQ(run("run a.toml --no-such-option").status, 2);
+}
+
+TEST(Cli, VersionNamesTheCommitTheBinaryWasBuiltFrom) {
+  // The stamp is rewritten at every build (src/core/build_info.cmake), not only when the
+  // build directory is configured: output files must name the code that wrote them.
+  const auto head = talus_test::shell("git -C " TALUS_SOURCE_DIR " rev-parse --short=12 HEAD");
+  if (head.status != 0) GTEST_SKIP() << "the source tree is not a git checkout";
+  const std::string hash = head.output.substr(0, head.output.find_first_of("\r\n"));
+  ASSERT_EQ(hash.size(), 12u) << head.output;
+  EXPECT_EQ(std::string(talus::git_hash()).substr(0, 12), hash)
+      << "talus_lib was built from another commit than the tree's HEAD: rebuild";
+  Result v = run("--version");
+  EXPECT_NE(v.output.find("git " + hash), std::string::npos) << v.output;
 }
 
 TEST(Cli, CheckSmallScene) {
