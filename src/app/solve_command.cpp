@@ -1,3 +1,4 @@
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -21,13 +22,16 @@ const char* kSolveHelp =
     "              [--max-iterations N] [--max-seconds S] [--omega W] [--seed S]\n"
     "              [--reference REF.h5] [--trace OUT.csv] [--label NAME]\n"
     "              [--save-solution OUT.h5] [--overwrite] [--tao-type TYPE]\n"
-    "              [--tao-scaling jacobi|none] [--petsc-options 'OPTS'] [--start warm|cold]\n"
+    "              [--tao-scaling jacobi|none] [--petsc-options 'OPTS']\n"
+    "              [--start warm|cold|SOL.h5]\n"
     "              [--frictionless] [--tresca-bounds SOL.h5] [--sample-growth G]\n"
-    "              [--tao-box F]\n"
+    "              [--tao-box F] [--rebuild-every K]\n"
     "      solve a contact problem saved by `talus run --save-problem`, from its warm\n"
-    "      start (cold: from zero impulses), until the contact-law residual is below T\n"
-    "      (default 1e-10), recording the error against solver time (errors against\n"
-    "      REF.h5 when given) in OUT.csv. --frictionless: with mu_s = mu_r = 0.\n"
+    "      start (cold: from zero impulses; SOL.h5: from the impulses of a solution of\n"
+    "      this problem saved by --save-solution, to continue a solve), until the\n"
+    "      contact-law residual is below T (default 1e-10), recording the error against\n"
+    "      solver time (errors against REF.h5 when given) in OUT.csv. --frictionless:\n"
+    "      with mu_s = mu_r = 0.\n"
     "      nlgs: fixed order (on several ranks: the parallel DDM-NLGS); shuffled: one\n"
     "      random order; relaxed: over-relaxation W (default 1.3); tao: PETSc/Tao global\n"
     "      solver (bound-constrained QP, Tresca fixed point for friction; with\n"
@@ -41,7 +45,9 @@ const char* kSolveHelp =
     "      stopped on the QP's natural-map residual or after 50 iterations without gain.\n"
     "      Defaults: --max-iterations 100000, --max-seconds 600, --tao-type tron,\n"
     "      --tao-scaling jacobi, --tao-box 1000, --sample-growth 1.05 (trace rows at\n"
-    "      iterations 1..10, then every 5 %)\n";
+    "      iterations 1..10, then every 5 %), --rebuild-every 1000 (NLGS: the velocities\n"
+    "      rebuilt from the impulses every K sweeps and at every trace row, so that the\n"
+    "      round-off of the incremental updates does not build up; 0: at the rows only)\n";
 
 namespace {
 
@@ -55,6 +61,7 @@ struct SolveOptions {
   std::uint64_t seed = 1;
   bool overwrite = false;
   bool cold = false;          ///< start from zero impulses instead of the saved warm start
+  std::string start;          ///< start from this solution's impulses (a restart)
   bool frictionless = false;  ///< solve the problem with mu_s = mu_r = 0
 };
 
@@ -107,6 +114,10 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
     } else if (a == "--sample-growth") {
       if (!number(x) || !(x > 1)) return usage("--sample-growth needs a number > 1", rank);
       o.trace_settings.sample_growth = x;
+    } else if (a == "--rebuild-every") {
+      if (!number(x) || x < 0 || x != std::floor(x))
+        return usage("--rebuild-every needs a whole number >= 0", rank);
+      o.trace_settings.rebuild_every = static_cast<std::int64_t>(x);
     } else if (a == "--omega") {
       if (!number(x) || !(x > 0 && x < 2)) return usage("--omega needs a number in (0, 2)", rank);
       o.omega = x;
@@ -134,8 +145,9 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       if (a == "--tresca-bounds") o.tresca = *v;
     } else if (a == "--start") {
       const std::string* v = value();
-      if (!v || (*v != "warm" && *v != "cold")) return usage("--start needs warm or cold", rank);
+      if (!v || v->empty()) return usage("--start needs warm, cold or a solution file", rank);
       o.cold = *v == "cold";
+      if (*v != "warm" && *v != "cold") o.start = *v;
     } else if (a == "--frictionless") {
       o.frictionless = true;
     } else if (a == "--overwrite") {
@@ -171,6 +183,21 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
     problem::ContactProblem p = problem::read_problem(o.problem);
     if (o.cold)
       for (auto& c : p.contacts) c.rn = c.rt = c.rs = 0;
+    std::string start_note = o.cold ? ", cold start" : ", warm start";
+    if (!o.start.empty()) {
+      // A restart: the impulses of a solution of this problem (read_solution checks that it
+      // is one); the velocities are rebuilt from them.
+      const problem::Solution s0 = problem::read_solution(o.start, p);
+      for (std::size_t k = 0; k < p.contacts.size(); ++k) {
+        p.contacts[k].rn = s0.rn[k];
+        p.contacts[k].rt = s0.rt[k];
+        p.contacts[k].rs = s0.rs[k];
+      }
+      std::ostringstream os;
+      os << ", start from " << o.start << " (" << s0.method << ", " << s0.iterations
+         << " iterations, residual " << s0.residual << ")";
+      start_note = os.str();
+    }
     if (o.frictionless) {
       for (auto& c : p.contacts) {
         c.mu = c.mu_r_l = 0;
@@ -187,7 +214,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       os << "solve " << o.problem << ": " << p.n_contacts() << " contacts, " << p.n_bodies()
          << " bodies (" << p.source << ", step " << p.step << "), method " << o.label << " on "
          << size << (size > 1 ? " ranks" : " rank") << ", tolerance " << o.trace_settings.tolerance
-         << (o.cold ? ", cold start" : ", warm start");
+         << start_note;
       log::info(os.str());
     }
     problem::TraceResult result;

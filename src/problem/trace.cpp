@@ -110,6 +110,11 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
     if (coupling) coupling->average_interface(bodies, glue);
     double dt = now() - t0;
     if (!take) {
+      if (settings.rebuild_every > 0 && it % settings.rebuild_every == 0) {
+        const double t1 = now();
+        ddm.rebuild_bodies();  // collective on several ranks: every rank at the same sweep
+        dt += now() - t1;
+      }
       seconds += dt;  // a rank's own time between samples; synchronised below
       sum_prev = sum_n;
       continue;

@@ -13,6 +13,7 @@
 
 #include "shell.hpp"
 #include "talus/core/build_info.hpp"
+#include "talus/problem/problem_file.hpp"
 
 namespace fs = std::filesystem;
 using talus_test::shell;
@@ -235,6 +236,56 @@ TEST_F(SolveCli, InteriorPointTrescaCheckAgreesWithTheNlgsReferenceToRoundOff) {
     EXPECT_LT(std::stod(r.output.substr(u + use.size())), 0.01) << r.output;
     EXPECT_LT(num(last_row(t), "velocity_error"), 1e-8) << n << " ranks: " << r.output;
   }
+}
+
+TEST_F(SolveCli, RestartFromASavedSolutionContinuesTheSolveBitForBit) {
+  // With the velocities rebuilt from the impulses after every sweep (--rebuild-every 1) the
+  // impulses are the whole state of the sweeps, so 180 sweeps, then 120 more from the
+  // saved solution (--start SOL.h5), must end exactly where 300 sweeps in one go end, at 1,
+  // 2 and 4 ranks.
+  const talus::problem::ContactProblem p = talus::problem::read_problem(*problem_);
+  for (const int n : {1, 2, 4}) {
+    const std::string tag = std::to_string(n);
+    const std::string run = (n == 1 ? kTalus : mpi(n)) + " solve " + *problem_ +
+                            " --rebuild-every 1 --tolerance 1e-300 --overwrite ";
+    const fs::path whole = *dir_ / ("whole_" + tag + ".h5");
+    const fs::path first = *dir_ / ("first_" + tag + ".h5");
+    const fs::path second = *dir_ / ("second_" + tag + ".h5");
+    auto r = shell(run + "--start cold --max-iterations 300 --save-solution " + whole.string());
+    ASSERT_EQ(r.status, 0) << r.output;
+    r = shell(run + "--start cold --max-iterations 180 --save-solution " + first.string());
+    ASSERT_EQ(r.status, 0) << r.output;
+    r = shell(run + "--start " + first.string() + " --max-iterations 120 --save-solution " +
+              second.string());
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("start from " + first.string()), std::string::npos) << r.output;
+    const talus::problem::Solution a = talus::problem::read_solution(whole.string(), p);
+    const talus::problem::Solution b = talus::problem::read_solution(second.string(), p);
+    const talus::problem::Solution c = talus::problem::read_solution(first.string(), p);
+    EXPECT_EQ(a.rn, b.rn) << n << " ranks";
+    EXPECT_EQ(a.rt, b.rt) << n << " ranks";
+    EXPECT_NE(a.rn, c.rn) << "the second part must have changed the impulses";
+    EXPECT_EQ(a.residual, b.residual) << n << " ranks";
+  }
+  // A solution of another problem (step 10 of the column run: fewer contacts) is refused,
+  // naming the file.
+  const fs::path early = *dir_ / "early";
+  auto r = shell(kTalus + " run " TALUS_SOURCE_DIR "/tests/data/problem_column.toml -o " +
+                 early.string() + " --save-problem 10 --set solver.steps=10 -q --overwrite");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string early_problem = (early / "column.problem10.h5").string();
+  ASSERT_NE(talus::problem::read_problem(early_problem).n_contacts(), p.n_contacts());
+  const fs::path other = *dir_ / "other.h5";
+  r = shell(kTalus + " solve " + early_problem + " --max-iterations 5 --save-solution " +
+            other.string() + " --overwrite");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = shell(kTalus + " solve " + *problem_ + " --start " + other.string() + " --max-iterations 5");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("other.h5"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("does not fit the problem"), std::string::npos) << r.output;
+  r = shell(kTalus + " solve " + *problem_ + " --start " + (*dir_ / "missing.h5").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("missing.h5 not found"), std::string::npos) << r.output;
 }
 
 TEST_F(SolveCli, DdmTwoRanksIsBitReproducibleAndConverges) {

@@ -30,6 +30,11 @@ struct TraceSettings {
   Real tolerance = 1e-10;
   /// Sample at iterations 1..10, then each time the count has grown by this factor.
   double sample_growth = 1.05;
+  /// NLGS: every this many sweeps (and at every sample) the bodies' velocities are rebuilt
+  /// from the impulses, v = v_free + M^-1 H^T r, so that the round-off of the sweeps'
+  /// incremental updates (about 1e-15 of the velocity change per sweep) cannot build up
+  /// over a long solve; 0: only at the samples.
+  std::int64_t rebuild_every = 1000;
 };
 
 struct NlgsVariant {
