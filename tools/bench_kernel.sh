@@ -47,8 +47,8 @@ for b in data["benchmarks"]:
     else:
         other[name.replace("BM_", "")] = b
 # Rows in a fixed order (the JSON follows the random interleaving): per scene, specialised,
-# list order, full, before.
-rank = {"Specialised": 0, "ListOrder": 1, "Full": 2, "Before": 3}
+# list order, full, before, and the experiments (packed bodies, SSE2 pairs).
+rank = {"Specialised": 0, "ListOrder": 1, "Full": 2, "Before": 3, "Packed": 4, "Simd": 5}
 scenes = {"Frictional": 0, "Rolling": 1, "Cohesion": 2}
 med = dict(sorted(med.items(), key=lambda kv: (scenes.get(kv[0].split("_", 1)[1], 9),
                                                rank.get(kv[0].split("_", 1)[0], 9))))
@@ -93,6 +93,14 @@ for scene in ("Frictional", "Rolling", "Cohesion"):
         print(f"{scene.lower()}: schedule / list order (same kernel) = "
               f"{s['updates_per_s'] / lo['updates_per_s']:.2f}"
               f" (same iterates: {'yes' if s.get('same_as_list_order', 0) == 1 else 'NO'})")
+    for exp, what in (("Packed", "bodies packed one cache line each"),
+                      ("Simd", "SSE2 pairs of independent neighbours, packed bodies")):
+        e = med.get(exp + "_" + scene)
+        if s and e:
+            print(f"{scene.lower()}: experiment {exp} ({what}) / specialised = "
+                  f"{e['updates_per_s'] / s['updates_per_s']:.2f}"
+                  f" (same iterates: {'yes' if e.get('agrees_with_specialised', 0) == 1 else 'NO'};"
+                  f" independent neighbours {e.get('independent_neighbours', float('nan')):.3f})")
 sch = other.get("Schedule")
 if sch:
     print(f"schedule: {sch['real_time']:.1f} {sch['time_unit']} per list of {int(sch['contacts'])} contacts; "
@@ -113,7 +121,8 @@ med = {k: (v["real_time"], v["time_unit"], v["updates_per_s"], int(v["contacts"]
 names = list(med)
 vals = [med[n][2] / 1e6 for n in names]
 colors = ["tab:blue" if n.startswith("Specialised") else "tab:orange" if n.startswith("Before")
-          else "tab:green" if n.startswith("ListOrder") else "tab:gray" for n in names]
+          else "tab:green" if n.startswith("ListOrder")
+          else "tab:purple" if n.startswith(("Packed", "Simd")) else "tab:gray" for n in names]
 fig, ax = plt.subplots(figsize=(8, 4))
 ax.bar(range(len(names)), vals, color=colors)
 ax.set_xticks(range(len(names)))

@@ -19,7 +19,9 @@
 //   throughput loop (the compute roofs of the scalar kernel);
 // - per kernel: the bytes moved and the flops of one contact update (the model is stated at
 //   bytes_per_update() and flops_per_update() below), as counters; tools/bench_kernel.sh
-//   turns them into bandwidth- and compute-bound limits and ratios.
+//   turns them into bandwidth- and compute-bound limits and ratios;
+// - two experiments (`Packed_*`, `Simd_*`), not the library's kernels: the bodies packed one
+//   cache line each, and SSE2 pairs of independent contacts (see their section below).
 //
 // Reports contact updates per second (items processed = contacts per sweep).
 //
@@ -29,6 +31,9 @@
 // with the Simulation: about 1.7 contacts per disk, 1 active. The contact problem of the
 // last step (impulses, end-of-step velocities) is copied and swept repeatedly.
 #include <benchmark/benchmark.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -237,10 +242,152 @@ Real sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
 
 }  // namespace before
 
+// ---- Experiments: what bounds the kernel (docs/performance.md, "Two experiments") -----------
+// Not the library's kernels: the specialised frictional (and rolling) update with the bodies
+// packed one 64-byte line each (velocity, spin, inverse mass, inverse inertia), and the same
+// with two independent neighbours of the schedule updated together in the two lanes of SSE2
+// registers. Same arithmetic, same order: the `agrees_with_specialised` counter checks that
+// they give the library kernel's iterates bit for bit.
+namespace packed {
+struct alignas(64) Body {
+  double vx, vy, w, pad0, imx, imy, ii, pad1;
+};
+/// One contact update: the library's specialised update with packed bodies.
+template <bool Rolling>
+inline Real update(ContactSolve& c, Body* __restrict b) {
+  Body& bi = b[c.i];
+  Body& bj = b[c.j];
+  const Real tx = c.n.y(), ty = -c.n.x();
+  const Real dvx = bi.vx - bj.vx, dvy = bi.vy - bj.vy;
+  const Real un = (dvx * c.n.x() + dvy * c.n.y()) + c.shift_n;
+  const Real ut = (dvx * tx + dvy * ty) + c.ri * bi.w + c.rj * bj.w + c.shift_t;
+  const Real rn = std::max(0.0, c.rn - un * c.inv_wnn);
+  Real rt, rs = 0;
+  if constexpr (Rolling) {
+    const Real ur = bi.w - bj.w + c.shift_r;
+    talus::laws::box_qp_2x2_reciprocal(
+        c.wtt, c.wtr, c.inv_wtt, c.inv_wrr, c.inv_det_tr, ut - c.wtt * c.rt - c.wtr * c.rs,
+        ur - c.wtr * c.rt - c.wrr * c.rs, c.mu * rn, c.mu_r_l * rn, rt, rs);
+  } else {
+    const Real bound = c.mu * rn;
+    rt = std::clamp(c.rt - ut * c.inv_wtt, -bound, bound);
+  }
+  const Real dn = rn - c.rn, dt = rt - c.rt;
+  const Real fx = dn * c.n.x() + dt * tx, fy = dn * c.n.y() + dt * ty;
+  bi.vx += bi.imx * fx;
+  bi.vy += bi.imy * fy;
+  bj.vx -= bj.imx * fx;
+  bj.vy -= bj.imy * fy;
+  if constexpr (Rolling) {
+    const Real ds = rs - c.rs;
+    bi.w += bi.ii * (c.ri * dt + ds);
+    bj.w += bj.ii * (c.rj * dt - ds);
+    c.rs = rs;
+  } else {
+    bi.w += bi.ii * (c.ri * dt);
+    bj.w += bj.ii * (c.rj * dt);
+  }
+  c.rn = rn;
+  c.rt = rt;
+  return rn;
+}
+template <bool Rolling>
+Real sweep(std::vector<ContactSolve>& contacts, Body* __restrict b, const std::uint32_t* order) {
+  Real sum_n = 0;
+  ContactSolve* const cs = contacts.data();
+  for (std::size_t k = 0; k < contacts.size(); ++k) sum_n += update<Rolling>(cs[order[k]], b);
+  return sum_n;
+}
+}  // namespace packed
+
+// SSE2 pairs: contacts order[k] and order[k + 1] together when they share no moving body.
+#if defined(__SSE2__)
+namespace simd {
+using packed::Body;
+inline __m128d ld(const double* p) {
+  return _mm_loadu_pd(p);
+}
+Real sweep(std::vector<ContactSolve>& contacts, Body* __restrict b, const std::uint32_t* order,
+           const std::uint8_t* pair_ok) {
+  Real sum_n = 0;
+  __m128d sum2 = _mm_setzero_pd();
+  ContactSolve* const cs = contacts.data();
+  const std::size_t n = contacts.size();
+  const __m128d zero = _mm_setzero_pd();
+  const __m128d sign = _mm_set1_pd(-0.0);
+  std::size_t k = 0;
+  while (k < n) {
+    if (k + 1 < n && pair_ok[k]) {
+      ContactSolve& A = cs[order[k]];
+      ContactSolve& B = cs[order[k + 1]];
+      Body& ai = b[A.i];
+      Body& aj = b[A.j];
+      Body& bi = b[B.i];
+      Body& bj = b[B.j];
+      const __m128d na_ = ld(A.n.data()), nb_ = ld(B.n.data());
+      const __m128d nx = _mm_unpacklo_pd(na_, nb_), ny = _mm_unpackhi_pd(na_, nb_);
+      const __m128d tx = ny, ty = _mm_xor_pd(nx, sign);
+      const __m128d vai = ld(&ai.vx), vbi = ld(&bi.vx), vaj = ld(&aj.vx), vbj = ld(&bj.vx);
+      const __m128d vix = _mm_unpacklo_pd(vai, vbi), viy = _mm_unpackhi_pd(vai, vbi);
+      const __m128d vjx = _mm_unpacklo_pd(vaj, vbj), vjy = _mm_unpackhi_pd(vaj, vbj);
+      const __m128d wi = _mm_loadh_pd(_mm_load_sd(&ai.w), &bi.w);
+      const __m128d wj = _mm_loadh_pd(_mm_load_sd(&aj.w), &bj.w);
+      const __m128d ra = ld(&A.ri), rb = ld(&B.ri);
+      const __m128d ri = _mm_unpacklo_pd(ra, rb), rj = _mm_unpackhi_pd(ra, rb);
+      const __m128d sa = ld(&A.shift_n), sb = ld(&B.shift_n);
+      const __m128d shn = _mm_unpacklo_pd(sa, sb), sht = _mm_unpackhi_pd(sa, sb);
+      const __m128d ia = ld(&A.inv_wnn), ib = ld(&B.inv_wnn);
+      const __m128d iwn = _mm_unpacklo_pd(ia, ib), iwt = _mm_unpackhi_pd(ia, ib);
+      const __m128d mu = _mm_loadh_pd(_mm_load_sd(&A.mu), &B.mu);
+      const __m128d pa = ld(&A.rn), pb = ld(&B.rn);
+      const __m128d rn0 = _mm_unpacklo_pd(pa, pb), rt0 = _mm_unpackhi_pd(pa, pb);
+      const __m128d dvx = _mm_sub_pd(vix, vjx), dvy = _mm_sub_pd(viy, vjy);
+      const __m128d un = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dvx, nx), _mm_mul_pd(dvy, ny)), shn);
+      const __m128d ut = _mm_add_pd(
+          _mm_add_pd(
+              _mm_add_pd(_mm_add_pd(_mm_mul_pd(dvx, tx), _mm_mul_pd(dvy, ty)), _mm_mul_pd(ri, wi)),
+              _mm_mul_pd(rj, wj)),
+          sht);
+      const __m128d rn = _mm_max_pd(zero, _mm_sub_pd(rn0, _mm_mul_pd(un, iwn)));
+      const __m128d bound = _mm_mul_pd(mu, rn);
+      const __m128d rt = _mm_min_pd(
+          _mm_max_pd(_mm_sub_pd(rt0, _mm_mul_pd(ut, iwt)), _mm_xor_pd(bound, sign)), bound);
+      const __m128d dn = _mm_sub_pd(rn, rn0), dt = _mm_sub_pd(rt, rt0);
+      const __m128d fx = _mm_add_pd(_mm_mul_pd(dn, nx), _mm_mul_pd(dt, tx));
+      const __m128d fy = _mm_add_pd(_mm_mul_pd(dn, ny), _mm_mul_pd(dt, ty));
+      const __m128d f_a = _mm_unpacklo_pd(fx, fy), f_b = _mm_unpackhi_pd(fx, fy);
+      _mm_storeu_pd(&ai.vx, _mm_add_pd(vai, _mm_mul_pd(ld(&ai.imx), f_a)));
+      _mm_storeu_pd(&bi.vx, _mm_add_pd(vbi, _mm_mul_pd(ld(&bi.imx), f_b)));
+      _mm_storeu_pd(&aj.vx, _mm_sub_pd(vaj, _mm_mul_pd(ld(&aj.imx), f_a)));
+      _mm_storeu_pd(&bj.vx, _mm_sub_pd(vbj, _mm_mul_pd(ld(&bj.imx), f_b)));
+      const __m128d iii = _mm_loadh_pd(_mm_load_sd(&ai.ii), &bi.ii);
+      const __m128d iij = _mm_loadh_pd(_mm_load_sd(&aj.ii), &bj.ii);
+      const __m128d wi2 = _mm_add_pd(wi, _mm_mul_pd(iii, _mm_mul_pd(ri, dt)));
+      const __m128d wj2 = _mm_add_pd(wj, _mm_mul_pd(iij, _mm_mul_pd(rj, dt)));
+      _mm_storel_pd(&ai.w, wi2);
+      _mm_storeh_pd(&bi.w, wi2);
+      _mm_storel_pd(&aj.w, wj2);
+      _mm_storeh_pd(&bj.w, wj2);
+      _mm_storeu_pd(&A.rn, _mm_unpacklo_pd(rn, rt));
+      _mm_storeu_pd(&B.rn, _mm_unpackhi_pd(rn, rt));
+      sum2 = _mm_add_pd(sum2, rn);
+      k += 2;
+    } else {
+      sum_n += packed::update<false>(cs[order[k]], b);
+      k += 1;
+    }
+  }
+  double s2[2];
+  _mm_storeu_pd(s2, sum2);
+  return sum_n + s2[0] + s2[1];
+}
+}  // namespace simd
+#endif
+
 // ---- Models of one contact update -------------------------------------------------------------
 
 enum class Variant { frictional, rolling, cohesion };
-enum class Kernel { specialised, full, before, list_order };
+enum class Kernel { specialised, full, before, list_order, packed, simd };
 
 /// The kernel's working set (B): the contact records and the four body arrays.
 std::size_t working_set_bytes(const Scene& sc) {
@@ -406,6 +553,68 @@ double same_as_list_order(Variant variant, int sweeps) {
   return 1;
 }
 
+/// The experimental kernels' data: the bodies packed one cache line each, and which
+/// neighbours of the schedule share no moving body (SSE2 pairs).
+struct Experiment {
+  std::vector<packed::Body> pb;
+  std::vector<std::uint8_t> pair_ok;
+  const std::vector<std::uint32_t>& order;
+  std::size_t independent = 0;
+  Experiment(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+             const std::vector<std::uint32_t>& ord)
+      : pb(bodies.size()), pair_ok(ord.size(), 0), order(ord) {
+    for (std::size_t q = 0; q < pb.size(); ++q)
+      pb[q] = {bodies.v[q].x(),        bodies.v[q].y(),        bodies.w[q],           0,
+               bodies.inv_mass[q].x(), bodies.inv_mass[q].y(), bodies.inv_inertia[q], 0};
+    auto moving = [&](Index q) {
+      const auto u = static_cast<std::size_t>(q);
+      return bodies.inv_mass[u].x() != 0 || bodies.inv_mass[u].y() != 0 ||
+             bodies.inv_inertia[u] != 0;
+    };
+    auto shares = [&](const ContactSolve& a, const ContactSolve& b) {
+      auto same = [&](Index x, Index y) { return x == y && moving(x); };
+      return same(a.i, b.i) || same(a.i, b.j) || same(a.j, b.i) || same(a.j, b.j);
+    };
+    for (std::size_t q = 0; q + 1 < order.size(); ++q)
+      if (!shares(contacts[order[q]], contacts[order[q + 1]])) {
+        pair_ok[q] = 1;
+        ++independent;
+      }
+  }
+  Real sweep(Kernel kernel, Variant variant, std::vector<ContactSolve>& contacts) {
+#if defined(__SSE2__)
+    if (kernel == Kernel::simd)
+      return simd::sweep(contacts, pb.data(), order.data(), pair_ok.data());
+#endif
+    return variant == Variant::rolling ? packed::sweep<true>(contacts, pb.data(), order.data())
+                                       : packed::sweep<false>(contacts, pb.data(), order.data());
+  }
+};
+
+/// 1 when `sweeps` sweeps of an experimental kernel and of the library's specialised one,
+/// from the same start in the same order, end with equal impulses and velocities.
+double experiment_agrees(Variant variant, Kernel kernel, int sweeps) {
+  const Scene& sc = scene();
+  std::vector<ContactSolve> a, b;
+  KernelFeatures f;
+  set_up(variant, a, f);
+  b = a;
+  SolverBodies ba = sc.bodies;
+  Nlgs nlgs(NlgsSettings{}, f);
+  std::vector<std::uint32_t> order;
+  nlgs.schedule(a, ba, order);
+  Experiment ex(b, ba, order);
+  for (int k = 0; k < sweeps; ++k) {
+    nlgs.sweep(a, ba, order);
+    ex.sweep(kernel, variant, b);
+  }
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (a[k].rn != b[k].rn || a[k].rt != b[k].rt || a[k].rs != b[k].rs) return 0;
+  for (std::size_t k = 0; k < ba.size(); ++k)
+    if (ba.v[k].x() != ex.pb[k].vx || ba.v[k].y() != ex.pb[k].vy || ba.w[k] != ex.pb[k].w) return 0;
+  return 1;
+}
+
 /// One sweep per iteration with the kernel for the variant's features (or the full one, or
 /// the one before the change).
 void run_sweeps(benchmark::State& state, Variant variant, Kernel kernel) {
@@ -419,7 +628,10 @@ void run_sweeps(benchmark::State& state, Variant variant, Kernel kernel) {
   Nlgs nlgs(s, f);
   std::vector<std::uint32_t> order;
   nlgs.schedule(contacts, bodies, order);
+  Experiment ex(contacts, bodies, order);
   auto one = [&] {
+    if (kernel == Kernel::simd || kernel == Kernel::packed)
+      return ex.sweep(kernel, variant, contacts);
     if (kernel == Kernel::before) return sweep_before(variant, contacts, bodies);
     if (kernel == Kernel::list_order) return nlgs.sweep(contacts, bodies);
     return nlgs.sweep(contacts, bodies, order);
@@ -446,8 +658,15 @@ void run_sweeps(benchmark::State& state, Variant variant, Kernel kernel) {
     state.counters["residual_200_cold"] = residual_after(variant, 200, kernel == Kernel::before);
   if (kernel == Kernel::specialised)
     state.counters["same_as_list_order"] = same_as_list_order(variant, 50);
+  if (kernel == Kernel::packed || kernel == Kernel::simd) {
+    state.counters["agrees_with_specialised"] = experiment_agrees(variant, kernel, 50);
+    state.counters["independent_neighbours"] =
+        static_cast<double>(ex.independent) / static_cast<double>(contacts.size());
+  }
   state.SetLabel(kernel == Kernel::before       ? "before:" + nlgs.kernel_name()
                  : kernel == Kernel::list_order ? "list order:" + nlgs.kernel_name()
+                 : kernel == Kernel::packed     ? "packed bodies:" + nlgs.kernel_name()
+                 : kernel == Kernel::simd       ? "sse2 pairs, packed bodies:" + nlgs.kernel_name()
                                                 : nlgs.kernel_name());
 }
 
@@ -622,18 +841,25 @@ int main(int argc, char** argv) {
     const char* name;
     Variant variant;
     Kernel kernel;
-  } kernels[] = {{"BM_Sweep_Specialised_Frictional", Variant::frictional, Kernel::specialised},
-                 {"BM_Sweep_Full_Frictional", Variant::frictional, Kernel::full},
-                 {"BM_Sweep_Before_Frictional", Variant::frictional, Kernel::before},
-                 {"BM_Sweep_ListOrder_Frictional", Variant::frictional, Kernel::list_order},
-                 {"BM_Sweep_Specialised_Rolling", Variant::rolling, Kernel::specialised},
-                 {"BM_Sweep_Full_Rolling", Variant::rolling, Kernel::full},
-                 {"BM_Sweep_Before_Rolling", Variant::rolling, Kernel::before},
-                 {"BM_Sweep_ListOrder_Rolling", Variant::rolling, Kernel::list_order},
-                 {"BM_Sweep_Specialised_Cohesion", Variant::cohesion, Kernel::specialised},
-                 {"BM_Sweep_Full_Cohesion", Variant::cohesion, Kernel::full},
-                 {"BM_Sweep_Before_Cohesion", Variant::cohesion, Kernel::before},
-                 {"BM_Sweep_ListOrder_Cohesion", Variant::cohesion, Kernel::list_order}};
+  } kernels[] = {
+    {"BM_Sweep_Specialised_Frictional", Variant::frictional, Kernel::specialised},
+    {"BM_Sweep_Full_Frictional", Variant::frictional, Kernel::full},
+    {"BM_Sweep_Before_Frictional", Variant::frictional, Kernel::before},
+    {"BM_Sweep_ListOrder_Frictional", Variant::frictional, Kernel::list_order},
+    {"BM_Sweep_Packed_Frictional", Variant::frictional, Kernel::packed},
+    {"BM_Sweep_Packed_Rolling", Variant::rolling, Kernel::packed},
+#if defined(__SSE2__)
+    {"BM_Sweep_Simd_Frictional", Variant::frictional, Kernel::simd},
+#endif
+    {"BM_Sweep_Specialised_Rolling", Variant::rolling, Kernel::specialised},
+    {"BM_Sweep_Full_Rolling", Variant::rolling, Kernel::full},
+    {"BM_Sweep_Before_Rolling", Variant::rolling, Kernel::before},
+    {"BM_Sweep_ListOrder_Rolling", Variant::rolling, Kernel::list_order},
+    {"BM_Sweep_Specialised_Cohesion", Variant::cohesion, Kernel::specialised},
+    {"BM_Sweep_Full_Cohesion", Variant::cohesion, Kernel::full},
+    {"BM_Sweep_Before_Cohesion", Variant::cohesion, Kernel::before},
+    {"BM_Sweep_ListOrder_Cohesion", Variant::cohesion, Kernel::list_order}
+  };
   for (const auto& k : kernels) {
     const Variant variant = k.variant;
     const Kernel kernel = k.kernel;
