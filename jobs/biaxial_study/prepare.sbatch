@@ -33,7 +33,7 @@ source "$HERE/common.sh"
 set_log_tag "[prepare]"
 cd "${WORKDIR:-$HERE/../..}"
 
-SCENE=${SCENE:-input/biaxial.toml}
+SCENE=${SCENE:-$STUDY_SCENE}
 TALUS=${TALUS:-build/rel/talus}
 MPIRUN=${PREPARE_MPIRUN-${MPIRUN-srun}}
 

@@ -34,74 +34,11 @@ if [[ ! -f $HERE/common.sh ]]; then
 fi
 # shellcheck source=common.sh disable=SC1091  # (shellcheck -x follows it)
 source "$HERE/common.sh"
-set_log_tag "[collect]"
-cd "${WORKDIR:-$HERE/../..}"
 
-SCENE=${SCENE:-input/shear.toml}
-STUDY_DIR=${STUDY_DIR:-out/shear_study}
-TABLE=${TABLE:-jobs/shear_study/table.csv}
-PYTHON=${PYTHON:-/usr/bin/python3}
-
-[[ -f $TABLE ]] || die 2 "table $TABLE not found in $PWD"
-[[ -d $STUDY_DIR ]] || die 2 "study folder $STUDY_DIR not found in $PWD"
-expected="task,friction,rolling_friction,run_dir"
-header=$(head -n 1 "$TABLE" | tr -d '\r')
-[[ $header == "$expected" ]] || die 2 "table $TABLE: header is '$header', expected '$expected'"
-if [[ -n ${SUMMARY_NAME:-} ]]; then
-  summary_name=$SUMMARY_NAME
-elif [[ -f $SCENE ]]; then
-  summary_name=$(scene_summary_name "$SCENE")
-else
-  summary_name=shear.summary.json
-fi
-
-declare -A count=([complete]=0 [incomplete]=0 [partial]=0 [missing]=0)
-not_complete=()
-report="$STUDY_DIR/collect.csv"
-echo "task,status,run_dir" >"$report"
-total=0
-while IFS=, read -r task _ _ run_dir; do
-  [[ $task == task || -z $task ]] && continue
-  run_dir=${run_dir%$'\r'}
-  dir="$STUDY_DIR/$run_dir"
-  summary="$dir/$summary_name"
-  if summary_completed "$summary"; then
-    status=complete
-  elif [[ -f $summary ]]; then
-    status=incomplete
-  elif [[ -d $dir && -n $(ls -A "$dir") ]]; then
-    status=partial
-  else
-    status=missing
-  fi
-  count[$status]=$((count[$status] + 1))
-  total=$((total + 1))
-  echo "$task,$status,$run_dir" >>"$report"
-  if [[ $status != complete ]]; then
-    not_complete+=("$task")
-    [[ $status == missing ]] || log "$status: task $task, $dir"
-  fi
-done <"$TABLE"
-
-# The ids as an sbatch --array list: 3,5-9,17
-ranges=""
-if ((${#not_complete[@]} > 0)); then
-  ranges=$(printf '%s\n' "${not_complete[@]}" | awk '
-    function flush() { out = out (out == "" ? "" : ",") (a == b ? a : a "-" b) }
-    NR == 1 { a = b = $1; next }
-    $1 == b + 1 { b = $1; next }
-    { flush(); a = b = $1 }
-    END { flush(); print out }')
-fi
-printf '%s\n' "$ranges" >"$STUDY_DIR/missing_tasks.txt"
-log "$total runs: ${count[complete]} complete, ${count[incomplete]} incomplete, ${count[partial]} partial, ${count[missing]} missing (per run: $report)"
-if [[ -n $ranges ]]; then
-  log "not complete: tasks $ranges (also in $STUDY_DIR/missing_tasks.txt); to run them again: jobs/shear_study/submit.sh --array '$ranges' (completed runs are skipped in any case)"
-fi
-
+study_census
 status=0
-((${#not_complete[@]} == 0)) || status=1
-if ((count[complete] == 0)); then
+[[ -z $census_not_complete ]] || status=1
+if ((census_complete == 0)); then
   log "no completed run: no critical_state.csv, no plot"
   exit 1
 fi
