@@ -311,7 +311,8 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "docs", "bench"))
     ap.add_argument("--build", default=os.path.join(ROOT, "build", "release"))
     ap.add_argument("--budget", type=float, default=20.0, help="solver seconds per traced run")
-    ap.add_argument("--ref-budget", type=float, default=120.0, help="solver seconds of a reference")
+    ap.add_argument("--ref-budget", type=float, default=240.0,
+                    help="solver seconds of a reference (the biaxial one needs about 160 s here)")
     ap.add_argument("--only", default="", help="comma list of problem names")
     ap.add_argument("--plots-only", action="store_true")
     ap.add_argument("--sweep-timing", action="store_true",
