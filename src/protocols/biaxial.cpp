@@ -26,9 +26,11 @@ namespace talus::protocols {
 
 namespace fs = std::filesystem;
 
+using detail::distribute_disks;
 using detail::find_law;
 using detail::json_number;
 using detail::json_string;
+using detail::SampleDisks;
 using detail::version_string;
 using detail::write_text_file;
 
@@ -737,17 +739,10 @@ ProtocolRun make_preparation(const scenes::SceneSpec& spec, int rank, int n_rank
   const int wall_mat =
       scenes::material_index(spec, ss.wall_material, ss.line, "sample.wall_material");
   const Real density = spec.materials[mat].density;
-  bodies::DiskStore disks;
-  Real area = 0, sum_d = 0, r_min = radii.empty() ? 1.0 : radii[0];
-  for (std::size_t k = 0; k < radii.size(); ++k) {
-    area += kPi * radii[k] * radii[k];
-    sum_d += 2 * radii[k];
-    r_min = std::min(r_min, radii[k]);
-    if (static_cast<int>(k % static_cast<std::size_t>(n_ranks)) != rank) continue;
-    disks.add(static_cast<GlobalId>(k), deposit.centres[k], radii[k], density, mat);
-  }
+  SampleDisks sd = distribute_disks(deposit.centres, radii, density, mat, rank, n_ranks);
+  bodies::DiskStore& disks = sd.disks;
+  const Real area = sd.area, mean_d = sd.mean_d, r_min = sd.r_min;
   const Real top = deposit.top, w = ss.width;
-  const Real mean_d = sum_d / static_cast<Real>(radii.size());
   bodies::AxisDrive push;
   push.kind = bodies::AxisDrive::Kind::force;
   std::vector<bodies::Wall> walls;
@@ -825,18 +820,11 @@ ProtocolRun make_biaxial(const scenes::SceneSpec& spec, int rank, int n_ranks) {
       scenes::material_index(spec, spec.sample.material, spec.sample.line, "sample.material");
   const int wall_mat = scenes::material_index(spec, spec.sample.wall_material, spec.sample.line,
                                               "sample.wall_material");
-  bodies::DiskStore disks;
-  Real area = 0, sum_d = 0, r_min = sample.radius.empty() ? 1.0 : sample.radius[0];
-  for (std::size_t k = 0; k < sample.radius.size(); ++k) {
-    const Real r = sample.radius[k];
-    area += kPi * r * r;
-    sum_d += 2 * r;
-    r_min = std::min(r_min, r);
-    if (static_cast<int>(k % static_cast<std::size_t>(n_ranks)) != rank) continue;
-    disks.add(static_cast<GlobalId>(k), sample.position[k], r, sample.density, mat);
-  }
+  SampleDisks sd =
+      distribute_disks(sample.position, sample.radius, sample.density, mat, rank, n_ranks);
+  bodies::DiskStore& disks = sd.disks;
+  const Real area = sd.area, mean_d = sd.mean_d, r_min = sd.r_min;
   const Real w = sample.x_right - sample.x_left;
-  const Real mean_d = sum_d / static_cast<Real>(sample.radius.size());
   const Real h = sample.y_top - sample.y_floor;
   const auto& b = spec.biaxial;
   // Default top-wall mass: one layer of disks along it.

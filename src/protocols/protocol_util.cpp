@@ -1,5 +1,6 @@
 #include "protocol_util.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -23,6 +24,23 @@ const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::st
     if ((l.material_a == a && l.material_b == b) || (l.material_a == b && l.material_b == a))
       return &l;
   return nullptr;
+}
+
+SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector<Real>& radii,
+                             Real density, int material, int rank, int n_ranks) {
+  SampleDisks out;
+  Real sum_d = 0;
+  if (!radii.empty()) out.r_min = radii[0];
+  for (std::size_t k = 0; k < radii.size(); ++k) {
+    const Real r = radii[k];
+    out.area += kPi * r * r;
+    sum_d += 2 * r;
+    out.r_min = std::min(out.r_min, r);
+    if (static_cast<int>(k % static_cast<std::size_t>(n_ranks)) != rank) continue;
+    out.disks.add(static_cast<GlobalId>(k), centres[k], r, density, material);
+  }
+  out.mean_d = sum_d / static_cast<Real>(radii.size());
+  return out;
 }
 
 std::string json_number(double v) {

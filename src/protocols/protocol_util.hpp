@@ -3,7 +3,9 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
+#include "talus/bodies/disk_store.hpp"
 #include "talus/scenes/scene_spec.hpp"
 
 namespace talus::protocols::detail {
@@ -17,6 +19,17 @@ const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::st
 std::string json_number(double v);
 /// A JSON string literal (quotes, backslashes and control characters escaped).
 std::string json_string(const std::string& s);
+/// The disks of a sample (centres and radii indexed by global id), all of one material and
+/// density: this rank's share of them (disk k on rank k mod n_ranks, in id order) and the
+/// sizes of the whole sample.
+struct SampleDisks {
+  bodies::DiskStore disks;  ///< this rank's share
+  Real area = 0;            ///< m^2 per m: sum of pi r^2 over all the disks
+  Real mean_d = 0;          ///< m: mean diameter
+  Real r_min = 1.0;         ///< m: smallest radius (1 when there is no disk)
+};
+SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector<Real>& radii,
+                             Real density, int material, int rank, int n_ranks);
 /// Writes `text` to `path` through "<path>.tmp"; returns "" or an error message.
 std::string write_text_file(const std::string& path, const std::string& text);
 

@@ -25,9 +25,11 @@ namespace talus::protocols {
 
 namespace fs = std::filesystem;
 
+using detail::distribute_disks;
 using detail::find_law;
 using detail::json_number;
 using detail::json_string;
+using detail::SampleDisks;
 using detail::version_string;
 using detail::write_text_file;
 
@@ -340,20 +342,13 @@ ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
       scenes::material_index(spec, spec.sample.material, spec.sample.line, "sample.material");
   const int wall_mat = scenes::material_index(spec, spec.sample.wall_material, spec.sample.line,
                                               "sample.wall_material");
-  bodies::DiskStore disks;
-  Real area = 0, sum_d = 0, r_min = sample.radius.empty() ? 1.0 : sample.radius[0];
-  for (std::size_t k = 0; k < sample.radius.size(); ++k) {
-    const Real r = sample.radius[k];
-    area += kPi * r * r;
-    sum_d += 2 * r;
-    r_min = std::min(r_min, r);
-    if (static_cast<int>(k % static_cast<std::size_t>(n_ranks)) != rank) continue;
-    disks.add(static_cast<GlobalId>(k), sample.position[k], r, sample.density, mat);
-  }
+  SampleDisks sd =
+      distribute_disks(sample.position, sample.radius, sample.density, mat, rank, n_ranks);
+  bodies::DiskStore& disks = sd.disks;
+  const Real area = sd.area, mean_d = sd.mean_d, r_min = sd.r_min;
   const auto& sh = spec.shear;
   const Real length = sample.x_right - sample.x_left;
   const Real h = sample.y_top - sample.y_floor;
-  const Real mean_d = sum_d / static_cast<Real>(sample.radius.size());
   const Real top_mass = sh.top_mass > 0 ? sh.top_mass : sample.density * area * mean_d / h;
   bodies::AxisDrive drive_x, drive_y;
   drive_x.kind = bodies::AxisDrive::Kind::velocity;
