@@ -60,8 +60,8 @@ struct SolveOptions {
   bool tao_scaling = true;
   std::uint64_t seed = 1;
   bool overwrite = false;
-  bool cold = false;          ///< start from zero impulses instead of the saved warm start
-  std::string start;          ///< start from this solution's impulses (a restart)
+  /// warm: the saved warm start; cold: zero impulses; else a solution file's impulses
+  std::string start = "warm";
   bool frictionless = false;  ///< solve the problem with mu_s = mu_r = 0
 };
 
@@ -146,8 +146,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
     } else if (a == "--start") {
       const std::string* v = value();
       if (!v || v->empty()) return usage("--start needs warm, cold or a solution file", rank);
-      o.cold = *v == "cold";
-      if (*v != "warm" && *v != "cold") o.start = *v;
+      o.start = *v;
     } else if (a == "--frictionless") {
       o.frictionless = true;
     } else if (a == "--overwrite") {
@@ -181,10 +180,10 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
   }
   try {
     problem::ContactProblem p = problem::read_problem(o.problem);
-    if (o.cold)
+    std::string start_note = ", " + o.start + " start";
+    if (o.start == "cold") {
       for (auto& c : p.contacts) c.rn = c.rt = c.rs = 0;
-    std::string start_note = o.cold ? ", cold start" : ", warm start";
-    if (!o.start.empty()) {
+    } else if (o.start != "warm") {
       // A restart: the impulses of a solution of this problem (read_solution checks that it
       // is one); the velocities are rebuilt from them.
       const problem::Solution s0 = problem::read_solution(o.start, p);

@@ -109,23 +109,20 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
     double glue = 0;
     if (coupling) coupling->average_interface(bodies, glue);
     double dt = now() - t0;
+    // The velocities from the impulses again, before they are measured (the residual is
+    // then that of the impulses, what is saved) and every rebuild_every sweeps: the sweeps
+    // go on without the round-off their incremental updates have accumulated
+    // (ProblemDdm::rebuild_bodies; collective: every rank at the same sweep).
+    if (take || (settings.rebuild_every > 0 && it % settings.rebuild_every == 0)) {
+      const double t1 = now();
+      ddm.rebuild_bodies();
+      dt += now() - t1;
+    }
+    seconds += dt;  // a rank's own time between samples; synchronised below
     if (!take) {
-      if (settings.rebuild_every > 0 && it % settings.rebuild_every == 0) {
-        const double t1 = now();
-        ddm.rebuild_bodies();  // collective on several ranks: every rank at the same sweep
-        dt += now() - t1;
-      }
-      seconds += dt;  // a rank's own time between samples; synchronised below
       sum_prev = sum_n;
       continue;
     }
-    // The velocities from the impulses again before they are measured: the residual is
-    // then that of the impulses (what is saved), and the sweeps go on without the
-    // round-off their incremental updates have accumulated (ProblemDdm::rebuild_bodies).
-    const double t1 = now();
-    ddm.rebuild_bodies();
-    dt += now() - t1;
-    seconds += dt;
     double sec = seconds;
     if (many) MPI_Allreduce(MPI_IN_PLACE, &sec, 1, MPI_DOUBLE, MPI_MAX, comm);
     // Measures: criteria of this sweep, then errors of the iterate.
