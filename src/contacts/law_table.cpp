@@ -17,6 +17,11 @@ bool LawTable::any_rolling() const {
     if (l.defined && l.rolling_friction > 0) return true;
   return false;
 }
+bool LawTable::any_restitution() const {
+  for (const auto& l : laws_)
+    if (l.defined && l.restitution_n > 0) return true;
+  return false;
+}
 bool LawTable::any_bonds() const {
   for (const auto& l : laws_)
     if (l.defined && l.bond_strength > 0) return true;

@@ -583,6 +583,7 @@ struct H5mdWriter::Impl {
     add_series("bonds_broken_rolling", H5T_STD_I64LE, true, 1, "");
     add_series("max_penetration", H5T_IEEE_F64LE, false, 1, "m");
     add_series("not_converged_steps", H5T_STD_I64LE, true, 1, "");
+    add_series("guard_extended_steps", H5T_STD_I64LE, true, 1, "");
     add_series("wall_seconds", H5T_IEEE_F64LE, false, 1, "s");
     for (std::size_t k = 0; k < walls.size(); ++k) {
       const std::string name = wall_name(walls, k);
@@ -1024,7 +1025,8 @@ void H5mdWriter::append_observables(const solver::StepReport& r,
                                r.bonds_broken_tension,
                                r.bonds_broken_sliding,
                                r.bonds_broken_rolling,
-                               r.solve.not_converged_steps};
+                               r.solve.not_converged_steps,
+                               r.solve.guard_extended_steps};
   const double reals[] = {r.solve.crit_sum_n, r.solve.crit_quad, r.solve.residual,
                           r.kinetic_energy,   r.max_penetration, wall_seconds};
   std::size_t ii = 0, ir = 0, iw = 0;

@@ -142,6 +142,9 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       if (size > 1)
         os << "--save-problem needs a serial run (1 rank, not " << size
            << "): a rank's share is not the whole problem";
+      else if (run.plan.simulation->laws().any_restitution())
+        os << "--save-problem: the scene has a law with restitution_n > 0, whose impacts from "
+              "an open gap a problem file does not hold";
       for (long long k : options.save_problem_steps) {
         const fs::path pf = problem_path(out_file, k);
         if (!os.str().empty()) break;
@@ -286,6 +289,8 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
            << std::scientific << std::setprecision(2) << rep.solve.residual << std::defaultfloat;
         if (rep.solve.not_converged_steps > 0)
           os << "  non-converged " << rep.solve.not_converged_steps;
+        if (rep.solve.guard_extended_steps > 0)
+          os << "  guard-extended " << rep.solve.guard_extended_steps;
         os << "  elapsed " << format_seconds(elapsed) << "  left " << format_seconds(eta);
         log::info(os.str());
       }
@@ -331,7 +336,9 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     std::ostringstream os;
     os << "done: " << sim.step_index() << " steps, " << total_sweeps << " sweeps, "
        << sim.last_report().solve.not_converged_steps << " non-converged step(s), "
-       << format_seconds(clock.seconds()) << "; wrote " << out_file.string();
+       << sim.last_report().solve.guard_extended_steps
+       << " step(s) extended by the residual guard, " << format_seconds(clock.seconds())
+       << "; wrote " << out_file.string();
     log::info(os.str());
     for (long long k : options.save_problem_steps)
       if (k > sim.step_index()) {

@@ -406,9 +406,10 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
   os << "\n[solver]\ndt = " << format_real(v.dt) << "\ntheta = " << format_real(v.theta)
      << "\nsteps = " << integer(v.steps) << "\nduration = " << format_real(v.duration)
      << "\ntolerance = " << format_real(v.tolerance) << "\ncriterion = " << quote(v.criterion)
-     << "\nmax_sweeps = " << v.max_sweeps << "\nmin_sweeps = " << v.min_sweeps
-     << "\ncheck_every = " << v.check_every << "\norder = " << quote(v.order)
-     << "\nseed = " << integer(v.seed) << "\nrelaxation = " << format_real(v.relaxation)
+     << "\nresidual_guard = " << format_real(v.residual_guard) << "\nmax_sweeps = " << v.max_sweeps
+     << "\nmin_sweeps = " << v.min_sweeps << "\ncheck_every = " << v.check_every
+     << "\norder = " << quote(v.order) << "\nseed = " << integer(v.seed)
+     << "\nrelaxation = " << format_real(v.relaxation)
      << "\nalert_distance = " << format_real(v.alert_distance) << "\nkernel = " << quote(v.kernel)
      << "\n";
   os << "\n[bonds]\ncreate = " << (s.bonds.enabled ? "true" : "false")

@@ -945,8 +945,8 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   const std::string path = "solver";
   check_keys(
       *t, path,
-      {"dt", "theta", "steps", "duration", "tolerance", "criterion", "max_sweeps", "min_sweeps",
-       "check_every", "order", "seed", "relaxation", "alert_distance", "kernel"});
+      {"dt", "theta", "steps", "duration", "tolerance", "criterion", "residual_guard", "max_sweeps",
+       "min_sweeps", "check_every", "order", "seed", "relaxation", "alert_distance", "kernel"});
   auto& v = s.solver;
   real(*t, "dt", path, v.dt, gt(0));
   real(*t, "theta", path, v.theta, closed(0.5, 1));
@@ -961,6 +961,7 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   }
   real(*t, "tolerance", path, v.tolerance, gt(0));
   choice(*t, "criterion", path, v.criterion, {"sum_n", "quad", "residual"});
+  real(*t, "residual_guard", path, v.residual_guard, ge(0));
   const bool max_ok = integer32(*t, "max_sweeps", path, v.max_sweeps, ge(1));
   if (integer32(*t, "min_sweeps", path, v.min_sweeps, ge(1)) && v.min_sweeps > v.max_sweeps &&
       (max_ok || !t->contains("max_sweeps"))) {

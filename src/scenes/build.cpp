@@ -149,6 +149,7 @@ solver::NlgsSettings nlgs_settings(const SolverSpec& s) {
                    : s.criterion == "residual" ? solver::Criterion::residual
                                                : solver::Criterion::sum_n;
   nlgs.tolerance = s.tolerance;
+  nlgs.residual_guard = s.residual_guard;
   nlgs.max_sweeps = s.max_sweeps;
   nlgs.min_sweeps = s.min_sweeps;
   nlgs.check_every = s.check_every;

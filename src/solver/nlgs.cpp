@@ -74,6 +74,7 @@ inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict
     }
     p.mu = c.mu;
     if constexpr (Cohesion) p.na = c.na;
+    p.open_shift = c.open_shift;
     r = laws::solve_local<Rolling, true>(p);
   }
   if (relaxation != 1.0) {
@@ -156,7 +157,9 @@ KernelFn pick_kernel(const KernelFeatures& f) {
 }
 
 KernelFeatures effective(const NlgsSettings& s, const KernelFeatures& f) {
-  if (s.force_full_kernel) return KernelFeatures{true, true, true};
+  // The impact switch is in the full kernel's local solve only (restitution is not a
+  // feature of the thesis's scenes: they keep the specialised kernels).
+  if (s.force_full_kernel || f.impacts) return KernelFeatures{true, true, true, f.impacts};
   return f;
 }
 
@@ -171,7 +174,7 @@ Nlgs::Nlgs(NlgsSettings settings, KernelFeatures features)
 
 std::string Nlgs::kernel_name() const {
   const KernelFeatures f = effective(settings_, features_);
-  if (f.rolling && f.cohesion && f.coupled) return "full";
+  if (f.rolling && f.cohesion && f.coupled) return f.impacts ? "full+impacts" : "full";
   std::string name = "frictional";
   if (f.rolling) name += "+rolling";
   if (f.cohesion) name += "+cohesion";
@@ -271,6 +274,7 @@ void Nlgs::residual_sums(const std::vector<ContactSolve>& contacts, const Solver
     p.mu = c.mu;
     p.mu_r_l = c.mu_r_l;
     p.na = c.na;
+    p.open_shift = c.open_shift;
     const bool roll = rolling && c.mu_r_l > 0;
     const laws::LocalImpulse r = laws::solve_local(p, roll);
     const Real dn = r.n - c.rn, dtt = r.t - c.rt, ds = (roll ? r.s : 0.0) - c.rs;
@@ -314,14 +318,44 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     if (coupling) coupling->sum(v, n);
   };
 
+  // The step's scales for the absolute floor (kRoundOffFloor): per contact, the impulse
+  // p = u / W_nn that changes its relative velocity by the bodies' own speeds u, plus the
+  // warm start's |N| + |T|, and its energy p^2 W_nn. Velocities are known to round-off of u,
+  // impulses to round-off of p.
   double global[4] = {static_cast<double>(contacts.size()), 0, 0, 0};
-  for (const auto& c : contacts) global[1] += c.rn;
-  reduce(global, 2);
+  for (const auto& c : contacts) {
+    global[1] += c.rn;
+    const std::size_t i = static_cast<std::size_t>(c.i), j = static_cast<std::size_t>(c.j);
+    const Real u = bodies.v[i].norm() + bodies.v[j].norm() + c.ri * std::abs(bodies.w[i]) +
+                   c.rj * std::abs(bodies.w[j]) + std::abs(c.shift_n) + std::abs(c.shift_t);
+    const Real p = u * c.inv_wnn + std::abs(c.rn) + std::abs(c.rt);
+    global[2] += p;
+    global[3] += p * p * c.wnn;
+  }
+  reduce(global, 4);
   if (global[0] == 0) {
     report.converged = true;
     report.not_converged_steps = not_converged_;
+    report.guard_extended_steps = guard_extended_;
     return report;
   }
+  const Real floor_impulse = kRoundOffFloor * global[2];
+  const Real floor_energy = kRoundOffFloor * kRoundOffFloor * global[3];
+  const bool guarded = settings_.criterion != Criterion::residual && settings_.residual_guard > 0;
+  // The residual costs one sweep: after a failed guard it is checked again a quarter of the
+  // sweeps so far later, so the guard adds at most about a quarter to the sweeps it needs.
+  int next_guard = 0;
+  int residual_at = 0;  // the sweep whose residual report.residual holds (0: none)
+  auto residual_now = [&](int s, bool& at_floor) {
+    double sums[2];
+    residual_sums(contacts, bodies, f.rolling, sums[0], sums[1]);
+    reduce(sums, 2);
+    residual_at = s;
+    at_floor = sums[0] <= floor_energy;
+    report.residual =
+        sums[0] == 0 ? 0.0 : (sums[1] > 0 ? std::sqrt(sums[0] / sums[1]) : std::sqrt(sums[0]));
+    return report.residual;
+  };
   // Sweeps between checks need no communication besides the gluing: the local sums of
   // the last two sweeps are kept and reduced, with the other measures, at the check.
   Real sum_prev_global = global[1];
@@ -340,8 +374,9 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     report.sweeps = s;
     local_prev = local_now;
     local_now = m.sum_n;
+    Real change = 0;
     if (!coupling) {
-      const Real change = std::abs(m.sum_n - sum_prev_global);
+      change = std::abs(m.sum_n - sum_prev_global);
       report.crit_sum_n = m.sum_n != 0 ? change / std::abs(m.sum_n) : (change == 0 ? 0.0 : 1.0);
       sum_prev_global = m.sum_n;
     }
@@ -349,32 +384,48 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     double sums[5] = {local_prev, local_now, m.dr_w_dr, m.r_w_r, glue};
     if (coupling) {
       reduce(sums, 5);
-      const Real change = std::abs(sums[1] - sums[0]);
+      change = std::abs(sums[1] - sums[0]);
       report.crit_sum_n = sums[1] != 0 ? change / std::abs(sums[1]) : (change == 0 ? 0.0 : 1.0);
     }
     report.crit_quad = sums[3] > 0 ? std::sqrt(sums[2] / sums[3]) : std::sqrt(sums[2]);
     report.gluing = sums[3] > 0 ? std::sqrt(sums[4] / sums[3]) : std::sqrt(sums[4]);
     if (s < settings_.min_sweeps) continue;
-    Real measure = 0;
+    const bool glued = report.gluing < settings_.tolerance || sums[4] <= floor_energy;
+    if (!glued) continue;
+    bool met = false, floor = false;
     switch (settings_.criterion) {
       case Criterion::sum_n:
-        measure = report.crit_sum_n;
+        floor = change <= floor_impulse;
+        met = report.crit_sum_n < settings_.tolerance || floor;
         break;
       case Criterion::quad:
-        measure = report.crit_quad;
+        floor = sums[2] <= floor_energy;
+        met = report.crit_quad < settings_.tolerance || floor;
         break;
       case Criterion::residual:
-        report.residual = global_residual(contacts, bodies, f.rolling, coupling);
-        measure = report.residual;
+        met = residual_now(s, floor) < settings_.tolerance || floor;
         break;
     }
-    if (measure < settings_.tolerance && report.gluing < settings_.tolerance) {
-      report.converged = true;
-      break;
+    if (!met) continue;
+    if (guarded && !floor) {
+      if (report.criterion_sweeps == 0) report.criterion_sweeps = s;
+      if (s < next_guard) continue;
+      bool at_floor = false;
+      if (!(residual_now(s, at_floor) <= settings_.residual_guard || at_floor)) {
+        next_guard = s + std::max(settings_.check_every, s / 4);
+        continue;
+      }
     }
+    report.converged = true;
+    report.round_off = floor;
+    break;
   }
-  if (settings_.criterion != Criterion::residual || !report.converged)
-    report.residual = global_residual(contacts, bodies, f.rolling, coupling);
+  if (report.criterion_sweeps == report.sweeps && report.converged) report.criterion_sweeps = 0;
+  if (report.criterion_sweeps > 0) ++guard_extended_;
+  if (residual_at != report.sweeps) {
+    bool at_floor = false;
+    residual_now(report.sweeps, at_floor);
+  }
   if (!report.converged) {
     ++not_converged_;
     // The first ones are reported one by one; after that they are counted (observables
@@ -382,6 +433,7 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     constexpr std::int64_t kReported = 10;
     if (not_converged_ > kReported) {
       report.not_converged_steps = not_converged_;
+      report.guard_extended_steps = guard_extended_;
       return report;
     }
     std::ostringstream os;
@@ -389,8 +441,9 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
        << " sweeps (sum_n " << report.crit_sum_n << ", quad " << report.crit_quad << ", residual "
        << report.residual;
     if (coupling) os << ", gluing " << report.gluing;
-    os << ", tolerance " << settings_.tolerance << "); " << not_converged_
-       << " non-converged step(s) so far"
+    os << ", tolerance " << settings_.tolerance;
+    if (guarded) os << ", residual guard " << settings_.residual_guard;
+    os << "); " << not_converged_ << " non-converged step(s) so far"
        << (not_converged_ == kReported ? "; further ones are only counted" : "");
     if (coupling)
       log::global_warning(os.str());
@@ -398,6 +451,7 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
       log::warning(os.str());
   }
   report.not_converged_steps = not_converged_;
+  report.guard_extended_steps = guard_extended_;
   return report;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "talus/core/error.hpp"
@@ -26,6 +27,7 @@ KernelFeatures features_of(const contacts::LawTable& laws, const std::vector<bod
   KernelFeatures f;
   f.rolling = laws.any_rolling();
   f.cohesion = laws.any_bonds() || laws.any_residual_adhesion();
+  f.impacts = laws.any_restitution();
   for (const auto& w : walls) {
     const Vec2 im = w.inverse_mass();
     if (im.x() != im.y()) f.coupled = true;
@@ -348,6 +350,45 @@ void Simulation::build_local_blocks() {
   }
 }
 
+void Simulation::prepare_impacts() {
+  // Newton's impact law at the moment of contact for a contact that is open at the start of
+  // the step (gap g > 0) with rho_n > 0. The relative normal motion under the external loads
+  // alone, g + u- tau + a tau^2 / 2 (a from the free velocities), gives the instant tau of the
+  // impact and the approach velocity u_imp = u- + a tau; the end-of-step target is the
+  // rebound -rho_n u_imp followed by the free motion over the rest of the step, so that the
+  // velocity after the step is the exact one. Pushed shut by other contacts instead (no
+  // closure under the loads alone), the approach velocity is u-. The contact acts only if
+  // it closes within the step: the end-of-step gap g + dt ((1 - theta) u- + theta u) < 0 for
+  // the velocity u it would have without its own impulse (ContactSolve::open_shift). No
+  // adhesion across an open gap.
+  const Real dt = step_settings_.dt, theta = step_settings_.theta;
+  auto& solve = contacts_.solve();
+  const auto& info = contacts_.info();
+  for (std::size_t k = 0; k < solve.size(); ++k) {
+    ContactSolve& c = solve[k];
+    const ContactInfo& ci = info[k];
+    c.open_shift = -std::numeric_limits<Real>::infinity();
+    const contacts::PairLaw& law = laws_.at_index(ci.law);
+    if (!(law.restitution_n > 0) || !(ci.gap > 0) || contacts::is_held(ci.bond)) continue;
+    const Real g0 = ci.gap;
+    const Real u0 = (v_minus_[c.i] - v_minus_[c.j]).dot(c.n);
+    const Real a = ((bodies_.v[c.i] - bodies_.v[c.j]).dot(c.n) - u0) / dt;
+    // Smallest root in (0, dt] of g0 + u0 tau + a tau^2 / 2 = 0, in the form without
+    // cancellation: tau = 2 g0 / (-u0 + sqrt(u0^2 - 2 a g0)).
+    Real target = -law.restitution_n * std::min(u0, Real(0));
+    const Real disc = u0 * u0 - 2 * a * g0;
+    if (disc >= 0) {
+      const Real den = -u0 + std::sqrt(disc);
+      const Real tau = den > 0 ? 2 * g0 / den : dt + 1;
+      if (tau <= dt) target = -law.restitution_n * (u0 + a * tau) + a * (dt - tau);
+    }
+    const Real g_star = g0 + (1 - theta) * dt * u0;
+    c.shift_n = -target;
+    c.open_shift = target + g_star / (theta * dt);
+    c.na = 0;
+  }
+}
+
 void Simulation::prepare_bodies() {
   const Index n_disks = disks_.size();
   const Index n_bodies = n_disks + static_cast<Index>(walls_.size());
@@ -394,6 +435,7 @@ const StepReport& Simulation::step() {
     bodies_.v[n_disks + w] = wall.imposed_velocity(t_end, v);
     bodies_.w[n_disks + w] = 0;
   }
+  if (nlgs_.features().impacts) prepare_impacts();
   Nlgs::apply_impulses(contacts_.solve(), bodies_);
   if (coupling_) {
     double glue = 0;  // start the sweeps from glued copies

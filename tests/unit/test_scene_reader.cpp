@@ -245,7 +245,8 @@ TEST(SceneReader, FillsDefaults) {
   EXPECT_DOUBLE_EQ(s.solver.dt, 1e-4);
   EXPECT_DOUBLE_EQ(s.solver.theta, 0.5);
   EXPECT_DOUBLE_EQ(s.solver.tolerance, 1e-4);
-  EXPECT_EQ(s.solver.criterion, "sum_n");
+  EXPECT_EQ(s.solver.criterion, "residual");  // a new scene bounds the law residual
+  EXPECT_DOUBLE_EQ(s.solver.residual_guard, 1e-3);
   EXPECT_EQ(s.solver.max_sweeps, 10000);
   EXPECT_EQ(s.solver.order, "fixed");
   EXPECT_EQ(s.solver.kernel, "auto");

@@ -71,6 +71,8 @@ confine_max_steps = 3000
 [solver]
 dt = 2e-4
 tolerance = 5e-4
+criterion = "sum_n"   # the thesis's rule, as the thesis ran it:
+residual_guard = 0    # on 200 disks the guard moves the softening (docs/notes/2026-12-18-residual-guard.md)
 )";
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "talus/core/types.hpp"
@@ -70,6 +71,11 @@ struct alignas(64) ContactSolve {
   Real shift_r = 0;  ///< rolling part of the formal velocity's shift
   Real mu_r_l = 0;   ///< mu_r * l (m)
   Real rs = 0;       ///< rolling impulse S (N s)
+  /// Impact from an open gap (rho_n > 0, gap > 0 at the start of the step): the contact acts
+  /// only if it closes within the step, i.e. when u_n + shift_n + open_shift < 0 with u_n the
+  /// relative normal velocity without its own impulse (laws::LocalProblem::open_shift).
+  /// -infinity for every other contact: the plain law.
+  Real open_shift = -std::numeric_limits<Real>::infinity();
 };
 static_assert(sizeof(ContactSolve) == 192, "ContactSolve: three cache lines");
 

@@ -35,6 +35,9 @@ class LawTable {
   bool any_rolling() const;
   bool any_bonds() const;
   bool any_residual_adhesion() const;
+  /// Some pair has a normal restitution rho_n > 0 (impacts from an open gap need the impact
+  /// law of ContactSolve::open_shift).
+  bool any_restitution() const;
 
  private:
   int n_;

@@ -6,7 +6,9 @@
 //   Coulomb:                  |T| <= mu (N + Na), T = -sign(u_t) mu (N + Na) when u_t != 0
 //   rolling friction:         |S| <= mu_r l (N + Na), same on w
 //
-// u_free includes the formal-velocity shifts (restitution, gap prediction). For disks and
+// u_free includes the formal-velocity shifts (restitution, gap prediction). An impact from an
+// open gap (restitution) adds a switch: the contact acts only if it closes within the step
+// (LocalProblem::open_shift), and then aims at Newton's rebound velocity. For disks and
 // for disks on walls W_nr = 0; W_nt = 0 except on a dynamic wall with unequal axis masses.
 // With W_nt = 0 the solve is exact in one pass: N in closed form, then (T, S) as a 2x2 box QP
 // by active sets; with W_nt != 0 the two parts are alternated to a fixed point.
@@ -14,6 +16,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "talus/core/types.hpp"
 
@@ -25,6 +28,9 @@ struct LocalProblem {
   Real mu = 0;                  ///< mu_s
   Real mu_r_l = 0;              ///< mu_r * l (m)
   Real na = 0;                  ///< adhesion impulse (N s/m)
+  /// An open contact acts only when un + W_nt T + open_shift < 0 (it closes within the step:
+  /// see contacts::ContactSolve::open_shift); -infinity: always (the plain law).
+  Real open_shift = -std::numeric_limits<Real>::infinity();
 };
 
 struct LocalImpulse {
@@ -107,9 +113,12 @@ inline void box_qp_2x2_reciprocal(Real a00, Real a01, Real inv_a00, Real inv_a11
   x1 = std::clamp(-(b1 + a01 * x0) * inv_a11, -c1, c1);
 }
 
-/// Normal part: N = max(-Na, -(u_n + W_nt T) / W_nn).
+/// Normal part: N = max(-Na, -(u_n + W_nt T) / W_nn); 0 for an open contact that does not
+/// close within the step (u_n + W_nt T + open_shift >= 0).
 inline Real solve_normal(const LocalProblem& p, Real t) {
-  return std::max(-p.na, -(p.un + p.wnt * t) / p.wnn);
+  const Real un = p.un + p.wnt * t;
+  if (!(un + p.open_shift < 0)) return 0;
+  return std::max(-p.na, -un / p.wnn);
 }
 
 /// Tangential part without rolling: T = clamp(-(u_t + W_nt N) / W_tt, +-mu (N + Na)).

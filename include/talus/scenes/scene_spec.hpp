@@ -110,20 +110,21 @@ struct PeriodicSpec {
 
 /// Settings of the time stepping and the NLGS solver. Defaults are documented in docs/input.md.
 struct SolverSpec {
-  Real dt = 1e-4;                   ///< s
-  Real theta = 0.5;                 ///< theta of the Moreau-Jean scheme, in [0.5, 1]
-  std::int64_t steps = 0;           ///< number of steps (0: use duration)
-  Real duration = 0.0;              ///< s (used when steps == 0)
-  Real tolerance = 1e-4;            ///< stopping tolerance of the chosen criterion
-  std::string criterion = "sum_n";  ///< "sum_n" (thesis), "quad" (LMGC90-like), "residual"
-  int max_sweeps = 10000;           ///< iteration cap per step (a warning when reached)
-  int min_sweeps = 1;               ///< never stop before this many sweeps
-  int check_every = 1;              ///< check convergence every k sweeps
-  std::string order = "fixed";      ///< "fixed" or "shuffled" (seeded, reshuffled each step)
-  std::uint64_t seed = 12345;       ///< seed of the shuffled order
-  Real relaxation = 1.0;            ///< omega in (0, 2): r <- (1-omega) r_old + omega r_local
-  Real alert_distance = -1.0;       ///< m; < 0: default 0.1 * smallest disk radius
-  std::string kernel = "auto";      ///< "auto" (specialised to the scene's features) or "full"
+  Real dt = 1e-4;                      ///< s
+  Real theta = 0.5;                    ///< theta of the Moreau-Jean scheme, in [0.5, 1]
+  std::int64_t steps = 0;              ///< number of steps (0: use duration)
+  Real duration = 0.0;                 ///< s (used when steps == 0)
+  Real tolerance = 1e-4;               ///< stopping tolerance of the chosen criterion
+  std::string criterion = "residual";  ///< "residual" (default), "sum_n" (thesis), "quad"
+  Real residual_guard = 1e-3;          ///< sum_n, quad: also need residual <= guard (0: off)
+  int max_sweeps = 10000;              ///< iteration cap per step (a warning when reached)
+  int min_sweeps = 1;                  ///< never stop before this many sweeps
+  int check_every = 1;                 ///< check convergence every k sweeps
+  std::string order = "fixed";         ///< "fixed" or "shuffled" (seeded, reshuffled each step)
+  std::uint64_t seed = 12345;          ///< seed of the shuffled order
+  Real relaxation = 1.0;               ///< omega in (0, 2): r <- (1-omega) r_old + omega r_local
+  Real alert_distance = -1.0;          ///< m; < 0: default 0.1 * smallest disk radius
+  std::string kernel = "auto";         ///< "auto" (specialised to the scene's features) or "full"
 };
 
 /// Domain decomposition settings of a parallel run (ignored on one rank).

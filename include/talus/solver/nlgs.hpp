@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -41,11 +42,18 @@ struct KernelFeatures {
   bool rolling = false;   ///< some law has mu_r > 0
   bool cohesion = false;  ///< bonds or residual adhesion
   bool coupled = false;   ///< a dynamic wall with unequal axis masses (W_nt != 0)
+  /// some law has rho_n > 0: impacts from an open gap switch on within the sweep
+  /// (ContactSolve::open_shift), which only the full kernel's local solve handles
+  bool impacts = false;
 };
 
 struct NlgsSettings {
-  Criterion criterion = Criterion::sum_n;
+  Criterion criterion = Criterion::residual;
   Real tolerance = 1e-4;
+  /// With the sum_n or quad criterion, a step also needs its contact-law residual (the
+  /// `residual` measure) at or below this guard before it counts as converged; the sweeps go
+  /// on until it holds or max_sweeps is reached. 0 turns the guard off.
+  Real residual_guard = 1e-3;
   int max_sweeps = 10000;
   int min_sweeps = 1;
   int check_every = 1;
@@ -63,8 +71,18 @@ struct SolveReport {
   Real crit_quad = 0;   ///< quad measure at the last check
   Real residual = 0;    ///< contact-law residual at the end
   Real gluing = 0;      ///< relative interface gluing error at the last check (0 in serial)
-  std::int64_t not_converged_steps = 0;  ///< running count over the run
+  /// The chosen criterion held at this many sweeps; the residual guard asked for the rest
+  /// (0 when the guard was not needed or is off).
+  int criterion_sweeps = 0;
+  bool round_off = false;  ///< converged on the absolute (round-off) floor, not the ratio
+  std::int64_t not_converged_steps = 0;   ///< running count over the run
+  std::int64_t guard_extended_steps = 0;  ///< running count: steps the guard made sweep longer
 };
+
+/// Absolute floor of the convergence measures: changes and residuals this small relative to
+/// the step's velocity scales are round-off (bodies moving together, a pile at rest), and a
+/// step whose measures are below it has converged whatever the relative tolerance.
+constexpr Real kRoundOffFloor = 1024 * std::numeric_limits<Real>::epsilon();
 
 class Nlgs {
  public:
@@ -114,6 +132,7 @@ class Nlgs {
   NlgsSettings settings_;
   KernelFeatures features_;
   std::int64_t not_converged_ = 0;
+  std::int64_t guard_extended_ = 0;
   std::vector<std::uint32_t> order_;         // the sweep order of the current list
   std::vector<std::int64_t> schedule_ends_;  // schedule(): moving bodies per contact
 };

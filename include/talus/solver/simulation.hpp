@@ -115,6 +115,7 @@ class Simulation {
   void prepare_bodies();
   void update_contacts();
   void build_local_blocks();
+  void prepare_impacts();
   void rupture_bonds();
   void integrate();
   void check_finite() const;
