@@ -750,38 +750,36 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
   std::vector<double> vel(2 * n, 0.0);
   if (in.has("particles/disks/velocity/value"))
     vel = in.read_row("particles/disks/velocity/value", f, inner);
-  auto x = [&](std::size_t k) { return Vec2(pos[2 * k], pos[2 * k + 1]); };
 
   // Contacts.
   const std::string& g = snap.group;
   const auto bi = in.read<std::int64_t>(g + "/body_i", H5T_NATIVE_INT64);
   const auto bj = in.read<std::int64_t>(g + "/body_j", H5T_NATIVE_INT64);
-  const auto point = in.read<double>(g + "/point", H5T_NATIVE_DOUBLE, {2});
   const auto normal = in.read<double>(g + "/normal", H5T_NATIVE_DOUBLE, {2});
   const auto force = in.read<double>(g + "/force", H5T_NATIVE_DOUBLE, {2});
   const auto moment = in.read<double>(g + "/moment", H5T_NATIVE_DOUBLE);
+  const auto gap = in.read<double>(g + "/gap", H5T_NATIVE_DOUBLE);
   const std::size_t m = bi.size();
-  if (bj.size() != m || point.size() != 2 * m || normal.size() != 2 * m || force.size() != 2 * m ||
-      moment.size() != m)
+  if (bj.size() != m || normal.size() != 2 * m || force.size() != 2 * m || moment.size() != m ||
+      gap.size() != m)
     in.bad(cat("the datasets of '/", g, "' differ in length"));
   std::vector<ContactSample> contacts(m);
   for (std::size_t c = 0; c < m; ++c) {
-    ContactSample& s = contacts[c];
     if (bi[c] < 0 || bi[c] >= run.n) in.bad(cat("'/", g, "/body_i' has a bad disk id ", bi[c]));
     const auto i = static_cast<std::size_t>(bi[c]);
-    s.i = bi[c];
-    s.j = bj[c];
-    s.wall = bj[c] < 0;
-    s.normal = Vec2(normal[2 * c], normal[2 * c + 1]);
-    const Vec2 fo(force[2 * c], force[2 * c + 1]);
-    s.fn = fo.dot(s.normal);
-    s.ft = fo.dot(perp_cw(s.normal));
-    s.moment = moment[c];
+    // The same sample as the protocols' on-the-fly analyses build from the solver's contact.
+    analysis::ContactRecord rec;
+    rec.i = bi[c];
+    rec.j = bj[c];
+    rec.wall = bj[c] < 0;
+    rec.normal = Vec2(normal[2 * c], normal[2 * c + 1]);
+    rec.gap = gap[c];
+    rec.radius_i = run.radius[i];
+    rec.force = Vec2(force[2 * c], force[2 * c + 1]);
+    rec.moment = moment[c];
     int mat_j = -1;
-    if (s.wall) {
+    if (rec.wall) {
       const auto w = static_cast<std::size_t>(-1 - bj[c]);
-      s.branch = x(i) - Vec2(point[2 * c], point[2 * c + 1]);
-      s.lever = run.radius[i];
       if (w < run.wall_material.size()) mat_j = run.wall_material[w];
       if (mat_j < 0 && !warned.no_wall_material) {
         warned.no_wall_material = true;
@@ -791,20 +789,18 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
     } else {
       if (bj[c] >= run.n) in.bad(cat("'/", g, "/body_j' has a bad disk id ", bj[c]));
       const auto j = static_cast<std::size_t>(bj[c]);
-      Vec2 l = x(i) - x(j);
-      l.x() = run.min_image(l.x());
-      s.branch = l;
-      s.lever = run.radius[i] + run.radius[j];
+      rec.radius_j = run.radius[j];
       mat_j = run.material[j];
     }
     if (const Law* law = run.law(run.material[i], mat_j)) {
-      s.mu_s = law->friction;
-      s.mu_r = law->rolling_friction;
+      rec.mu_s = law->friction;
+      rec.mu_r = law->rolling_friction;
     } else if (mat_j >= 0 && run.any_law && !warned.no_law) {
       warned.no_law = true;
       log::warning(cat(in.path(), ": no law for the materials ", run.material[i], " and ", mat_j,
                        " in the scene; their contacts get mu_s = mu_r = 0"));
     }
+    contacts[c] = analysis::make_contact_sample(rec);
   }
 
   // Volume and the profile's y range.

@@ -209,19 +209,21 @@ class ShearTest final : public Protocol {
     for (std::size_t k = 0; k < info.size(); ++k) {
       const auto& ci = info[k];
       const auto& cs = solve[k];
-      analysis::ContactSample c;
-      c.i = ci.key.a;
-      c.j = ci.key.b;
-      c.wall = ci.wall >= 0;
-      c.normal = cs.n;
-      c.branch = ci.branch;
-      c.fn = cs.rn / dt;
-      c.ft = cs.rt / dt;
-      c.moment = cs.rs / dt;
+      // The same sample as `talus analyse` builds from the contact snapshot of this step.
+      analysis::ContactRecord rec;
+      rec.i = ci.key.a;
+      rec.j = ci.key.b;
+      rec.wall = ci.wall >= 0;
+      rec.normal = cs.n;
+      rec.gap = ci.gap;
+      rec.radius_i = cs.ri;
+      rec.radius_j = cs.rj;
+      rec.force = (cs.rn * cs.n + cs.rt * perp_cw(cs.n)) / dt;
+      rec.moment = cs.rs / dt;
       const auto& law = sim.laws().at_index(ci.law);
-      c.mu_s = law.friction;
-      c.mu_r = law.rolling_friction;
-      c.lever = ci.lever;
+      rec.mu_s = law.friction;
+      rec.mu_r = law.rolling_friction;
+      const analysis::ContactSample c = analysis::make_contact_sample(rec);
       stress.add(c);
       pops.add(c);
       if (c.fn > 0 && !c.wall) {

@@ -1,8 +1,8 @@
 // talus analyse, end to end: a short run of input/small.toml (3 contact snapshots), then the
 // analysis file checked with h5py (layout, the populations' mu* adding up to the stress mu*,
-// the Love-Weber tensor recomputed from the raw contacts, skeleton, fabric, PDFs, profiles),
-// the frame selection, and the refusals (missing input, not a talus file, existing output,
-// unknown or malformed --frames).
+// the Love-Weber tensor recomputed from the raw contacts with the branch of docs/model.md,
+// skeleton, fabric, PDFs, profiles), the frame selection, and the refusals (missing input, not a
+// talus file, existing output, unknown or malformed --frames).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -66,10 +66,16 @@ with h5py.File(run_path, "r") as run, h5py.File(path, "r") as f:
         V = float(np.prod(hi - lo))
         if abs(float(g.attrs["volume"]) - V) > 1e-12 * V: fail(name + " volume")
         bi, bj = c["body_i"][...], c["body_j"][...]
-        force, point = c["force"][...], c["point"][...]
+        force = c["force"][...]
+        normal, gap = c["normal"][...], c["gap"][...]
         S = np.zeros((2, 2))
         for k in range(m):
-            l = x[bi[k]] - (x[bj[k]] if bj[k] >= 0 else point[k])
+            # The branch of docs/model.md, from the start-of-step geometry: (r_i + r_j + gap) n
+            # between disks, (r_i + gap/2) n from the contact point (mid-gap) on a wall.
+            if bj[k] >= 0:
+                l = (r[bi[k]] + r[bj[k]] + gap[k]) * normal[k]
+            else:
+                l = (r[bi[k]] + 0.5 * gap[k]) * normal[k]
             S += np.outer(force[k], l)
         sigma = g["stress/sigma"][...]
         if sigma.shape != (2, 2): fail(name + " sigma shape")

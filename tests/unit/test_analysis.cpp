@@ -88,6 +88,63 @@ std::vector<double> add_vectors(const std::vector<double>& a, const std::vector<
 
 // ---- 1. stress ----
 
+TEST(AnalysisContactSample, WallContactWithAGapHasTheLeverToTheMiddleOfTheGap) {
+  // A disk of radius 0.5 centred at (0.3, 0.5 + 0.02) above a floor y = 0 (n = +y): gap 0.02,
+  // contact point (0.3, 0.01) at the middle of the gap, so l = x_i - point = (0, 0.51), not
+  // the centre-to-wall distance 0.52 nor the radius 0.5.
+  ContactRecord r;
+  r.i = 7;
+  r.j = -1;
+  r.wall = true;
+  r.normal = Vec2(0, 1);
+  r.gap = 0.02;
+  r.radius_i = 0.5;
+  r.radius_j = 9.0;        // ignored on a wall
+  r.force = Vec2(-3, 10);  // fn = 10, ft = force . (n_y, -n_x) = force . (1, 0) = -3
+  r.moment = 0.25;
+  r.mu_s = 0.3;
+  r.mu_r = 0.1;
+  const ContactSample c = make_contact_sample(r);
+  const Vec2 centre(0.3, 0.52), point = Vec2(0.3, 0.0) + 0.5 * r.gap * r.normal;
+  EXPECT_TRUE(c.wall);
+  EXPECT_EQ(c.i, 7);
+  EXPECT_NEAR((c.branch - (centre - point)).norm(), 0.0, 1e-15);
+  EXPECT_NEAR(c.branch.y(), 0.51, 1e-15);
+  EXPECT_DOUBLE_EQ(c.fn, 10.0);
+  EXPECT_DOUBLE_EQ(c.ft, -3.0);
+  EXPECT_DOUBLE_EQ(c.lever, 0.5);
+  EXPECT_DOUBLE_EQ(c.moment, 0.25);
+  EXPECT_DOUBLE_EQ(c.mu_s, 0.3);
+  EXPECT_DOUBLE_EQ(c.mu_r, 0.1);
+  // Its share of the stress: f (x) l = [[-3 * 0], [...]]: sigma_xy V = f_x l_y = -3 * 0.51.
+  StressAccumulator acc;
+  acc.add(c);
+  EXPECT_NEAR(acc.sum()(0, 1), -3 * 0.51, 1e-15);
+  EXPECT_NEAR(acc.sum()(1, 1), 10 * 0.51, 1e-15);
+  // An overlap (gap < 0) shortens the lever by half the overlap.
+  r.gap = -0.004;
+  EXPECT_NEAR(make_contact_sample(r).branch.y(), 0.498, 1e-15);
+}
+
+TEST(AnalysisContactSample, DiskPairBranchIsTheLineOfCentres) {
+  // Disks of radii 0.4 (i) and 0.6 (j) with a gap of 0.01 along n = (0.6, 0.8): x_i - x_j =
+  // 1.01 n; the lever is r_i + r_j.
+  ContactRecord r;
+  r.i = 1;
+  r.j = 2;
+  r.normal = Vec2(0.6, 0.8);
+  r.gap = 0.01;
+  r.radius_i = 0.4;
+  r.radius_j = 0.6;
+  r.force = 5 * r.normal;
+  const ContactSample c = make_contact_sample(r);
+  EXPECT_FALSE(c.wall);
+  EXPECT_NEAR((c.branch - 1.01 * r.normal).norm(), 0.0, 1e-15);
+  EXPECT_DOUBLE_EQ(c.lever, 1.0);
+  EXPECT_NEAR(c.fn, 5.0, 1e-15);
+  EXPECT_NEAR(c.ft, 0.0, 1e-15);
+}
+
 TEST(AnalysisStress, HandMadeTwoContacts) {
   // c1: n = x, t = (0,-1), f = (2,-1), l = (0.5,0) -> f l^T = [[1,0],[-0.5,0]]
   // c2: n = y, t = (1,0),  f = (0.5,3), l = (0,0.4) -> f l^T = [[0,0.2],[0,1.2]]

@@ -10,6 +10,8 @@
 //  - `branch` l: from the centre of j (its periodic image) to the centre of i (m). For a
 //    contact between a disk i and a wall (`wall` = true): from the contact point to the
 //    centre of i, and j is the wall's key (any value: the estimators ignore it).
+//    make_contact_sample builds it from the contact's start-of-step geometry (contact_branch);
+//    every caller (the protocols' on-the-fly analyses, `talus analyse`) goes through it.
 //  - 2D, per unit thickness: a "volume" V is an area (m^2); stresses are N/m.
 #pragma once
 
@@ -32,6 +34,37 @@ struct ContactSample {
   Real mu_r = 0;               ///< rolling friction coefficient of the contact's law
   Real lever = 0;              ///< l = r_i + r_j (disk-disk) or r_i (wall) (m)
 };
+
+/// A contact as the solver holds it or a run's contact snapshot stores it (docs/output.md,
+/// `contacts/frames`): what a ContactSample is built from.
+struct ContactRecord {
+  GlobalId i = 0;              ///< disk i (the body the force acts on)
+  GlobalId j = 0;              ///< disk j, or a wall key (ignored) when `wall`
+  bool wall = false;           ///< j is a wall
+  Vec2 normal = Vec2::Zero();  ///< unit normal from j to i, at the start of the step
+  Real gap = 0;                ///< gap at the start of the step (m), < 0 when overlapping
+  Real radius_i = 0;           ///< r_i (m)
+  Real radius_j = 0;           ///< r_j (m); ignored on a wall
+  Vec2 force = Vec2::Zero();   ///< force on i, global frame (N/m)
+  Real moment = 0;             ///< rolling moment on i (N)
+  Real ut = 0;                 ///< sliding velocity (m/s), 0 when unknown
+  Real ur = 0;                 ///< relative rotation velocity (rad/s), 0 when unknown
+  Real mu_s = 0;               ///< sliding friction coefficient of the contact's law
+  Real mu_r = 0;               ///< rolling friction coefficient of the contact's law
+};
+
+/// The branch l of a contact (m), from the geometry its force was computed on (the start of
+/// the step), with the contact point at the middle of the gap on the line of centres (the
+/// solver's convention, docs/model.md):
+///  - two disks: l = (r_i + r_j + gap) n = x_i - x_j (j's periodic image);
+///  - a disk on a wall: l = (r_i + gap / 2) n = x_i - contact point, the part of the line of
+///    centres inside the disk's cell (the wall is outside V).
+/// `radius_j` is ignored on a wall. Pure; any rank.
+Vec2 contact_branch(bool wall, const Vec2& normal, Real gap, Real radius_i, Real radius_j);
+
+/// The sample of a contact: fn = force . n, ft = force . t, branch = contact_branch(...),
+/// lever = r_i + r_j (two disks) or r_i (a wall); the other fields copied. Pure; any rank.
+ContactSample make_contact_sample(const ContactRecord& r);
 
 /// Which contacts with a wall an accumulator takes. `include`: wall contacts count, with the
 /// branch from the contact point to the disk centre (the Love-Weber sum over the disks, the

@@ -10,13 +10,15 @@
 // warning), `K[,K...]` the snapshots with these indices NNNNNN (each must exist and have a
 // particle frame).
 //
-// Contact samples (analysis::ContactSample), one per contact row:
+// Contact samples (analysis::ContactSample), one per contact row, built by
+// analysis::make_contact_sample (the builder the protocols' on-the-fly analyses use too) from:
 //  - i = body_i, j = body_j; a wall contact when body_j < 0 (wall w = -1 - body_j);
-//  - n = normal (from j to i), t = (n_y, -n_x); fn = force . n, ft = force . t (N/m; force is
-//    the force on i); moment = moment (N); ut = ur = 0 (the estimators do not use them);
-//  - branch l: disk-disk, x_i - x_j with the minimum image along x when the box is periodic;
-//    disk-wall, x_i - point (the stored contact point, the middle of the gap on the line of
-//    centres, so |l| = r_i + gap/2): the lever from the contact point to the centre of i, as
+//  - n = normal (from j to i), gap = gap (the start-of-step geometry the force was computed
+//    on), the radii of the disks, force (the force on i) and moment (N); ut = ur = 0 (the
+//    estimators do not use them); so fn = force . n, ft = force . t (t = (n_y, -n_x));
+//  - branch l (analysis::contact_branch): disk-disk, (r_i + r_j + gap) n = x_i - x_j at the
+//    start of the step (minimum image); disk-wall, (r_i + gap/2) n = x_i - point, from the
+//    stored contact point (the middle of the gap on the line of centres) to the centre of i, as
 //    the Love-Weber sum of the disks inside V wants (stress.hpp);
 //  - lever = r_i + r_j (disk-disk) or r_i (wall);
 //  - mu_s, mu_r = friction, rolling_friction of the law of the pair of materials, read from
