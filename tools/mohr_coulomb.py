@@ -10,6 +10,14 @@ rolling_friction, bond_strength and the states peak/residual with sigma1 (major)
 (minor principal stress, N/m). Runs whose summary says "completed": false are left out unless
 --include-incomplete is given.
 
+The peak state (--peak): "thesis" (default) is the summary's "peak", the thesis's peak
+(docs/model.md, "Biaxial test": the maximum of the smoothed phi(eps_q) before the softening,
+with sigma1 and sigma2 the means over its smoothing window). A run whose test did not soften
+has "peak": null (its "peak_search" says why) and gives no peak circle. A summary written
+before that rule (no "peak_search") has as "peak" the largest phi of a single row: its peak is
+left out, with a warning. "max" uses the largest phi of a single row instead ("max_phi", or an
+older summary's "peak"), for comparison with earlier fits.
+
 Runs are grouped by (friction, rolling_friction, bond_strength). A group with at least two
 distinct pressures is fitted, separately for the peak and the residual state: each run gives a
 Mohr circle of centre s = (s1 + s2)/2 and radius t = (s1 - s2)/2; the envelope
@@ -21,8 +29,8 @@ variance SSR / (n - 2)) propagated to first order; with exactly 2 points they ar
 at every pressure: if the scatter grows with p, the errors (above all of phi*) are optimistic.
 
 Outputs:
-  PREFIX.json   {"groups": [...], "skipped": [...]}: per group its parameters, pressures, runs,
-                and for "peak" and "residual": n, pressures, phi_deg, phi_err_deg, c, c_err,
+  PREFIX.json   {"peak_rule": "thesis" or "max", "groups": [...], "skipped": [...]}: per group
+                its parameters, pressures, runs, and for "peak" and "residual": n, pressures, phi_deg, phi_err_deg, c, c_err,
                 A_star, A_star_err (N/m), r2, slope, intercept (null when not fitted)
   PREFIX.csv    one row per group and state
   PREFIX_mu<friction>_mur<rolling_friction>_sa<bond_strength in MN/m>.png   per group: the
@@ -78,7 +86,22 @@ def find_summaries(folder):
     return out
 
 
-def read_run(path, include_incomplete):
+def peak_source(s, rule, path):
+    """The summary's dict used as the peak state under `rule` ("thesis" or "max"), or None."""
+    thesis = isinstance(s.get("peak_search"), dict)  # written by the smoothed-peak rule
+    if rule == "max":
+        return s.get("max_phi") if thesis else s.get("peak")
+    if not thesis:
+        warn("%s: no \"peak_search\": its \"peak\" is the largest phi of a row (an older "
+             "talus), not the thesis's peak; its peak is left out (rerun it, or --peak max)"
+             % path)
+        return None
+    if s.get("peak") is None:
+        warn("%s: no peak (%s)" % (path, s["peak_search"].get("status", "?")))
+    return s.get("peak")
+
+
+def read_run(path, include_incomplete, peak_rule="thesis"):
     """One run: dict path, key (group), pressure, states {name: (sigma1, sigma2)}; or None."""
     try:
         with open(path) as f:
@@ -100,7 +123,8 @@ def read_run(path, include_incomplete):
         return None
     states = {}
     for name in STATES:
-        s1, s2 = number(s.get(name), "sigma1"), number(s.get(name), "sigma2")
+        src = peak_source(s, peak_rule, path) if name == "peak" else s.get(name)
+        s1, s2 = number(src, "sigma1"), number(src, "sigma2")
         if s2 is None and s1 is not None:
             s2 = values[-1]  # the confining pressure
         if s1 is not None:
@@ -325,6 +349,9 @@ def main():
                     help="output prefix (default: ./mohr_coulomb)")
     ap.add_argument("--include-incomplete", action="store_true",
                     help="also use runs whose summary says completed: false")
+    ap.add_argument("--peak", choices=("thesis", "max"), default="thesis",
+                    help="peak state: the summary's thesis peak (default) or the largest phi "
+                         "of a single row")
     args = ap.parse_args()
     paths = list(args.summaries)
     if args.dir:
@@ -339,7 +366,7 @@ def main():
         if not os.path.isfile(p):
             print("mohr_coulomb: %s: no such file" % p, file=sys.stderr)
             return 2
-    runs = [r for r in (read_run(p, args.include_incomplete) for p in paths) if r]
+    runs = [r for r in (read_run(p, args.include_incomplete, args.peak) for p in paths) if r]
     if not runs:
         print("mohr_coulomb: none of the %d summaries could be used" % len(paths),
               file=sys.stderr)
@@ -368,7 +395,7 @@ def main():
         g["plot"] = png
         written.append(png)
     with open(args.prefix + ".json", "w") as f:
-        json.dump({"groups": groups, "skipped": skipped}, f, indent=2)
+        json.dump({"peak_rule": args.peak, "groups": groups, "skipped": skipped}, f, indent=2)
     write_csv(args.prefix + ".csv", groups)
     written = [args.prefix + ".json", args.prefix + ".csv"] + written
 

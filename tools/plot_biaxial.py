@@ -8,8 +8,12 @@ right; (b) the volumetric strain eps_p against eps_q (dilation, eps_p < 0, is do
 Input: talus output files with the group observables/biaxial/<name> (datasets step, time,
 value) for stage, sigma1, sigma2, eps_q, eps_p (phi_deg is used when sigma1/sigma2 are
 missing). Only the shear-stage rows (stage == 1) are drawn. When <dir>/<stem>.summary.json
-sits next to <dir>/<stem>.h5, its peak (marker), residual (dashed segment over its eps_q
-window) and dilatancy angle (slope -sin(psi) = d eps_p / d eps_q over its window) are drawn.
+sits next to <dir>/<stem>.h5, its peak (a marker at the smoothed maximum before the softening,
+docs/model.md, with a band over its eps_q smoothing window, and an inset magnifying the start
+of the test when the peak lies in its first 10 %), the largest phi of a single row (a cross),
+"no peak (<status>)" when the test did not soften, the residual (dashed segment over its
+eps_q window) and the dilatancy angle (slope -sin(psi) = d eps_p / d eps_q over its window)
+are drawn.
 
 Runs overlay with a legend. The label of a run is built from its summary parameters: by
 default the pressure p and the bond strength sigma_a plus any parameter that differs between
@@ -203,18 +207,60 @@ def state_ratio(d):
     return None
 
 
+def mark_peak(ax, run, color, annotate=True):
+    """The summary's peak: a marker at the smoothed maximum and a band over its smoothing
+    window; the largest phi of a single row as a cross. Returns the marks drawn."""
+    s = run["summary"] or {}
+    drawn = set()
+    peak = s.get("peak")
+    r, x, w = state_ratio(peak), number(peak, "eps_q"), window(peak)
+    if r is not None and x is not None:
+        if w is not None:
+            ax.axvspan(w[0], w[1], color=color, alpha=0.18, lw=0, zorder=1)
+        ax.plot([x], [r], "o", ms=7, mfc=color, mec="k", zorder=5)
+        if annotate:
+            ax.annotate("%.1f°" % math.degrees(math.asin(max(-1.0, min(1.0, r)))), (x, r),
+                        textcoords="offset points", xytext=(4, 6), fontsize=8, color=color)
+        drawn.add("peak")
+    top = s.get("max_phi")
+    r, x = state_ratio(top), number(top, "eps_q")
+    if r is not None and x is not None:
+        ax.plot([x], [r], "x", ms=7, mew=1.5, color=color, zorder=5)
+        drawn.add("max")
+    return drawn
+
+
+def peak_zoom(runs):
+    """eps_q range of an inset around the peaks when they sit in the first 10 % of the axis
+    (the thesis's peak is at small strain), else None."""
+    ends, right = [], 0.0
+    for run in runs:
+        if len(run["eps_q"]):
+            right = max(right, float(np.nanmax(run["eps_q"])))
+        peak = (run["summary"] or {}).get("peak")
+        x, w = number(peak, "eps_q"), window(peak)
+        soft = number(peak, "softening_eps_q")
+        if x is not None:
+            ends.append(max(x, w[1] if w else x, soft if soft is not None else x))
+    if not ends or right <= 0 or max(ends) > 0.1 * right:
+        return None
+    return 0.0, min(right, 2.5 * max(ends))
+
+
 def plot_stress(ax, runs, colors, labels):
-    marks = {"peak": False, "residual": False}
+    marks = {"peak": False, "residual": False, "max": False, "none": False}
     for run, color, label in zip(runs, colors, labels):
         ax.plot(run["eps_q"], run["ratio"], "-", color=color, lw=1.2, label=label)
         s = run["summary"] or {}
-        peak = s.get("peak")
-        r, x = state_ratio(peak), number(peak, "eps_q")
-        if r is not None and x is not None:
-            ax.plot([x], [r], "o", ms=7, mfc=color, mec="k", zorder=5)
-            ax.annotate("%.1f°" % math.degrees(math.asin(max(-1.0, min(1.0, r)))), (x, r),
-                        textcoords="offset points", xytext=(4, 6), fontsize=8, color=color)
-            marks["peak"] = True
+        drawn = mark_peak(ax, run, color)
+        marks["peak"] |= "peak" in drawn
+        marks["max"] |= "max" in drawn
+        search = s.get("peak_search")
+        if s.get("peak") is None and isinstance(search, dict) and search.get("status"):
+            ax.annotate("no peak (%s)" % str(search["status"]).replace("_", " "),
+                        (0.02, 0.96 - 0.05 * len(labels[:labels.index(label)])),
+                        xycoords="axes fraction", fontsize=8, color=color, va="top")
+            marks["none"] = True
         res = s.get("residual")
         r, w = state_ratio(res), window(res)
         if r is not None and w is not None:
@@ -226,12 +272,17 @@ def plot_stress(ax, runs, colors, labels):
     handles, names = ax.get_legend_handles_labels()
     if marks["peak"]:
         handles.append(Line2D([], [], ls="", marker="o", mfc="w", mec="k", ms=7))
-        names.append("peak (summary)")
+        names.append("peak: smoothed maximum before softening (band: its ε_q window)")
+    if marks["max"]:
+        handles.append(Line2D([], [], ls="", marker="x", color="k", ms=7, mew=1.5))
+        names.append("largest φ of a single row")
     if marks["residual"]:
         handles.append(Line2D([], [], ls="--", color="k", lw=1.6, marker="|", ms=10, mew=1.6))
         names.append("residual: mean over its ε_q window")
-    if handles:
-        ax.legend(handles, names, fontsize=8, loc="lower right")
+    zoom = peak_zoom(runs)
+    if handles:  # the inset, when there is one, takes the lower right corner
+        ax.legend(handles, names, fontsize=7 if zoom else 8,
+                  loc="lower left" if zoom else "lower right")
     ax.set_xlabel("ε_q = ε1 − ε2")
     ax.set_ylabel("(σ1 − σ2)/(σ1 + σ2) = sin φ")
     ax.set_title("(a) stress ratio")
@@ -241,6 +292,17 @@ def plot_stress(ax, runs, colors, labels):
         "right", functions=(lambda s: np.degrees(np.arcsin(np.clip(s, -1.0, 1.0))),
                             lambda d: np.sin(np.radians(np.clip(d, -90.0, 90.0)))))
     deg.set_ylabel("mobilised friction angle φ (°)")
+    if zoom is not None:  # the peak at small strain, magnified
+        inset = ax.inset_axes([0.66, 0.07, 0.3, 0.3])
+        for run, color in zip(runs, colors):
+            x = run["eps_q"]
+            keep = (x >= zoom[0]) & (x <= zoom[1])
+            inset.plot(x[keep], run["ratio"][keep], "-", color=color, lw=1.0)
+            mark_peak(inset, run, color, annotate=False)
+        inset.set_xlim(*zoom)
+        inset.tick_params(labelsize=7)
+        inset.grid(alpha=0.3)
+        inset.set_title("start of the test", fontsize=7)
 
 
 def plot_volume(ax, runs, colors, labels):

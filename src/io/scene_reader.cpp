@@ -1099,7 +1099,8 @@ void Reader::read_biaxial(const toml::table& root, SceneSpec& s) {
   check_keys(*t, path,
              {"pressure", "v_max", "ramp_time", "axial_strain", "average_steps", "top_mass",
               "confine_max_steps", "confine_min_steps", "static_velocity", "static_steps",
-              "residual_window", "residual_relative", "dilatancy_window", "summary"});
+              "residual_window", "residual_relative", "dilatancy_window", "peak_smoothing",
+              "peak_window", "peak_drop", "summary"});
   if (!root.contains("sample"))
     error_at(*t, path, "needs a [sample] section: the test runs on a prepared sample");
   if (require(*t, "pressure", path)) real(*t, "pressure", path, v.pressure, gt(0));
@@ -1130,6 +1131,9 @@ void Reader::read_biaxial(const toml::table& root, SceneSpec& s) {
   };
   window("residual_window", v.residual_from, v.residual_to, v.residual_relative);
   window("dilatancy_window", v.dilatancy_from, v.dilatancy_to, false);
+  real(*t, "peak_smoothing", path, v.peak_smoothing, gt(0));
+  window("peak_window", v.peak_from, v.peak_to, false);
+  real(*t, "peak_drop", path, v.peak_drop, gt(0));
   string(*t, "summary", path, v.summary);
 }
 

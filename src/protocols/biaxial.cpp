@@ -37,6 +37,17 @@ using detail::write_text_file;
 namespace {
 
 constexpr Real kDeg = 180.0 / kPi;
+
+constexpr const char* kPeakRule =
+    "the maximum of phi from the running means of sigma1 and sigma2 over a centred eps_q window "
+    "of width `smoothing`, among the rows whose window fits in the test, in eps_q_range, before "
+    "the smoothed phi first falls half-way from that maximum to the residual angle; the maximum "
+    "must stand drop_deg above the residual; null when the test did not soften";
+constexpr const char* kSummaryDefinition =
+    "peak: maximum of the smoothed phi(eps_q) before the softening (see peak_status, "
+    "docs/model.md); max_phi: largest phi of a single row; residual: phi of the mean sigma1, "
+    "sigma2 over the eps_q window; psi = asin(-d eps_p / d eps_q) over the dilatancy window "
+    "(> 0: dilation)";
 constexpr std::int64_t kNoCap = std::numeric_limits<std::int64_t>::max();
 
 void global_sum(solver::Simulation& sim, double* v, int n) {
@@ -472,28 +483,36 @@ class BiaxialTest final : public Protocol {
     summary_ = summarize_biaxial(rows_, b_);
     const auto& s = summary_;
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    writer.write_attributes(
-        "summary/biaxial",
-        {{"completed", completed_ ? 1.0 : 0.0},
-         {"pressure", b_.pressure},
-         {"friction", friction_},
-         {"rolling_friction", rolling_},
-         {"bond_strength", bond_strength_},
-         {"peak_phi_deg", s.has_peak ? s.peak_phi_deg : nan},
-         {"peak_eps_q", s.has_peak ? s.peak_eps_q : nan},
-         {"residual_phi_deg", s.has_residual ? s.residual_phi_deg : nan},
-         {"residual_eps_q_from", s.residual_from},
-         {"residual_eps_q_to", s.residual_to},
-         {"psi_deg", s.has_dilatancy ? s.psi_deg : nan},
-         {"dilatancy_eps_q_from", s.dilatancy_from},
-         {"dilatancy_eps_q_to", s.dilatancy_to},
-         {"inertial_number_max", inertial_max_},
-         {"H0", h0_},
-         {"L0", l0_}},
-        {{"definition",
-          "peak: largest phi of the shear stage; residual: phi of the mean sigma1, sigma2 over "
-          "the eps_q window; psi = asin(-d eps_p / d eps_q) over the dilatancy window (> 0: "
-          "dilation)"}});
+    writer.write_attributes("summary/biaxial",
+                            {{"completed", completed_ ? 1.0 : 0.0},
+                             {"pressure", b_.pressure},
+                             {"friction", friction_},
+                             {"rolling_friction", rolling_},
+                             {"bond_strength", bond_strength_},
+                             {"peak_phi_deg", s.has_peak ? s.peak_phi_deg : nan},
+                             {"peak_eps_q", s.has_peak ? s.peak_eps_q : nan},
+                             {"peak_sigma1", s.has_peak ? s.peak_sigma1 : nan},
+                             {"peak_sigma2", s.has_peak ? s.peak_sigma2 : nan},
+                             {"peak_window_from", s.has_peak ? s.peak.window_from : nan},
+                             {"peak_window_to", s.has_peak ? s.peak.window_to : nan},
+                             {"softening_eps_q", s.has_peak ? s.peak.softening_eps_q : nan},
+                             {"peak_smoothing", b_.peak_smoothing},
+                             {"peak_drop_deg", b_.peak_drop},
+                             {"peak_eps_q_from", s.peak_from},
+                             {"peak_eps_q_to", s.peak_to},
+                             {"max_phi_deg", s.has_max ? s.max_phi_deg : nan},
+                             {"max_eps_q", s.has_max ? s.max_eps_q : nan},
+                             {"residual_phi_deg", s.has_residual ? s.residual_phi_deg : nan},
+                             {"residual_eps_q_from", s.residual_from},
+                             {"residual_eps_q_to", s.residual_to},
+                             {"psi_deg", s.has_dilatancy ? s.psi_deg : nan},
+                             {"dilatancy_eps_q_from", s.dilatancy_from},
+                             {"dilatancy_eps_q_to", s.dilatancy_to},
+                             {"inertial_number_max", inertial_max_},
+                             {"H0", h0_},
+                             {"L0", l0_}},
+                            {{"definition", kSummaryDefinition},
+                             {"peak_status", analysis::peak_status_name(s.peak.status)}});
   }
 
   std::string write_files(const RunFiles& files, int rank) override {
@@ -528,9 +547,36 @@ class BiaxialTest final : public Protocol {
       os << "  \"peak\": {\"phi_deg\": " << json_number(s.peak_phi_deg)
          << ", \"eps_q\": " << json_number(s.peak_eps_q)
          << ", \"sigma1\": " << json_number(s.peak_sigma1)
-         << ", \"sigma2\": " << json_number(s.peak_sigma2) << "},\n";
+         << ", \"sigma2\": " << json_number(s.peak_sigma2) << ", \"eps_q_window\": ["
+         << json_number(s.peak.window_from) << ", " << json_number(s.peak.window_to)
+         << "], \"rows\": " << s.peak.window_rows
+         << ", \"softening_eps_q\": " << json_number(s.peak.softening_eps_q)
+         << ", \"softening_phi_deg\": " << json_number(s.peak.softening_phi_deg) << "},\n";
     else
       os << "  \"peak\": null,\n";
+    // How the peak was looked for, and what the search found when there is no peak.
+    const bool any = s.peak.status == analysis::PeakStatus::found ||
+                     s.peak.status == analysis::PeakStatus::no_softening ||
+                     s.peak.status == analysis::PeakStatus::no_residual;
+    os << "  \"peak_search\": {\"status\": "
+       << json_string(analysis::peak_status_name(s.peak.status))
+       << ", \"smoothing\": " << json_number(b_.peak_smoothing)
+       << ", \"drop_deg\": " << json_number(b_.peak_drop) << ", \"eps_q_range\": ["
+       << json_number(s.peak_from) << ", " << json_number(s.peak_to)
+       << "], \"candidates\": " << s.peak.candidates << ", \"smoothed_max\": ";
+    if (any)
+      os << "{\"phi_deg\": " << json_number(s.peak.phi_deg)
+         << ", \"eps_q\": " << json_number(s.peak.eps_q) << "}";
+    else
+      os << "null";
+    os << ", \"rule\": " << json_string(kPeakRule) << "},\n";
+    if (s.has_max)
+      os << "  \"max_phi\": {\"phi_deg\": " << json_number(s.max_phi_deg)
+         << ", \"eps_q\": " << json_number(s.max_eps_q)
+         << ", \"sigma1\": " << json_number(s.max_sigma1)
+         << ", \"sigma2\": " << json_number(s.max_sigma2) << "},\n";
+    else
+      os << "  \"max_phi\": null,\n";
     if (s.has_residual)
       os << "  \"residual\": {\"phi_deg\": " << json_number(s.residual_phi_deg)
          << ", \"phi_std_deg\": " << json_number(s.residual_phi_std_deg)
@@ -654,14 +700,14 @@ BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows,
                                  const scenes::BiaxialSpec& b) {
   BiaxialSummary s;
   if (rows.empty()) return s;
-  std::size_t ipk = 0;
+  std::size_t imax = 0;
   for (std::size_t k = 1; k < rows.size(); ++k)
-    if (rows[k].phi_deg > rows[ipk].phi_deg) ipk = k;
-  s.has_peak = true;
-  s.peak_phi_deg = rows[ipk].phi_deg;
-  s.peak_eps_q = rows[ipk].eps_q;
-  s.peak_sigma1 = rows[ipk].sigma1;
-  s.peak_sigma2 = rows[ipk].sigma2;
+    if (rows[k].phi_deg > rows[imax].phi_deg) imax = k;
+  s.has_max = true;
+  s.max_phi_deg = rows[imax].phi_deg;
+  s.max_eps_q = rows[imax].eps_q;
+  s.max_sigma1 = rows[imax].sigma1;
+  s.max_sigma2 = rows[imax].sigma2;
 
   const Real eq_end = rows.back().eps_q;
   s.residual_from = b.residual_relative ? b.residual_from * eq_end : b.residual_from;
@@ -686,6 +732,28 @@ BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows,
     s.residual_phi_deg = std::asin(std::clamp(q, -1.0, 1.0)) * kDeg;
     const double mean = sp / static_cast<double>(n);
     s.residual_phi_std_deg = std::sqrt(std::max(0.0, spp / static_cast<double>(n) - mean * mean));
+  }
+
+  // The peak is judged against the residual state, so it comes second.
+  std::vector<analysis::StrengthRow> strength(rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    strength[k] = {rows[k].eps_q, rows[k].sigma1, rows[k].sigma2};
+  analysis::PeakSettings ps;
+  ps.smoothing = b.peak_smoothing;
+  ps.drop = b.peak_drop;
+  ps.start = b.peak_from;
+  ps.end = b.peak_to >= 0 ? b.peak_to : s.residual_from;
+  ps.residual_phi_deg =
+      s.has_residual ? s.residual_phi_deg : std::numeric_limits<Real>::quiet_NaN();
+  s.peak_from = ps.start;
+  s.peak_to = ps.end;
+  s.peak = analysis::find_peak(strength, ps);
+  if (s.peak.status == analysis::PeakStatus::found) {
+    s.has_peak = true;
+    s.peak_phi_deg = s.peak.phi_deg;
+    s.peak_eps_q = s.peak.eps_q;
+    s.peak_sigma1 = s.peak.sigma1;
+    s.peak_sigma2 = s.peak.sigma2;
   }
 
   s.dilatancy_from = b.dilatancy_from;

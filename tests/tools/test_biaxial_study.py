@@ -412,6 +412,7 @@ class Collect(StudyCase):
             params = {"pressure": p, "friction": mu, "rolling_friction": mur,
                       "bond_strength": sa}
             states = {"peak": {"sigma1": major_stress(p, 30.0, 1e5), "sigma2": p},
+                      "peak_search": {"status": "found"},
                       "residual": {"sigma1": major_stress(p, 20.0, 0.0), "sigma2": p}}
             self.write_summary(n, True, dict(parameters=params, **states))
         self.write_summary(5, False)

@@ -48,7 +48,8 @@ def summary(p, friction, rolling, bond, peak, residual, completed=True):
            "parameters": {"pressure": p, "friction": friction, "rolling_friction": rolling,
                           "bond_strength": bond, "v_max": 0.25, "ramp_time": 1.0,
                           "n_disks": 5000, "mean_diameter": 1.67},
-           "peak": dict(state(*peak), eps_q=0.02),
+           "peak": dict(state(*peak), eps_q=0.02, eps_q_window=[0.019, 0.021]),
+           "peak_search": {"status": "found", "smoothing": 0.002, "drop_deg": 2.0},
            "residual": dict(state(*residual), eps_q_window=[0.14, 0.2]),
            "dilatancy": {"psi_deg": 12.0, "eps_q_window": [0.005, 0.03]},
            "inertial_number_max": 0.01}
@@ -235,6 +236,59 @@ class MohrCoulombTest(unittest.TestCase):
         self.assertEqual(proc.returncode, 2)
 
 
+class PeakRuleTest(unittest.TestCase):
+    """--peak: the summary's thesis peak by default, the largest phi of a row with max."""
+    THESIS, MAX = (30.0, 1e6), (35.0, 0.5e6)
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="talus_mc_peak_")
+        self.addCleanup(self.tmp.cleanup)
+        self.dir = os.path.join(self.tmp.name, "runs")
+        for p in (1e6, 2e6, 4e6):
+            s = summary(p, 0.3, 0.1, 1e6, [major_stress(p, *self.THESIS), p],
+                        [major_stress(p, 24.0, 0.0), p])
+            s["max_phi"] = {"sigma1": major_stress(p, *self.MAX), "sigma2": p, "eps_q": 0.3}
+            write_json(os.path.join(self.dir, "p%g" % p, "biaxial.summary.json"), s)
+        # No softening at 8 MN/m: "peak": null, no peak circle (its max_phi still exists).
+        s = summary(8e6, 0.3, 0.1, 1e6, [1.0, 1.0], [major_stress(8e6, 24.0, 0.0), 8e6])
+        s["peak"] = None
+        s["peak_search"] = {"status": "no_softening"}
+        s["max_phi"] = {"sigma1": major_stress(8e6, *self.MAX), "sigma2": 8e6}
+        write_json(os.path.join(self.dir, "soft", "biaxial.summary.json"), s)
+        # An older summary (no peak_search): its "peak" is the largest phi of a row.
+        s = summary(16e6, 0.3, 0.1, 1e6, [major_stress(16e6, *self.MAX), 16e6],
+                    [major_stress(16e6, 24.0, 0.0), 16e6])
+        del s["peak_search"]
+        write_json(os.path.join(self.dir, "old", "biaxial.summary.json"), s)
+
+    def fit(self, *args):
+        prefix = os.path.join(self.tmp.name, "out", "mc")
+        proc = run_tool("mohr_coulomb.py", "--dir", self.dir, "-o", prefix, *args)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        with open(prefix + ".json") as f:
+            return json.load(f), proc.stderr
+
+    def test_thesis_peak_by_default(self):
+        result, err = self.fit()
+        self.assertEqual(result["peak_rule"], "thesis")
+        peak = result["groups"][0]["peak"]
+        self.assertEqual(peak["n"], 3)  # neither the unsoftened run nor the older summary
+        self.assertEqual(peak["pressures"], [1e6, 2e6, 4e6])
+        self.assertAlmostEqual(peak["phi_deg"], self.THESIS[0], places=6)
+        self.assertLess(abs(peak["c"] / self.THESIS[1] - 1), 1e-6)
+        self.assertIn("no peak (no_softening)", err)
+        self.assertIn("no \"peak_search\"", err)
+        self.assertEqual(result["groups"][0]["residual"]["n"], 5)
+
+    def test_largest_phi_on_request(self):
+        result, _ = self.fit("--peak", "max")
+        self.assertEqual(result["peak_rule"], "max")
+        peak = result["groups"][0]["peak"]
+        self.assertEqual(peak["n"], 5)
+        self.assertAlmostEqual(peak["phi_deg"], self.MAX[0], places=6)
+        self.assertLess(abs(peak["c"] / self.MAX[1] - 1), 1e-6)
+
+
 # ---- plot_biaxial.py ---------------------------------------------------------------------
 def write_biaxial_run(folder, stem, p=1e6, bond=4e6, with_summary=True):
     """A fake biaxial run: confinement, then a peak-then-softening shear curve."""
@@ -276,7 +330,12 @@ def write_biaxial_run(folder, stem, p=1e6, bond=4e6, with_summary=True):
                                "bond_strength": bond, "v_max": 0.25, "ramp_time": 1.0,
                                "n_disks": 5000, "mean_diameter": 1.67},
                 "peak": {"phi_deg": float(phi_deg[k]), "eps_q": float(eps_q[k]),
-                         "sigma1": float(sigma1[k]), "sigma2": p},
+                         "sigma1": float(sigma1[k]), "sigma2": p,
+                         "eps_q_window": [float(eps_q[k]) - 0.001, float(eps_q[k]) + 0.001],
+                         "softening_eps_q": float(eps_q[k]) + 0.01},
+                "peak_search": {"status": "found", "smoothing": 0.002, "drop_deg": 2.0},
+                "max_phi": {"phi_deg": float(phi_deg[k]), "eps_q": float(eps_q[k]),
+                            "sigma1": float(sigma1[k]), "sigma2": p},
                 "residual": {"phi_deg": math.degrees(math.asin((s1_res - p) / (s1_res + p))),
                              "sigma1": s1_res, "sigma2": p, "eps_q_window": [0.14, 0.2]},
                 "dilatancy": {"psi_deg": math.degrees(math.asin(-slope)),
@@ -310,6 +369,41 @@ class PlotBiaxialTest(unittest.TestCase):
         runs.append(write_biaxial_run(self.tmp.name, "nosummary", with_summary=False))
         out = os.path.join(self.tmp.name, "overlay.png")
         proc = run_tool("plot_biaxial.py", *runs, "-o", out, "--label", "pressure")
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        self.assert_png(out)
+
+    def test_peak_marks(self):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import plot_biaxial
+        run = {"eps_q": np.linspace(0, 0.4, 50), "ratio": np.zeros(50),
+               "summary": {"peak": {"phi_deg": 36.9, "eps_q": 0.002,
+                                    "eps_q_window": [0.001, 0.003], "softening_eps_q": 0.004},
+                           "max_phi": {"phi_deg": 38.1, "eps_q": 0.34}}}
+        fig, ax = plt.subplots()
+        self.assertEqual(plot_biaxial.mark_peak(ax, run, "k"), {"peak", "max"})
+        spans = [p for p in ax.patches]
+        self.assertEqual(len(spans), 1)
+        xs = spans[0].get_xy()[:, 0]
+        self.assertAlmostEqual(float(xs.min()), 0.001)
+        self.assertAlmostEqual(float(xs.max()), 0.003)
+        plt.close(fig)
+        # The peak at small strain gets an inset over [0, 2.5 x (softening point)].
+        self.assertEqual(plot_biaxial.peak_zoom([run]), (0.0, 0.01))
+        run["summary"]["peak"]["eps_q"] = 0.2  # not in the first 10 %: no inset
+        run["summary"]["peak"]["softening_eps_q"] = 0.25
+        self.assertIsNone(plot_biaxial.peak_zoom([run]))
+        # No peak: the status is shown, the plot is still written.
+        h5 = write_biaxial_run(self.tmp.name, "nopeak")
+        path = os.path.join(self.tmp.name, "nopeak.summary.json")
+        with open(path) as f:
+            s = json.load(f)
+        s["peak"] = None
+        s["peak_search"]["status"] = "no_softening"
+        write_json(path, s)
+        out = os.path.join(self.tmp.name, "nopeak.png")
+        proc = run_tool("plot_biaxial.py", h5, "-o", out)
         self.assertEqual(proc.returncode, 0, proc.stderr)
         self.assert_png(out)
 

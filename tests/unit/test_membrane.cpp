@@ -279,9 +279,18 @@ TEST(BiaxialSummary, PeakResidualAndDilatancyOfASyntheticCurve) {
   }
   scenes::BiaxialSpec b;  // defaults: residual [0.7, 1] of the final eps_q, dilatancy [0.01, 0.05]
   const auto s = protocols::summarize_biaxial(rows, b);
-  ASSERT_TRUE(s.has_peak && s.has_residual && s.has_dilatancy);
-  EXPECT_NEAR(s.peak_phi_deg, std::asin(0.6) * 180 / kPi, 1e-9);
-  EXPECT_NEAR(s.peak_eps_q, 0.05, 1e-12);
+  ASSERT_TRUE(s.has_peak && s.has_residual && s.has_dilatancy && s.has_max);
+  // The largest phi of a row, and the peak of the smoothed curve (a 0.002 window, 5 rows, at
+  // 0.0504: 36.577 deg, 0.29 deg below the corner), followed by the softening.
+  EXPECT_NEAR(s.max_phi_deg, std::asin(0.6) * 180 / kPi, 1e-9);
+  EXPECT_NEAR(s.max_eps_q, 0.05, 1e-12);
+  EXPECT_EQ(s.peak.status, analysis::PeakStatus::found);
+  EXPECT_NEAR(s.peak_phi_deg, 36.577, 0.01);
+  EXPECT_LT(s.peak_phi_deg, s.max_phi_deg);
+  EXPECT_NEAR(s.peak_eps_q, 0.05, 0.001);
+  EXPECT_NEAR(s.peak_sigma2, p, 1e-6);
+  EXPECT_NEAR(s.peak_from, 0.0, 1e-12);
+  EXPECT_NEAR(s.peak_to, s.residual_from, 1e-12);  // default: up to the residual window
   EXPECT_NEAR(s.residual_from, 0.28, 1e-12);
   EXPECT_NEAR(s.residual_to, 0.4, 1e-12);
   // Over [0.28, 0.4] the curve is within 2e-4 of 0.4 in sin(phi).
@@ -294,6 +303,21 @@ TEST(BiaxialSummary, PeakResidualAndDilatancyOfASyntheticCurve) {
   const auto t = protocols::summarize_biaxial(rows, b);
   EXPECT_NEAR(t.residual_phi_deg, std::asin(0.6) * 180 / kPi, 1e-6);
   EXPECT_EQ(t.residual_rows, 1);
+  // Judged against a residual at the peak's height, the curve never softened: no peak, but
+  // still the largest phi of a row.
+  EXPECT_FALSE(t.has_peak);
+  EXPECT_EQ(t.peak.status, analysis::PeakStatus::no_softening);
+  EXPECT_TRUE(t.has_max);
+  // An explicit peak window after the corner: the largest smoothed angle in it is at its
+  // start, and the curve softens from there by more than peak_drop.
+  b.residual_relative = true;
+  b.residual_from = 0.7;
+  b.residual_to = 1.0;
+  b.peak_from = 0.1;
+  b.peak_to = 0.2;
+  const auto u = protocols::summarize_biaxial(rows, b);
+  ASSERT_TRUE(u.has_peak);
+  EXPECT_NEAR(u.peak_eps_q, 0.1, 0.0005);
 }
 
 TEST(BiaxialSummary, EmptyHistoryHasNothing) {

@@ -19,6 +19,7 @@
 
 #include <memory>
 
+#include "talus/analysis/peak.hpp"
 #include "talus/protocols/protocol.hpp"
 #include "talus/scenes/build.hpp"
 #include "talus/scenes/scene_spec.hpp"
@@ -42,8 +43,16 @@ ProtocolRun make_biaxial(const scenes::SceneSpec& spec, int rank, int n_ranks);
 
 /// Results of a biaxial test, from its shear-stage history (pure; tested on synthetic data).
 struct BiaxialSummary {
+  /// The thesis's peak (analysis::find_peak): the maximum of the smoothed phi(eps_q) before
+  /// the softening; has_peak is false when the test did not soften (peak_status says why).
   bool has_peak = false;
   Real peak_phi_deg = 0, peak_eps_q = 0, peak_sigma1 = 0, peak_sigma2 = 0;
+  analysis::PeakResult peak;        ///< the whole result (status, windows, softening point)
+  Real peak_from = 0, peak_to = 0;  ///< eps_q range searched
+  /// The largest phi of a single row over the whole test (the former "peak"; on a small sample
+  /// often a late fluctuation), with its row's values.
+  bool has_max = false;
+  Real max_phi_deg = 0, max_eps_q = 0, max_sigma1 = 0, max_sigma2 = 0;
   bool has_residual = false;
   Real residual_phi_deg = 0, residual_sigma1 = 0, residual_sigma2 = 0;
   Real residual_phi_std_deg = 0;            ///< standard deviation of phi over the window
@@ -60,9 +69,11 @@ struct BiaxialRow {
   Real eps_q = 0, eps_p = 0, sigma1 = 0, sigma2 = 0, phi_deg = 0;
 };
 
-/// Peak: the row of largest phi. Residual: sigma1 and sigma2 averaged over the eps_q window
-/// [residual_from, residual_to] (fractions of the last row's eps_q when relative), phi from
-/// the means. Dilatancy: least-squares slope of eps_p against eps_q over the dilatancy window.
+/// Residual: sigma1 and sigma2 averaged over the eps_q window [residual_from, residual_to]
+/// (fractions of the last row's eps_q when relative), phi from the means. Peak:
+/// analysis::find_peak with peak_smoothing, peak_drop, the residual angle and the eps_q range
+/// peak_window (default [0, residual_from]). Max: the row of largest phi. Dilatancy:
+/// least-squares slope of eps_p against eps_q over the dilatancy window.
 BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows, const scenes::BiaxialSpec& b);
 
 }  // namespace talus::protocols

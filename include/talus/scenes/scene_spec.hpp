@@ -197,6 +197,13 @@ struct BiaxialSpec {
   bool residual_relative = true;
   /// eps_q range of the dilatancy fit at the start of shearing.
   Real dilatancy_from = 0.01, dilatancy_to = 0.05;
+  /// The peak (analysis/peak.hpp): width of the centred eps_q window of the running mean of
+  /// sigma1 and sigma2, ...
+  Real peak_smoothing = 0.002;
+  /// ... the eps_q range where the peak may lie (peak_to < 0: up to the residual window's start),
+  Real peak_from = 0, peak_to = -1;
+  /// ... and the least height of a peak above the residual angle (degrees).
+  Real peak_drop = 2.0;
   std::string summary;  ///< summary JSON file name in the output folder ("": <stem>.summary.json)
   int line = 0;
 };
