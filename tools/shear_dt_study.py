@@ -57,7 +57,7 @@ def main():
     ap.add_argument("case")
     ap.add_argument("dt", type=float)
     ap.add_argument("--set", action="append", default=[], dest="sets")
-    ap.add_argument("--bin", default="/work/bin/talus-base")
+    ap.add_argument("--bin", default=os.path.join(REPO, "build/release/talus"))
     ap.add_argument("--scene", default=os.path.join(REPO, "input/shear_small.toml"))
     ap.add_argument("--sample", default=os.path.join(HERE, "prepared/shear_small.sample.h5"))
     ap.add_argument("--gamma", type=float, default=1.0)
