@@ -23,6 +23,12 @@ struct SweepMeasures {
   Real r_w_r = 0;    // sum r^T W r
 };
 
+/// The relative residual from its W-norm sums: sqrt(num / den), sqrt(num) when den = 0.
+inline Real residual_ratio(double num, double den) {
+  if (num == 0) return 0;
+  return den > 0 ? std::sqrt(num / den) : std::sqrt(num);
+}
+
 inline Real w_norm2(const ContactSolve& c, Real dn, Real dt, Real ds) {
   return c.wnn * dn * dn + 2 * c.wnt * dn * dt + c.wtt * dt * dt + 2 * c.wtr * dt * ds +
          c.wrr * ds * ds;
@@ -293,8 +299,7 @@ Real Nlgs::global_residual(const std::vector<ContactSolve>& contacts, const Solv
   double sums[2];
   residual_sums(contacts, bodies, rolling, sums[0], sums[1]);
   if (coupling) coupling->sum(sums, 2);
-  if (sums[0] == 0) return 0;
-  return sums[1] > 0 ? std::sqrt(sums[0] / sums[1]) : std::sqrt(sums[0]);
+  return residual_ratio(sums[0], sums[1]);
 }
 
 SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::int64_t step,
@@ -345,15 +350,15 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
   // The residual costs one sweep: after a failed guard it is checked again a quarter of the
   // sweeps so far later, so the guard adds at most about a quarter to the sweeps it needs.
   int next_guard = 0;
-  int residual_at = 0;  // the sweep whose residual report.residual holds (0: none)
+  int criterion_sweeps = 0;  // the sweep at which the chosen measure first held (0: never)
+  int residual_at = 0;       // the sweep whose residual report.residual holds (0: none)
   auto residual_now = [&](int s, bool& at_floor) {
     double sums[2];
     residual_sums(contacts, bodies, f.rolling, sums[0], sums[1]);
     reduce(sums, 2);
     residual_at = s;
     at_floor = sums[0] <= floor_energy;
-    report.residual =
-        sums[0] == 0 ? 0.0 : (sums[1] > 0 ? std::sqrt(sums[0] / sums[1]) : std::sqrt(sums[0]));
+    report.residual = residual_ratio(sums[0], sums[1]);
     return report.residual;
   };
   // Sweeps between checks need no communication besides the gluing: the local sums of
@@ -408,7 +413,7 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     }
     if (!met) continue;
     if (guarded && !floor) {
-      if (report.criterion_sweeps == 0) report.criterion_sweeps = s;
+      if (criterion_sweeps == 0) criterion_sweeps = s;
       if (s < next_guard) continue;
       bool at_floor = false;
       if (!(residual_now(s, at_floor) <= settings_.residual_guard || at_floor)) {
@@ -417,11 +422,11 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
       }
     }
     report.converged = true;
-    report.round_off = floor;
     break;
   }
-  if (report.criterion_sweeps == report.sweeps && report.converged) report.criterion_sweeps = 0;
-  if (report.criterion_sweeps > 0) ++guard_extended_;
+  // Extended: the chosen measure held before the step stopped (or never stopped).
+  if (criterion_sweeps > 0 && !(report.converged && criterion_sweeps == report.sweeps))
+    ++guard_extended_;
   if (residual_at != report.sweeps) {
     bool at_floor = false;
     residual_now(report.sweeps, at_floor);

@@ -65,7 +65,7 @@ Drop drop(Real h, Real rho, Real dt = 1e-3) {
   s.gravity = Vec2(0, -kG);
   solver::Simulation sim(std::move(d), std::move(w), one_law(1, p), geometry::PeriodicBox(), s,
                          tight());
-  const Real t_imp = std::sqrt(2 * h / kG), v_imp = std::sqrt(2 * kG * h);
+  const Real t_imp = std::sqrt(2 * h / kG);
   Drop out;
   out.step_frac = t_imp / dt - std::floor(t_imp / dt);
   Real v_prev = 0;
@@ -85,7 +85,6 @@ Drop drop(Real h, Real rho, Real dt = 1e-3) {
   }
   out.rest_gap = sim.disks().position()[0].y() - r;
   out.v_end = sim.disks().velocity()[0].y();
-  (void)v_imp;
   return out;
 }
 

@@ -1,10 +1,10 @@
 // Validation: the stopping rule must not hide an unconverged step (issue 14, part 1).
-// A settled pile of 2000 disks (tests/data/dense2000.txt) on a floor between two walls, under
-// gravity, mu 0.4, started from rest, solved with the thesis's sum_n criterion at 1e-4.
-// Without the residual guard sum_n stops some steps far from the solution (law residuals up
-// to 8e-3, some after one sweep) and reports them converged: the pile sags and rebounds, the
-// floor force spans 0.24-1.30 times the weight over the steps. With the guard (the default,
-// 1e-3) no step is reported converged above the guard and the floor force stays within
+// A settled pile of 2000 disks (input/bench/pile2000.toml, tests/data/dense2000.txt) on a floor
+// between two walls, under gravity, mu 0.4, started from rest, solved with the thesis's sum_n
+// criterion at 1e-4. Without the residual guard sum_n stops some steps far from the solution (law
+// residuals up to 8e-3, some after one sweep) and reports them converged: the pile sags and
+// rebounds, the floor force spans 0.24-1.30 times the weight over the steps. With the guard (the
+// default, 1e-3) no step is reported converged above the guard and the floor force stays within
 // 0.83-0.86 W (the side walls carry the rest by friction). And the absolute floor of the
 // measures: two disks moving together after an inelastic impact have round-off impulses,
 // which a tight relative tolerance never meets; such steps stop and count as converged.
@@ -23,51 +23,9 @@ namespace {
 
 using namespace talus;
 
+// The scene of the pile (also run by tools/guard_effect.py): one file, read as a user would.
 std::string pile_scene() {
-  return std::string(R"(
-gravity = [0.0, -9.81]
-[[materials]]
-name = "grain"
-density = 2600.0
-[[materials]]
-name = "wall"
-[[laws]]
-a = "grain"
-b = "grain"
-friction = 0.4
-[[laws]]
-a = "grain"
-b = "wall"
-friction = 0.4
-[[disk_file]]
-path = ")") +
-         TALUS_SOURCE_DIR + R"(/tests/data/dense2000.txt"
-max_overlap = 0.05
-[[walls]]
-name = "floor"
-shape = "line"
-points = [[0.0, 0.0]]
-normal = [0.0, 1.0]
-material = "wall"
-[[walls]]
-name = "left"
-shape = "line"
-points = [[0.0, 0.0]]
-normal = [1.0, 0.0]
-material = "wall"
-[[walls]]
-name = "right"
-shape = "line"
-points = [[50.0, 0.0]]
-normal = [-1.0, 0.0]
-material = "wall"
-[solver]
-dt = 2e-3
-steps = 60
-criterion = "sum_n"
-tolerance = 1e-4
-max_sweeps = 20000
-)";
+  return std::string(TALUS_SOURCE_DIR) + "/input/bench/pile2000.toml";
 }
 
 struct PileRun {
@@ -81,7 +39,7 @@ struct PileRun {
 };
 
 PileRun run_pile(const std::vector<std::string>& overrides) {
-  const scenes::SceneSpec spec = io::read_scene_string(pile_scene(), "pile", overrides);
+  const scenes::SceneSpec spec = io::read_scene(pile_scene(), overrides);
   scenes::RunPlan plan = scenes::build_run(spec);
   solver::Simulation& sim = *plan.simulation;
   Real weight = 0;

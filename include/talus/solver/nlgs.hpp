@@ -71,10 +71,6 @@ struct SolveReport {
   Real crit_quad = 0;   ///< quad measure at the last check
   Real residual = 0;    ///< contact-law residual at the end
   Real gluing = 0;      ///< relative interface gluing error at the last check (0 in serial)
-  /// The chosen criterion held at this many sweeps; the residual guard asked for the rest
-  /// (0 when the guard was not needed or is off).
-  int criterion_sweeps = 0;
-  bool round_off = false;  ///< converged on the absolute (round-off) floor, not the ratio
   std::int64_t not_converged_steps = 0;   ///< running count over the run
   std::int64_t guard_extended_steps = 0;  ///< running count: steps the guard made sweep longer
 };
