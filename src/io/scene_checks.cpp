@@ -426,6 +426,7 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
        << "\naxial_strain = " << format_real(b.axial_strain)
        << "\naverage_steps = " << integer(b.average_steps)
        << "\ntop_mass = " << format_real(b.top_mass)
+       << "\nmembrane_stretch = " << format_real(b.membrane_stretch)
        << "\nconfine_max_steps = " << integer(b.confine_max_steps)
        << "\nconfine_min_steps = " << integer(b.confine_min_steps)
        << "\nstatic_velocity = " << format_real(b.static_velocity)

@@ -533,12 +533,11 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
       for (PetscInt k = c_lo; k < c_hi; ++k) {
         const auto& cs = p.contacts[static_cast<std::size_t>(k)];
         const PetscInt o = d * (k - c_lo);
-        const bool held = cs.na > 1e20;  // membrane links: any tension
         const Real n_k = settings.tresca_bounds
                              ? settings.tresca_bounds->rn[static_cast<std::size_t>(k)]
                              : xa[o] * sa[o];
-        const Real nn = held ? 0.0 : std::max(0.0, n_k + cs.na);
-        la[o] = held ? -inf : -cs.na / sa[o];
+        const Real nn = std::max(0.0, n_k + cs.na);
+        la[o] = -cs.na / sa[o];
         ha[o] = inf;
         la[o + 1] = -cs.mu * nn / sa[o + 1];
         ha[o + 1] = cs.mu * nn / sa[o + 1];

@@ -327,7 +327,7 @@ class BiaxialTest final : public Protocol {
     for (const auto* chain : {&left_, &right_})
       for (std::size_t k = 0; k + 1 < chain->size(); ++k)
         pairs.emplace_back((*chain)[k], (*chain)[k + 1]);
-    double linked = static_cast<double>(sim.add_links(pairs, gap_fraction_));
+    double linked = static_cast<double>(sim.add_links(pairs, gap_fraction_, b_.membrane_stretch));
     global_sum(sim, &linked, 1);
     if (static_cast<std::size_t>(linked) != pairs.size()) {
       std::ostringstream os;

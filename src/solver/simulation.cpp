@@ -19,10 +19,6 @@ using contacts::ContactSolve;
 
 namespace {
 
-/// Adhesion impulse of a membrane link (N s/m): no tension a sample can develop reaches it,
-/// and it stays finite so that mu (N + Na) = 0 for the frictionless link.
-constexpr Real kLinkAdhesion = 1e30;
-
 KernelFeatures features_of(const contacts::LawTable& laws, const std::vector<bodies::Wall>& walls) {
   KernelFeatures f;
   f.rolling = laws.any_rolling();
@@ -69,14 +65,13 @@ Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
 }
 
 void Simulation::refresh_kernel() {
-  KernelFeatures f = features_of(laws_, walls_);
-  if (has_links_) f.cohesion = true;
-  nlgs_.set_features(f);
+  nlgs_.set_features(features_of(laws_, walls_));
 }
 
 std::int64_t Simulation::add_links(const std::vector<std::pair<GlobalId, GlobalId>>& pairs,
-                                   Real gap_fraction) {
-  link_gap_fraction_ = std::max(link_gap_fraction_, gap_fraction);
+                                   Real gap_fraction, Real stretch) {
+  TALUS_REQUIRE(stretch >= 0, "membrane link stretch must be >= 0");
+  link_gap_fraction_ = std::max(link_gap_fraction_, gap_fraction + stretch);
   if (coupling_) coupling_->begin_step(*this);  // ghosts reach bond_reach, links included
   Real r_max = 0;
   for (Index k = 0; k < disks_.size(); ++k) r_max = std::max(r_max, disks_.radius()[k]);
@@ -94,7 +89,7 @@ std::int64_t Simulation::add_links(const std::vector<std::pair<GlobalId, GlobalI
     if (c.wall >= 0 || !std::binary_search(keys.begin(), keys.end(), c.key)) continue;
     c.bond = BondState::link;
     c.bond_data = contacts::Bond{};
-    c.bond_data.gap0 = c.gap;
+    c.bond_data.gap0 = std::max(c.gap, Real(0)) + stretch * c.lever;
     ++linked;
   }
   has_links_ = true;
@@ -309,33 +304,54 @@ void Simulation::build_local_blocks() {
   const Real dt = step_settings_.dt, theta = step_settings_.theta;
   auto& solve = contacts_.solve();
   auto& info = contacts_.info();
+  if (has_links_) taut_.assign(solve.size(), 0);
   // Local Delassus blocks, formal-velocity shifts and thresholds (need v at the step start).
   for (std::size_t k = 0; k < solve.size(); ++k) {
     ContactSolve& c = solve[k];
     ContactInfo& ci = info[k];
     const contacts::PairLaw& law = laws_.at_index(ci.law);
-    const Vec2 t = perp_cw(c.n);
-    set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j], bodies_.inv_inertia[c.i],
-                       bodies_.inv_inertia[c.j]);
     // Velocities at the start of the step (v_minus_ holds them).
     const Vec2 dv = v_minus_[c.i] - v_minus_[c.j];
     const Real un = dv.dot(c.n);
+    const Real g_star = ci.gap + (1 - theta) * dt * un;
+    if (ci.bond == BondState::link && g_star > 0.5 * ci.bond_data.gap0) {
+      // A membrane link nearer its length than contact: a rope, the mirror of a contact.
+      // Solved as a frictionless contact whose normal is turned round (its compression is
+      // the rope's tension): while the predicted gap is below the length the gap may open up
+      // to it (end-of-step gap <= gap0), and once it is there the two disks may not separate
+      // (u_n <= 0), so that a rope pulled taut stays taut without rebound, as a contact
+      // pushed shut stays shut. The normal and the impulse are turned back after the solve
+      // (unflip_links).
+      taut_[k] = 1;
+      c.n = -c.n;
+      c.rn = std::max(Real(0), -c.rn);  // warm start: last step's tension
+      c.rt = 0;
+      c.rs = 0;
+      set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j], bodies_.inv_inertia[c.i],
+                         bodies_.inv_inertia[c.j]);
+      c.shift_n = std::max(Real(0), ci.bond_data.gap0 - g_star) / (theta * dt);
+      c.shift_t = 0;
+      c.shift_r = 0;
+      c.mu = 0;
+      c.mu_r_l = 0;
+      c.na = 0;
+      continue;
+    }
+    const Vec2 t = perp_cw(c.n);
+    set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j], bodies_.inv_inertia[c.i],
+                       bodies_.inv_inertia[c.j]);
     const Real ut = dv.dot(t) + c.ri * w_minus_[c.i] + c.rj * w_minus_[c.j];
     const Real ur = w_minus_[c.i] - w_minus_[c.j];
-    const Real g_star = ci.gap + (1 - theta) * dt * un;
-    const bool bonded = contacts::is_held(ci.bond);
+    // A slack membrane link is an ordinary unbonded contact of its law.
+    const bool bonded = ci.bond == BondState::intact;
+    if (ci.bond == BondState::link) c.rn = std::max(Real(0), c.rn);  // no tension when slack
     c.shift_n = law.restitution_n * un;
     if (!bonded && g_star > 0) c.shift_n += g_star / (theta * dt);
     c.shift_t = law.restitution_t * ut;
     c.shift_r = law.restitution_r * ur;
     c.mu = law.friction;
     c.mu_r_l = law.rolling_friction * ci.lever;
-    if (ci.bond == BondState::link) {
-      // Unbreakable, frictionless, free rolling: any tension, no tangential or rolling impulse.
-      c.mu = 0;
-      c.mu_r_l = 0;
-      c.na = kLinkAdhesion;
-    } else if (bonded)
+    if (bonded)
       c.na = ci.lever * law.bond_strength * dt;
     else if (g_star <= 0)
       c.na = ci.lever * law.residual_adhesion * dt;
@@ -445,6 +461,7 @@ const StepReport& Simulation::step() {
   if (problem_hook_) problem_hook_(*this, contacts_, bodies_);
   report_ = StepReport{};
   report_.solve = nlgs_.solve(contacts_, bodies_, step_index_ + 1, coupling_);
+  unflip_links();
 
   // Wall reactions: what the disks exert on each wall over the step (N/m), each contact
   // counted once on the rank that owns it, then summed over the ranks.
@@ -555,6 +572,18 @@ void Simulation::integrate() {
     wall.displacement() +=
         dt * ((1 - theta) * v_minus_[n_disks + w] + theta * bodies_.v[n_disks + w]);
     wall.velocity() = bodies_.v[n_disks + w];
+  }
+}
+
+void Simulation::unflip_links() {
+  // Taut membrane links were solved along the reversed normal: back to the contact's own
+  // normal, where their impulse is a tension (r_n < 0), for the outputs and the warm start.
+  if (!has_links_) return;
+  auto& solve = contacts_.solve();
+  for (std::size_t k = 0; k < solve.size(); ++k) {
+    if (!taut_[k]) continue;
+    solve[k].n = -solve[k].n;
+    solve[k].rn = -solve[k].rn;
   }
 }
 

@@ -34,8 +34,10 @@ enum class BondState : std::uint8_t {
   broken_tension = 2,  ///< broken, normal separation dominated
   broken_sliding = 3,  ///< broken, tangential separation dominated by sliding
   broken_rolling = 4,  ///< broken, tangential separation dominated by rolling
-  /// A membrane link: unbreakable, frictionless and free to roll, it holds the two disks at
-  /// their gap (no separation, no approach) so that a chain of boundary disks stays closed.
+  /// A membrane link: an unbreakable rope between two chain neighbours, so that a chain of
+  /// boundary disks stays closed. Its length is Bond::gap0: the gap never exceeds it (the
+  /// rope pulls, frictionless and free to roll), and below it the two disks are an ordinary
+  /// unbonded contact of their law (they may approach and touch, so the chain can shorten).
   link = 5,
 };
 
@@ -83,7 +85,7 @@ static_assert(sizeof(ContactSolve) == 192, "ContactSolve: three cache lines");
 struct Bond {
   Vec2 point_i = Vec2::Zero();  ///< in i's body frame (m)
   Vec2 point_j = Vec2::Zero();  ///< in j's body frame (m); absolute initial point for a wall
-  Real gap0 = 0;                ///< gap when the bond was created (m)
+  Real gap0 = 0;                ///< gap when the bond was created; a link's length (m)
   Real slide = 0;               ///< accumulated sliding displacement int u_t dt (m)
   Real roll = 0;                ///< accumulated relative rotation int w dt (rad)
 };

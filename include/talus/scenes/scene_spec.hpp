@@ -188,6 +188,10 @@ struct BiaxialSpec {
   /// driven at a velocity fluctuates strongly from step to step)
   std::int64_t average_steps = 200;
   Real top_mass = 0;  ///< kg/m; 0: the mass of one layer of disks along the top wall
+  /// Membrane links (ropes between chain neighbours): a link's length is its gap at the start
+  /// plus this * (r_i + r_j), so the chain can lengthen by up to this fraction and shorten
+  /// freely; below about d_min / d_max, no disk can pass between two neighbours.
+  Real membrane_stretch = 0.1;
   std::int64_t confine_max_steps = 20000;
   std::int64_t confine_min_steps = 100;
   Real static_velocity = 1e-4;     ///< end of confinement: speeds < this sqrt(p/rho) ...

@@ -58,13 +58,14 @@ class Simulation {
   std::int64_t create_bonds();
 
   /// Turns the contacts between the given pairs of disks (global ids) into membrane links
-  /// (unbreakable, frictionless, free to roll: see contacts::BondState::link). Detects first;
-  /// a pair must be within the detection distance. Returns the number of pairs linked on this
-  /// rank (each contact lives on one rank: sum over the ranks). Collective in a parallel run.
-  /// `gap_fraction`: the pairs' gaps are below gap_fraction * (r_i + r_j); the detection and
-  /// the ghost layer are widened to that for the rest of the run.
-  std::int64_t add_links(const std::vector<std::pair<GlobalId, GlobalId>>& pairs,
-                         Real gap_fraction);
+  /// (unbreakable ropes: see contacts::BondState::link). A link's length, the largest gap it
+  /// lets its two disks reach, is max(gap, 0) + stretch * (r_i + r_j) at this call. Detects
+  /// first; a pair must be within the detection distance. Returns the number of pairs linked
+  /// on this rank (each contact lives on one rank: sum over the ranks). Collective in a
+  /// parallel run. `gap_fraction`: the pairs' gaps are below gap_fraction * (r_i + r_j); the
+  /// ghost layer is widened to (gap_fraction + stretch) * 2 r_max for the rest of the run.
+  std::int64_t add_links(const std::vector<std::pair<GlobalId, GlobalId>>& pairs, Real gap_fraction,
+                         Real stretch);
 
   /// Re-derives the kernel features from the laws, the walls' drives and the links (after a
   /// wall changes drive).
@@ -117,6 +118,7 @@ class Simulation {
   void build_local_blocks();
   void prepare_impacts();
   void rupture_bonds();
+  void unflip_links();
   void integrate();
   void check_finite() const;
 
@@ -145,6 +147,7 @@ class Simulation {
   std::int64_t broken_tension_ = 0, broken_sliding_ = 0, broken_rolling_ = 0;
   bool has_links_ = false;
   Real link_gap_fraction_ = 0;  // links exist up to this gap / (r_i + r_j)
+  std::vector<char> taut_;      // this step: the link pulls (its normal is turned round)
   Real min_detection_ = 0;      // m: a floor on the detection distance (while adding links)
 };
 
