@@ -346,7 +346,9 @@ void Simulation::build_local_blocks() {
     const bool bonded = ci.bond == BondState::intact;
     if (ci.bond == BondState::link) c.rn = std::max(Real(0), c.rn);  // no tension when slack
     c.shift_n = law.restitution_n * un;
-    if (!bonded && g_star > 0) c.shift_n += g_star / (theta * dt);
+    // The gap prediction holds for bonded contacts too: a cement bridge across an open gap
+    // pulls (N = -Na while the gap stays open) but pushes only once the gap has closed.
+    if (g_star > 0) c.shift_n += g_star / (theta * dt);
     c.shift_t = law.restitution_t * ut;
     c.shift_r = law.restitution_r * ur;
     c.mu = law.friction;

@@ -108,13 +108,39 @@ TEST(Bonds, NoBondsWithoutBondStrength) {
 }
 
 TEST(Bonds, StrongBondHoldsAgainstPull) {
-  // sigma_a l dt = 1e4 * 1 * 1e-3 = 10 N s/m > m v = pi * 0.1: the disk is held.
-  auto sim = disk_on_floor(0.005, 1e4);
+  // sigma_a l dt = 1e4 * 1 * 1e-3 = 10 N s/m > m v = pi * 0.1: the disk, in contact, is held.
+  auto sim = disk_on_floor(-0.001, 1e4);
   ASSERT_EQ(sim->create_bonds(), 1);
   sim->disks().velocity()[0] = Vec2(0, 0.1);
   sim->step();
   EXPECT_NEAR(sim->disks().velocity()[0].y(), 0.0, 1e-9);
   EXPECT_LT(sim->contacts().solve()[0].rn, 0.0);  // tensile impulse
+  EXPECT_EQ(sim->contacts().info()[0].bond, BondState::intact);
+}
+
+TEST(Bonds, BondAcrossAnOpenGapPullsWithItsAdhesionAndPushesOnlyOnceClosed) {
+  // Disk at rest 5 mm above the floor, bonded (delta_cre l = 0.02 m): the cement pulls with
+  // f_a = sigma_a l, never pushes across the gap, so the disk falls at f_a / m exactly (the
+  // theta scheme is exact for a constant acceleration) until the gap closes; then it rests
+  // on the floor, held (no rebound), and the bond is intact.
+  const Real sigma_a = 2.0, gap0 = 0.005;
+  auto sim = disk_on_floor(gap0, sigma_a);
+  ASSERT_EQ(sim->create_bonds(), 1);
+  const Real m = sim->disks().mass()[0];
+  const Real a = sigma_a * 1.0 / m;  // l = r = 1
+  const Real t_close = std::sqrt(2 * gap0 / a);
+  int k = 1;
+  for (; k * kDt < t_close - kDt; ++k) {
+    sim->step();
+    const Real t = k * kDt;
+    EXPECT_NEAR(sim->disks().velocity()[0].y(), -a * t, 1e-12) << "step " << k;
+    EXPECT_NEAR(sim->disks().position()[0].y() - 1.0, gap0 - 0.5 * a * t * t, 1e-12);
+    EXPECT_NEAR(sim->contacts().solve()[0].rn, -sigma_a * kDt, 1e-15);  // a pull, exactly Na
+  }
+  for (int j = 0; j < 50; ++j) sim->step();
+  EXPECT_NEAR(sim->disks().velocity()[0].y(), 0.0, 1e-9);
+  EXPECT_LE(sim->disks().position()[0].y() - 1.0, 1e-12);                     // closed
+  EXPECT_GE(sim->disks().position()[0].y() - 1.0, -0.5 * kDt * a * t_close);  // one step's travel
   EXPECT_EQ(sim->contacts().info()[0].bond, BondState::intact);
 }
 
