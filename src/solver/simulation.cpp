@@ -304,7 +304,6 @@ void Simulation::build_local_blocks() {
   const Real dt = step_settings_.dt, theta = step_settings_.theta;
   auto& solve = contacts_.solve();
   auto& info = contacts_.info();
-  if (has_links_) taut_.assign(solve.size(), 0);
   // Local Delassus blocks, formal-velocity shifts and thresholds (need v at the step start).
   for (std::size_t k = 0; k < solve.size(); ++k) {
     ContactSolve& c = solve[k];
@@ -322,7 +321,6 @@ void Simulation::build_local_blocks() {
       // (u_n <= 0), so that a rope pulled taut stays taut without rebound, as a contact
       // pushed shut stays shut. The normal and the impulse are turned back after the solve
       // (unflip_links).
-      taut_[k] = 1;
       c.n = -c.n;
       c.rn = std::max(Real(0), -c.rn);  // warm start: last step's tension
       c.rt = 0;
@@ -580,10 +578,13 @@ void Simulation::integrate() {
 void Simulation::unflip_links() {
   // Taut membrane links were solved along the reversed normal: back to the contact's own
   // normal, where their impulse is a tension (r_n < 0), for the outputs and the warm start.
+  // A link joins two disks, whose normal is the branch's direction (update_contacts), so a
+  // turned normal is one against the branch.
   if (!has_links_) return;
   auto& solve = contacts_.solve();
+  const auto& info = contacts_.info();
   for (std::size_t k = 0; k < solve.size(); ++k) {
-    if (!taut_[k]) continue;
+    if (info[k].bond != BondState::link || !(solve[k].n.dot(info[k].branch) < 0)) continue;
     solve[k].n = -solve[k].n;
     solve[k].rn = -solve[k].rn;
   }

@@ -67,8 +67,8 @@ class Simulation {
   std::int64_t add_links(const std::vector<std::pair<GlobalId, GlobalId>>& pairs, Real gap_fraction,
                          Real stretch);
 
-  /// Re-derives the kernel features from the laws, the walls' drives and the links (after a
-  /// wall changes drive).
+  /// Re-derives the kernel features from the laws and the walls' drives (after a wall changes
+  /// drive).
   void refresh_kernel();
 
   std::int64_t step_index() const { return step_index_; }
@@ -147,7 +147,6 @@ class Simulation {
   std::int64_t broken_tension_ = 0, broken_sliding_ = 0, broken_rolling_ = 0;
   bool has_links_ = false;
   Real link_gap_fraction_ = 0;  // links exist up to this gap / (r_i + r_j)
-  std::vector<char> taut_;      // this step: the link pulls (its normal is turned round)
   Real min_detection_ = 0;      // m: a floor on the detection distance (while adding links)
 };
 
