@@ -32,6 +32,14 @@ contacts::LawTable one_law(int n_materials, const contacts::PairLaw& p) {
   return laws;
 }
 
+/// A fixed floor along y = 0.
+std::vector<bodies::Wall> floor_at_zero() {
+  std::vector<bodies::Wall> w;
+  w.emplace_back("floor", bodies::Wall::Shape::line, std::vector<Vec2>{Vec2::Zero()}, Vec2(0, 1), 0,
+                 bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+  return w;
+}
+
 solver::NlgsSettings tight() {
   solver::NlgsSettings ns;
   ns.criterion = solver::Criterion::residual;
@@ -53,9 +61,7 @@ Drop drop(Real h, Real rho, Real dt = 1e-3) {
   const Real r = 0.05;
   bodies::DiskStore d;
   d.add(0, Vec2(0, r + h), r, 2600, 0);
-  std::vector<bodies::Wall> w;
-  w.emplace_back("floor", bodies::Wall::Shape::line, std::vector<Vec2>{Vec2::Zero()}, Vec2(0, 1), 0,
-                 bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+  std::vector<bodies::Wall> w = floor_at_zero();
   contacts::PairLaw p;
   p.friction = 0.3;
   p.restitution_n = rho;
@@ -131,9 +137,7 @@ TEST(ImpactFromOpenGap, DiskOnFloorLeavesAtHalfItsSpeed) {
   const Real r = 0.05, gap = 75e-6;
   bodies::DiskStore d;
   d.add(0, Vec2(0, r + gap), r, 2600, 0, 0, Vec2(0, -1));
-  std::vector<bodies::Wall> w;
-  w.emplace_back("floor", bodies::Wall::Shape::line, std::vector<Vec2>{Vec2::Zero()}, Vec2(0, 1), 0,
-                 bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+  std::vector<bodies::Wall> w = floor_at_zero();
   contacts::PairLaw p;
   p.restitution_n = 0.5;
   solver::StepSettings s;
@@ -153,9 +157,7 @@ TEST(ImpactFromOpenGap, NoForceAcrossAGapThatStaysOpen) {
   const Real r = 0.05, dt = 1e-4;
   bodies::DiskStore d;
   d.add(0, Vec2(0, r + 2e-4), r, 2600, 0, 0, Vec2(3.0, -1));  // closes 1e-4 of 2e-4 per step
-  std::vector<bodies::Wall> w;
-  w.emplace_back("floor", bodies::Wall::Shape::line, std::vector<Vec2>{Vec2::Zero()}, Vec2(0, 1), 0,
-                 bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+  std::vector<bodies::Wall> w = floor_at_zero();
   contacts::PairLaw p;
   p.friction = 0.5;
   p.restitution_n = 0.7;

@@ -22,14 +22,15 @@ using namespace talus;
 
 constexpr Real kR = 0.5, kRho = 2600, kDt = 1e-3;
 
-solver::Simulation pair_sim(Real gap0, Real friction) {
+/// n disks of radius kR in a row along x, gap0 apart, mu_s 0.3, solved to a residual of
+/// 1e-12.
+solver::Simulation row_of_disks(int n, Real gap0, Real rolling_friction, int max_sweeps) {
   bodies::DiskStore d;
-  d.add(0, Vec2(0, 0), kR, kRho, 0);
-  d.add(1, Vec2(2 * kR + gap0, 0), kR, kRho, 0);
+  for (int k = 0; k < n; ++k) d.add(k, Vec2(k * (2 * kR + gap0), 0), kR, kRho, 0);
   contacts::LawTable laws(1);
   contacts::PairLaw p;
-  p.friction = friction;
-  p.rolling_friction = 0.1;
+  p.friction = 0.3;
+  p.rolling_friction = rolling_friction;
   laws.set(0, 0, p);
   solver::StepSettings s;
   s.dt = kDt;
@@ -37,7 +38,12 @@ solver::Simulation pair_sim(Real gap0, Real friction) {
   solver::NlgsSettings ns;
   ns.criterion = solver::Criterion::residual;
   ns.tolerance = 1e-12;
+  ns.max_sweeps = max_sweeps;
   return solver::Simulation(std::move(d), {}, std::move(laws), geometry::PeriodicBox(), s, ns);
+}
+
+solver::Simulation pair_sim(Real gap0) {
+  return row_of_disks(2, gap0, 0.1, 10000);
 }
 
 Real gap_of(const solver::Simulation& sim) {
@@ -59,7 +65,7 @@ Real normal_impulse(const solver::Simulation& sim) {
 TEST(MembraneLink, RopeLetsTheGapGrowFreelyThenHoldsItAtItsLengthWithTheAppliedForce) {
   const Real gap0 = 0.01, stretch = 0.1, F = 2e4;
   const Real length = gap0 + stretch * 2 * kR;
-  solver::Simulation sim = pair_sim(gap0, 0.3);
+  solver::Simulation sim = pair_sim(gap0);
   ASSERT_EQ(sim.add_links({{0, 1}}, 0.02, stretch), 1);
   const Real m = sim.disks().mass()[0];
   sim.disks().external_force()[0] = Vec2(-F, 0);
@@ -93,7 +99,7 @@ TEST(MembraneLink, RopeLetsTheGapGrowFreelyThenHoldsItAtItsLengthWithTheAppliedF
 
 TEST(MembraneLink, SlackLinkLetsTheDisksApproachAndTouchLikeAnyContact) {
   const Real gap0 = 0.02, F = 2e4;
-  solver::Simulation sim = pair_sim(gap0, 0.3);
+  solver::Simulation sim = pair_sim(gap0);
   ASSERT_EQ(sim.add_links({{0, 1}}, 0.05, 0.1), 1);
   const Real m = sim.disks().mass()[0];
   sim.disks().external_force()[0] = Vec2(F, 0);
@@ -125,22 +131,9 @@ TEST(MembraneLink, SqueezedChainShortensToAColumnInContactWithoutAnyLinkPulling)
   // opposite forces F on the two end disks: the gaps close freely, the chain ends as a column
   // of touching disks (span 8 r, less the closing overshoots) and every contact pushes with F.
   // A link that held its gap would keep the span at 8 r + 0.04 m.
-  bodies::DiskStore d;
   const int n = 5;
   const Real gap0 = 0.01;
-  for (int k = 0; k < n; ++k) d.add(k, Vec2(k * (2 * kR + gap0), 0), kR, kRho, 0);
-  contacts::LawTable laws(1);
-  contacts::PairLaw p;
-  p.friction = 0.3;
-  laws.set(0, 0, p);
-  solver::StepSettings s;
-  s.dt = kDt;
-  s.alert_distance = 0.05;
-  solver::NlgsSettings ns;
-  ns.criterion = solver::Criterion::residual;
-  ns.tolerance = 1e-12;
-  ns.max_sweeps = 100000;
-  solver::Simulation sim(std::move(d), {}, std::move(laws), geometry::PeriodicBox(), s, ns);
+  solver::Simulation sim = row_of_disks(n, gap0, 0.0, 100000);
   std::vector<std::pair<GlobalId, GlobalId>> pairs;
   for (int k = 0; k + 1 < n; ++k) pairs.emplace_back(k, k + 1);
   ASSERT_EQ(sim.add_links(pairs, 0.02, 0.0), n - 1);
