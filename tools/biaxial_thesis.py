@@ -3,7 +3,7 @@
 
     talus prepare input/biaxial.toml            # once: prepared/biaxial.sample.h5
     /usr/bin/python3 tools/biaxial_thesis.py run [--jobs 2] [--only CASE ...] [--bin talus]
-    /usr/bin/python3 tools/biaxial_thesis.py collect [--out docs/bench/biaxial_thesis]
+    /usr/bin/python3 tools/biaxial_thesis.py collect [--out docs/bench/biaxial_thesis] [--suffix S]
 
 Run from the folder that holds prepared/ (the repository's root, or a scratch folder with a
 link to it). `run` starts every case below that has no finished run under ./runs/CASE (one
@@ -77,6 +77,20 @@ CASES = {
     "ch5_p4_v5": {**CH5, "biaxial.pressure": 4e6, **EARLY, "biaxial.v_max": 5.0,
                   "biaxial.ramp_time": 0.2, "biaxial.average_steps": 250},
 }
+# The full tests again at 2.5 m/s (ramp 1 s): the wall speed of the thesis's own
+# quasi-staticity estimate (section 3.2.3: v_wall = 1.5 <d>/s, gamma-dot 0.17/s, I between
+# 3.5e-3 and 1.5e-2), which its text and Fig. 3.5 otherwise give as 0.25 m/s (0.15 <d>/s).
+# `collect --suffix _v2.5` fits these six.
+FAST = {"biaxial.v_max": 2.5, "biaxial.average_steps": 500}
+for _name in ("ch5_p4", "ch5_p8", "ch5_p16", "nocem_p4", "nocem_p8", "nocem_p16"):
+    CASES[_name + "_v2.5"] = {**CASES[_name], **FAST}
+# A second sample (deposition seed 2, prepared like the first:
+# talus prepare input/biaxial.toml --set sample.seed=2
+#                                  --set sample.file=prepared/biaxial.seed2.sample.h5)
+# for the sample-to-sample scatter of the peak at p = 4 MN/m.
+SEED2 = {"sample.seed": 2, "sample.file": "prepared/biaxial.seed2.sample.h5"}
+for _name in ("ch5_p4", "nocem_p4"):
+    CASES[_name + "_v2.5_s2"] = {**CASES[_name], **FAST, **SEED2}
 THESIS = {"phi_P": 38.5, "phi_R": 26.2, "c_P": 88e3, "c_R": 13e3, "psi": 15.0}
 
 
@@ -137,6 +151,8 @@ def collect(args):
     sys.path.insert(0, os.path.join(REPO, "tools"))
     rows = []
     for case in CASES:
+        if args.suffix and not case.endswith(args.suffix):
+            continue
         s = summary_of(case)
         if s is None:
             continue
@@ -186,7 +202,8 @@ def collect(args):
         w.writerows(rows)
     # Mohr-Coulomb fits of the cemented and the cohesionless runs at 4, 8, 16 MN/m.
     sums = [os.path.join(HERE, "runs", c, "biaxial.summary.json")
-            for c in ("ch5_p4", "ch5_p8", "ch5_p16", "nocem_p4", "nocem_p8", "nocem_p16")
+            for c in (b + (args.suffix or "") for b in
+                      ("ch5_p4", "ch5_p8", "ch5_p16", "nocem_p4", "nocem_p8", "nocem_p16"))
             if (summary_of(c) or {}).get("completed")]
     fits = {}
     if sums:
@@ -271,6 +288,9 @@ def main():
     r.add_argument("--bin", default=os.path.join(REPO, "build", "release", "talus"))
     c = sub.add_parser("collect")
     c.add_argument("--out", default=os.path.join(REPO, "docs", "bench", "biaxial_thesis"))
+    c.add_argument("--suffix", default="",
+                   help="only the cases whose name ends with this (e.g. _v2.5); the fits "
+                   "take ch5_pP+SUFFIX and nocem_pP+SUFFIX")
     a = ap.parse_args()
     if a.what == "run":
         unknown = [c for c in (a.only or []) if c not in CASES]
