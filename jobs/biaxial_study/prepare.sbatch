@@ -8,7 +8,7 @@
 # Runs `$MPIRUN $TALUS prepare $SCENE` in the job's working folder (the repository root),
 # unless the scene's [sample] file (prepared/biaxial.sample.h5 for input/biaxial.toml) already
 # exists: then it only says "skip". To remake it, delete the file first. Environment as for
-# task.sh: SCENE (input/biaxial.toml), TALUS (build/rel/talus), PREPARE_MPIRUN (default:
+# task.sh: SCENE (input/biaxial.toml), TALUS (build/release/talus), PREPARE_MPIRUN (default:
 # $MPIRUN, default srun; empty for serial).
 #
 # Resources: one rank by default. The time below is a PLACEHOLDER, not a measurement: set it
@@ -34,7 +34,7 @@ set_log_tag "[prepare]"
 cd "${WORKDIR:-$HERE/../..}"
 
 SCENE=${SCENE:-$STUDY_SCENE}
-TALUS=${TALUS:-build/rel/talus}
+TALUS=${TALUS:-build/release/talus}
 MPIRUN=${PREPARE_MPIRUN-${MPIRUN-srun}}
 
 [[ -f $SCENE ]] || die 2 "scene $SCENE not found in $PWD"

@@ -13,7 +13,7 @@
 # Environment (defaults):
 #   SCENE      input/biaxial.toml            scene file; its [sample] file must exist
 #   STUDY_DIR  out/biaxial_study             run folders go to $STUDY_DIR/<run_dir>
-#   TALUS      build/rel/talus               the talus executable
+#   TALUS      build/release/talus               the talus executable
 #   TABLE      jobs/biaxial_study/table.csv  the parameter table (make_table.py)
 #   MPIRUN     srun                          launcher, split on spaces: "mpirun -n 2", or
 #                                            empty (MPIRUN=) for a serial run

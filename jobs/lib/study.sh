@@ -142,7 +142,7 @@ study_task() {
   cd "${WORKDIR:-$STUDY_ROOT}" || die 2 "working folder ${WORKDIR:-$STUDY_ROOT} not found"
   SCENE=${SCENE:-$STUDY_SCENE}
   STUDY_DIR=${STUDY_DIR:-out/$STUDY}
-  TALUS=${TALUS:-build/rel/talus}
+  TALUS=${TALUS:-build/release/talus}
   TABLE=${TABLE:-jobs/$STUDY/table.csv}
   MPIRUN=${MPIRUN-srun}
 
