@@ -84,6 +84,10 @@ CASES = {
 FAST = {"biaxial.v_max": 2.5, "biaxial.average_steps": 500}
 for _name in ("ch5_p4", "ch5_p8", "ch5_p16", "nocem_p4", "nocem_p8", "nocem_p16"):
     CASES[_name + "_v2.5"] = {**CASES[_name], **FAST}
+# The thesis's time step (5e-5 s) at 2.5 m/s over the peak (eps1 to 0.03), against the
+# first 3 % of ch5_p4_v2.5.
+CASES["ch5_p4_v2.5_dt5e-5"] = {**CASES["ch5_p4"], **FAST, "solver.dt": 5e-5,
+                               "biaxial.axial_strain": 0.03, "biaxial.average_steps": 2000}
 # A second sample (deposition seed 2, prepared like the first:
 # talus prepare input/biaxial.toml --set sample.seed=2
 #                                  --set sample.file=prepared/biaxial.seed2.sample.h5)
