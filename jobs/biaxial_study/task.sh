@@ -17,6 +17,9 @@
 #   TABLE      jobs/biaxial_study/table.csv  the parameter table (make_table.py)
 #   MPIRUN     srun                          launcher, split on spaces: "mpirun -n 2", or
 #                                            empty (MPIRUN=) for a serial run
+#   EXTRA_SETS  (none)                     "key=value ..." passed to every run as --set after
+#                                            the table's (a smoke test: shorten the runs, with
+#                                            their own STUDY_DIR)
 #   WORKDIR    the repository root
 #   SUMMARY_NAME  the summary's file name (default: from the scene, biaxial.summary.json)
 #

@@ -173,6 +173,16 @@ study_task() {
     sets+=(--set "$key=${fields[k + 1]}")
     params+="${params:+ }$label=${fields[k + 1]}"
   done
+  # EXTRA_SETS: overrides for every run of the study, after the table's (a smoke test:
+  # EXTRA_SETS="biaxial.axial_strain=0.001", with its own STUDY_DIR).
+  local extra_items=() item
+  read -r -a extra_items <<<"${EXTRA_SETS:-}"
+  for item in ${extra_items[@]+"${extra_items[@]}"}; do
+    [[ $item =~ ^[A-Za-z_][A-Za-z0-9_.]*=[^[:space:]]+$ ]] ||
+      die 2 "task $task: EXTRA_SETS item '$item' is not key=value (EXTRA_SETS='$EXTRA_SETS')"
+    sets+=(--set "$item")
+    params+=" $item"
+  done
 
   # ---- scene, sample, previous output ----------------------------------------------------
   [[ -f $SCENE ]] || die 2 "task $task: scene $SCENE not found in $PWD"

@@ -43,7 +43,7 @@ COLUMNS = ["task", "friction", "rolling_friction", "bond_strength", "pressure", 
 SCRIPTS = ["common.sh", "task.sh", "run_local.sh", "submit.sh", "collect.sh", "prepare.sbatch",
            "array.sbatch"]
 OUR_ENV = ("SCENE", "STUDY_DIR", "TALUS", "TABLE", "MPIRUN", "PREPARE_MPIRUN", "WORKDIR",
-           "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON")
+           "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS")
 
 # A stand-in for talus: `run ... -o DIR [--overwrite]` records its arguments in DIR/args.txt
 # and, by FAKE_MODE: ok -> writes DIR/biaxial.summary.json with "completed": true, exit 0;
@@ -238,6 +238,29 @@ class TaskDryRun(StudyCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(r.stdout.split()[:2], [self.talus, "run"])  # --task wins; serial
         self.assertIn(self.rows[7][5], r.stdout)
+
+    def test_extra_sets(self):
+        # EXTRA_SETS: every run gets them after the table's (a shortened smoke test)
+        self.make_sample()
+        r = self.task("--dry-run", "--task", "17",
+                      EXTRA_SETS="biaxial.axial_strain=0.001  solver.dt=2e-4")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        mu, mur, sa, p = self.expected(17)
+        self.assertEqual(self.sets(r.stdout), {"laws.0.friction": mu,
+                                               "laws.0.rolling_friction": mur,
+                                               "laws.0.bond_strength": sa,
+                                               "biaxial.pressure": p,
+                                               "biaxial.axial_strain": 0.001,
+                                               "solver.dt": 2e-4}, r.stdout)
+        words = r.stdout.split()
+        self.assertEqual(words[words.index("-o") - 1], "solver.dt=2e-4")  # after the table's
+        for bad in ("oops", "=3", "a b=1", "k="):
+            r = self.task("--dry-run", "--task", "17", EXTRA_SETS=bad)
+            self.assertEqual(r.returncode, 2, bad)
+            self.assertIn("EXTRA_SETS", r.stderr)
+            self.assertIn("task 17", r.stderr)
+            self.assertEqual(r.stdout, "")
+            self.assertFalse(os.path.exists(self.study_dir), "a refused task created files")
 
     def test_errors(self):
         self.make_sample()
