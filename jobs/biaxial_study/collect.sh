@@ -3,9 +3,11 @@
 # Collects the biaxial study: lists the runs that are missing or incomplete and fits the
 # Mohr-Coulomb envelopes of the completed ones.
 #
-#   jobs/biaxial_study/collect.sh            (or as a SLURM job: submit.sh queues it last)
+#   jobs/biaxial_study/collect.sh [--tasks SPEC]   (or as a SLURM job: submit.sh queues it last)
 #
-# For every row of $TABLE it looks at $STUDY_DIR/<run_dir>/<summary> and classifies the run:
+# For every row of $TABLE (only the tasks of SPEC, an sbatch --array list such as 0-3,17, else
+# of $TASKS, when given: submit.sh --array passes its list) it looks at
+# $STUDY_DIR/<run_dir>/<summary> and classifies the run:
 #   complete    the summary says "completed": true
 #   incomplete  the summary says "completed": false (the run ended before eps1 was reached)
 #   partial     output but no summary (interrupted or failed attempt)
@@ -34,7 +36,7 @@ fi
 # shellcheck source=common.sh disable=SC1091  # (shellcheck -x follows it)
 source "$HERE/common.sh"
 
-study_census
+study_census "$@"
 status=0
 [[ -z $census_not_complete ]] || status=1
 if ((census_complete == 0)); then

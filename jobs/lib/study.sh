@@ -281,6 +281,26 @@ task_forward() {
   fi
 }
 
+# expand_tasks SPEC WHAT: the task ids of an sbatch --array list (N, A-B, comma-separated, an
+# optional %N throttle) into the array `tasks`; WHAT names the option in error messages.
+expand_tasks() {
+  local spec=${1%\%*} what=$2 parts=() part a b t
+  [[ $1 == "$spec" || ${1##*%} =~ ^[0-9]+$ ]] || die 2 "$what: bad throttle in '$1'"
+  IFS=, read -r -a parts <<<"$spec"
+  for part in ${parts[@]+"${parts[@]}"}; do
+    if [[ $part =~ ^([0-9]+)-([0-9]+)$ ]]; then
+      a=$((10#${BASH_REMATCH[1]}))
+      b=$((10#${BASH_REMATCH[2]}))
+      ((a <= b)) || die 2 "$what: empty range '$part'"
+      for ((t = a; t <= b; t++)); do tasks+=("$t"); done
+    elif [[ $part =~ ^[0-9]+$ ]]; then
+      tasks+=("$((10#$part))")
+    else
+      die 2 "$what: '$part' is not N or A-B (in '$1')"
+    fi
+  done
+}
+
 # study_run_local [--tasks SPEC] [--dry-run]: run_local.sh (its header says what it does).
 study_run_local() {
   set_log_tag "[run_local]"
@@ -300,20 +320,8 @@ study_run_local() {
   done
   export MPIRUN=${MPIRUN-}
 
-  local tasks=() parts=() part a b t
-  IFS=, read -r -a parts <<<"$spec"
-  for part in "${parts[@]}"; do
-    if [[ $part =~ ^([0-9]+)-([0-9]+)$ ]]; then
-      a=$((10#${BASH_REMATCH[1]}))
-      b=$((10#${BASH_REMATCH[2]}))
-      ((a <= b)) || die 2 "--tasks: empty range '$part'"
-      for ((t = a; t <= b; t++)); do tasks+=("$t"); done
-    elif [[ $part =~ ^[0-9]+$ ]]; then
-      tasks+=("$((10#$part))")
-    else
-      die 2 "--tasks: '$part' is not N or A-B (in '$spec')"
-    fi
-  done
+  local tasks=()
+  expand_tasks "$spec" --tasks
   ((${#tasks[@]} > 0)) || die 2 "--tasks: no task in '$spec'"
 
   local_child=""
@@ -398,8 +406,10 @@ study_submit() {
   array_id=$(submit_job array --dependency=afterok:"$prepare_id" --kill-on-invalid-dep=yes \
     --output="$logs/%x_%A_%a.out" ${array_opts[@]+"${array_opts[@]}"} \
     ${extra[@]+"${extra[@]}"} "jobs/$STUDY/array.sbatch")
+  local collect_args=()  # an argument of the script, not --export (which splits on commas)
+  [[ -z $array_spec ]] || collect_args=(--tasks "$array_spec")
   collect_id=$(submit_job collect --dependency=afterany:"$array_id" --output="$logs/%x_%j.out" \
-    "jobs/$STUDY/collect.sh")
+    "jobs/$STUDY/collect.sh" ${collect_args[@]+"${collect_args[@]}"})
 
   if ((submit_dry_run)); then
     log "dependency chain: prepare $prepare_id -> (afterok) array $array_id -> (afterany) collect $collect_id"
@@ -426,14 +436,28 @@ submit_job() {
   echo "$id"
 }
 
-# study_census: collect.sh's census of the runs. From the working folder (WORKDIR, else the
-# repository root), for every row of $TABLE, classifies $STUDY_DIR/<run_dir>/<summary> as
+# study_census [--tasks SPEC]: collect.sh's census of the runs. From the working folder
+# (WORKDIR, else the repository root), for every row of $TABLE (only the tasks of SPEC, else
+# of $TASKS, when given), classifies $STUDY_DIR/<run_dir>/<summary> as
 # complete, incomplete, partial or missing; writes $STUDY_DIR/collect.csv and
 # $STUDY_DIR/missing_tasks.txt. Sets SCENE, STUDY_DIR, TABLE, PYTHON (defaults),
 # summary_name, census_total, census_complete and census_not_complete (the ids, as an
 # sbatch --array list; empty when all are complete).
 study_census() {
   set_log_tag "[collect]"
+  local task_spec=${TASKS:-}
+  while (($# > 0)); do
+    case $1 in
+      --tasks)
+        (($# >= 2)) || die 2 "--tasks needs a value"
+        task_spec=$2
+        shift 2
+        ;;
+      --tasks=*) task_spec=${1#*=}; shift ;;
+      -h | --help) usage; exit 0 ;;
+      *) die 2 "unknown argument '$1' (see --help)" ;;
+    esac
+  done
   cd "${WORKDIR:-$STUDY_ROOT}" || die 2 "working folder ${WORKDIR:-$STUDY_ROOT} not found"
   SCENE=${SCENE:-$STUDY_SCENE}
   STUDY_DIR=${STUDY_DIR:-out/$STUDY}
@@ -451,6 +475,15 @@ study_census() {
     summary_name=$STUDY_PROTOCOL.summary.json
   fi
 
+  # --tasks SPEC or TASKS (an sbatch --array list; submit.sh passes its --array): only these
+  # rows count.
+  local -A wanted=()
+  if [[ -n $task_spec ]]; then
+    local tasks=() t
+    expand_tasks "$task_spec" "--tasks (TASKS)"
+    ((${#tasks[@]} > 0)) || die 2 "--tasks (TASKS): no task in '$task_spec'"
+    for t in "${tasks[@]}"; do wanted[$t]=1; done
+  fi
   local -A count=([complete]=0 [incomplete]=0 [partial]=0 [missing]=0)
   local not_complete=() report="$STUDY_DIR/collect.csv" task run_dir dir summary status line
   echo "task,status,run_dir" >"$report"
@@ -459,6 +492,7 @@ study_census() {
     line=${line%$'\r'}
     task=${line%%,*}
     [[ $task == task || -z $task ]] && continue
+    if ((${#wanted[@]} > 0)) && [[ -z ${wanted[$task]:-} ]]; then continue; fi
     run_dir=${line##*,}
     dir="$STUDY_DIR/$run_dir"
     summary="$dir/$summary_name"

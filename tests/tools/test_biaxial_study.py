@@ -43,7 +43,7 @@ COLUMNS = ["task", "friction", "rolling_friction", "bond_strength", "pressure", 
 SCRIPTS = ["common.sh", "task.sh", "run_local.sh", "submit.sh", "collect.sh", "prepare.sbatch",
            "array.sbatch"]
 OUR_ENV = ("SCENE", "STUDY_DIR", "TALUS", "TABLE", "MPIRUN", "PREPARE_MPIRUN", "WORKDIR",
-           "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS")
+           "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS", "TASKS")
 
 # A stand-in for talus: `run ... -o DIR [--overwrite]` records its arguments in DIR/args.txt
 # and, by FAKE_MODE: ok -> writes DIR/biaxial.summary.json with "completed": true, exit 0;
@@ -456,6 +456,19 @@ class Collect(StudyCase):
             fit = json.load(f)
         self.assertEqual(len(fit["groups"]), 1)
         self.assertAlmostEqual(fit["groups"][0]["peak"]["phi_deg"], 30.0, places=6)
+        # TASKS (submit.sh --array passes it): only those rows are counted
+        r = self.run_cmd([os.path.join(STUDY, "collect.sh")], timeout=240, TASKS="0-6")
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("7 runs: 5 complete, 1 incomplete, 1 partial, 0 missing", r.stderr)
+        with open(os.path.join(self.study_dir, "missing_tasks.txt")) as f:
+            self.assertEqual(f.read().strip(), "5-6")
+        r = self.run_cmd([os.path.join(STUDY, "collect.sh"), "--tasks", "0-2,4%2"], timeout=240)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("4 runs: 4 complete, 0 incomplete, 0 partial, 0 missing", r.stderr)
+        for bad in ("x", "5-3", "1%a"):
+            r = self.run_cmd([os.path.join(STUDY, "collect.sh")], TASKS=bad)
+            self.assertEqual(r.returncode, 2, bad)
+            self.assertIn("TASKS", r.stderr)
 
     def test_collect_nothing(self):
         os.makedirs(self.study_dir)
@@ -488,6 +501,9 @@ class Submit(StudyCase):
         array_line = r.stdout.strip().splitlines()[1]
         self.assertIn("--array=3,17-20", array_line)
         self.assertIn("--time=1:00:00", array_line)
+        collect_line = r.stdout.strip().splitlines()[2]
+        self.assertTrue(collect_line.endswith("collect.sh --tasks 3,17-20"), collect_line)
+        self.assertTrue(lines[2].endswith("collect.sh"))  # the whole table without --array
 
     def test_with_fake_sbatch(self):
         bindir = os.path.join(self.tmp, "bin")

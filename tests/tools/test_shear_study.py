@@ -47,7 +47,7 @@ CSV_COLUMNS = ["mu_s", "mu_r", "mu_wall", "mu_wall_error", "mu_star", "mu_star_e
 SCRIPTS = ["common.sh", "task.sh", "run_local.sh", "submit.sh", "collect.sh", "prepare.sbatch",
            "array.sbatch"]
 OUR_ENV = ("SCENE", "STUDY_DIR", "TALUS", "TABLE", "MPIRUN", "PREPARE_MPIRUN", "WORKDIR",
-           "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS")
+           "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS", "TASKS")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 # A stand-in for talus: `run ... -o DIR [--overwrite]` records its arguments in DIR/args.txt
