@@ -11,9 +11,10 @@
 # task.sh: SCENE (input/biaxial.toml), TALUS (build/release/talus), PREPARE_MPIRUN (default:
 # $MPIRUN, default srun; empty for serial).
 #
-# Resources: one rank by default. The time below is a PLACEHOLDER, not a measurement: set it
-# from docs/performance.md, section "Biaxial test" (the cost of the preparation is being
-# measured). SLURM does not create the folder of --output: mkdir -p out/biaxial_study/logs
+# Resources: one rank by default. Measured on a 2-core machine (2026-12-23): the thesis
+# sample's preparation takes 3 min 21 s on 2 ranks and 9 min 26 s on one (another seed,
+# other jobs running); the 4 h below is a wide margin. SLURM does not create the folder of
+# --output: mkdir -p out/biaxial_study/logs
 # first when submitting by hand (submit.sh does it and passes its own --output).
 #SBATCH --job-name=biaxial-prepare
 #SBATCH --ntasks=1
