@@ -201,6 +201,17 @@ study_task() {
   out_dir="$STUDY_DIR/$run_dir"
   summary="$out_dir/$summary_name"
 
+  # One attempt per task at a time: a lock next to the run folder (<run_dir>.lock), held
+  # from here to the end of talus (which inherits it), so that a resubmission while an
+  # earlier attempt still runs is refused instead of writing into the same folder.
+  if ((!dry_run)); then
+    local lock="$out_dir.lock"
+    mkdir -p "$(dirname "$out_dir")" || die 2 "task $task: cannot create $(dirname "$out_dir")"
+    command -v flock >/dev/null || die 2 "task $task: flock (util-linux) not found: it guards a run folder against two attempts"
+    exec {task_lock_fd}>>"$lock" || die 2 "task $task: cannot open the lock $lock"
+    flock -n "$task_lock_fd" ||
+      die 2 "task $task: another attempt is running in $out_dir (it holds $lock): not starting a second one; wait for it or scancel it"
+  fi
   if summary_completed "$summary"; then
     log "skip: $summary says \"completed\": true ($params)"
     exit 0

@@ -24,6 +24,8 @@
 #   SUMMARY_NAME  the summary's file name (default: from the scene, shear.summary.json)
 #
 # Requeue-safe and idempotent:
+#   - another attempt of the task still running (it holds <run_dir>.lock, next to the run
+#     folder) -> exit 2, nothing run or written (a resubmission cannot mix two runs' output);
 #   - <run_dir>/<summary> exists with "completed": true  -> "skip", exit 0, nothing run;
 #   - <run_dir> holds anything else (output of an interrupted or failed attempt, or a summary
 #     with "completed": false) -> the run is restarted FROM SCRATCH with --overwrite: talus has

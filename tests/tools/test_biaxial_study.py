@@ -345,6 +345,24 @@ class TaskRun(StudyCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("skip", r.stderr)
 
+    def test_second_attempt_is_refused_while_the_first_runs(self):
+        # the lock <run_dir>.lock is held by the running attempt: a second one exits 2 and
+        # runs nothing; once it is released the task runs
+        import fcntl
+        self.make_sample()
+        os.makedirs(os.path.dirname(self.run_dir(8)), exist_ok=True)
+        with open(self.run_dir(8) + ".lock", "a") as held:
+            fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            r = self.task("--task", "8", MPIRUN="")
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("another attempt is running", r.stderr)
+            self.assertIn("task 8", r.stderr)
+            self.assertFalse(os.path.exists(self.run_dir(8)), "the refused attempt wrote output")
+        r = self.task("--task", "8", MPIRUN="")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(os.path.exists(os.path.join(self.run_dir(8), "args.txt")))
+        self.assertNotIn("--overwrite", open(os.path.join(self.run_dir(8), "args.txt")).read())
+
     def test_failure_then_restart(self):
         self.make_sample()
         r = self.task("--task", "4", MPIRUN="", FAKE_MODE="fail")
