@@ -30,8 +30,9 @@
 #   - <run_dir> holds anything else (output of an interrupted or failed attempt, or a summary
 #     with "completed": false) -> the run is restarted FROM SCRATCH with --overwrite: talus has
 #     no checkpoint/restart yet, so an interrupted run loses its progress.
-# SIGTERM/SIGINT are forwarded to the launcher (srun passes them on to the ranks): talus stops
-# after the current step, writes what it has and exits 1.
+# SIGTERM/SIGINT reach talus: through `scancel --signal` in a SLURM job launched with srun
+# (srun would cancel the step and kill talus), else through the launcher. talus stops after
+# the current step, writes what it has and exits 1.
 #
 # Exit status: 0 done or skipped, 2 bad task id / table / scene / sample / executable (nothing
 # run), else the launcher's status (talus: 1 run failure or stopped by a signal, 2 bad input).

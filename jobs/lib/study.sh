@@ -256,11 +256,13 @@ study_task() {
   # preemption) is handled at once and passed on to talus instead of waiting for it to end.
   task_child=""
   task_pending=""
+  task_launcher=""
+  ((${#launcher[@]} == 0)) || task_launcher=$(basename "${launcher[0]}")
   trap 'task_forward TERM' TERM
   trap 'task_forward INT' INT
   "${cmd[@]}" &
   task_child=$!
-  if [[ -n $task_pending ]]; then kill -s "$task_pending" "$task_child" 2>/dev/null || true; fi
+  if [[ -n $task_pending ]]; then task_forward "$task_pending"; fi
   while :; do
     status=0
     wait "$task_child" || status=$?
@@ -283,12 +285,18 @@ study_task() {
 
 # task_forward SIGNAL: study_task's trap: the signal passed on to the running talus.
 # shellcheck disable=SC2317  # called from the traps
+# Under SLURM with srun as the launcher the signal goes to the job's steps through scancel:
+# srun itself takes a SIGTERM as an order to cancel the step and kills talus (exit 137,
+# nothing written), whereas `scancel --signal` delivers it to the tasks and leaves the step
+# alone (measured with slurm-wlm 22.05).
 task_forward() {
   log "received SIG$1: passing it on to talus (it stops after the current step and writes what it has; a new attempt restarts from scratch)"
-  if [[ -n $task_child ]]; then
-    kill -s "$1" "$task_child" 2>/dev/null || true
-  else
+  if [[ -z $task_child ]]; then
     task_pending=$1
+  elif [[ ${task_launcher:-} == srun && -n ${SLURM_JOB_ID:-} ]] && command -v scancel >/dev/null; then
+    scancel --signal="$1" "$SLURM_JOB_ID" || kill -s "$1" "$task_child" 2>/dev/null || true
+  else
+    kill -s "$1" "$task_child" 2>/dev/null || true
   fi
 }
 

@@ -43,7 +43,8 @@ COLUMNS = ["task", "friction", "rolling_friction", "bond_strength", "pressure", 
 SCRIPTS = ["common.sh", "task.sh", "run_local.sh", "submit.sh", "collect.sh", "prepare.sbatch",
            "array.sbatch"]
 OUR_ENV = ("SCENE", "STUDY_DIR", "TALUS", "TABLE", "MPIRUN", "PREPARE_MPIRUN", "WORKDIR",
-           "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS", "TASKS")
+           "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS", "TASKS",
+           "SLURM_JOB_ID")
 
 # A stand-in for talus: `run ... -o DIR [--overwrite]` records its arguments in DIR/args.txt
 # and, by FAKE_MODE: ok -> writes DIR/biaxial.summary.json with "completed": true, exit 0;
@@ -361,7 +362,8 @@ class TaskRun(StudyCase):
         r = self.task("--task", "8", MPIRUN="")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertTrue(os.path.exists(os.path.join(self.run_dir(8), "args.txt")))
-        self.assertNotIn("--overwrite", open(os.path.join(self.run_dir(8), "args.txt")).read())
+        with open(os.path.join(self.run_dir(8), "args.txt")) as f:
+            self.assertNotIn("--overwrite", f.read())
 
     def test_failure_then_restart(self):
         self.make_sample()
@@ -405,6 +407,45 @@ class TaskRun(StudyCase):
                         "talus did not get the SIGTERM")
         self.assertIn("SIGTERM", err)
         self.assertIn("end: exit status 1", err)
+
+    def test_sigterm_under_srun_goes_through_scancel(self):
+        # srun would cancel the step on a SIGTERM and kill talus: with srun as the launcher in
+        # a SLURM job the signal goes to the step's tasks through `scancel --signal`
+        bindir = os.path.join(self.tmp, "bin")
+        os.makedirs(bindir)
+        write_exec(os.path.join(bindir, "srun"), "#!/bin/bash\n"
+                   "\"$@\" & echo $! > \"$FAKE_DIR/task.pid\"\n"
+                   "trap 'echo srun-got-term > \"$FAKE_DIR/srun_term\"; kill -KILL $(cat \"$FAKE_DIR/task.pid\"); exit 137' TERM\n"
+                   "wait $!; st=$?; wait $! 2>/dev/null; exit $st\n")
+        write_exec(os.path.join(bindir, "scancel"), "#!/bin/bash\n"
+                   "echo \"$*\" > \"$FAKE_DIR/scancel_args\"\n"
+                   "kill -TERM $(cat \"$FAKE_DIR/task.pid\")\n")
+        self.make_sample()
+        p = subprocess.Popen([TASK_SH, "--task", "9"], cwd=ROOT,
+                             env=self.env(MPIRUN="srun", FAKE_MODE="wait", FAKE_DIR=self.tmp,
+                                          SLURM_JOB_ID="4242",
+                                          PATH=bindir + os.pathsep + os.environ["PATH"]),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             universal_newlines=True)
+        started = os.path.join(self.run_dir(9), "started")
+        try:
+            t0 = time.time()
+            while not os.path.exists(started) and time.time() - t0 < 30:
+                time.sleep(0.05)
+            self.assertTrue(os.path.exists(started), "the fake talus did not start")
+            p.send_signal(signal.SIGTERM)
+            out, err = p.communicate(timeout=30)
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+        self.assertEqual(p.returncode, 1, err)
+        with open(os.path.join(self.tmp, "scancel_args")) as f:
+            self.assertEqual(f.read().split(), ["--signal=TERM", "4242"])
+        self.assertFalse(os.path.exists(os.path.join(self.tmp, "srun_term")),
+                         "srun got the SIGTERM (it would kill talus)")
+        self.assertTrue(os.path.exists(os.path.join(self.run_dir(9), "term")),
+                        "talus did not get the SIGTERM")
 
     def test_array_sbatch_without_slurm(self):
         self.make_sample()
