@@ -82,7 +82,9 @@ CASES = {
 # 3.5e-3 and 1.5e-2), which its text and Fig. 3.5 otherwise give as 0.25 m/s (0.15 <d>/s).
 # `collect --suffix _v2.5` fits these six.
 FAST = {"biaxial.v_max": 2.5, "biaxial.average_steps": 500}
-for _name in ("ch5_p4", "ch5_p8", "ch5_p16", "nocem_p4", "nocem_p8", "nocem_p16"):
+# The six full tests, the ones the Mohr-Coulomb fits take (with a suffix: one of their sets).
+FULL = ("ch5_p4", "ch5_p8", "ch5_p16", "nocem_p4", "nocem_p8", "nocem_p16")
+for _name in FULL:
     CASES[_name + "_v2.5"] = {**CASES[_name], **FAST}
 # The thesis's time step (5e-5 s) at 2.5 m/s over the peak (eps1 to 0.03), against the
 # first 3 % of ch5_p4_v2.5.
@@ -206,8 +208,7 @@ def collect(args):
         w.writerows(rows)
     # Mohr-Coulomb fits of the cemented and the cohesionless runs at 4, 8, 16 MN/m.
     sums = [os.path.join(HERE, "runs", c, "biaxial.summary.json")
-            for c in (b + (args.suffix or "") for b in
-                      ("ch5_p4", "ch5_p8", "ch5_p16", "nocem_p4", "nocem_p8", "nocem_p16"))
+            for c in (b + args.suffix for b in FULL)
             if (summary_of(c) or {}).get("completed")]
     fits = {}
     if sums:

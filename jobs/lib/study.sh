@@ -284,11 +284,11 @@ study_task() {
 }
 
 # task_forward SIGNAL: study_task's trap: the signal passed on to the running talus.
-# shellcheck disable=SC2317  # called from the traps
 # Under SLURM with srun as the launcher the signal goes to the job's steps through scancel:
 # srun itself takes a SIGTERM as an order to cancel the step and kills talus (exit 137,
 # nothing written), whereas `scancel --signal` delivers it to the tasks and leaves the step
 # alone (measured with slurm-wlm 22.05).
+# shellcheck disable=SC2317  # called from the traps
 task_forward() {
   log "received SIG$1: passing it on to talus (it stops after the current step and writes what it has; a new attempt restarts from scratch)"
   if [[ -z $task_child ]]; then

@@ -384,13 +384,13 @@ class TaskRun(StudyCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("talus executable", r.stderr)
 
-    def test_sigterm_is_passed_on(self):
-        self.make_sample()
-        p = subprocess.Popen([TASK_SH, "--task", "8"], cwd=ROOT,
-                             env=self.env(MPIRUN="", FAKE_MODE="wait"),
+    def term_while_running(self, n, **env):
+        """task.sh --task n with the waiting fake talus; SIGTERM once it has started.
+        Returns task.sh's exit status and stderr."""
+        p = subprocess.Popen([TASK_SH, "--task", str(n)], cwd=ROOT, env=self.env(**env),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              universal_newlines=True)
-        started = os.path.join(self.run_dir(8), "started")
+        started = os.path.join(self.run_dir(n), "started")
         try:
             t0 = time.time()
             while not os.path.exists(started) and time.time() - t0 < 30:
@@ -402,7 +402,12 @@ class TaskRun(StudyCase):
             if p.poll() is None:
                 p.kill()
                 p.communicate()
-        self.assertEqual(p.returncode, 1, err)
+        return p.returncode, err
+
+    def test_sigterm_is_passed_on(self):
+        self.make_sample()
+        status, err = self.term_while_running(8, MPIRUN="", FAKE_MODE="wait")
+        self.assertEqual(status, 1, err)
         self.assertTrue(os.path.exists(os.path.join(self.run_dir(8), "term")),
                         "talus did not get the SIGTERM")
         self.assertIn("SIGTERM", err)
@@ -421,25 +426,10 @@ class TaskRun(StudyCase):
                    "echo \"$*\" > \"$FAKE_DIR/scancel_args\"\n"
                    "kill -TERM $(cat \"$FAKE_DIR/task.pid\")\n")
         self.make_sample()
-        p = subprocess.Popen([TASK_SH, "--task", "9"], cwd=ROOT,
-                             env=self.env(MPIRUN="srun", FAKE_MODE="wait", FAKE_DIR=self.tmp,
-                                          SLURM_JOB_ID="4242",
-                                          PATH=bindir + os.pathsep + os.environ["PATH"]),
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             universal_newlines=True)
-        started = os.path.join(self.run_dir(9), "started")
-        try:
-            t0 = time.time()
-            while not os.path.exists(started) and time.time() - t0 < 30:
-                time.sleep(0.05)
-            self.assertTrue(os.path.exists(started), "the fake talus did not start")
-            p.send_signal(signal.SIGTERM)
-            out, err = p.communicate(timeout=30)
-        finally:
-            if p.poll() is None:
-                p.kill()
-                p.communicate()
-        self.assertEqual(p.returncode, 1, err)
+        status, err = self.term_while_running(
+            9, MPIRUN="srun", FAKE_MODE="wait", FAKE_DIR=self.tmp, SLURM_JOB_ID="4242",
+            PATH=bindir + os.pathsep + os.environ["PATH"])
+        self.assertEqual(status, 1, err)
         with open(os.path.join(self.tmp, "scancel_args")) as f:
             self.assertEqual(f.read().split(), ["--signal=TERM", "4242"])
         self.assertFalse(os.path.exists(os.path.join(self.tmp, "srun_term")),
