@@ -3,7 +3,7 @@
 
 usage: /usr/bin/python3 tools/compare_runs.py A.h5 B.h5 [--rtol R] [--atol A] [--groups G ...]
 
-Default groups: particles, observables, contacts. With --rtol 0 --atol 0 (the default) the
+Default groups: particles, observables, contacts (a name may also be a dataset). With --rtol 0 --atol 0 (the default) the
 values must be bit-identical. Timings (observables/wall_seconds) are not compared. Exit status 0 when they match, 1 otherwise (the first
 differences are printed), 2 on bad input.
 """
@@ -45,7 +45,9 @@ def main():
             continue
         if g not in fa:
             continue
-        da, db = datasets(fa[g], "/" + g), datasets(fb[g], "/" + g)
+        # A name may be a dataset too (e.g. a prepared sample's /position).
+        da, db = ({"/" + g: f[g]} if isinstance(f[g], h5py.Dataset) else datasets(f[g], "/" + g)
+                  for f in (fa, fb))
         for path in sorted(set(da) | set(db)):
             if "/wall_seconds/" in path:
                 continue  # a timing, different in every run

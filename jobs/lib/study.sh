@@ -216,7 +216,11 @@ study_task() {
     log "skip: $summary says \"completed\": true ($params)"
     exit 0
   fi
-  local overwrite=() why
+  # Every attempt passes --restart: talus continues from the newest valid checkpoint in the
+  # run folder (<output stem>.checkpoint/, written every CHECKPOINT_MINUTES and on SIGTERM),
+  # or starts from step 0 when there is none; --overwrite lets it replace what an unfinished
+  # attempt left.
+  local overwrite=() why checkpoint=""
   if [[ -d $out_dir && -n $(ls -A "$out_dir") ]]; then
     overwrite=(--overwrite)
     if [[ -f $summary ]]; then
@@ -224,14 +228,20 @@ study_task() {
     else
       why="$out_dir holds the output of an earlier, unfinished attempt"
     fi
-    log "$why: restarting the run from scratch with --overwrite (talus has no checkpoint/restart yet)"
+    checkpoint=$(find "$out_dir" -mindepth 2 -maxdepth 2 -path '*.checkpoint/step-*' ! -name '*.tmp' 2>/dev/null | sort | tail -n 1)
+    if [[ -n $checkpoint ]]; then
+      log "$why: resuming from the newest valid checkpoint (${checkpoint#"$out_dir"/} or an older one)"
+    else
+      log "$why: no checkpoint: restarting the run from scratch"
+    fi
   fi
 
   # ---- the command -----------------------------------------------------------------------
   local launcher=() cmd cmd_line
   read -r -a launcher <<<"$MPIRUN"
   cmd=(${launcher[@]+"${launcher[@]}"} "$TALUS" run "$SCENE" "${sets[@]}"
-    -o "$out_dir" ${overwrite[@]+"${overwrite[@]}"})
+    -o "$out_dir" --restart --checkpoint-minutes "${CHECKPOINT_MINUTES:-30}"
+    ${overwrite[@]+"${overwrite[@]}"})
   cmd_line=$(shell_join "${cmd[@]}")
 
   if ((dry_run)); then
@@ -256,6 +266,7 @@ study_task() {
   # preemption) is handled at once and passed on to talus instead of waiting for it to end.
   task_child=""
   task_pending=""
+  task_signalled=""
   task_launcher=""
   ((${#launcher[@]} == 0)) || task_launcher=$(basename "${launcher[0]}")
   trap 'task_forward TERM' TERM
@@ -278,9 +289,32 @@ study_task() {
       log "end: exit status 0 after ${elapsed} s, but $summary is missing or says \"completed\": false ($params)"
     fi
   else
-    log "end: exit status $status after ${elapsed} s: FAILED or stopped ($params); the next attempt restarts it from scratch"
+    log "end: exit status $status after ${elapsed} s: FAILED or stopped ($params); the next attempt resumes it from its last checkpoint"
+    task_requeue
   fi
   exit "$status"
+}
+
+# task_requeue: after a stop by SIGTERM (the time limit's --signal, a preemption) under SLURM,
+# requeues this task so that it resumes from the checkpoint talus wrote on the signal. Off with
+# STUDY_REQUEUE=0; at most STUDY_MAX_REQUEUES (default 20) times, so that a run that makes no
+# progress does not cycle for ever.
+task_requeue() {
+  [[ -n ${task_signalled:-} && -n ${SLURM_JOB_ID:-} && ${STUDY_REQUEUE:-1} != 0 ]] || return 0
+  local count=${SLURM_RESTART_COUNT:-0} limit=${STUDY_MAX_REQUEUES:-20}
+  if ((count >= limit)); then
+    log "not requeued: already requeued $count times (STUDY_MAX_REQUEUES=$limit)"
+    return 0
+  fi
+  if ! command -v scontrol >/dev/null; then
+    log "not requeued: scontrol not found"
+    return 0
+  fi
+  if scontrol requeue "$SLURM_JOB_ID"; then
+    log "requeued job $SLURM_JOB_ID (attempt $((count + 1)) of at most $limit): it resumes from its checkpoint"
+  else
+    log "warning: scontrol requeue $SLURM_JOB_ID failed (the partition or job may not allow --requeue); resubmit the task to resume it"
+  fi
 }
 
 # task_forward SIGNAL: study_task's trap: the signal passed on to the running talus.
@@ -290,7 +324,8 @@ study_task() {
 # alone (measured with slurm-wlm 22.05).
 # shellcheck disable=SC2317  # called from the traps
 task_forward() {
-  log "received SIG$1: passing it on to talus (it stops after the current step and writes what it has; a new attempt restarts from scratch)"
+  log "received SIG$1: passing it on to talus (it writes a checkpoint and what it has, and stops after the current step)"
+  task_signalled=$1
   if [[ -z $task_child ]]; then
     task_pending=$1
   elif [[ ${task_launcher:-} == srun && -n ${SLURM_JOB_ID:-} ]] && command -v scancel >/dev/null; then

@@ -15,15 +15,18 @@
 #                     test"): a thesis run, gamma = 5 in 4.8 M steps of 7000 disks, takes about
 #                     14 h on one core of a 2-core Debian machine (2.8 h per unit gamma, at one
 #                     sweep per step); 24 h leaves a margin, the cost varies with mu_s and mu_r.
-#                     A run that hits the limit is lost (no checkpoint yet).
+#                     A run that hits the limit is not lost: see --signal.
 #   --signal=B:TERM@120  SIGTERM to this script 120 s before the limit (SLURM may send it up
-#                     to a minute early); task.sh passes it on to talus, which stops after the
-#                     current step and writes what it has (exit 1). The task then ends FAILED;
-#                     such a run is NOT resumed: talus has no checkpoint/restart yet, so a new
-#                     attempt (resubmission, or a requeue) restarts it from scratch.
-#   --requeue         lets SLURM requeue a task after a node failure or preemption; the
-#                     requeued task restarts its run from scratch (task.sh passes --overwrite)
-#                     and skips runs whose summary says "completed": true.
+#                     to a minute early); task.sh passes it on to talus, which writes a
+#                     checkpoint and what it has after the current step (exit 1); task.sh
+#                     then requeues the task (scontrol requeue, at most STUDY_MAX_REQUEUES =
+#                     20 times; STUDY_REQUEUE=0: never), and the next attempt resumes from
+#                     the checkpoint (talus run --restart). talus also checkpoints every
+#                     CHECKPOINT_MINUTES (default 30) of wall time.
+#   --requeue         lets SLURM (and task.sh) requeue a task after a node failure, a
+#                     preemption or the time limit; the requeued task resumes from its newest
+#                     checkpoint (from scratch if it has none) and skips runs whose summary
+#                     says "completed": true.
 #   --open-mode=append  the attempts of a requeued task share one log.
 # Environment (SCENE, STUDY_DIR, TALUS, TABLE, MPIRUN): see task.sh; sbatch passes the
 # submitting shell's environment on. SLURM does not create the folder of --output: mkdir -p

@@ -27,12 +27,14 @@
 #   - another attempt of the task still running (it holds <run_dir>.lock, next to the run
 #     folder) -> exit 2, nothing run or written (a resubmission cannot mix two runs' output);
 #   - <run_dir>/<summary> exists with "completed": true  -> "skip", exit 0, nothing run;
-#   - <run_dir> holds anything else (output of an interrupted or failed attempt, or a summary
-#     with "completed": false) -> the run is restarted FROM SCRATCH with --overwrite: talus has
-#     no checkpoint/restart yet, so an interrupted run loses its progress.
+#   - anything else -> talus run --restart: it resumes from the newest valid checkpoint in
+#     <run_dir> (<output stem>.checkpoint/), or starts from step 0 when there is none; with
+#     --overwrite when <run_dir> holds what an unfinished attempt left.
 # SIGTERM/SIGINT reach talus: through `scancel --signal` in a SLURM job launched with srun
-# (srun would cancel the step and kill talus), else through the launcher. talus stops after
-# the current step, writes what it has and exits 1.
+# (srun would cancel the step and kill talus), else through the launcher. talus writes a
+# checkpoint after the current step, then what it has, and exits 1; in a SLURM job the task
+# then requeues itself (scontrol requeue; STUDY_REQUEUE=0 never, at most STUDY_MAX_REQUEUES,
+# default 20). CHECKPOINT_MINUTES (default 30): talus's periodic checkpoints.
 #
 # Exit status: 0 done or skipped, 2 bad task id / table / scene / sample / executable (nothing
 # run), else the launcher's status (talus: 1 run failure or stopped by a signal, 2 bad input).

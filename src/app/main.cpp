@@ -6,6 +6,7 @@
 //   talus solve PROBLEM.h5 [--method ...] (see app/solve_command.cpp)
 //   talus --help | --version
 // Exit status: 0 success, 2 bad input, 1 run-time failure.
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -28,11 +29,12 @@ const char* kHelp =
     "\n"
     "usage:\n"
     "  talus run SCENE.toml [--set key=value ...] [-o OUTDIR] [--overwrite]\n"
-    "            [--save-problem STEP[,STEP...]]\n"
+    "            [--save-problem STEP[,STEP...]] [--restart] [--checkpoint-minutes M]\n"
+    "            [--checkpoint-steps K]\n"
     "      run a scene; writes OUTDIR/<output.file> (HDF5, H5MD layout) and an .xdmf\n"
     "      companion for ParaView. OUTDIR defaults to out/<scene name>. A test scene\n"
     "      ([biaxial]) also writes OUTDIR/<name>.summary.json.\n"
-    "  talus prepare SCENE.toml [--set key=value ...] [--overwrite]\n"
+    "  talus prepare SCENE.toml [--set key=value ...] [--overwrite] [--restart] [...]\n"
     "      make the prepared sample of the scene's [sample] section (deposition,\n"
     "      relaxation, membranes) and write it to sample.file, with the relaxation run\n"
     "      next to it (<sample>.relax.h5)\n"
@@ -56,6 +58,13 @@ const char* kHelpRest =
     "                     snapshot indices (the NNNNNN of contacts/frames/NNNNNN)\n"
     "  --save-problem K   run: save the contact problem of step K (or a comma list)\n"
     "                     to OUTDIR/<output stem>.problemK.h5 for `talus solve`\n"
+    "  --restart          run, prepare: continue from the newest valid checkpoint in\n"
+    "                     OUTDIR/<output stem>.checkpoint (start afresh when there is\n"
+    "                     none); same scene, --set options and rank count as before\n"
+    "  --checkpoint-minutes M  run, prepare: a checkpoint every M minutes of wall time\n"
+    "                     (default 30; 0: only on SIGUSR1, SIGTERM, SIGINT); the last\n"
+    "                     two are kept, all are removed when the run completes\n"
+    "  --checkpoint-steps K    run, prepare: also one every K steps (default 0: none)\n"
     "  -q, --quiet        warnings and errors only\n"
     "\n"
     "exit status: 0 success, 2 bad input, 1 run-time failure\n"
@@ -169,6 +178,20 @@ int main(int argc, char** argv) {
           return usage_error("--save-problem: '" + item + "' is not a step number >= 1");
         options.save_problem_steps.push_back(step);
       }
+    } else if (a == "--restart" && command != "check") {
+      options.restart = true;
+    } else if ((a == "--checkpoint-minutes" || a == "--checkpoint-steps") && command != "check") {
+      const std::string* v = value(a.c_str());
+      char* end = nullptr;
+      const double x = v ? std::strtod(v->c_str(), &end) : -1;
+      if (!v || v->empty() || *end != '\0' || !(x >= 0) || !std::isfinite(x) ||
+          (a == "--checkpoint-steps" && x != std::floor(x)))
+        return usage_error(a + " needs a number >= 0" +
+                           (a == "--checkpoint-steps" ? std::string(" (whole)") : std::string()));
+      if (a == "--checkpoint-minutes")
+        options.checkpoint_minutes = x;
+      else
+        options.checkpoint_steps = static_cast<long long>(x);
     } else if (a == "-q" || a == "--quiet") {
       talus::log::set_level(talus::log::Level::warning);
     } else if (!a.empty() && a[0] == '-') {

@@ -548,6 +548,21 @@ void Decomposition::begin_step(solver::Simulation& sim) {
   build_ghosts(sim);
 }
 
+void Decomposition::checkpoint(core::Archive& ar) {
+  ar.tag("decomposition");
+  int size = size_;
+  ar(size);
+  if (size != size_)
+    throw RuntimeError("checkpoint: written by " + std::to_string(size) + " ranks, read by " +
+                       std::to_string(size_));
+  std::uint64_t n = partition_.boxes.size();
+  ar(n);
+  ar.expect(n * 4 * sizeof(Real));
+  if (ar.loading()) partition_.boxes.assign(static_cast<std::size_t>(n), Box{});
+  for (Box& b : partition_.boxes) ar(b.lo, b.hi);
+  ar(repartitions_, steps_, last_imbalance_);
+}
+
 std::int64_t Decomposition::n_interface_owned() const {
   return static_cast<std::int64_t>(shared_.size());
 }

@@ -569,6 +569,21 @@ struct H5mdWriter::Impl {
   }
 
   void create_observables(const std::vector<bodies::Wall>& walls) {
+    define_series(walls);
+    const std::string first = series.front().group;
+    for (const Series& s : series) {
+      std::vector<hsize_t> inner;
+      if (s.width > 1) inner.push_back(s.width);
+      create_series(s.group, s.file_type, inner, kSeriesChunk, s.unit,
+                    &s == &series.front() ? std::string() : first);
+    }
+    n_walls = walls.size();
+    observables_created = true;
+  }
+
+  /// The observables' series (names, types, widths), in the order of append_observables.
+  void define_series(const std::vector<bodies::Wall>& walls) {
+    series.clear();
     add_series("n_contacts", H5T_STD_I64LE, true, 1, "");
     add_series("n_active", H5T_STD_I64LE, true, 1, "");
     add_series("sweeps", H5T_STD_I64LE, true, 1, "");
@@ -595,15 +610,43 @@ struct H5mdWriter::Impl {
                  extra_names[k].second);
       series.back().extra = static_cast<int>(k);
     }
-    const std::string first = series.front().group;
-    for (const Series& s : series) {
-      std::vector<hsize_t> inner;
-      if (s.width > 1) inner.push_back(s.width);
-      create_series(s.group, s.file_type, inner, kSeriesChunk, s.unit,
-                    &s == &series.front() ? std::string() : first);
+  }
+
+  /// The bookkeeping of what the file holds (saved by a checkpoint, loaded on resume).
+  void bookkeeping(core::Archive& ar) {
+    ar.tag("output");
+    ar(n_total, particles_created, static_written, n_contact_frames, observables_created,
+       walls_written, extra_group);
+    std::uint64_t nw = n_walls;
+    ar(nw);
+    n_walls = static_cast<std::size_t>(nw);
+    std::vector<std::int64_t> frame_step;
+    std::vector<double> frame_time;
+    std::vector<std::string> names, units;
+    for (const auto& [k, t] : frames) {
+      frame_step.push_back(k);
+      frame_time.push_back(t);
     }
-    n_walls = walls.size();
-    observables_created = true;
+    for (const auto& [n, u] : extra_names) {
+      names.push_back(n);
+      units.push_back(u);
+    }
+    ar(frame_step, frame_time, names, units);
+    if (ar.loading()) {
+      if (frame_step.size() != frame_time.size() || names.size() != units.size())
+        throw RuntimeError("checkpoint: inconsistent output bookkeeping");
+      frames.clear();
+      for (std::size_t k = 0; k < frame_step.size(); ++k)
+        frames.emplace_back(frame_step[k], frame_time[k]);
+      extra_names.clear();
+      for (std::size_t k = 0; k < names.size(); ++k) extra_names.emplace_back(names[k], units[k]);
+    }
+    // The series of the observables: names and layout (the HDF5 types only serve creation).
+    std::uint64_t ns = series.size();
+    ar(ns);
+    ar.expect(ns);
+    if (ar.loading()) series.assign(static_cast<std::size_t>(ns), Series{});
+    for (Series& x : series) ar(x.group, x.integer, x.width, x.unit, x.extra);
   }
 
   std::string wall_name(const std::vector<bodies::Wall>& walls, std::size_t k) const {
@@ -798,6 +841,63 @@ H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm) : impl_(std::make_
     impl_.reset();
     throw;
   }
+}
+
+H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm, core::Archive& state)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.info = info;
+  m.tmp_path = info.path + ".tmp";
+  MPI_Comm_dup(comm, &m.comm);
+  MPI_Comm_rank(m.comm, &m.rank);
+  MPI_Comm_size(m.comm, &m.size);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  try {
+    m.bookkeeping(state);
+  } catch (...) {
+    MPI_Comm_free(&m.comm);
+    impl_.reset();
+    throw;
+  }
+  H5Obj fapl(m.check(H5Pcreate(H5P_FILE_ACCESS), "cannot create the file access properties"),
+             H5Pclose);
+  m.check_status(H5Pset_fapl_mpio(fapl.get(), m.comm, MPI_INFO_NULL),
+                 "cannot select the MPI-IO driver");
+  m.check_status(H5Pset_coll_metadata_write(fapl.get(), true),
+                 "cannot select collective metadata writes");
+  const hid_t f = H5Fopen(m.tmp_path.c_str(), H5F_ACC_RDWR, fapl.get());
+  int ok = f >= 0 ? 1 : 0, all_ok = 0;
+  MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, m.comm);
+  if (f >= 0) m.file = H5Obj(f, H5Fclose);
+  if (!all_ok) {
+    m.file.reset();
+    const std::string detail = hdf5_error_text();
+    MPI_Comm_free(&m.comm);
+    impl_.reset();
+    throw RuntimeError("HDF5 output " + info.path + ".tmp: cannot reopen the checkpoint's copy" +
+                       (detail.empty() ? std::string() : ": " + detail));
+  }
+  m.dxpl = H5Obj(m.check(H5Pcreate(H5P_DATASET_XFER), "cannot create the transfer properties"),
+                 H5Pclose);
+  m.check_status(H5Pset_dxpl_mpio(m.dxpl.get(), H5FD_MPIO_COLLECTIVE),
+                 "cannot select collective transfers");
+  m.lcpl =
+      H5Obj(m.check(H5Pcreate(H5P_LINK_CREATE), "cannot create the link properties"), H5Pclose);
+  m.check_status(H5Pset_create_intermediate_group(m.lcpl.get(), 1),
+                 "cannot set intermediate group creation");
+}
+
+void H5mdWriter::checkpoint(core::Archive& state) {
+  Impl& m = *impl_;
+  TALUS_REQUIRE(!m.closed, "checkpoint after close");
+  TALUS_REQUIRE(!state.loading(), "H5mdWriter::checkpoint saves; the resume constructor loads");
+  m.flush_observables();
+  m.check_status(H5Fflush(m.file.get(), H5F_SCOPE_GLOBAL), "cannot flush the file");
+  m.bookkeeping(state);
+}
+
+std::string H5mdWriter::temporary_path() const {
+  return impl_->tmp_path;
 }
 
 H5mdWriter::~H5mdWriter() {

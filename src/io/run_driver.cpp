@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -10,10 +11,12 @@
 #include <limits>
 #include <sstream>
 
+#include "talus/core/archive.hpp"
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
 #include "talus/core/timer.hpp"
 #include "talus/domain/decomposition.hpp"
+#include "talus/io/checkpoint.hpp"
 #include "talus/io/h5md_writer.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/parallel/environment.hpp"
@@ -29,8 +32,47 @@ namespace fs = std::filesystem;
 namespace {
 
 std::atomic<int> g_stop_signal{0};
+std::atomic<int> g_checkpoint_signal{0};
 extern "C" void on_stop_signal(int sig) {
   g_stop_signal.store(sig);
+}
+extern "C" void on_checkpoint_signal(int sig) {
+  g_checkpoint_signal.store(sig);
+}
+
+/// Where a run's checkpoints go: <output dir>/<stem>.checkpoint.
+fs::path checkpoint_folder(const fs::path& out_file) {
+  return out_file.parent_path() / (out_file.stem().string() + ".checkpoint");
+}
+
+/// Whether the folder holds a complete checkpoint (any rank: the file system is shared).
+bool has_checkpoint(const fs::path& folder) {
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) return false;
+  for (const auto& e : fs::directory_iterator(folder, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("step-", 0) == 0 && name.find(".tmp") == std::string::npos) return true;
+  }
+  return false;
+}
+
+/// The state of a run between two steps, in one archive: the scene it belongs to, the
+/// simulation, the decomposition, the protocol and the driver's own counters. The output
+/// file's bookkeeping follows (saved by the writer, loaded by its resume constructor).
+void run_state(core::Archive& ar, std::uint64_t scene_hash, solver::Simulation& sim,
+               domain::Decomposition* decomposition, protocols::Protocol* protocol,
+               std::int64_t& total_sweeps) {
+  ar.tag("talus run state");
+  std::uint64_t h = scene_hash;
+  ar(h);
+  if (h != scene_hash)
+    throw RuntimeError(
+        "the checkpoint belongs to another scene (the resolved scene, --set options "
+        "included, differs from the one it was written for)");
+  sim.checkpoint(ar);
+  if (decomposition) decomposition->checkpoint(ar);
+  if (protocol) protocol->checkpoint(ar);
+  ar(total_sweeps);
 }
 
 /// Where --save-problem writes step k's problem: next to the output file.
@@ -133,10 +175,16 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         options.output_dir.empty() ? default_output_dir(options.scene_path) : options.output_dir;
     out_file =
         run.output_path.empty() ? fs::path(dir) / run.plan.output.file : fs::path(run.output_path);
-    if (fs::exists(out_file) && !options.overwrite)
+    // A restart may replace the partial file a stopped attempt left: the checkpoint holds all
+    // of it up to its step, and the continued run rewrites it only when it closes.
+    if (fs::exists(out_file) && !options.overwrite &&
+        !(options.restart && has_checkpoint(checkpoint_folder(out_file))))
       throw InputError("output file " + out_file.string() +
                        " exists; talus does not replace results: pass --overwrite or choose "
                        "another folder with -o");
+    if (options.checkpoint_minutes < 0 || !std::isfinite(options.checkpoint_minutes) ||
+        options.checkpoint_steps < 0)
+      throw InputError("--checkpoint-minutes and --checkpoint-steps must be >= 0");
     if (!options.save_problem_steps.empty()) {
       std::ostringstream os;
       if (size > 1)
@@ -211,11 +259,36 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     info.periodic_x = sim.box().periodic();
     info.x_min = sim.box().x_min();
     info.x_max = sim.box().x_min() + sim.box().length();
-    writer_holder = std::make_unique<H5mdWriter>(info, comm);
+    Checkpoints checkpoints(checkpoint_folder(out_file).string(), comm);
+    const std::uint64_t scene_hash =
+        core::fnv1a(spec.resolved_text.data(), spec.resolved_text.size());
+    std::int64_t total_sweeps = 0;
+    std::int64_t resumed_step = -1;
+    if (options.restart) {
+      std::vector<char> bytes;
+      resumed_step = checkpoints.restore(bytes, out_file.string() + ".tmp");
+      if (resumed_step >= 0) {
+        core::Archive ar(std::move(bytes));
+        run_state(ar, scene_hash, sim, decomposition.get(), protocol, total_sweeps);
+        writer_holder = std::make_unique<H5mdWriter>(info, comm, ar);
+        if (!ar.at_end())
+          throw RuntimeError("checkpoint of step " + std::to_string(resumed_step) +
+                             ": its state is longer than this talus reads (another version?)");
+        std::ostringstream os;
+        os << "resumed from the checkpoint of step " << resumed_step << " (t = " << sim.time()
+           << " s) in " << checkpoints.folder();
+        log::info(os.str());
+      } else {
+        log::info("no checkpoint in " + checkpoints.folder() + ": starting from step 0");
+      }
+    }
+    if (!writer_holder) {
+      writer_holder = std::make_unique<H5mdWriter>(info, comm);
+      if (protocol) writer_holder->declare_extra_observables(protocol->name(), protocol->columns());
+      writer_holder->write_static(sim.disks());
+      writer_holder->write_frame(0, 0.0, sim.disks());
+    }
     H5mdWriter& writer = *writer_holder;
-    if (protocol) writer.declare_extra_observables(protocol->name(), protocol->columns());
-    writer.write_static(sim.disks());
-    writer.write_frame(0, 0.0, sim.disks());
 
     {
       std::ostringstream os;
@@ -235,21 +308,36 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     }
     std::signal(SIGINT, on_stop_signal);
     std::signal(SIGTERM, on_stop_signal);
+    std::signal(SIGUSR1, on_checkpoint_signal);
 
     const auto& out = plan.output;
     const std::int64_t frame_every = out.frame_every;
     const std::int64_t contacts_every = out.contacts_every > 0 ? out.contacts_every : frame_every;
     Stopwatch clock;
-    double last_progress = 0;
-    std::int64_t total_sweeps = 0;
+    double last_progress = 0, last_checkpoint = 0;
+    const double checkpoint_seconds = 60.0 * options.checkpoint_minutes;
+    const std::int64_t first_step = sim.step_index();
     bool protocol_done = false, stopped = false;
+    // Collective: every rank takes the checkpoint of step k (the state after its output).
+    auto take_checkpoint = [&](std::int64_t k, const char* why) {
+      Stopwatch ck;
+      core::Archive ar;
+      run_state(ar, scene_hash, sim, decomposition.get(), protocol, total_sweeps);
+      writer.checkpoint(ar);
+      const std::string dir = checkpoints.write(k, ar.bytes(), writer.temporary_path());
+      last_checkpoint = clock.seconds();
+      std::ostringstream os;
+      os << "checkpoint of step " << k << " (" << why << ") in " << dir << ", "
+         << format_seconds(ck.seconds());
+      log::info(os.str());
+    };
     // Test hook: TALUS_TEST_FAIL_RANK=r [TALUS_TEST_FAIL_STEP=k] makes rank r throw at step
     // k (default 1), to prove that a failure on one rank ends the whole job.
     int fail_rank = -1;
     std::int64_t fail_step = 1;
     if (const char* e = std::getenv("TALUS_TEST_FAIL_RANK")) fail_rank = std::atoi(e);
     if (const char* e = std::getenv("TALUS_TEST_FAIL_STEP")) fail_step = std::atoll(e);
-    for (std::int64_t s = 0; s < plan.n_steps; ++s) {
+    for (std::int64_t s = first_step; s < plan.n_steps; ++s) {
       if (rank == fail_rank && s + 1 == fail_step)
         throw RuntimeError("injected failure on rank " + std::to_string(rank) +
                            " (TALUS_TEST_FAIL_RANK)");
@@ -274,8 +362,8 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       const double elapsed = clock.seconds();
       if (elapsed - last_progress >= out.progress_seconds || last) {
         last_progress = elapsed;
-        double eta =
-            elapsed / static_cast<double>(s + 1) * static_cast<double>(plan.n_steps - s - 1);
+        double eta = elapsed / static_cast<double>(s + 1 - first_step) *
+                     static_cast<double>(plan.n_steps - s - 1);
         std::ostringstream os;
         if (protocol) {
           const double f = protocol->fraction_done();
@@ -294,14 +382,26 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         os << "  elapsed " << format_seconds(elapsed) << "  left " << format_seconds(eta);
         log::info(os.str());
       }
-      // A signal may reach one rank only (mpirun, a scheduler): every rank stops together.
-      const int stop_signal =
-          size > 1
-              ? static_cast<int>(parallel::max(static_cast<double>(g_stop_signal.load()), comm))
-              : g_stop_signal.load();
+      // A signal may reach one rank only (mpirun, a scheduler): every rank stops, or
+      // checkpoints, together; so does a checkpoint that one rank's clock says is due.
+      const bool due =
+          !last && ((options.checkpoint_steps > 0 && k % options.checkpoint_steps == 0) ||
+                    (checkpoint_seconds > 0 && elapsed - last_checkpoint >= checkpoint_seconds));
+      int flags[3] = {g_stop_signal.load(), g_checkpoint_signal.load(), due ? 1 : 0};
+      if (size > 1) MPI_Allreduce(MPI_IN_PLACE, flags, 3, MPI_INT, MPI_MAX, comm);
+      const int stop_signal = flags[0];
+      // (Before a stop's extra frame below: the continued run must not hold it.)
+      if (!last && (flags[0] != 0 || flags[1] != 0 || flags[2] != 0))
+        take_checkpoint(k, flags[0] == SIGTERM ? "SIGTERM"
+                           : flags[0] != 0     ? "SIGINT"
+                           : flags[1] != 0     ? "SIGUSR1"
+                                               : "periodic");
+      if (flags[1] != 0) g_checkpoint_signal.store(0);
       if (stop_signal != 0) {
         log::warning("signal " + std::to_string(stop_signal) + " received: stopping after step " +
-                     std::to_string(k) + "; the output file holds the run up to this step");
+                     std::to_string(k) +
+                     "; the output file holds the run up to this step, and `talus run ... "
+                     "--restart` continues it from the checkpoint");
         if (!((frame_every > 0 && k % frame_every == 0) || last))
           writer.write_frame(k, sim.time(), sim.disks());
         stopped = true;
@@ -319,7 +419,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       files.output_stem = out_file.stem().string();
       files.scene_file = options.scene_path;
       files.command_line = options.command_line;
-      files.overwrite = options.overwrite;
+      files.overwrite = options.overwrite || resumed_step >= 0;
       std::string error = protocol->write_files(files, rank);
       int len = static_cast<int>(error.size());
       MPI_Bcast(&len, 1, MPI_INT, 0, comm);
@@ -333,6 +433,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         log::info("wrote the prepared sample " + spec.sample.file);
     }
     if (stopped) return 1;
+    checkpoints.remove_all();  // the run is complete: nothing to resume
     std::ostringstream os;
     os << "done: " << sim.step_index() << " steps, " << total_sweeps << " sweeps, "
        << sim.last_report().solve.not_converged_steps << " non-converged step(s), "
@@ -360,6 +461,11 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     log::error(std::string("run failed at step ") + std::to_string(sim.step_index()) + ": " +
                e.what());
     log::error("no output file was written (an existing one is untouched)");
+    // A restart that failed before its writer took over the checkpoint's copy of the output.
+    if (!writer_holder && size == 1) {
+      std::error_code ec;
+      fs::remove(out_file.string() + ".tmp", ec);
+    }
     // Other ranks may be inside a collective call: end the whole job now rather than hang,
     // removing the partial file first (the writer's own clean-up would be collective).
     if (size > 1) {

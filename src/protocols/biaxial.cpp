@@ -261,6 +261,11 @@ class Preparation final : public Protocol {
     log::info(os.str());
   }
 
+  void checkpoint(core::Archive& ar) override {
+    ar.tag("preparation");
+    ar(steps_, quiet_steps_, v_rms_, wall_speed_, wall_x_, done_);
+  }
+
   scenes::SampleSpec spec_;
   std::vector<Real> radii_;
   Real density_, deposition_seconds_, top_;
@@ -659,6 +664,14 @@ class BiaxialTest final : public Protocol {
     os << "biaxial: confined in " << confine_steps_ << " steps; shearing from H0 = " << h0_
        << " m, L0 = " << l0_ << " m at t = " << sim.time() << " s";
     log::info(os.str());
+  }
+
+  void checkpoint(core::Archive& ar) override {
+    ar.tag("biaxial");
+    ar(cx_, cy_, cr_, stage_, stage_steps_, quiet_steps_, confine_steps_, height_, width_,
+       width_before_, h0_, l0_, sigma1_, sigma2_, eps1_, eps2_, phi_deg_, inertial_);
+    ar(inertial_max_, v_rms_, force_step_, sigma1_step_, force_window_, force_sum_, completed_,
+       rows_);
   }
 
   scenes::BiaxialSpec b_;

@@ -279,6 +279,14 @@ class ShearTest final : public Protocol {
     mu_star_mean_ = block_mean(ms, s_.blocks);
   }
 
+  void checkpoint(core::Archive& ar) override {
+    ar.tag("shear");
+    ar(steps_, gamma_, height_, tau_, sigma_, mu_wall_, nu_, rate_, inertial_, mu_star_,
+       anisotropy_, z_);
+    for (Real& p : partial_) ar(p);
+    ar(completed_, rows_gamma_, rows_mu_, rows_nu_, rows_i_, rows_mu_star_, from_, to_);
+  }
+
   scenes::ShearSpec s_;
   std::string sample_file_;
   Real length_, y_floor_, y_top0_, density_;

@@ -669,3 +669,30 @@ void Simulation::check_finite() const {
 }
 
 }  // namespace talus::solver
+
+namespace talus::solver {
+
+void Simulation::checkpoint(core::Archive& ar) {
+  ar.tag("simulation");
+  TALUS_REQUIRE(ar.loading() || disks_.size() == disks_.n_local(),
+                "checkpoint: ghosts present between steps");
+  std::uint64_t n_walls = walls_.size();
+  ar(n_walls);
+  if (n_walls != walls_.size())
+    throw RuntimeError("checkpoint: it holds " + std::to_string(n_walls) +
+                       " walls, the scene has " + std::to_string(walls_.size()));
+  for (bodies::Wall& w : walls_) ar(w);
+  ar(disks_, contacts_, nlgs_);
+  ar(detection_distance_, step_index_, time_, broken_tension_, broken_sliding_, broken_rolling_,
+     has_links_, link_gap_fraction_);
+  // The last step's report: protocols and the driver read it between steps.
+  StepReport& r = report_;
+  SolveReport& s = r.solve;
+  ar(r.step, r.time, r.n_contacts, r.n_active, r.kinetic_energy, r.bonds_intact, r.links,
+     r.bonds_broken_tension, r.bonds_broken_sliding, r.bonds_broken_rolling, r.max_penetration);
+  ar(s.sweeps, s.converged, s.crit_sum_n, s.crit_quad, s.residual, s.gluing, s.not_converged_steps,
+     s.guard_extended_steps);
+  if (ar.loading()) refresh_kernel();
+}
+
+}  // namespace talus::solver

@@ -44,7 +44,8 @@ SCRIPTS = ["common.sh", "task.sh", "run_local.sh", "submit.sh", "collect.sh", "p
            "array.sbatch"]
 OUR_ENV = ("SCENE", "STUDY_DIR", "TALUS", "TABLE", "MPIRUN", "PREPARE_MPIRUN", "WORKDIR",
            "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS", "TASKS",
-           "SLURM_JOB_ID")
+           "SLURM_JOB_ID", "SLURM_RESTART_COUNT", "STUDY_REQUEUE", "STUDY_MAX_REQUEUES",
+           "CHECKPOINT_MINUTES")
 
 # A stand-in for talus: `run ... -o DIR [--overwrite]` records its arguments in DIR/args.txt
 # and, by FAKE_MODE: ok -> writes DIR/biaxial.summary.json with "completed": true, exit 0;
@@ -326,6 +327,19 @@ class TaskDryRun(StudyCase):
         os.makedirs(self.run_dir(13))  # an empty folder: a fresh run
         r = self.task("--dry-run", "--task", "13")
         self.assertNotIn("--overwrite", r.stdout.split())
+        self.assertIn("--restart", r.stdout.split())  # every attempt: talus resumes or starts
+
+        # an unfinished attempt that left a checkpoint: resumed from it (talus --restart)
+        os.makedirs(os.path.join(self.run_dir(14), "biaxial.checkpoint", "step-000000004000"))
+        os.makedirs(os.path.join(self.run_dir(14), "biaxial.checkpoint", "step-000000008000.tmp"))
+        r = self.task("--dry-run", "--task", "14", CHECKPOINT_MINUTES="7")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        words = r.stdout.split()
+        self.assertIn("--restart", words)
+        self.assertEqual(words[words.index("--checkpoint-minutes") + 1], "7")
+        self.assertIn("resuming from the newest valid checkpoint", r.stderr)
+        self.assertIn("step-000000004000", r.stderr)
+        self.assertNotIn("from scratch", r.stderr)
 
 
 class TaskRun(StudyCase):
@@ -412,6 +426,7 @@ class TaskRun(StudyCase):
                         "talus did not get the SIGTERM")
         self.assertIn("SIGTERM", err)
         self.assertIn("end: exit status 1", err)
+        self.assertNotIn("requeue", err)  # not a SLURM job: nothing to requeue
 
     def test_sigterm_under_srun_goes_through_scancel(self):
         # srun would cancel the step on a SIGTERM and kill talus: with srun as the launcher in
@@ -425,6 +440,8 @@ class TaskRun(StudyCase):
         write_exec(os.path.join(bindir, "scancel"), "#!/bin/bash\n"
                    "echo \"$*\" > \"$FAKE_DIR/scancel_args\"\n"
                    "kill -TERM $(cat \"$FAKE_DIR/task.pid\")\n")
+        write_exec(os.path.join(bindir, "scontrol"), "#!/bin/bash\n"
+                   "echo \"$*\" >> \"$FAKE_DIR/scontrol_args\"\n")
         self.make_sample()
         status, err = self.term_while_running(
             9, MPIRUN="srun", FAKE_MODE="wait", FAKE_DIR=self.tmp, SLURM_JOB_ID="4242",
@@ -436,6 +453,20 @@ class TaskRun(StudyCase):
                          "srun got the SIGTERM (it would kill talus)")
         self.assertTrue(os.path.exists(os.path.join(self.run_dir(9), "term")),
                         "talus did not get the SIGTERM")
+        # stopped by the signal in a SLURM job: the task requeues itself to resume
+        with open(os.path.join(self.tmp, "scontrol_args")) as f:
+            self.assertEqual(f.read().split(), ["requeue", "4242"])
+        self.assertIn("requeued job 4242", err)
+        # ... but not beyond STUDY_MAX_REQUEUES
+        os.remove(os.path.join(self.tmp, "scontrol_args"))
+        os.remove(os.path.join(self.run_dir(9), "started"))
+        status, err = self.term_while_running(
+            9, MPIRUN="srun", FAKE_MODE="wait", FAKE_DIR=self.tmp, SLURM_JOB_ID="4242",
+            SLURM_RESTART_COUNT="3", STUDY_MAX_REQUEUES="3",
+            PATH=bindir + os.pathsep + os.environ["PATH"])
+        self.assertEqual(status, 1, err)
+        self.assertIn("not requeued: already requeued 3 times", err)
+        self.assertFalse(os.path.exists(os.path.join(self.tmp, "scontrol_args")))
 
     def test_array_sbatch_without_slurm(self):
         self.make_sample()

@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "talus/core/archive.hpp"
 #include "talus/core/types.hpp"
 
 namespace talus::bodies {
@@ -71,6 +72,13 @@ class DiskStore {
   Real max_radius() const;
   /// Kinetic energy of the owned disks (J/m).
   Real kinetic_energy() const;
+
+  /// Saves or loads the whole store (checkpoints are taken between steps, without ghosts).
+  void checkpoint(core::Archive& ar) {
+    ar.tag("disks");
+    ar(n_local_, position_, velocity_, external_force_, angle_, omega_, radius_, mass_, inertia_,
+       external_torque_, material_, global_id_);
+  }
 
  private:
   Index n_local_ = 0;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "talus/core/archive.hpp"
 #include "talus/core/types.hpp"
 #include "talus/geometry/periodic_box.hpp"
 
@@ -80,6 +81,13 @@ class Wall {
   /// Sum of the contact forces that the disks exert on this wall over the last step (N/m).
   const Vec2& reaction() const { return reaction_; }
   Vec2& reaction() { return reaction_; }
+
+  /// Saves or loads what a run changes: drives, mass, motion and reaction (not the shape).
+  void checkpoint(core::Archive& ar) {
+    ar.tag("wall " + name_);
+    for (AxisDrive& d : drive_) ar(d.kind, d.value, d.ramp_time, d.start, d.initial);
+    ar(mass_, displacement_, velocity_, reaction_);
+  }
 
  private:
   std::string name_;

@@ -7,6 +7,7 @@
 #include <limits>
 #include <vector>
 
+#include "talus/core/archive.hpp"
 #include "talus/core/types.hpp"
 
 namespace talus::contacts {
@@ -156,6 +157,28 @@ class ContactList {
   }
   /// Applies the same permutation to both arrays: new k-th = old perm[k].
   void permute(const std::vector<std::size_t>& perm);
+
+  /// Saves or loads the list in its order, every field (the next step's warm start, bonds and
+  /// the order of bonds held beyond the alert distance depend on it).
+  void checkpoint(core::Archive& ar) {
+    ar.tag("contacts");
+    std::uint64_t n = solve_.size();
+    ar(n);
+    ar.expect(n * 8);
+    if (ar.loading()) {
+      solve_.assign(static_cast<std::size_t>(n), ContactSolve{});
+      info_.assign(static_cast<std::size_t>(n), ContactInfo{});
+    }
+    for (ContactSolve& c : solve_)
+      ar(c.n, c.ri, c.rj, c.i, c.j, c.shift_n, c.shift_t, c.inv_wnn, c.inv_wtt, c.mu, c.na, c.rn,
+         c.rt, c.wnn, c.wtt, c.wnt, c.wtr, c.wrr, c.inv_wrr, c.inv_det_tr, c.shift_r, c.mu_r_l,
+         c.rs, c.open_shift);
+    for (ContactInfo& c : info_) {
+      Bond& b = c.bond_data;
+      ar(c.key.a, c.key.b, c.wall, c.piece, c.gap, c.lever, c.branch, c.point, c.law, c.bond,
+         b.point_i, b.point_j, b.gap0, b.slide, b.roll);
+    }
+  }
 
  private:
   std::vector<ContactSolve> solve_;

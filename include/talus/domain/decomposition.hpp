@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "talus/core/archive.hpp"
 #include "talus/domain/partition.hpp"
 #include "talus/geometry/periodic_box.hpp"
 #include "talus/solver/coupling.hpp"
@@ -57,6 +58,10 @@ class Decomposition final : public solver::Coupling {
   Real last_imbalance() const { return last_imbalance_; }
   /// Number of interface disks owned by this rank at the current step.
   std::int64_t n_interface_owned() const;
+
+  /// Saves or loads the partition and the counters (between steps, where the ghosts are
+  /// gone and the next step rebuilds them). Loading needs the same rank count.
+  void checkpoint(core::Archive& ar);
 
  private:
   void repartition(solver::Simulation& sim, bool initial);

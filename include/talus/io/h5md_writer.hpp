@@ -16,6 +16,7 @@
 #include "talus/bodies/disk_store.hpp"
 #include "talus/bodies/wall.hpp"
 #include "talus/contacts/contact_list.hpp"
+#include "talus/core/archive.hpp"
 #include "talus/solver/simulation.hpp"
 
 namespace talus::io {
@@ -37,6 +38,9 @@ class H5mdWriter {
  public:
   /// Collective over `comm`. Creates "<path>.tmp" with h5md/ metadata and parameters/.
   H5mdWriter(const OutputInfo& info, MPI_Comm comm);
+  /// Resumes a run's output: reopens "<info.path>.tmp" (the copy a checkpoint kept of it) and
+  /// continues it from the bookkeeping that `checkpoint` saved in `state`. Collective.
+  H5mdWriter(const OutputInfo& info, MPI_Comm comm, core::Archive& state);
   ~H5mdWriter();
   H5mdWriter(const H5mdWriter&) = delete;
   H5mdWriter& operator=(const H5mdWriter&) = delete;
@@ -67,6 +71,12 @@ class H5mdWriter {
   /// Flushes, closes, renames the file into place and writes the XDMF companion
   /// ("<path without .h5>.xdmf"). Collective.
   void close();
+
+  /// For a checkpoint: writes the buffered observables, flushes the file so that a copy of
+  /// "<path>.tmp" holds everything written so far, and saves the bookkeeping. Collective.
+  void checkpoint(core::Archive& state);
+  /// The temporary file being written ("<path>.tmp").
+  std::string temporary_path() const;
 
  private:
   struct Impl;

@@ -17,6 +17,14 @@ struct RunOptions {
   /// --save-problem STEP[,STEP...]: write the contact problem of these steps (serial runs)
   /// to OUTDIR/<output stem>.problem<STEP>.h5 (see problem/problem_file.hpp).
   std::vector<long long> save_problem_steps;
+  /// --restart: continue from the newest valid checkpoint next to the output file (its
+  /// <stem>.checkpoint folder); start from step 0 when there is none.
+  bool restart = false;
+  /// --checkpoint-minutes M: a checkpoint every M minutes of wall time (0: none but on
+  /// SIGUSR1, SIGTERM and SIGINT).
+  double checkpoint_minutes = 30;
+  /// --checkpoint-steps K: also a checkpoint every K steps (0: none).
+  long long checkpoint_steps = 0;
   std::string command_line;
 };
 

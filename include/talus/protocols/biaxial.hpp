@@ -67,6 +67,7 @@ struct BiaxialSummary {
 /// One row of the shear stage.
 struct BiaxialRow {
   Real eps_q = 0, eps_p = 0, sigma1 = 0, sigma2 = 0, phi_deg = 0;
+  void checkpoint(core::Archive& ar) { ar(eps_q, eps_p, sigma1, sigma2, phi_deg); }
 };
 
 /// Residual: sigma1 and sigma2 averaged over the eps_q window [residual_from, residual_to]

@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "talus/core/archive.hpp"
 #include "talus/solver/simulation.hpp"
 
 namespace talus::io {
@@ -53,6 +54,11 @@ class Protocol {
   /// After the output file is in place: the protocol's own files. Returns "" or an error
   /// message; only rank 0 writes, the driver shares the outcome.
   virtual std::string write_files(const RunFiles& files, int rank) = 0;
+  /// Saves or loads the protocol's evolving state (stage, windows, recorded rows) between two
+  /// steps. A restart builds the protocol from the scene, calls start(), restores the
+  /// simulation and then calls this to load: what start() derives from the scene need not be
+  /// saved, what the steps change must be.
+  virtual void checkpoint(core::Archive& ar) = 0;
 };
 
 }  // namespace talus::protocols

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "talus/contacts/contact_list.hpp"
+#include "talus/core/archive.hpp"
 #include "talus/core/types.hpp"
 #include "talus/solver/coupling.hpp"
 
@@ -88,6 +89,11 @@ class Nlgs {
   /// Changes the features the kernel must handle (e.g. when membrane links are added).
   void set_features(const KernelFeatures& features) { features_ = features; }
   std::string kernel_name() const;
+  /// Saves or loads the run's counters (the features follow from the scene's laws and walls).
+  void checkpoint(core::Archive& ar) {
+    ar.tag("nlgs");
+    ar(not_converged_, guard_extended_);
+  }
 
   /// Solves the contact problem in place: impulses in `contacts`, velocities in `bodies`
   /// (which must hold the free velocities plus the current impulses' contribution).

@@ -112,6 +112,11 @@ class Simulation {
   /// Contact force of contact k over the last step (N/m, in the global frame, on body i).
   Vec2 contact_force(std::size_t k) const;
 
+  /// Saves or loads the state that carries from one step to the next (between steps): disks,
+  /// walls, contacts with their impulses and bonds, counters, time and step index. Loading
+  /// needs a simulation built from the same scene; it refreshes the kernel features.
+  void checkpoint(core::Archive& ar);
+
  private:
   void prepare_bodies();
   void update_contacts();

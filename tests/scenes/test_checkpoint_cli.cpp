@@ -1,0 +1,227 @@
+// Checkpoint and restart of `talus run` and `talus prepare`, end to end (issue 16): a run that
+// fails after its checkpoints, restarted with --restart, writes the same output, bit for bit,
+// as an uninterrupted run (tools/compare_runs.py, every dataset but the timings; the summary
+// but for the command line), at 1 and 2 ranks, through the confinement and shear stages of a
+// cemented biaxial test; a SIGTERM writes a checkpoint and the partial output, and the restart
+// completes the same run; a corrupt newest checkpoint is reported and the previous one used;
+// another rank count or another scene is refused with a message and the checkpoints are kept;
+// a preparation restarts to the same sample.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "shell.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using talus_test::Result;
+using talus_test::shell;
+
+const std::string kMpi =
+    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+    "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 300 mpiexec ";
+const std::string kTalus = TALUS_BINARY;
+const std::string kCompare =
+    std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/compare_runs.py ";
+
+/// An 80-disk cemented biaxial test: 1 670 relaxation steps, then about 2 400 test steps
+/// (confinement to about step 900, then shear).
+fs::path write_scene(const fs::path& dir) {
+  const fs::path scene = dir / "tiny.toml";
+  std::ofstream(scene) << R"([[materials]]
+name = "grain"
+[[materials]]
+name = "wall"
+[[laws]]
+a = "grain"
+b = "grain"
+friction = 0.4
+rolling_friction = 0.1
+bond_strength = 1e6
+[[laws]]
+a = "grain"
+b = "wall"
+[sample]
+file = ")" << (dir / "prepared" / "tiny.sample.h5").string()
+                       << R"("
+material = "grain"
+wall_material = "wall"
+count = 80
+d_min = 1.0
+d_max = 2.0
+width = 10.0
+seed = 5
+[sample.relaxation]
+dt = 1e-3
+[biaxial]
+pressure = 1e6
+v_max = 2.0
+ramp_time = 0.1
+axial_strain = 0.03
+average_steps = 50
+confine_max_steps = 1000
+[solver]
+dt = 2e-4
+tolerance = 1e-3
+[output]
+file = "tiny.h5"
+frame_every = 200
+observables_every = 5
+progress_seconds = 1
+)";
+  return scene;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// The summary without its command line (the only line a restart changes).
+std::string summary_body(const fs::path& p) {
+  std::istringstream in(slurp(p));
+  std::string line, out;
+  while (std::getline(in, line))
+    if (line.find("\"command_line\"") == std::string::npos) out += line + "\n";
+  return out;
+}
+
+Result run(const fs::path& dir, const std::string& prefix, const std::string& args) {
+  return shell("cd " + dir.string() + " && " + prefix + kTalus + " run tiny.toml " + args);
+}
+
+void expect_same_run(const fs::path& a, const fs::path& b) {
+  const Result c = shell(kCompare + (a / "tiny.h5").string() + " " + (b / "tiny.h5").string());
+  EXPECT_EQ(c.status, 0) << c.output;
+  EXPECT_EQ(summary_body(a / "tiny.summary.json"), summary_body(b / "tiny.summary.json"));
+  EXPECT_NE(slurp(b / "tiny.summary.json").find("\"completed\": true"), std::string::npos);
+}
+
+class CheckpointCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = talus_test::scratch("ckpt",
+                               ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    write_scene(dir_);
+    const Result p = shell("cd " + dir_.string() + " && " + kTalus + " prepare tiny.toml");
+    ASSERT_EQ(p.status, 0) << p.output;
+  }
+  fs::path dir_;
+};
+
+TEST_F(CheckpointCli, RestartAfterAFailureIsBitIdenticalAtOneAndTwoRanks) {
+  for (const std::string ranks : {"1", "2"}) {
+    SCOPED_TRACE(ranks + " rank(s)");
+    const std::string mpi = kMpi + "-n " + ranks + " ";
+    Result r = run(dir_, mpi, "-o full" + ranks);
+    ASSERT_EQ(r.status, 0) << r.output;
+    // Checkpoints at steps 700 (confinement) and 1400 (shear); a failure at step 2000.
+    const std::string part = "part" + ranks;
+    r = run(dir_,
+            "TALUS_TEST_FAIL_RANK=" + std::string(ranks == "1" ? "0" : "1") +
+                " TALUS_TEST_FAIL_STEP=2000 " + mpi,
+            "-o " + part + " --checkpoint-steps 700");
+    EXPECT_NE(r.status, 0) << r.output;
+    const fs::path ck = dir_ / part / "tiny.checkpoint";
+    EXPECT_TRUE(fs::exists(ck / "step-000000000700" / "state.h5")) << r.output;
+    EXPECT_TRUE(fs::exists(ck / "step-000000001400" / "output.h5")) << r.output;
+    EXPECT_FALSE(fs::exists(dir_ / part / "tiny.h5"));
+    r = run(dir_, mpi, "-o " + part + " --restart");
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("resumed from the checkpoint of step 1400"), std::string::npos)
+        << r.output;
+    expect_same_run(dir_ / ("full" + ranks), dir_ / part);
+    EXPECT_FALSE(fs::exists(ck)) << "a completed run keeps no checkpoint";
+  }
+}
+
+TEST_F(CheckpointCli, SigtermCheckpointsAndTheRestartCompletesTheSameRun) {
+  // dt 2e-5: about 20 000 steps, several seconds; the signal comes after 1.5 s.
+  const std::string slow = "--set solver.dt=2e-5 --set biaxial.average_steps=500 ";
+  Result r = run(dir_, "", slow + "-o full");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = shell("cd " + dir_.string() + " && (" + kTalus + " run tiny.toml " + slow +
+            "-o term & pid=$!; sleep 1.5; kill -TERM $pid; wait $pid)");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("(SIGTERM)"), std::string::npos) << r.output;
+  ASSERT_TRUE(fs::exists(dir_ / "term" / "tiny.h5")) << "the partial output is written";
+  EXPECT_NE(slurp(dir_ / "term" / "tiny.summary.json").find("\"completed\": false"),
+            std::string::npos);
+  // --restart replaces the partial output once the continued run closes.
+  r = run(dir_, "", slow + "-o term --restart");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed from the checkpoint of step"), std::string::npos) << r.output;
+  expect_same_run(dir_ / "full", dir_ / "term");
+}
+
+TEST_F(CheckpointCli, ACorruptNewestCheckpointIsReportedAndThePreviousOneUsed) {
+  Result r = run(dir_, "", "-o full");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = run(dir_, "TALUS_TEST_FAIL_RANK=0 TALUS_TEST_FAIL_STEP=2000 ",
+          "-o part --checkpoint-steps 700");
+  ASSERT_NE(r.status, 0) << r.output;
+  // Flip bytes in the middle of the newest state (as a disk or a killed copy might).
+  const fs::path state = dir_ / "part" / "tiny.checkpoint" / "step-000000001400" / "state.h5";
+  ASSERT_TRUE(fs::exists(state));
+  {
+    std::fstream f(state, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(state) / 2));
+    f.write("\x5a\xa5\x5a\xa5\x5a\xa5\x5a\xa5", 8);
+  }
+  r = run(dir_, "", "-o part --restart");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("step-000000001400 is not usable"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("resumed from the checkpoint of step 700"), std::string::npos)
+      << r.output;
+  expect_same_run(dir_ / "full", dir_ / "part");
+}
+
+TEST_F(CheckpointCli, AnotherRankCountOrSceneIsRefusedAndTheCheckpointsKept) {
+  Result r = run(dir_, "TALUS_TEST_FAIL_RANK=0 TALUS_TEST_FAIL_STEP=1000 ",
+                 "-o part --checkpoint-steps 700");
+  ASSERT_NE(r.status, 0) << r.output;
+  const fs::path ck = dir_ / "part" / "tiny.checkpoint" / "step-000000000700";
+  ASSERT_TRUE(fs::exists(ck));
+  r = run(dir_, kMpi + "-n 2 ", "-o part --restart");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("written by 1 ranks, this run has 2"), std::string::npos) << r.output;
+  r = run(dir_, "", "-o part --restart --set solver.tolerance=2e-3");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("belongs to another scene"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(ck / "state.h5"));
+  EXPECT_TRUE(fs::exists(ck / "output.h5"));
+  EXPECT_FALSE(fs::exists(dir_ / "part" / "tiny.h5.tmp"));
+  // Without --restart an existing checkpoint is not touched, and the run starts afresh.
+  r = run(dir_, "", "-o part --set solver.tolerance=2e-3 --checkpoint-minutes 0");
+  EXPECT_EQ(r.status, 0) << r.output;
+}
+
+TEST_F(CheckpointCli, APreparationRestartsToTheSameSample) {
+  const fs::path again = dir_ / "again";
+  fs::create_directories(again);
+  const std::string set = "--set 'sample.file=\"" + (again / "tiny.sample.h5").string() + "\"' ";
+  Result r = shell("cd " + dir_.string() + " && TALUS_TEST_FAIL_RANK=0 TALUS_TEST_FAIL_STEP=1200 " +
+                   kTalus + " prepare tiny.toml " + set + "--checkpoint-steps 500");
+  ASSERT_NE(r.status, 0) << r.output;
+  EXPECT_FALSE(fs::exists(again / "tiny.sample.h5"));
+  r = shell("cd " + dir_.string() + " && " + kTalus + " prepare tiny.toml " + set + "--restart");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed from the checkpoint of step 1000"), std::string::npos)
+      << r.output;
+  const std::string a = (dir_ / "prepared" / "tiny.sample").string();
+  const std::string b = (again / "tiny.sample").string();
+  Result c = shell(kCompare + a + ".relax.h5 " + b + ".relax.h5");
+  EXPECT_EQ(c.status, 0) << c.output;
+  c = shell(kCompare + a + ".h5 " + b + ".h5" +
+            " --groups position radius membrane_left membrane_right loose_left loose_right");
+  EXPECT_EQ(c.status, 0) << c.output;
+}
+
+}  // namespace
