@@ -27,6 +27,15 @@ endforeach()
 add_subdirectory(mpi)
 add_subdirectory(tools)
 
+# A real single-node SLURM of its own (munged, slurmctld, slurmd on private ports): a reduced
+# biaxial study as an sbatch array whose tasks are stopped by their time limit, checkpoint,
+# requeue and resume, checked against the local runner. Skipped (77, with the reason) where
+# SLURM is not installed or cannot start.
+add_test(NAME slurm.study_requeue
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_study.sh $<TARGET_FILE:talus>)
+set_tests_properties(slurm.study_requeue PROPERTIES LABELS slurm TIMEOUT 1500
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+
 if(TALUS_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

@@ -14,6 +14,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format
   python3-h5py python3-numpy python3-scipy python3-matplotlib
+  slurm-wlm munge shellcheck
 )
 
 missing=()

@@ -7,7 +7,7 @@
 #   --tasks SPEC  task ids: N, A-B or a comma list of these (e.g. 0-4,17); default 0-629
 #   --dry-run     print each task's command (task.sh --dry-run), run nothing
 # Each task goes through task.sh exactly as on the cluster (same table, skip of completed runs,
-# restart from scratch of unfinished ones, same environment: SCENE, STUDY_DIR, TALUS, TABLE),
+# resumption of unfinished ones from their checkpoints, same environment: SCENE, STUDY_DIR, TALUS, TABLE),
 # except that MPIRUN defaults to empty (serial). For 2 ranks: MPIRUN="mpirun -n 2" (as root,
 # also OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1). The prepared sample must
 # exist: bash jobs/biaxial_study/prepare.sbatch (with PREPARE_MPIRUN= for serial) makes it.

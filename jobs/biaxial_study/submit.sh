@@ -15,7 +15,7 @@
 #                 --array '0-629%50' or, to rerun what collect.sh lists, --array '3,17-20'
 #   -- OPTIONS    further sbatch options for the array job, e.g. -- --time=48:00:00 --ntasks=8
 # The environment (SCENE, STUDY_DIR, TALUS, TABLE, MPIRUN; see task.sh) is passed on to the
-# jobs by sbatch. Resubmitting is safe: completed runs are skipped, others start from scratch.
+# jobs by sbatch. Resubmitting is safe: completed runs are skipped, others resume from their checkpoints.
 set -euo pipefail
 
 # shellcheck source=common.sh disable=SC1091  # (shellcheck -x follows it)

@@ -310,10 +310,16 @@ task_requeue() {
     log "not requeued: scontrol not found"
     return 0
   fi
-  if scontrol requeue "$SLURM_JOB_ID"; then
-    log "requeued job $SLURM_JOB_ID (attempt $((count + 1)) of at most $limit): it resumes from its checkpoint"
+  # This task only: an array task by <array job>_<task> (the bare job id of an array's task
+  # can be the array's own id, and requeueing that requeues every task of the array).
+  local id=$SLURM_JOB_ID
+  if [[ -n ${SLURM_ARRAY_JOB_ID:-} && -n ${SLURM_ARRAY_TASK_ID:-} ]]; then
+    id=${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}
+  fi
+  if scontrol requeue "$id"; then
+    log "requeued job $id (attempt $((count + 1)) of at most $limit): it resumes from its checkpoint"
   else
-    log "warning: scontrol requeue $SLURM_JOB_ID failed (the partition or job may not allow --requeue); resubmit the task to resume it"
+    log "warning: scontrol requeue $id failed (the partition or job may not allow --requeue); resubmit the task to resume it"
   fi
 }
 

@@ -558,9 +558,36 @@ void Decomposition::checkpoint(core::Archive& ar) {
   std::uint64_t n = partition_.boxes.size();
   ar(n);
   ar.expect(n * 4 * sizeof(Real));
-  if (ar.loading()) partition_.boxes.assign(static_cast<std::size_t>(n), Box{});
+  if (ar.loading())
+    partition_.boxes.assign(static_cast<std::size_t>(n), Box{Vec2::Zero(), Vec2::Zero()});
   for (Box& b : partition_.boxes) ar(b.lo, b.hi);
   ar(repartitions_, steps_, last_imbalance_);
+}
+
+void Decomposition::skip_checkpoint(core::Archive& ar) {
+  ar.tag("decomposition");
+  int size = 0;
+  std::uint64_t n = 0;
+  ar(size, n);
+  ar.expect(n * 4 * sizeof(Real));
+  for (std::uint64_t k = 0; k < n; ++k) {
+    Box b{Vec2::Zero(), Vec2::Zero()};
+    ar(b.lo, b.hi);
+  }
+  std::int64_t repartitions = 0, steps = 0;
+  Real imbalance = 0;
+  ar(repartitions, steps, imbalance);
+}
+
+void Decomposition::adopt(solver::Simulation& sim) {
+  bodies::DiskStore& d = sim.disks();
+  d.clear_ghosts();
+  std::vector<char> keep(d.n_local());
+  for (Index k = 0; k < d.n_local(); ++k) keep[k] = (d.global_id()[k] % size_) == rank_;
+  d.keep_owned(keep);
+  sim.reattach_contacts();  // the contacts of the kept disks, which migrate moves with them
+  repartition(sim, false);
+  build_ghosts(sim);
 }
 
 std::int64_t Decomposition::n_interface_owned() const {

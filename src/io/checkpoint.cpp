@@ -247,14 +247,15 @@ std::string Checkpoints::write(std::int64_t step, const std::vector<char>& state
   return final_dir.string();
 }
 
-std::string Checkpoints::try_restore(std::int64_t step, std::vector<char>& state,
+std::string Checkpoints::try_restore(std::int64_t step, std::vector<std::vector<char>>& states,
                                      const std::string& output_tmp) {
   const fs::path dir = step_folder(step);
   std::string reason;
+  long long ranks = -1;
   if (rank_ == 0) {
     std::ifstream m(dir / kManifest);
     std::string key, build;
-    long long format = -1, mstep = -1, ranks = -1;
+    long long format = -1, mstep = -1;
     unsigned long long bytes = 0, hash = 0;
     std::string word;
     if (!(m >> word >> key >> format) || word != "talus" || key != "checkpoint") {
@@ -279,11 +280,8 @@ std::string Checkpoints::try_restore(std::int64_t step, std::vector<char>& state
       if (format != kFormat)
         reason =
             "format " + std::to_string(format) + ", this talus reads " + std::to_string(kFormat);
-      else if (mstep != step || !has_bytes || !has_hash)
+      else if (mstep != step || !has_bytes || !has_hash || ranks < 1)
         reason = "an incomplete manifest";
-      else if (ranks != size_)
-        reason = "written by " + std::to_string(ranks) + " ranks, this run has " +
-                 std::to_string(size_) + " (restart on " + std::to_string(ranks) + ")";
       else if (!file_checksum(dir / "output.h5", h, n))
         reason = "its copy of the output is missing";
       else if (n != bytes || h != hash)
@@ -296,7 +294,11 @@ std::string Checkpoints::try_restore(std::int64_t step, std::vector<char>& state
   }
   reason = bcast(reason, comm_);
   if (!reason.empty()) return reason;
+  MPI_Bcast(&ranks, 1, MPI_LONG_LONG, 0, comm_);
 
+  // This rank's state, or (another rank count) every saved rank's.
+  const bool same = ranks == size_;
+  const std::size_t p = static_cast<std::size_t>(ranks);
   bool ok = true;
   {
     h5::QuietErrors quiet;
@@ -304,26 +306,28 @@ std::string Checkpoints::try_restore(std::int64_t step, std::vector<char>& state
     const std::string path = (dir / "state.h5").string();
     h5::Id f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose);
     if (!all_of(f.ok(), comm_)) return "state.h5 cannot be opened";
-    std::int64_t ranks = -1, fstep = -1;
-    std::vector<std::int64_t> offsets(static_cast<std::size_t>(size_) + 1, 0);
-    std::vector<std::uint64_t> hashes(static_cast<std::size_t>(size_), 0);
+    std::int64_t franks = -1, fstep = -1;
+    std::vector<std::int64_t> offsets(p + 1, 0);
+    std::vector<std::uint64_t> hashes(p, 0);
     h5::Id root(H5Gopen2(f.get(), "/", H5P_DEFAULT), H5Gclose);
-    ok = read_attr_i64(root.get(), "ranks", ranks) && read_attr_i64(root.get(), "step", fstep) &&
-         ranks == size_ && fstep == step;
-    hsize_t total = 0;
+    ok = read_attr_i64(root.get(), "ranks", franks) && read_attr_i64(root.get(), "step", fstep) &&
+         franks == ranks && fstep == step;
     ok = ok &&
          read_slice(f.get(), "offsets", H5T_NATIVE_INT64, 0, offsets.size(), offsets.data()) &&
          read_slice(f.get(), "checksums", H5T_NATIVE_UINT64, 0, hashes.size(), hashes.data());
-    if (ok) {
-      const std::int64_t a = offsets[rank_], b = offsets[rank_ + 1];
+    states.clear();
+    for (std::size_t r = 0; ok && r < p; ++r) {
+      if (same && r != static_cast<std::size_t>(rank_)) continue;
+      const std::int64_t a = offsets[r], b = offsets[r + 1];
+      hsize_t total = 0;
       ok = a >= 0 && b >= a;
-      if (ok) {
-        state.assign(static_cast<std::size_t>(b - a), 0);
-        ok = read_slice(f.get(), "state", H5T_NATIVE_UINT8, static_cast<hsize_t>(a),
-                        static_cast<hsize_t>(b - a), state.data(), &total) &&
-             total == static_cast<hsize_t>(offsets.back()) &&
-             core::fnv1a(state.data(), state.size()) == hashes[rank_];
-      }
+      if (!ok) break;
+      std::vector<char> s(static_cast<std::size_t>(b - a), 0);
+      ok = read_slice(f.get(), "state", H5T_NATIVE_UINT8, static_cast<hsize_t>(a),
+                      static_cast<hsize_t>(b - a), s.data(), &total) &&
+           total == static_cast<hsize_t>(offsets.back()) &&
+           core::fnv1a(s.data(), s.size()) == hashes[r];
+      states.push_back(std::move(s));
     }
   }
   if (!all_of(ok, comm_)) return "state.h5 is corrupt (a rank's checksum or layout differs)";
@@ -336,14 +340,16 @@ std::string Checkpoints::try_restore(std::int64_t step, std::vector<char>& state
   }
   error = bcast(error, comm_);
   if (!error.empty()) throw RuntimeError("checkpoint " + dir.string() + ": " + error);
+  saved_ranks_ = static_cast<int>(ranks);
   return "";
 }
 
-std::int64_t Checkpoints::restore(std::vector<char>& state, const std::string& output_tmp) {
+std::int64_t Checkpoints::restore(std::vector<std::vector<char>>& states,
+                                  const std::string& output_tmp) {
   const std::vector<std::int64_t> steps = list();
   std::string why;
   for (std::int64_t step : steps) {
-    const std::string reason = try_restore(step, state, output_tmp);
+    const std::string reason = try_restore(step, states, output_tmp);
     if (reason.empty()) return step;
     const std::string msg = "checkpoint " + step_folder(step) + " is not usable: " + reason;
     log::global_warning(msg + (step == steps.back() ? "" : "; trying the one before"));

@@ -56,12 +56,7 @@ bool has_checkpoint(const fs::path& folder) {
   return false;
 }
 
-/// The state of a run between two steps, in one archive: the scene it belongs to, the
-/// simulation, the decomposition, the protocol and the driver's own counters. The output
-/// file's bookkeeping follows (saved by the writer, loaded by its resume constructor).
-void run_state(core::Archive& ar, std::uint64_t scene_hash, solver::Simulation& sim,
-               domain::Decomposition* decomposition, protocols::Protocol* protocol,
-               std::int64_t& total_sweeps) {
+void state_header(core::Archive& ar, std::uint64_t scene_hash) {
   ar.tag("talus run state");
   std::uint64_t h = scene_hash;
   ar(h);
@@ -69,10 +64,39 @@ void run_state(core::Archive& ar, std::uint64_t scene_hash, solver::Simulation& 
     throw RuntimeError(
         "the checkpoint belongs to another scene (the resolved scene, --set options "
         "included, differs from the one it was written for)");
+}
+
+/// The state of a run between two steps, in one archive: the scene it belongs to, the
+/// simulation, the decomposition, the protocol and the driver's own counters. The output
+/// file's bookkeeping follows (saved by the writer, loaded by its resume constructor).
+/// `saved_ranks`: the rank count of a loaded checkpoint (the decomposition's section is
+/// there when it was > 1, and is loaded only at the same rank count).
+void run_state(core::Archive& ar, std::uint64_t scene_hash, solver::Simulation& sim,
+               domain::Decomposition* decomposition, protocols::Protocol* protocol,
+               std::int64_t& total_sweeps, int saved_ranks = 0) {
+  state_header(ar, scene_hash);
   sim.checkpoint(ar);
-  if (decomposition) decomposition->checkpoint(ar);
+  const int size = decomposition ? decomposition->size() : 1;
+  if (!ar.loading() || saved_ranks == size) {
+    if (decomposition) decomposition->checkpoint(ar);
+  } else if (saved_ranks > 1) {
+    domain::Decomposition::skip_checkpoint(ar);
+  }
   if (protocol) protocol->checkpoint(ar);
   ar(total_sweeps);
+}
+
+/// A restart at another rank count: every rank merges the disks and contacts of every saved
+/// rank's state (the first one loaded by run_state), then the decomposition takes its share.
+void merge_states(const std::vector<std::vector<char>>& states, std::uint64_t scene_hash,
+                  solver::Simulation& sim, domain::Decomposition* decomposition, int rank) {
+  for (std::size_t k = 1; k < states.size(); ++k) {
+    core::Archive ar(states[k]);
+    state_header(ar, scene_hash);
+    sim.merge_checkpoint(ar);
+  }
+  sim.finish_merge(rank == 0);
+  if (decomposition) decomposition->adopt(sim);
 }
 
 /// Where --save-problem writes step k's problem: next to the output file.
@@ -265,18 +289,23 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     std::int64_t total_sweeps = 0;
     std::int64_t resumed_step = -1;
     if (options.restart) {
-      std::vector<char> bytes;
-      resumed_step = checkpoints.restore(bytes, out_file.string() + ".tmp");
+      std::vector<std::vector<char>> states;
+      resumed_step = checkpoints.restore(states, out_file.string() + ".tmp");
       if (resumed_step >= 0) {
-        core::Archive ar(std::move(bytes));
-        run_state(ar, scene_hash, sim, decomposition.get(), protocol, total_sweeps);
+        const int saved = checkpoints.saved_ranks();
+        core::Archive ar(states.front());
+        run_state(ar, scene_hash, sim, decomposition.get(), protocol, total_sweeps, saved);
         writer_holder = std::make_unique<H5mdWriter>(info, comm, ar);
         if (!ar.at_end())
           throw RuntimeError("checkpoint of step " + std::to_string(resumed_step) +
                              ": its state is longer than this talus reads (another version?)");
+        if (saved != size) merge_states(states, scene_hash, sim, decomposition.get(), rank);
         std::ostringstream os;
         os << "resumed from the checkpoint of step " << resumed_step << " (t = " << sim.time()
            << " s) in " << checkpoints.folder();
+        if (saved != size)
+          os << ", written on " << saved << (saved > 1 ? " ranks" : " rank")
+             << " and taken over by " << size << ": the run continues, not bit-identically";
         log::info(os.str());
       } else {
         log::info("no checkpoint in " + checkpoints.folder() + ": starting from step 0");

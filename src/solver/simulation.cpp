@@ -695,4 +695,62 @@ void Simulation::checkpoint(core::Archive& ar) {
   if (ar.loading()) refresh_kernel();
 }
 
+void Simulation::merge_checkpoint(core::Archive& ar) {
+  TALUS_REQUIRE(ar.loading(), "merge_checkpoint loads");
+  ar.tag("simulation");
+  std::uint64_t n_walls = 0;
+  ar(n_walls);
+  if (n_walls != walls_.size())
+    throw RuntimeError("checkpoint: it holds " + std::to_string(n_walls) +
+                       " walls, the scene has " + std::to_string(walls_.size()));
+  std::vector<bodies::Wall> walls = walls_;  // every rank's walls are alike: read past them
+  for (bodies::Wall& w : walls) ar(w);
+  bodies::DiskStore disks;
+  contacts::ContactList contacts;
+  Nlgs nlgs = nlgs_;
+  ar(disks, contacts, nlgs);
+  disks_.clear_ghosts();
+  for (Index k = 0; k < disks.n_local(); ++k) disks_.add_owned(disks.record(k));
+  contacts_.solve().insert(contacts_.solve().end(), contacts.solve().begin(),
+                           contacts.solve().end());
+  contacts_.info().insert(contacts_.info().end(), contacts.info().begin(), contacts.info().end());
+  Real detection = 0, time = 0, gap_fraction = 0;
+  std::int64_t step = 0, tension = 0, sliding = 0, rolling = 0;
+  bool links = false;
+  ar(detection, step, time, tension, sliding, rolling, links, gap_fraction);
+  if (step != step_index_)
+    throw RuntimeError("checkpoint: its ranks' states are of different steps (" +
+                       std::to_string(step) + ", " + std::to_string(step_index_) + ")");
+  broken_tension_ += tension;
+  broken_sliding_ += sliding;
+  broken_rolling_ += rolling;
+}
+
+void Simulation::finish_merge(bool keep_counts) {
+  disks_.sort_owned_by_global_id();
+  reattach_contacts();
+  if (!keep_counts) broken_tension_ = broken_sliding_ = broken_rolling_ = 0;
+}
+
+void Simulation::reattach_contacts() {
+  disks_.clear_ghosts();
+  const auto& gid = disks_.global_id();
+  std::vector<std::pair<GlobalId, Index>> by_gid;
+  by_gid.reserve(static_cast<std::size_t>(disks_.n_local()));
+  for (Index k = 0; k < disks_.n_local(); ++k) by_gid.emplace_back(gid[k], k);
+  std::sort(by_gid.begin(), by_gid.end());
+  contacts::ContactList kept;
+  for (std::size_t c = 0; c < contacts_.size(); ++c) {
+    const GlobalId a = contacts_.info()[c].key.a;
+    auto it = std::lower_bound(by_gid.begin(), by_gid.end(), std::pair<GlobalId, Index>{a, -1});
+    if (it == by_gid.end() || it->first != a) continue;
+    ContactSolve s = contacts_.solve()[c];
+    s.i = it->second;
+    s.j = -1;
+    kept.solve().push_back(s);
+    kept.info().push_back(contacts_.info()[c]);
+  }
+  contacts_ = std::move(kept);
+}
+
 }  // namespace talus::solver

@@ -44,8 +44,7 @@ SCRIPTS = ["common.sh", "task.sh", "run_local.sh", "submit.sh", "collect.sh", "p
            "array.sbatch"]
 OUR_ENV = ("SCENE", "STUDY_DIR", "TALUS", "TABLE", "MPIRUN", "PREPARE_MPIRUN", "WORKDIR",
            "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS", "TASKS",
-           "SLURM_JOB_ID", "SLURM_RESTART_COUNT", "STUDY_REQUEUE", "STUDY_MAX_REQUEUES",
-           "CHECKPOINT_MINUTES")
+           "SLURM_JOB_ID", "STUDY_REQUEUE", "STUDY_MAX_REQUEUES", "CHECKPOINT_MINUTES")
 
 # A stand-in for talus: `run ... -o DIR [--overwrite]` records its arguments in DIR/args.txt
 # and, by FAKE_MODE: ok -> writes DIR/biaxial.summary.json with "completed": true, exit 0;
@@ -457,6 +456,16 @@ class TaskRun(StudyCase):
         with open(os.path.join(self.tmp, "scontrol_args")) as f:
             self.assertEqual(f.read().split(), ["requeue", "4242"])
         self.assertIn("requeued job 4242", err)
+        # an array task requeues itself, not its array
+        os.remove(os.path.join(self.tmp, "scontrol_args"))
+        os.remove(os.path.join(self.run_dir(9), "started"))
+        status, err = self.term_while_running(
+            9, MPIRUN="srun", FAKE_MODE="wait", FAKE_DIR=self.tmp, SLURM_JOB_ID="4243",
+            SLURM_ARRAY_JOB_ID="4242", SLURM_ARRAY_TASK_ID="9",
+            PATH=bindir + os.pathsep + os.environ["PATH"])
+        self.assertEqual(status, 1, err)
+        with open(os.path.join(self.tmp, "scontrol_args")) as f:
+            self.assertEqual(f.read().split(), ["requeue", "4242_9"])
         # ... but not beyond STUDY_MAX_REQUEUES
         os.remove(os.path.join(self.tmp, "scontrol_args"))
         os.remove(os.path.join(self.run_dir(9), "started"))

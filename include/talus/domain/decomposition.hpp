@@ -62,6 +62,12 @@ class Decomposition final : public solver::Coupling {
   /// Saves or loads the partition and the counters (between steps, where the ghosts are
   /// gone and the next step rebuilds them). Loading needs the same rank count.
   void checkpoint(core::Archive& ar);
+  /// Reads past a saved decomposition section of any rank count.
+  static void skip_checkpoint(core::Archive& ar);
+  /// A restart at another rank count: every rank holds every disk and contact (merged from
+  /// the saved states); keeps a share, repartitions by the current positions and contacts,
+  /// and builds the ghosts, as distribute() does for a new run.
+  void adopt(solver::Simulation& sim);
 
  private:
   void repartition(solver::Simulation& sim, bool initial);

@@ -116,6 +116,18 @@ class Simulation {
   /// walls, contacts with their impulses and bonds, counters, time and step index. Loading
   /// needs a simulation built from the same scene; it refreshes the kernel features.
   void checkpoint(core::Archive& ar);
+  /// A restart at another rank count, after checkpoint() loaded the first saved rank's state:
+  /// appends the disks and contacts of another saved rank's state (read past the rest, which
+  /// every rank saved alike) and adds its bond-rupture counts.
+  void merge_checkpoint(core::Archive& ar);
+  /// After the merges: the disks by global id, the contacts re-attached (reattach_contacts);
+  /// the rupture counts kept on one rank only (`keep_counts`), since they are summed over the
+  /// ranks.
+  void finish_merge(bool keep_counts);
+  /// The contacts' body indices from their keys, between steps: i the owned disk of key.a
+  /// (a contact whose disk i is not owned is dropped), j unresolved (-1) until the next
+  /// contact update finds it again by its key.
+  void reattach_contacts();
 
  private:
   void prepare_bodies();
