@@ -796,6 +796,15 @@ struct H5mdWriter::Impl {
 // ---- public interface --------------------------------------------------------------------
 
 H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm) : impl_(std::make_unique<Impl>()) {
+  open(info, comm, nullptr);
+}
+
+H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm, core::Archive& state)
+    : impl_(std::make_unique<Impl>()) {
+  open(info, comm, &state);
+}
+
+void H5mdWriter::open(const OutputInfo& info, MPI_Comm comm, core::Archive* resume) {
   Impl& m = *impl_;
   m.info = info;
   m.tmp_path = info.path + ".tmp";
@@ -803,6 +812,15 @@ H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm) : impl_(std::make_
   MPI_Comm_rank(m.comm, &m.rank);
   MPI_Comm_size(m.comm, &m.size);
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  if (resume) {
+    try {
+      m.bookkeeping(*resume);
+    } catch (...) {
+      MPI_Comm_free(&m.comm);
+      impl_.reset();
+      throw;
+    }
+  }
 
   H5Obj fapl(m.check(H5Pcreate(H5P_FILE_ACCESS), "cannot create the file access properties"),
              H5Pclose);
@@ -810,7 +828,9 @@ H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm) : impl_(std::make_
                  "cannot select the MPI-IO driver");
   m.check_status(H5Pset_coll_metadata_write(fapl.get(), true),
                  "cannot select collective metadata writes");
-  const hid_t f = H5Fcreate(m.tmp_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
+  // A new run creates the file; a resumed one reopens the checkpoint's copy of it.
+  const hid_t f = resume ? H5Fopen(m.tmp_path.c_str(), H5F_ACC_RDWR, fapl.get())
+                         : H5Fcreate(m.tmp_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
   // Collective agreement: either every rank has the file or every rank throws.
   int ok = f >= 0 ? 1 : 0, all_ok = 0;
   MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, m.comm);
@@ -819,8 +839,12 @@ H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm) : impl_(std::make_
     m.file.reset();
     const std::string detail = hdf5_error_text();
     MPI_Comm_free(&m.comm);
-    throw RuntimeError("HDF5 output " + m.tmp_path + ": cannot create the file" +
-                       (detail.empty() ? std::string() : ": " + detail));
+    const std::string path = m.tmp_path;
+    impl_.reset();
+    throw RuntimeError(
+        "HDF5 output " + path +
+        (resume ? ": cannot reopen the checkpoint's copy" : ": cannot create the file") +
+        (detail.empty() ? std::string() : ": " + detail));
   }
   try {
     m.dxpl = H5Obj(m.check(H5Pcreate(H5P_DATASET_XFER), "cannot create the transfer properties"),
@@ -831,60 +855,16 @@ H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm) : impl_(std::make_
         H5Obj(m.check(H5Pcreate(H5P_LINK_CREATE), "cannot create the link properties"), H5Pclose);
     m.check_status(H5Pset_create_intermediate_group(m.lcpl.get(), 1),
                    "cannot set intermediate group creation");
-    m.create_metadata();
+    if (!resume) m.create_metadata();
   } catch (...) {
     m.dxpl.reset();
     m.lcpl.reset();
     m.file.reset();
-    std::remove(m.tmp_path.c_str());
+    if (!resume) std::remove(m.tmp_path.c_str());  // a resumed copy stays for the next attempt
     MPI_Comm_free(&m.comm);
     impl_.reset();
     throw;
   }
-}
-
-H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm, core::Archive& state)
-    : impl_(std::make_unique<Impl>()) {
-  Impl& m = *impl_;
-  m.info = info;
-  m.tmp_path = info.path + ".tmp";
-  MPI_Comm_dup(comm, &m.comm);
-  MPI_Comm_rank(m.comm, &m.rank);
-  MPI_Comm_size(m.comm, &m.size);
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  try {
-    m.bookkeeping(state);
-  } catch (...) {
-    MPI_Comm_free(&m.comm);
-    impl_.reset();
-    throw;
-  }
-  H5Obj fapl(m.check(H5Pcreate(H5P_FILE_ACCESS), "cannot create the file access properties"),
-             H5Pclose);
-  m.check_status(H5Pset_fapl_mpio(fapl.get(), m.comm, MPI_INFO_NULL),
-                 "cannot select the MPI-IO driver");
-  m.check_status(H5Pset_coll_metadata_write(fapl.get(), true),
-                 "cannot select collective metadata writes");
-  const hid_t f = H5Fopen(m.tmp_path.c_str(), H5F_ACC_RDWR, fapl.get());
-  int ok = f >= 0 ? 1 : 0, all_ok = 0;
-  MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, m.comm);
-  if (f >= 0) m.file = H5Obj(f, H5Fclose);
-  if (!all_ok) {
-    m.file.reset();
-    const std::string detail = hdf5_error_text();
-    MPI_Comm_free(&m.comm);
-    impl_.reset();
-    throw RuntimeError("HDF5 output " + info.path + ".tmp: cannot reopen the checkpoint's copy" +
-                       (detail.empty() ? std::string() : ": " + detail));
-  }
-  m.dxpl = H5Obj(m.check(H5Pcreate(H5P_DATASET_XFER), "cannot create the transfer properties"),
-                 H5Pclose);
-  m.check_status(H5Pset_dxpl_mpio(m.dxpl.get(), H5FD_MPIO_COLLECTIVE),
-                 "cannot select collective transfers");
-  m.lcpl =
-      H5Obj(m.check(H5Pcreate(H5P_LINK_CREATE), "cannot create the link properties"), H5Pclose);
-  m.check_status(H5Pset_create_intermediate_group(m.lcpl.get(), 1),
-                 "cannot set intermediate group creation");
 }
 
 void H5mdWriter::checkpoint(core::Archive& state) {

@@ -16,6 +16,12 @@ struct Result {
 };
 
 /// Runs `cmd` with /bin/sh, capturing stdout and stderr.
+/// The prefix of an MPI run in the tests: as root, more ranks than cores allowed, at most
+/// 300 s (append "-n N talus ...").
+inline const std::string kMpi =
+    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+    "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 300 mpiexec ";
+
 inline Result shell(const std::string& cmd) {
   Result r;
   FILE* p = popen((cmd + " 2>&1").c_str(), "r");

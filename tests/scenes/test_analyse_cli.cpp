@@ -22,9 +22,7 @@ using talus_test::shell;
 const std::string kTalus = TALUS_BINARY;
 const std::string kPython = TALUS_PYTHON;
 const std::string kSmall = std::string(TALUS_SOURCE_DIR) + "/input/small.toml";
-const std::string kMpi =
-    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-    "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 300 mpiexec ";
+using talus_test::kMpi;
 
 std::string read_file(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "shell.hpp"
+#include "tiny_biaxial.hpp"
 
 namespace fs = std::filesystem;
 
@@ -17,9 +18,7 @@ namespace {
 using talus_test::Result;
 using talus_test::shell;
 
-const std::string kMpi =
-    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-    "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 300 mpiexec ";
+using talus_test::kMpi;
 const std::string kTalus = TALUS_BINARY;
 
 std::string read_file(const fs::path& p) {
@@ -31,50 +30,7 @@ std::string read_file(const fs::path& p) {
 
 /// A tiny biaxial scene in `dir` (sample file and outputs inside it).
 fs::path write_scene(const fs::path& dir, double axial_strain) {
-  const fs::path scene = dir / "tiny.toml";
-  std::ofstream(scene) << R"(# talus prepare tiny.toml && talus run tiny.toml
-[[materials]]
-name = "grain"
-[[materials]]
-name = "wall"
-[[laws]]
-a = "grain"
-b = "grain"
-friction = 0.4
-bond_strength = 1e6
-[[laws]]
-a = "grain"
-b = "wall"
-[sample]
-file = ")" << (dir / "prepared" / "tiny.sample.h5").string()
-                       << R"("
-material = "grain"
-wall_material = "wall"
-count = 80
-d_min = 1.0
-d_max = 2.0
-width = 10.0
-seed = 5
-[sample.relaxation]
-dt = 1e-3
-[biaxial]
-pressure = 1e6
-v_max = 2.0
-ramp_time = 0.1
-axial_strain = )" << axial_strain
-                       << R"(
-average_steps = 50
-confine_max_steps = 1000
-[solver]
-dt = 2e-4
-tolerance = 1e-3
-[output]
-file = "tiny.h5"
-frame_every = 200
-observables_every = 5
-progress_seconds = 1
-)";
-  return scene;
+  return talus_test::write_tiny_biaxial(dir, axial_strain);
 }
 
 /// Prepares once per test folder.

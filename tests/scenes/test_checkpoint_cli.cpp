@@ -15,6 +15,7 @@
 #include <string>
 
 #include "shell.hpp"
+#include "tiny_biaxial.hpp"
 
 namespace fs = std::filesystem;
 
@@ -23,60 +24,10 @@ namespace {
 using talus_test::Result;
 using talus_test::shell;
 
-const std::string kMpi =
-    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-    "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 300 mpiexec ";
+using talus_test::kMpi;
 const std::string kTalus = TALUS_BINARY;
 const std::string kCompare =
     std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/compare_runs.py ";
-
-/// An 80-disk cemented biaxial test: 1 670 relaxation steps, then about 2 400 test steps
-/// (confinement to about step 900, then shear).
-fs::path write_scene(const fs::path& dir) {
-  const fs::path scene = dir / "tiny.toml";
-  std::ofstream(scene) << R"([[materials]]
-name = "grain"
-[[materials]]
-name = "wall"
-[[laws]]
-a = "grain"
-b = "grain"
-friction = 0.4
-rolling_friction = 0.1
-bond_strength = 1e6
-[[laws]]
-a = "grain"
-b = "wall"
-[sample]
-file = ")" << (dir / "prepared" / "tiny.sample.h5").string()
-                       << R"("
-material = "grain"
-wall_material = "wall"
-count = 80
-d_min = 1.0
-d_max = 2.0
-width = 10.0
-seed = 5
-[sample.relaxation]
-dt = 1e-3
-[biaxial]
-pressure = 1e6
-v_max = 2.0
-ramp_time = 0.1
-axial_strain = 0.03
-average_steps = 50
-confine_max_steps = 1000
-[solver]
-dt = 2e-4
-tolerance = 1e-3
-[output]
-file = "tiny.h5"
-frame_every = 200
-observables_every = 5
-progress_seconds = 1
-)";
-  return scene;
-}
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p);
@@ -110,7 +61,7 @@ class CheckpointCli : public ::testing::Test {
   void SetUp() override {
     dir_ = talus_test::scratch("ckpt",
                                ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    write_scene(dir_);
+    talus_test::write_tiny_biaxial(dir_, 0.03);
     const Result p = shell("cd " + dir_.string() + " && " + kTalus + " prepare tiny.toml");
     ASSERT_EQ(p.status, 0) << p.output;
   }

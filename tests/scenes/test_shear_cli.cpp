@@ -22,9 +22,7 @@ namespace {
 using talus_test::Result;
 using talus_test::shell;
 
-const std::string kMpi =
-    "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-    "OMPI_MCA_rmaps_base_oversubscribe=1 timeout 300 mpiexec ";
+using talus_test::kMpi;
 const std::string kTalus = TALUS_BINARY;
 
 fs::path write_scene(const fs::path& dir) {

@@ -79,6 +79,8 @@ class H5mdWriter {
   std::string temporary_path() const;
 
  private:
+  /// Both constructors: creates "<path>.tmp", or reopens it and loads `resume`.
+  void open(const OutputInfo& info, MPI_Comm comm, core::Archive* resume);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
