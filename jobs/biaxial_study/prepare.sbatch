@@ -5,8 +5,9 @@
 #   sbatch --chdir=<repository root> jobs/biaxial_study/prepare.sbatch   (submit.sh does it)
 #   bash jobs/biaxial_study/prepare.sbatch                               (without SLURM)
 #
-# Runs `$MPIRUN $TALUS prepare $SCENE` in the job's working folder (the repository root),
-# unless the scene's [sample] file (prepared/biaxial.sample.h5 for input/biaxial.toml) already
+# Runs `$MPIRUN $TALUS prepare $SCENE --restart --overwrite` in the job's working folder (the
+# repository root; a stopped attempt resumes from its checkpoint), unless
+# the scene's [sample] file (prepared/biaxial.sample.h5 for input/biaxial.toml) already
 # exists: then it only says "skip". To remake it, delete the file first. Environment as for
 # task.sh: SCENE (input/biaxial.toml), TALUS (build/release/talus), PREPARE_MPIRUN (default:
 # $MPIRUN, default srun; empty for serial).
@@ -49,7 +50,10 @@ fi
   die 2 "talus executable $TALUS not found in $PWD (build it, or set TALUS)"
 launcher=()
 read -r -a launcher <<<"$MPIRUN"
-cmd=(${launcher[@]+"${launcher[@]}"} "$TALUS" prepare "$SCENE")
+# --restart: a preparation stopped by its time limit or a requeue resumes from its checkpoint
+# (next to the relaxation's output, <sample>.relax.checkpoint/); --overwrite replaces what an
+# attempt without a checkpoint left (the sample itself is only written at the end).
+cmd=(${launcher[@]+"${launcher[@]}"} "$TALUS" prepare "$SCENE" --restart --overwrite)
 mkdir -p "$(dirname "$sample")"
 log "start: making $sample from $SCENE on $(hostname) (job ${SLURM_JOB_ID:-none}): ${cmd[*]}"
 start=$(date +%s)
