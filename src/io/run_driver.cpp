@@ -69,11 +69,17 @@ void state_header(core::Archive& ar, std::uint64_t scene_hash) {
 /// The state of a run between two steps, in one archive: the scene it belongs to, the
 /// simulation, the decomposition, the protocol and the driver's own counters. The output
 /// file's bookkeeping follows (saved by the writer, loaded by its resume constructor).
+/// The driver's own running totals, carried over a restart.
+struct RunCounters {
+  std::int64_t total_sweeps = 0;
+  double wall_seconds = 0;  ///< of the attempts before this one (observables' wall_seconds)
+};
+
 /// `saved_ranks`: the rank count of a loaded checkpoint (the decomposition's section is
 /// there when it was > 1, and is loaded only at the same rank count).
 void run_state(core::Archive& ar, std::uint64_t scene_hash, solver::Simulation& sim,
                domain::Decomposition* decomposition, protocols::Protocol* protocol,
-               std::int64_t& total_sweeps, int saved_ranks = 0) {
+               RunCounters& counters, int saved_ranks = 0) {
   state_header(ar, scene_hash);
   sim.checkpoint(ar);
   const int size = decomposition ? decomposition->size() : 1;
@@ -83,7 +89,7 @@ void run_state(core::Archive& ar, std::uint64_t scene_hash, solver::Simulation& 
     domain::Decomposition::skip_checkpoint(ar);
   }
   if (protocol) protocol->checkpoint(ar);
-  ar(total_sweeps);
+  ar(counters.total_sweeps, counters.wall_seconds);
 }
 
 /// A restart at another rank count: every rank merges the disks and contacts of every saved
@@ -286,7 +292,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     Checkpoints checkpoints(checkpoint_folder(out_file).string(), comm);
     const std::uint64_t scene_hash =
         core::fnv1a(spec.resolved_text.data(), spec.resolved_text.size());
-    std::int64_t total_sweeps = 0;
+    RunCounters counters;
     std::int64_t resumed_step = -1;
     if (options.restart) {
       std::vector<std::vector<char>> states;
@@ -294,7 +300,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       if (resumed_step >= 0) {
         const int saved = checkpoints.saved_ranks();
         core::Archive ar(states.front());
-        run_state(ar, scene_hash, sim, decomposition.get(), protocol, total_sweeps, saved);
+        run_state(ar, scene_hash, sim, decomposition.get(), protocol, counters, saved);
         writer_holder = std::make_unique<H5mdWriter>(info, comm, ar);
         if (!ar.at_end())
           throw RuntimeError("checkpoint of step " + std::to_string(resumed_step) +
@@ -351,7 +357,9 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     auto take_checkpoint = [&](std::int64_t k, const char* why) {
       Stopwatch ck;
       core::Archive ar;
-      run_state(ar, scene_hash, sim, decomposition.get(), protocol, total_sweeps);
+      RunCounters now = counters;
+      now.wall_seconds += clock.seconds();
+      run_state(ar, scene_hash, sim, decomposition.get(), protocol, now);
       writer.checkpoint(ar);
       const std::string dir = checkpoints.write(k, ar.bytes(), writer.temporary_path());
       last_checkpoint = clock.seconds();
@@ -376,14 +384,14 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       }
       if (protocol) protocol->before_step(sim);
       const solver::StepReport& rep = sim.step();
-      total_sweeps += rep.solve.sweeps;
+      counters.total_sweeps += rep.solve.sweeps;
       if (protocol) protocol_done = protocol->after_step(sim);
       const bool last = s + 1 == plan.n_steps || protocol_done;
       const std::int64_t k = sim.step_index();
       if (out.observables_every > 0 && (k % out.observables_every == 0 || last))
         writer.append_observables(rep, sim.walls(),
                                   protocol ? protocol->values() : std::vector<double>{},
-                                  clock.seconds());
+                                  counters.wall_seconds + clock.seconds());
       if ((frame_every > 0 && k % frame_every == 0) || last)
         writer.write_frame(k, sim.time(), sim.disks());
       if ((contacts_every > 0 && k % contacts_every == 0) || last)
@@ -464,7 +472,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     if (stopped) return 1;
     checkpoints.remove_all();  // the run is complete: nothing to resume
     std::ostringstream os;
-    os << "done: " << sim.step_index() << " steps, " << total_sweeps << " sweeps, "
+    os << "done: " << sim.step_index() << " steps, " << counters.total_sweeps << " sweeps, "
        << sim.last_report().solve.not_converged_steps << " non-converged step(s), "
        << sim.last_report().solve.guard_extended_steps
        << " step(s) extended by the residual guard, " << format_seconds(clock.seconds())
