@@ -116,6 +116,10 @@ int analyse_command(const std::vector<std::string>& args, int rank) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // run and prepare: handlers before MPI starts, so that a scheduler's early SIGTERM is kept
+  // for the first step's checkpoint (the other commands keep the default: a signal ends them).
+  if (argc > 1 && (std::strcmp(argv[1], "run") == 0 || std::strcmp(argv[1], "prepare") == 0))
+    talus::io::install_signal_handlers();
   talus::parallel::Environment env(&argc, &argv);
   std::vector<std::string> args(argv + 1, argv + argc);
   std::string command_line;

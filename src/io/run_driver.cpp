@@ -35,6 +35,7 @@ std::atomic<int> g_stop_signal{0};
 std::atomic<int> g_checkpoint_signal{0};
 extern "C" void on_stop_signal(int sig) {
   g_stop_signal.store(sig);
+  std::signal(sig, SIG_DFL);  // a second one ends the process at once
 }
 extern "C" void on_checkpoint_signal(int sig) {
   g_checkpoint_signal.store(sig);
@@ -183,7 +184,14 @@ int check_scene(const RunOptions& options, MPI_Comm comm) {
   }
 }
 
+void install_signal_handlers() {
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  std::signal(SIGUSR1, on_checkpoint_signal);
+}
+
 int run_scene(const RunOptions& options, MPI_Comm comm) {
+  install_signal_handlers();  // again, should main not have
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
@@ -341,9 +349,6 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
          << out_file.string();
       log::info(os.str());
     }
-    std::signal(SIGINT, on_stop_signal);
-    std::signal(SIGTERM, on_stop_signal);
-    std::signal(SIGUSR1, on_checkpoint_signal);
 
     const auto& out = plan.output;
     const std::int64_t frame_every = out.frame_every;

@@ -30,6 +30,12 @@ struct RunOptions {
 
 /// Runs a scene; returns the process exit status (0 ok, 1 run-time failure, 2 bad input).
 /// Collective over `comm`. Messages go to the log.
+/// SIGTERM, SIGINT: stop after the current step with a checkpoint and the output so far (a
+/// second one ends the process at once); SIGUSR1: a checkpoint, and go on. A signal that comes
+/// before the first step (while MPI starts, the scene is read, a checkpoint is restored) is
+/// kept for the first step's end. main() installs them first of all.
+void install_signal_handlers();
+
 int run_scene(const RunOptions& options, MPI_Comm comm);
 /// Validates a scene (reads it, builds it) without running or writing anything.
 int check_scene(const RunOptions& options, MPI_Comm comm);
