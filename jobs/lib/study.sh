@@ -316,9 +316,9 @@ task_requeue() {
   if [[ -n ${SLURM_ARRAY_JOB_ID:-} && -n ${SLURM_ARRAY_TASK_ID:-} ]]; then
     id=${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}
   fi
-  if scontrol requeue "$id"; then
-    log "requeued job $id (attempt $((count + 1)) of at most $limit): it resumes from its checkpoint"
-  else
+  # Logged first: SLURM ends this job as soon as the requeue is accepted.
+  log "requeueing job $id (attempt $((count + 1)) of at most $limit): it resumes from its checkpoint"
+  if ! scontrol requeue "$id"; then
     log "warning: scontrol requeue $id failed (the partition or job may not allow --requeue); resubmit the task to resume it"
   fi
 }

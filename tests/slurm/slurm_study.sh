@@ -155,7 +155,9 @@ progress_seconds = 10
 EOF
 (cd "$work" && "$TALUS" prepare "$scene" -q) || fail "talus prepare of the reduced sample"
 
-export SCENE=$scene TALUS MPIRUN="" EXTRA_SETS=$EXTRA CHECKPOINT_MINUTES=0 STUDY_MAX_REQUEUES=10
+# Up to 50 attempts: a slow build (AddressSanitizer: ~9 one-minute attempts per task) must
+# not run out of them.
+export SCENE=$scene TALUS MPIRUN="" EXTRA_SETS=$EXTRA CHECKPOINT_MINUTES=0 STUDY_MAX_REQUEUES=50
 # The reference: the same tasks run locally, uninterrupted.
 STUDY_DIR=$work/local "$ROOT/jobs/biaxial_study/run_local.sh" --tasks "$TASKS" >"$work/log/local.out" 2>&1 ||
   fail "the local runner: $(tail -n 5 "$work/log/local.out")"
@@ -192,7 +194,7 @@ done
 for t in "${ids[@]}"; do
   log=$(find "$work/study/logs" -name "*_$t.out" | head -n 1)
   [[ -n $log ]] || { echo "task $t: no log"; status=1; continue; }
-  requeues=$(grep -c "requeued job" "$log" || true)
+  requeues=$(grep -c "requeueing job" "$log" || true)
   resumes=$(grep -c "resumed from the checkpoint of step" "$log" || true)
   run_dir=$(grep -o 'run_dir=[^ ]*' "$log" | head -n 1 | cut -d= -f2)
   echo "task $t: $requeues requeue(s), $resumes resume(s), run folder ${run_dir#"$work"/}"

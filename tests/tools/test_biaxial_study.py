@@ -455,7 +455,7 @@ class TaskRun(StudyCase):
         # stopped by the signal in a SLURM job: the task requeues itself to resume
         with open(os.path.join(self.tmp, "scontrol_args")) as f:
             self.assertEqual(f.read().split(), ["requeue", "4242"])
-        self.assertIn("requeued job 4242", err)
+        self.assertIn("requeueing job 4242", err)
         # an array task requeues itself, not its array
         os.remove(os.path.join(self.tmp, "scontrol_args"))
         os.remove(os.path.join(self.run_dir(9), "started"))
