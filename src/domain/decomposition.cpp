@@ -548,35 +548,44 @@ void Decomposition::begin_step(solver::Simulation& sim) {
   build_ghosts(sim);
 }
 
-void Decomposition::checkpoint(core::Archive& ar) {
+namespace {
+
+/// The saved decomposition's layout, for checkpoint() and skip_checkpoint() alike.
+void io_decomposition(core::Archive& ar, int& size, std::vector<Box>& boxes,
+                      std::int64_t& repartitions, std::int64_t& steps, Real& imbalance) {
   ar.tag("decomposition");
+  std::uint64_t n = boxes.size();
+  ar(size, n);
+  ar.expect(n * 4 * sizeof(Real));
+  if (ar.loading()) boxes.assign(static_cast<std::size_t>(n), Box{Vec2::Zero(), Vec2::Zero()});
+  for (Box& b : boxes) ar(b.lo, b.hi);
+  ar(repartitions, steps, imbalance);
+}
+
+}  // namespace
+
+void Decomposition::checkpoint(core::Archive& ar) {
   int size = size_;
-  ar(size);
+  std::vector<Box> boxes = partition_.boxes;
+  std::int64_t repartitions = repartitions_, steps = steps_;
+  Real imbalance = last_imbalance_;
+  io_decomposition(ar, size, boxes, repartitions, steps, imbalance);
+  if (!ar.loading()) return;
   if (size != size_)
     throw RuntimeError("checkpoint: written by " + std::to_string(size) + " ranks, read by " +
                        std::to_string(size_));
-  std::uint64_t n = partition_.boxes.size();
-  ar(n);
-  ar.expect(n * 4 * sizeof(Real));
-  if (ar.loading())
-    partition_.boxes.assign(static_cast<std::size_t>(n), Box{Vec2::Zero(), Vec2::Zero()});
-  for (Box& b : partition_.boxes) ar(b.lo, b.hi);
-  ar(repartitions_, steps_, last_imbalance_);
+  partition_.boxes = std::move(boxes);
+  repartitions_ = repartitions;
+  steps_ = steps;
+  last_imbalance_ = imbalance;
 }
 
 void Decomposition::skip_checkpoint(core::Archive& ar) {
-  ar.tag("decomposition");
   int size = 0;
-  std::uint64_t n = 0;
-  ar(size, n);
-  ar.expect(n * 4 * sizeof(Real));
-  for (std::uint64_t k = 0; k < n; ++k) {
-    Box b{Vec2::Zero(), Vec2::Zero()};
-    ar(b.lo, b.hi);
-  }
+  std::vector<Box> boxes;
   std::int64_t repartitions = 0, steps = 0;
   Real imbalance = 0;
-  ar(repartitions, steps, imbalance);
+  io_decomposition(ar, size, boxes, repartitions, steps, imbalance);
 }
 
 void Decomposition::adopt(solver::Simulation& sim) {

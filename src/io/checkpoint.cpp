@@ -119,7 +119,32 @@ bool read_slice(hid_t file, const char* name, hid_t mem_type, hsize_t offset, hs
   return H5Dread(d.get(), mem_type, mem.get(), fs.get(), H5P_DEFAULT, data) >= 0;
 }
 
+/// The step of a complete checkpoint folder's name (step-<12 digits>), or -1.
+std::int64_t step_of(const std::string& name) {
+  if (name.size() != 17 || name.rfind("step-", 0) != 0) return -1;
+  if (!std::all_of(name.begin() + 5, name.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return -1;
+  return std::stoll(name.substr(5));
+}
+
+/// The steps of the complete checkpoint folders in `folder`, newest first (this process).
+std::vector<std::int64_t> local_steps(const std::string& folder) {
+  std::vector<std::int64_t> steps;
+  std::error_code ec;
+  if (fs::is_directory(folder, ec))
+    for (const auto& e : fs::directory_iterator(folder, ec)) {
+      const std::int64_t k = step_of(e.path().filename().string());
+      if (k >= 0) steps.push_back(k);
+    }
+  std::sort(steps.rbegin(), steps.rend());
+  return steps;
+}
+
 }  // namespace
+
+bool Checkpoints::exist(const std::string& folder) {
+  return !local_steps(folder).empty();
+}
 
 Checkpoints::Checkpoints(std::string folder, MPI_Comm comm, int keep)
     : folder_(std::move(folder)), comm_(comm), keep_(std::max(1, keep)) {
@@ -135,19 +160,7 @@ std::string Checkpoints::step_folder(std::int64_t step) const {
 
 std::vector<std::int64_t> Checkpoints::list() const {
   std::vector<std::int64_t> steps;
-  if (rank_ == 0) {
-    std::error_code ec;
-    if (fs::is_directory(folder_, ec)) {
-      for (const auto& e : fs::directory_iterator(folder_, ec)) {
-        const std::string name = e.path().filename().string();
-        if (name.size() != 17 || name.rfind("step-", 0) != 0) continue;  // step-<12 digits>
-        if (!std::all_of(name.begin() + 5, name.end(), [](char c) { return c >= '0' && c <= '9'; }))
-          continue;
-        steps.push_back(std::stoll(name.substr(5)));
-      }
-    }
-    std::sort(steps.rbegin(), steps.rend());
-  }
+  if (rank_ == 0) steps = local_steps(folder_);
   long long n = static_cast<long long>(steps.size());
   MPI_Bcast(&n, 1, MPI_LONG_LONG, 0, comm_);
   steps.resize(static_cast<std::size_t>(n));

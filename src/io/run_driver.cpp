@@ -46,17 +46,6 @@ fs::path checkpoint_folder(const fs::path& out_file) {
   return out_file.parent_path() / (out_file.stem().string() + ".checkpoint");
 }
 
-/// Whether the folder holds a complete checkpoint (any rank: the file system is shared).
-bool has_checkpoint(const fs::path& folder) {
-  std::error_code ec;
-  if (!fs::is_directory(folder, ec)) return false;
-  for (const auto& e : fs::directory_iterator(folder, ec)) {
-    const std::string name = e.path().filename().string();
-    if (name.rfind("step-", 0) == 0 && name.find(".tmp") == std::string::npos) return true;
-  }
-  return false;
-}
-
 void state_header(core::Archive& ar, std::uint64_t scene_hash) {
   ar.tag("talus run state");
   std::uint64_t h = scene_hash;
@@ -67,15 +56,15 @@ void state_header(core::Archive& ar, std::uint64_t scene_hash) {
         "included, differs from the one it was written for)");
 }
 
-/// The state of a run between two steps, in one archive: the scene it belongs to, the
-/// simulation, the decomposition, the protocol and the driver's own counters. The output
-/// file's bookkeeping follows (saved by the writer, loaded by its resume constructor).
 /// The driver's own running totals, carried over a restart.
 struct RunCounters {
   std::int64_t total_sweeps = 0;
   double wall_seconds = 0;  ///< of the attempts before this one (observables' wall_seconds)
 };
 
+/// The state of a run between two steps, in one archive: the scene it belongs to, the
+/// simulation, the decomposition, the protocol and the driver's own counters. The output
+/// file's bookkeeping follows (saved by the writer, loaded by its resume constructor).
 /// `saved_ranks`: the rank count of a loaded checkpoint (the decomposition's section is
 /// there when it was > 1, and is loaded only at the same rank count).
 void run_state(core::Archive& ar, std::uint64_t scene_hash, solver::Simulation& sim,
@@ -191,7 +180,6 @@ void install_signal_handlers() {
 }
 
 int run_scene(const RunOptions& options, MPI_Comm comm) {
-  install_signal_handlers();  // again, should main not have
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
@@ -216,7 +204,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     // A restart may replace the partial file a stopped attempt left: the checkpoint holds all
     // of it up to its step, and the continued run rewrites it only when it closes.
     if (fs::exists(out_file) && !options.overwrite &&
-        !(options.restart && has_checkpoint(checkpoint_folder(out_file))))
+        !(options.restart && Checkpoints::exist(checkpoint_folder(out_file).string())))
       throw InputError("output file " + out_file.string() +
                        " exists; talus does not replace results: pass --overwrite or choose "
                        "another folder with -o");

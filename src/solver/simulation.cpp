@@ -668,59 +668,89 @@ void Simulation::check_finite() const {
                          " has a non-finite position or velocity");
 }
 
-}  // namespace talus::solver
+namespace {
 
-namespace talus::solver {
+/// The sections of a simulation's saved state, in order: what checkpoint() saves and loads
+/// with the members and merge_checkpoint() reads into another rank's copies. One list, so
+/// that the two never disagree on the layout.
+struct StateRefs {
+  std::vector<bodies::Wall>& walls;
+  bodies::DiskStore& disks;
+  contacts::ContactList& contacts;
+  Nlgs& nlgs;
+  Real& detection_distance;
+  std::int64_t& step_index;
+  Real& time;
+  std::int64_t &broken_tension, &broken_sliding, &broken_rolling;
+  bool& has_links;
+  Real& link_gap_fraction;
+  StepReport& report;
+};
 
-void Simulation::checkpoint(core::Archive& ar) {
+void io_state(core::Archive& ar, StateRefs& x) {
   ar.tag("simulation");
-  TALUS_REQUIRE(ar.loading() || disks_.size() == disks_.n_local(),
-                "checkpoint: ghosts present between steps");
-  std::uint64_t n_walls = walls_.size();
+  std::uint64_t n_walls = x.walls.size();
   ar(n_walls);
-  if (n_walls != walls_.size())
+  if (n_walls != x.walls.size())
     throw RuntimeError("checkpoint: it holds " + std::to_string(n_walls) +
-                       " walls, the scene has " + std::to_string(walls_.size()));
-  for (bodies::Wall& w : walls_) ar(w);
-  ar(disks_, contacts_, nlgs_);
-  ar(detection_distance_, step_index_, time_, broken_tension_, broken_sliding_, broken_rolling_,
-     has_links_, link_gap_fraction_);
+                       " walls, the scene has " + std::to_string(x.walls.size()));
+  for (bodies::Wall& w : x.walls) ar(w);
+  ar(x.disks, x.contacts, x.nlgs);
+  ar(x.detection_distance, x.step_index, x.time, x.broken_tension, x.broken_sliding,
+     x.broken_rolling, x.has_links, x.link_gap_fraction);
   // The last step's report: protocols and the driver read it between steps.
-  StepReport& r = report_;
+  StepReport& r = x.report;
   SolveReport& s = r.solve;
   ar(r.step, r.time, r.n_contacts, r.n_active, r.kinetic_energy, r.bonds_intact, r.links,
      r.bonds_broken_tension, r.bonds_broken_sliding, r.bonds_broken_rolling, r.max_penetration);
   ar(s.sweeps, s.converged, s.crit_sum_n, s.crit_quad, s.residual, s.gluing, s.not_converged_steps,
      s.guard_extended_steps);
+}
+
+}  // namespace
+
+void Simulation::checkpoint(core::Archive& ar) {
+  TALUS_REQUIRE(ar.loading() || disks_.size() == disks_.n_local(),
+                "checkpoint: ghosts present between steps");
+  StateRefs x{walls_,
+              disks_,
+              contacts_,
+              nlgs_,
+              detection_distance_,
+              step_index_,
+              time_,
+              broken_tension_,
+              broken_sliding_,
+              broken_rolling_,
+              has_links_,
+              link_gap_fraction_,
+              report_};
+  io_state(ar, x);
   if (ar.loading()) refresh_kernel();
 }
 
 void Simulation::merge_checkpoint(core::Archive& ar) {
   TALUS_REQUIRE(ar.loading(), "merge_checkpoint loads");
-  ar.tag("simulation");
-  std::uint64_t n_walls = 0;
-  ar(n_walls);
-  if (n_walls != walls_.size())
-    throw RuntimeError("checkpoint: it holds " + std::to_string(n_walls) +
-                       " walls, the scene has " + std::to_string(walls_.size()));
-  std::vector<bodies::Wall> walls = walls_;  // every rank's walls are alike: read past them
-  for (bodies::Wall& w : walls) ar(w);
+  // Another rank's copies; its walls, counters and report are every rank's alike.
+  std::vector<bodies::Wall> walls = walls_;
   bodies::DiskStore disks;
   contacts::ContactList contacts;
   Nlgs nlgs = nlgs_;
-  ar(disks, contacts, nlgs);
+  Real detection = 0, time = 0, gap_fraction = 0;
+  std::int64_t step = 0, tension = 0, sliding = 0, rolling = 0;
+  bool links = false;
+  StepReport report;
+  StateRefs x{walls,   disks,   contacts, nlgs,  detection,    step,  time,
+              tension, sliding, rolling,  links, gap_fraction, report};
+  io_state(ar, x);
+  if (step != step_index_)
+    throw RuntimeError("checkpoint: its ranks' states are of different steps (" +
+                       std::to_string(step) + ", " + std::to_string(step_index_) + ")");
   disks_.clear_ghosts();
   for (Index k = 0; k < disks.n_local(); ++k) disks_.add_owned(disks.record(k));
   contacts_.solve().insert(contacts_.solve().end(), contacts.solve().begin(),
                            contacts.solve().end());
   contacts_.info().insert(contacts_.info().end(), contacts.info().begin(), contacts.info().end());
-  Real detection = 0, time = 0, gap_fraction = 0;
-  std::int64_t step = 0, tension = 0, sliding = 0, rolling = 0;
-  bool links = false;
-  ar(detection, step, time, tension, sliding, rolling, links, gap_fraction);
-  if (step != step_index_)
-    throw RuntimeError("checkpoint: its ranks' states are of different steps (" +
-                       std::to_string(step) + ", " + std::to_string(step_index_) + ")");
   broken_tension_ += tension;
   broken_sliding_ += sliding;
   broken_rolling_ += rolling;

@@ -27,6 +27,9 @@ class Checkpoints {
 
   const std::string& folder() const { return folder_; }
 
+  /// Whether `folder` holds a complete checkpoint (not collective: any process may ask).
+  static bool exist(const std::string& folder);
+
   /// Writes the checkpoint of `step`: this rank's `state` and a copy of `output_tmp` (the
   /// output's temporary file, flushed by the caller). Removes all but the newest `keep`.
   /// Returns the folder written.

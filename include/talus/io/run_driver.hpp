@@ -33,7 +33,7 @@ struct RunOptions {
 /// SIGTERM, SIGINT: stop after the current step with a checkpoint and the output so far (a
 /// second one ends the process at once); SIGUSR1: a checkpoint, and go on. A signal that comes
 /// before the first step (while MPI starts, the scene is read, a checkpoint is restored) is
-/// kept for the first step's end. main() installs them first of all.
+/// kept for the first step's end. main() installs them first of all, for run and prepare.
 void install_signal_handlers();
 
 int run_scene(const RunOptions& options, MPI_Comm comm);
