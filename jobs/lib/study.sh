@@ -12,6 +12,8 @@
 #   STUDY_COLUMNS   the table's parameter columns, each "column:scene key:label", in the
 #                   table's order between `task` and `run_dir`
 #                   (friction:laws.0.friction:mu_s ...)
+#   STUDY_ANALYSE   optional: the options of the `talus analyse` that a completed run gets
+#                   before its task ends (shear: --frames all); unset or empty: no analysis
 #
 # The scripts of a study keep their own header (their --help) and call study_task,
 # study_run_local, study_submit or study_census from here.
@@ -71,6 +73,15 @@ scene_sample() {
   toml_string "$1" sample file
 }
 
+# scene_output_name FILE: the file name of the run's HDF5 output ([output] file, default
+# talus.h5, without its folder).
+scene_output_name() {
+  local out
+  out=$(toml_string "$1" output file)
+  out=${out:-talus.h5}
+  printf '%s\n' "${out##*/}"
+}
+
 # scene_summary_name FILE: the file name of the run summary talus writes for the scene:
 # [$STUDY_PROTOCOL] summary if set, else <stem of [output] file (default talus.h5)>.summary.json.
 scene_summary_name() {
@@ -80,9 +91,7 @@ scene_summary_name() {
     printf '%s\n' "$name"
     return
   fi
-  out=$(toml_string "$1" output file)
-  out=${out:-talus.h5}
-  out=${out##*/}
+  out=$(scene_output_name "$1")
   printf '%s.summary.json\n' "${out%.*}"
 }
 
@@ -200,6 +209,13 @@ study_task() {
   summary_name=${SUMMARY_NAME:-$(scene_summary_name "$SCENE")}
   out_dir="$STUDY_DIR/$run_dir"
   summary="$out_dir/$summary_name"
+  # The study's analysis of a completed run (STUDY_ANALYSE): <output stem>.analysis.h5.
+  local output analysis="" analyse_cmd=()
+  output="$out_dir/$(scene_output_name "$SCENE")"
+  if [[ -n ${STUDY_ANALYSE[*]:-} ]]; then
+    analysis="${output%.*}.analysis.h5"
+    analyse_cmd=("$TALUS" analyse "$output" -o "$analysis" --overwrite "${STUDY_ANALYSE[@]}")
+  fi
 
   # One attempt per task at a time: a lock next to the run folder (<run_dir>.lock), held
   # from here to the end of talus (which inherits it), so that a resubmission while an
@@ -213,6 +229,12 @@ study_task() {
       die 2 "task $task: another attempt is running in $out_dir (it holds $lock): not starting a second one; wait for it or scancel it"
   fi
   if summary_completed "$summary"; then
+    if [[ -n $analysis && ! -f $analysis ]]; then
+      log "$summary says \"completed\": true but $analysis is missing: analysing only ($params)"
+      ((dry_run)) && exit 0
+      task_analyse
+      exit $?
+    fi
     log "skip: $summary says \"completed\": true ($params)"
     exit 0
   fi
@@ -246,6 +268,7 @@ study_task() {
 
   if ((dry_run)); then
     log "dry run ($params): not running"
+    [[ -z $analysis ]] || log "a completed run is then analysed: $(shell_join "${analyse_cmd[@]}")"
     printf '%s\n' "$cmd_line"
     exit 0
   fi
@@ -285,6 +308,7 @@ study_task() {
   if ((status == 0)); then
     if summary_completed "$summary"; then
       log "end: exit status 0 after ${elapsed} s: completed ($params)"
+      [[ -z $analysis ]] || task_analyse || status=$?
     else
       log "end: exit status 0 after ${elapsed} s, but $summary is missing or says \"completed\": false ($params)"
     fi
@@ -293,6 +317,23 @@ study_task() {
     task_requeue
   fi
   exit "$status"
+}
+
+# task_analyse: study_task's `talus analyse` of the completed run (analyse_cmd, serial: it
+# reads one file); its output is written through a temporary file, so a missing
+# $analysis means not done. A failure is the task's (exit 1): the next attempt skips the
+# run and analyses it again.
+task_analyse() {
+  local start status=0
+  start=$(date +%s)
+  log "analysis: $(shell_join "${analyse_cmd[@]}")"
+  "${analyse_cmd[@]}" || status=$?
+  if ((status == 0)) && [[ -f $analysis ]]; then
+    log "analysis done after $(($(date +%s) - start)) s: $analysis"
+    return 0
+  fi
+  log "error: the analysis of $output failed (exit status $status): the next attempt of this task analyses it again"
+  return 1
 }
 
 # task_requeue: after a stop by SIGTERM (the time limit's --signal, a preemption) under SLURM,
@@ -591,4 +632,20 @@ study_census() {
   if [[ -n $census_not_complete ]]; then
     log "not complete: tasks $census_not_complete (also in $STUDY_DIR/missing_tasks.txt); to run them again: jobs/$STUDY/submit.sh --array '$census_not_complete' (completed runs are skipped in any case)"
   fi
+}
+
+# study_figures KIND: collect.sh's study-level results: tools/study_figures.py KIND (biaxial
+# or shear) on $STUDY_DIR/runs, written to $STUDY_DIR/figures/KIND.* (fits, tables, figures).
+# Too few runs for some fit or figure is logged, not an error (a partial study); a failure to
+# read the runs is: status 1.
+study_figures() {
+  local cmd=("$STUDY_ROOT/tools/study_figures.py" "$1" --dir "$STUDY_DIR/runs" -o "$STUDY_DIR/figures/$1")
+  local status=0
+  log "study-level results: $PYTHON $(shell_join "${cmd[@]}")"
+  "$PYTHON" "${cmd[@]}" || status=$?
+  case $status in
+    0) return 0 ;;
+    1) log "warning: too few runs for some of the study-level fits or figures (see above)"; return 0 ;;
+    *) log "error: tools/study_figures.py failed (exit status $status)"; return 1 ;;
+  esac
 }

@@ -51,4 +51,5 @@ log "tabulating and plotting: $PYTHON $(shell_join "${plot[@]}")"
   log "error: collect_plot.py failed (exit status $?)"
   status=1
 }
+study_figures shear || status=1
 exit "$status"

@@ -27,9 +27,13 @@
 #   - another attempt of the task still running (it holds <run_dir>.lock, next to the run
 #     folder) -> exit 2, nothing run or written (a resubmission cannot mix two runs' output);
 #   - <run_dir>/<summary> exists with "completed": true  -> "skip", exit 0, nothing run;
+#   - completed, but <run_dir>/shear.analysis.h5 missing -> only `talus analyse` (below);
 #   - anything else -> talus run --restart: it resumes from the newest valid checkpoint in
 #     <run_dir> (<output stem>.checkpoint/), or starts from step 0 when there is none; with
 #     --overwrite when <run_dir> holds what an unfinished attempt left.
+# A completed run is then analysed: $TALUS analyse <run_dir>/shear.h5 -o
+# <run_dir>/shear.analysis.h5 --overwrite --frames all (serial; STUDY_ANALYSE in common.sh);
+# a failed analysis is the task's failure (exit 1).
 # SIGTERM/SIGINT reach talus: through `scancel --signal` in a SLURM job launched with srun
 # (srun would cancel the step and kill talus), else through the launcher. talus writes a
 # checkpoint after the current step, then what it has, and exits 1; in a SLURM job the task

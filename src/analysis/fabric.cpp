@@ -33,7 +33,12 @@ FabricAccumulator::FabricAccumulator(Real mean_fn, FabricSettings settings)
   for (std::size_t k = 1; k < e.size(); ++k) {
     TALUS_REQUIRE(e[k] > e[k - 1], "FabricAccumulator: class edges must increase strictly");
   }
-  data_.assign((classes() + 1) * kGroupSize, 0.0);
+  TALUS_REQUIRE(
+      settings_.orientation_bins >= 1,
+      "FabricAccumulator: orientation_bins must be >= 1, got " << settings_.orientation_bins);
+  TALUS_REQUIRE(settings_.network_split > 0 && std::isfinite(settings_.network_split),
+                "FabricAccumulator: network_split must be > 0, got " << settings_.network_split);
+  data_.assign(network_offset(2), 0.0);
 }
 
 void FabricAccumulator::add(const ContactSample& c) {
@@ -55,6 +60,16 @@ void FabricAccumulator::add(const ContactSample& c) {
     d[2] += n.x() * n.x();
     d[3] += n.x() * n.y();
     d[4] += n.y() * n.y();
+    double* w = data_.data() + network_offset(xi >= settings_.network_split ? 1 : 0);
+    w[0] += 1;
+    w[1] += n.x() * n.x();
+    w[2] += n.x() * n.y();
+    w[3] += n.y() * n.y();
+    Real th = std::atan2(n.y(), n.x());
+    if (th < 0) th += kPi;
+    const int bins = settings_.orientation_bins;
+    const int k = std::clamp(static_cast<int>(th / kPi * bins), 0, bins - 1);
+    w[kNetworkHead + static_cast<std::size_t>(k)] += 1;
   }
   d[5] += s(0, 0);
   d[6] += s(0, 1);
@@ -124,6 +139,27 @@ FabricResult FabricAccumulator::result() const {
     }
     c.mu_star = partial_mu_star(s, total_s);
     r.classes.push_back(c);
+  }
+  const int bins = settings_.orientation_bins;
+  for (int k = 0; k <= bins; ++k) r.orientation_edges.push_back(kPi * k / bins);
+  for (int strong = 0; strong < 2; ++strong) {
+    const double* w = data_.data() + network_offset(strong);
+    FabricNetwork& net = strong ? r.strong : r.weak;
+    net.count = std::llround(w[0]);
+    if (net.count > 0) {
+      const Real n = static_cast<Real>(net.count);
+      net.fabric << w[1] / n, w[2] / n, w[2] / n, w[3] / n;
+      const Principal p = principal(net.fabric);
+      net.a = 2 * (p.major - p.minor);
+      net.theta = p.angle;
+      for (int k = 0; k < bins; ++k) {
+        net.orientation.push_back(w[kNetworkHead + static_cast<std::size_t>(k)] / (n * kPi / bins));
+      }
+    } else {
+      net.fabric = Mat2::Constant(kNaN);
+      net.a = net.theta = kNaN;
+      net.orientation.assign(static_cast<std::size_t>(bins), kNaN);
+    }
   }
   // xi0: first sign change of a' between consecutive non-empty classes.
   r.xi0 = kNaN;

@@ -718,6 +718,7 @@ void write_pdf(const Output& out, hid_t parent, const char* name,
     r = analysis::compute_pdf(contacts, filter, bins);
   } else {
     const auto& e = bins.edges();
+    r.edges = e;
     for (std::size_t k = 0; k + 1 < e.size(); ++k) r.centers.push_back(0.5 * (e[k] + e[k + 1]));
     r.density.assign(r.centers.size(), 0.0);
     r.counts.assign(r.centers.size(), 0);
@@ -727,6 +728,10 @@ void write_pdf(const Output& out, hid_t parent, const char* name,
   out.f64(g.get(), "centers", r.centers);
   out.f64(g.get(), "density", r.density);
   out.i64(g.get(), "counts", r.counts);
+  out.f64(g.get(), "edges", r.edges);
+  out.attr_i64(g.get(), "total", r.total);
+  out.attr_i64(g.get(), "below", r.below);
+  out.attr_i64(g.get(), "above", r.above);
   out.attr_f64(g.get(), "mean", m);
   out.attr_f64(g.get(), "alpha", r.alpha);
   out.attr_f64(g.get(), "alpha_err", r.alpha_error);
@@ -861,6 +866,12 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
       cl.xi_mean = cl.fraction = cl.a_prime = cl.mu_star = kNaN;
       fa.classes.push_back(cl);
     }
+    const int bins = fabric_settings.orientation_bins;
+    for (int k = 0; k <= bins; ++k) fa.orientation_edges.push_back(kPi * k / bins);
+    for (analysis::FabricNetwork* net : {&fa.strong, &fa.weak}) {
+      net->a = net->theta = kNaN;
+      net->orientation.assign(static_cast<std::size_t>(bins), kNaN);
+    }
   }
   const Real mean_fn = n_fn > 0 ? sum_fn / static_cast<Real>(n_fn) : kNaN;
 
@@ -955,6 +966,17 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
     out.i64(ag.get(), "class_count", count);
     out.f64(ag.get(), "a_prime", a_prime);
     out.f64(ag.get(), "mu_star", mu);
+    out.f64(ag.get(), "orientation_edges", fa.orientation_edges);
+    out.attr_f64(ag.get(), "network_split", fabric_settings.network_split);
+    const std::pair<const char*, const analysis::FabricNetwork*> networks[] = {
+        {"strong", &fa.strong}, {"weak", &fa.weak}};
+    for (const auto& [name, net] : networks) {
+      Id ng = out.group(ag.get(), name);
+      out.attr_i64(ng.get(), "count", net->count);
+      out.attr_f64(ng.get(), "a", net->a);
+      out.attr_f64(ng.get(), "theta", net->theta);
+      out.f64(ng.get(), "orientation", net->orientation);
+    }
   }
   {
     Id rg = out.group(fg.get(), "profile");

@@ -1,8 +1,9 @@
 // talus analyse, end to end: a short run of input/small.toml (3 contact snapshots), then the
 // analysis file checked with h5py (layout, the populations' mu* adding up to the stress mu*,
 // the Love-Weber tensor recomputed from the raw contacts with the branch of docs/model.md,
-// skeleton, fabric, PDFs, profiles), the frame selection, and the refusals (missing input, not a
-// talus file, existing output, unknown or malformed --frames).
+// skeleton, fabric, PDFs and their fits redone by tools/study_figures.py's pooling, profiles), the
+// frame selection, and the refusals (missing input, not a talus file, existing output, unknown or
+// malformed --frames).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -35,6 +36,9 @@ std::string read_file(const fs::path& p) {
 const char* kCheck = R"PY(
 import sys, math
 import h5py, numpy as np
+sys.dont_write_bytecode = True
+sys.path.insert(0, TOOLS)
+import study_figures
 run_path, path = sys.argv[1], sys.argv[2]
 want = sys.argv[3].split(",") if len(sys.argv) > 3 else None
 def fail(msg):
@@ -99,8 +103,21 @@ with h5py.File(run_path, "r") as run, h5py.File(path, "r") as f:
             if d["density"].shape != d["centers"].shape or d["counts"].shape != d["centers"].shape:
                 fail(name + " pdf shapes " + q)
             if (d["density"][...] < 0).any(): fail(name + " negative density " + q)
-            for a in ("mean", "alpha", "alpha_err", "beta", "beta_err"):
+            for a in ("mean", "total", "below", "above", "alpha", "alpha_err", "beta", "beta_err"):
                 if a not in d.attrs: fail(name + " pdf attribute " + a)
+            counts = d["counts"][...]
+            if d["edges"].shape != (len(counts) + 1,): fail(name + " pdf edges " + q)
+            if int(counts.sum()) + int(d.attrs["below"]) + int(d.attrs["above"]) != int(d.attrs["total"]):
+                fail(name + " pdf total " + q)
+            # The pooled PDF of tools/study_figures.py over this one frame is the frame's own.
+            pooled = study_figures.pooled_pdf([counts], [int(d.attrs["total"])], d["edges"][...])
+            if not np.allclose(pooled["density"], d["density"][...], rtol=1e-12, atol=0):
+                fail(name + " pooled density " + q)
+            for a in ("alpha", "alpha_err", "beta", "beta_err"):
+                mine, theirs = pooled[a], float(d.attrs[a])
+                if mine is None and math.isnan(theirs): continue
+                if mine is None or abs(mine - theirs) > 1e-9 * max(1.0, abs(theirs)):
+                    fail(name + " pooled %s %s: %r vs talus %r" % (q, a, mine, theirs))
         fa = g["fabric"]
         for a in ("a", "theta", "xi0", "stress_angle", "mean_fn"):
             if a not in fa.attrs: fail(name + " fabric attribute " + a)
@@ -116,6 +133,14 @@ with h5py.File(run_path, "r") as run, h5py.File(path, "r") as f:
         if abs(total - float(st["mu_star"])) > 1e-9: fail(name + " mu* sum %r vs %r" % (total, st["mu_star"]))
         if not 0 <= float(fa.attrs["a"]) <= 2: fail(name + " fabric a")
         if abs(float(fa["class_fraction"][...].sum()) - 1) > 1e-12: fail(name + " class fractions")
+        edges = fa["orientation_edges"][...]
+        if edges.shape != (37,) or abs(edges[-1] - math.pi) > 1e-15: fail(name + " orientation edges")
+        counts = [int(fa[w].attrs["count"]) for w in ("strong", "weak")]
+        if sum(counts) != fc: fail(name + " strong + weak %s != %d" % (counts, fc))
+        for w, cnt in zip(("strong", "weak"), counts):
+            o = fa[w + "/orientation"][...]
+            if cnt > 0 and abs(float((o * np.diff(edges)).sum()) - 1) > 1e-12:
+                fail(name + " " + w + " orientation integral")
         if abs(float(fa.attrs["mean_fn"]) - float(g["pdf/fn"].attrs["mean"])) > 1e-9 * float(fa.attrs["mean_fn"]):
             fail(name + " mean fn")
         carrying = (force * c["normal"][...]).sum(axis=1) > 0
@@ -130,7 +155,7 @@ class AnalyseCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = talus_test::scratch("acli", "run");
-    std::ofstream(dir_ / "check.py") << kCheck;
+    std::ofstream(dir_ / "check.py") << "TOOLS = '" << TALUS_SOURCE_DIR << "/tools'\n" << kCheck;
     const Result r =
         shell("cd " + dir_.string() + " && " + kTalus + " run " + kSmall +
               " --set solver.steps=300 --set output.frame_every=100 -o " + (dir_ / "out").string());

@@ -16,3 +16,7 @@ set_tests_properties(tools.shear_study PROPERTIES LABELS tools TIMEOUT 300)
 add_test(NAME tools.shear_plots
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_shear_plots.py)
 set_tests_properties(tools.shear_plots PROPERTIES LABELS tools TIMEOUT 300)
+# The study-level figures and fits (tools/study_figures.py) on synthetic studies with known laws.
+add_test(NAME tools.study_figures
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_study_figures.py)
+set_tests_properties(tools.study_figures PROPERTIES LABELS tools TIMEOUT 300)

@@ -50,13 +50,20 @@ OUR_ENV = ("SCENE", "STUDY_DIR", "TALUS", "TABLE", "MPIRUN", "PREPARE_MPIRUN", "
            "SUMMARY_NAME", "TASK_SH", "SBATCH", "PYTHON", "EXTRA_SETS", "TASKS")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
-# A stand-in for talus: `run ... -o DIR [--overwrite]` records its arguments in DIR/args.txt
+# A stand-in for talus: `analyse RUN -o OUT ...` records its arguments next to RUN
+# (analyse_args.txt) and writes OUT (FAKE_ANALYSE=fail: exit 1, nothing written);
+# `run ... -o DIR [--overwrite]` records its arguments in DIR/args.txt
 # and, by FAKE_MODE: ok -> writes DIR/shear.summary.json with "completed": true, exit 0;
 # fail -> exit 1; wait -> waits for SIGTERM, then writes DIR/term and exits 1 (as talus does).
 # `prepare SCENE` creates $FAKE_SAMPLE.
 FAKE_TALUS = r"""#!/bin/bash
 set -euo pipefail
 if [[ $1 == prepare ]]; then echo sample > "$FAKE_SAMPLE"; exit 0; fi
+if [[ $1 == analyse ]]; then
+  printf '%s\n' "$@" > "$(dirname "$2")/analyse_args.txt"
+  [[ ${FAKE_ANALYSE:-ok} == ok ]] || { echo "fake talus: analysis failing" >&2; exit 1; }
+  echo analysis > "$4"; exit 0
+fi
 out=""
 args=("$@")
 for ((i = 0; i < ${#args[@]}; i++)); do
@@ -164,13 +171,17 @@ class StudyCase(unittest.TestCase):
     def run_dir(self, n):
         return os.path.join(self.study_dir, self.rows[n][3])
 
-    def write_summary(self, n, completed, extra=None, name="shear.summary.json"):
+    def write_summary(self, n, completed, extra=None, name="shear.summary.json", analysed=True):
+        """A summary; a completed run also gets its analysis file unless not `analysed`."""
         d = self.run_dir(n)
         os.makedirs(d, exist_ok=True)
         s = {"completed": completed}
         s.update(extra or {})
         with open(os.path.join(d, name), "w") as f:
             json.dump(s, f, indent=2)
+        if completed and analysed:
+            with open(os.path.join(d, "shear.analysis.h5"), "w") as f:
+                f.write("analysis")
 
     def write_full_summary(self, n, **override):
         mu_s, mu_r = expected(n)
@@ -327,6 +338,12 @@ class TaskDryRun(StudyCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("skip", r.stderr)
 
+        self.write_summary(9, True, analysed=False)  # completed, not analysed: analysis only
+        r = self.task("--dry-run", "--task", "9")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("analysing only", r.stderr)
+        self.assertEqual(r.stdout, "")
+
         self.write_summary(11, False)
         r = self.task("--dry-run", "--task", "11")
         self.assertEqual(r.returncode, 0, r.stderr)
@@ -387,7 +404,30 @@ class TaskRun(StudyCase):
         self.assertNotIn("--overwrite", args)
         for word in ("start", "mu_s=0.01", "mu_r=0.1", "end: exit status 0", "completed"):
             self.assertIn(word, r.stderr)
+        with open(os.path.join(self.run_dir(15), "analyse_args.txt")) as f:
+            self.assertEqual(f.read().split("\n")[:6],
+                             ["analyse", os.path.join(self.run_dir(15), "shear.h5"), "-o",
+                              os.path.join(self.run_dir(15), "shear.analysis.h5"), "--overwrite",
+                              "--frames"])
+        self.assertIn("analysis done", r.stderr)
         r = self.task("--task", "15", MPIRUN="")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("skip", r.stderr)
+
+    def test_analysis_failure_then_analysis_only(self):
+        self.make_sample()
+        r = self.task("--task", "3", MPIRUN="", FAKE_ANALYSE="fail")
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("error: the analysis of", r.stderr)
+        analysis = os.path.join(self.run_dir(3), "shear.analysis.h5")
+        self.assertFalse(os.path.exists(analysis))
+        os.remove(os.path.join(self.run_dir(3), "args.txt"))
+        r = self.task("--task", "3", MPIRUN="")  # completed: only the analysis is run again
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("analysing only", r.stderr)
+        self.assertTrue(os.path.exists(analysis))
+        self.assertFalse(os.path.exists(os.path.join(self.run_dir(3), "args.txt")))
+        r = self.task("--task", "3", MPIRUN="")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("skip", r.stderr)
 

@@ -559,6 +559,57 @@ TEST(AnalysisFabric, SignedAnisotropyChangesSignBetweenClasses) {
   EXPECT_TRUE(std::isnan(compute_fabric(y, s).xi0));
 }
 
+TEST(AnalysisFabric, StrongAndWeakNetworksAndTheirOrientations) {
+  // Weak contacts (fn = 0.5) at 12 degrees and -12 degrees (n or -n), strong (fn = 1.5, 2.5)
+  // at 97 degrees: <fn> = 1, the strong network is xi >= 1.
+  std::vector<ContactSample> c;
+  const Real deg = kPi / 180;
+  auto dir = [](Real a) { return Vec2(std::cos(a), std::sin(a)); };
+  for (int k = 0; k < 6; ++k) {
+    c.push_back(make_contact(dir(12 * deg), dir(12 * deg), 0.5, 0));
+    c.push_back(make_contact(-dir(-12 * deg), -dir(-12 * deg), 0.5, 0));
+  }
+  for (int k = 0; k < 3; ++k) {
+    c.push_back(make_contact(dir(97 * deg), dir(97 * deg), 1.5, 0));
+    c.push_back(make_contact(-dir(97 * deg), -dir(97 * deg), 2.5, 0));
+  }
+  c.push_back(make_contact(Vec2(1, 0), Vec2(1, 0), 0, 0));  // no force: in neither network
+  const FabricResult r = compute_fabric(c);
+  EXPECT_EQ(r.weak.count, 12);
+  EXPECT_EQ(r.strong.count, 6);
+  ASSERT_EQ(r.orientation_edges.size(), 37u);
+  EXPECT_DOUBLE_EQ(r.orientation_edges.back(), kPi);
+  ASSERT_EQ(r.weak.orientation.size(), 36u);
+  const Real width = kPi / 36;
+  // 12 degrees is in bin 2 ([10, 15) degrees), -12 folds to 168: bin 33; 97: bin 19.
+  for (int k = 0; k < 36; ++k) {
+    const Real weak = (k == 2 || k == 33) ? 0.5 / width : 0.0;
+    EXPECT_NEAR(r.weak.orientation[k], weak, 1e-9) << k;
+    EXPECT_NEAR(r.strong.orientation[k], k == 19 ? 1 / width : 0.0, 1e-9) << k;
+  }
+  Real integral = 0;
+  for (const Real p : r.weak.orientation) integral += p * width;
+  EXPECT_NEAR(integral, 1, 1e-12);
+  // Weak: F = [[cos^2 12, 0], [0, sin^2 12]] (the +-12 degrees cancel F_xy): a = 2 cos 24.
+  EXPECT_NEAR(r.weak.a, 2 * std::cos(24 * deg), 1e-12);
+  EXPECT_NEAR(r.weak.theta, 0, 1e-12);
+  EXPECT_NEAR(r.strong.a, 2, 1e-12);
+  EXPECT_NEAR(r.strong.theta, 97 * deg - kPi, 1e-12);  // (-pi/2, pi/2]
+  // The networks' contacts are the force-carrying ones; the classes agree.
+  std::int64_t strong_classes = 0;
+  for (const auto& cl : r.classes) strong_classes += cl.lower >= 1 ? cl.count : 0;
+  EXPECT_EQ(strong_classes, r.strong.count);
+  // An isotropic network has P = 1 / pi in every bin.
+  std::vector<ContactSample> iso;
+  for (int k = 0; k < 360; ++k) {
+    const Vec2 n = dir(kPi * (k + 0.5) / 360.0);
+    iso.push_back(make_contact(n, n, 1, 0));
+  }
+  for (const Real p : compute_fabric(iso).strong.orientation) EXPECT_NEAR(p, 1 / kPi, 1e-12);
+  EXPECT_EQ(compute_fabric(iso).weak.count, 0);
+  EXPECT_TRUE(std::isnan(compute_fabric(iso).weak.a));
+}
+
 TEST(AnalysisFabric, PartialFrictionSumsToMuStar) {
   const auto contacts = random_contacts(3000, 3, 0.1);
   StressAccumulator st;

@@ -21,6 +21,12 @@
 //   mu*(xi) = (S^xi_xy + S^xi_yx) / (S_xx + S_yy),  S = sum f (x) l,
 // with the total trace, so the classes plus the "other" group (contacts that carry no force,
 // kept for their f (x) l only) sum to mu* exactly.
+// Strong and weak networks (thesis section 4.5, Fig. 4.20): the force-carrying contacts with
+// xi >= network_split (default 1: fn >= <fn>) and below it; for each its fabric, anisotropy a
+// and direction theta as for the total, and the distribution P(theta) of the contact
+// directions theta = atan2(n_y, n_x) folded into [0, pi) (n and -n are one direction) over
+// `orientation_bins` equal bins: P_k = count_k / (N_network pi / bins), so that the integral
+// over [0, pi) is 1 and an isotropic network has P = 1 / pi.
 // Wall contacts follow the WallPolicy (stress.hpp) for everything.
 #pragma once
 
@@ -39,7 +45,18 @@ struct FabricSettings {
   std::vector<Real> class_edges = default_fabric_class_edges();  ///< lower edges of the classes
   Real force_threshold = 0;  ///< force-carrying: fn > force_threshold (N/m)
   WallPolicy walls = WallPolicy::include;
+  Real network_split = 1;     ///< strong network: xi >= network_split
+  int orientation_bins = 36;  ///< bins of P(theta) on [0, pi)
   bool operator==(const FabricSettings&) const = default;
+};
+
+/// The strong or the weak network.
+struct FabricNetwork {
+  std::int64_t count = 0;
+  Mat2 fabric = Mat2::Zero();     ///< <n (x) n> (NaN when empty)
+  Real a = 0;                     ///< 2 (f1 - f2) (NaN when empty)
+  Real theta = 0;                 ///< direction of f1 (rad), in (-pi/2, pi/2] (NaN when empty)
+  std::vector<Real> orientation;  ///< P(theta) per bin (1/rad; NaN when empty)
 };
 
 struct FabricClass {
@@ -64,6 +81,8 @@ struct FabricResult {
   Real mu_star_other = 0;      ///< part of mu* from the contacts without force
   std::vector<FabricClass> classes;
   Real xi0 = 0;  ///< where a'(xi) changes sign; NaN if it does not
+  FabricNetwork strong, weak;
+  std::vector<Real> orientation_edges;  ///< bin edges of P(theta), 0 .. pi (rad)
 };
 
 /// Signed anisotropy 2 (e1.F e1 - e2.F e2) of a fabric in the frame at angle `angle`.
@@ -72,8 +91,10 @@ Real signed_anisotropy(const Mat2& fabric, Real angle);
 class FabricAccumulator {
  public:
   /// Per group (classes, then other): [count, sum xi, sum nxnx, sum nxny, sum nyny,
-  /// S_xx, S_xy, S_yx, S_yy].
+  /// S_xx, S_xy, S_yx, S_yy]; then per network (weak, strong): [count, sum nxnx, sum nxny,
+  /// sum nyny, counts of the orientation bins...].
   static constexpr std::size_t kGroupSize = 9;
+  static constexpr std::size_t kNetworkHead = 4;
 
   /// `mean_fn` = <fn> over the force-carrying contacts (N/m, > 0).
   FabricAccumulator(Real mean_fn, FabricSettings settings = {});
@@ -93,6 +114,11 @@ class FabricAccumulator {
   double* group(std::size_t g) { return data_.data() + g * kGroupSize; }
   const double* group(std::size_t g) const { return data_.data() + g * kGroupSize; }
   std::size_t classes() const { return settings_.class_edges.size(); }
+  std::size_t network_offset(int strong) const {
+    return (classes() + 1) * kGroupSize +
+           static_cast<std::size_t>(strong) *
+               (kNetworkHead + static_cast<std::size_t>(settings_.orientation_bins));
+  }
 
   Real mean_fn_;
   FabricSettings settings_;
