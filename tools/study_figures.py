@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The study-level results of the thesis's two parameter studies, from their collected runs.
 
-    /usr/bin/python3 tools/study_figures.py biaxial --dir RUNS [-o PREFIX]
+    /usr/bin/python3 tools/study_figures.py biaxial --dir RUNS [-o PREFIX] [--bands]
     /usr/bin/python3 tools/study_figures.py shear --dir RUNS [-o PREFIX]
     /usr/bin/python3 tools/study_figures.py throughput --dir STUDIES [-o FILE.json]
 
@@ -12,7 +12,9 @@ A* = c / tan phi*), takes the group's dilatancy angle psi as the mean of its run
 summary's "dilatancy"), and writes
   PREFIX.csv         one row per group: mu_s, phi_s (deg), mu_r, sigma_a, pressures, phi_P,
                      phi_R (+- errors of the fits), delta_phi = phi_P - phi_R, psi (mean, min,
-                     max over the pressures), A_star_P, A_star_R, c_P, c_R;
+                     max over the pressures), A_star_P, A_star_R, c_P, c_R; with --bands the
+                     orientation and thickness of the shear band (tools/shear_bands.py on each
+                     run's <stem>.h5, means over the pressures; Fig. 3.5b);
   PREFIX.json        the same and the fits below;
   PREFIX.md          the fits next to the thesis's values;
   PREFIX_phi.png     Fig. 3.9: phi*_P and phi*_R against phi_s per mu_r (mean and extremes
@@ -144,16 +146,30 @@ def pm(v, e, spec=".3g"):
 
 
 # ---- chapter 3 -------------------------------------------------------------------------
-def biaxial_groups(folder):
+def run_bands(summary_path):
+    """tools/shear_bands.py on the run next to a summary: (orientation, thickness) or None."""
+    import shear_bands
+
+    stem = summary_path[:-len(".summary.json")]
+    try:
+        b = shear_bands.measure(stem + ".h5")["band"]
+    except shear_bands.InputError as e:
+        warn("no shear band for %s: %s" % (summary_path, e))
+        return None
+    return b["orientation_deg"], b["thickness_d"]
+
+
+def biaxial_groups(folder, bands=False):
     paths = mohr_coulomb.find_summaries(folder)
     if not paths:
         raise InputError("no *.summary.json under %s" % folder)
-    runs, psi = [], {}
+    runs, psi, band = [], {}, {}
     for path in paths:
         r = mohr_coulomb.read_run(path, include_incomplete=False)
         if r is None:
             continue
         runs.append(r)
+        band[path] = run_bands(path) if bands else None
         with open(path) as f:
             d = json.load(f).get("dilatancy")
         psi[path] = d.get("psi_deg") if isinstance(d, dict) else None
@@ -168,6 +184,9 @@ def biaxial_groups(folder):
                "sigma_a": sigma_a, "pressures": e["pressures"], "runs": len(g),
                "psi": statistics.fmean(psis) if psis else None,
                "psi_min": min(psis) if psis else None, "psi_max": max(psis) if psis else None}
+        bs = [band[r["path"]] for r in g if band[r["path"]] is not None]
+        row["band_orientation"] = statistics.fmean(b[0] for b in bs) if bs else None
+        row["band_thickness_d"] = statistics.fmean(b[1] for b in bs) if bs else None
         for state, tag in (("peak", "P"), ("residual", "R")):
             fit = e[state]
             row["phi_" + tag] = fit["phi_deg"]
@@ -232,7 +251,7 @@ def errorbar_spread(ax, xs, mean, lo, hi, **kw):
 
 
 def biaxial(args):
-    groups = biaxial_groups(args.dir)
+    groups = biaxial_groups(args.dir, args.bands)
     fits = {"exponential_phi_R": fit_exponential(groups)}
     ok = [g for g in groups if finite(g["psi"]) and finite(g["delta_phi"])]
     fits["psi_vs_phi_s"] = linear_fit([g["phi_s"] for g in ok], [g["psi"] for g in ok])
@@ -259,7 +278,7 @@ def biaxial(args):
     os.makedirs(os.path.dirname(os.path.abspath(prefix)), exist_ok=True)
     cols = ["mu_s", "phi_s", "mu_r", "sigma_a", "runs", "phi_P", "phi_P_err", "phi_R",
             "phi_R_err", "delta_phi", "psi", "psi_min", "psi_max", "phi_mu", "taylor_gap",
-            "A_star_P", "A_star_R", "c_P", "c_R"]
+            "A_star_P", "A_star_R", "c_P", "c_R", "band_orientation", "band_thickness_d"]
     with open(prefix + ".csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(cols + ["pressures"])
@@ -310,6 +329,11 @@ def write_biaxial_md(path, groups, fits, folder):
     f = fits["A_star_R_vs_sigma_a"] or {}
     row("β of the residual envelope", f.get("b"), f.get("b_err"), None)
     row("mean |φ*_P − (φ*_μ + ψ)| (eq. 3.14, °)", fits["taylor_gap_mean_abs_deg"], None, 0)
+    for key, name, thesis in (("band_orientation", "shear band orientation (Fig. 3.5b, °)", 60),
+                              ("band_thickness_d", "shear band thickness (⟨d⟩)", 10)):
+        m, se = mean_se([g[key] for g in groups])
+        if m is not None:
+            row(name + ", mean over the groups", m, se, thesis)
     lines += ["", "Errors: one standard error from the fits' covariance (the groups taken as "
               "independent points).", "", "| μ_s | μ_r | σ_a (MN/m) | p (MN/m) | φ*_P (°) | "
               "φ*_R (°) | Δφ* (°) | ψ (°) | A*_P (MN/m) |", "| --- | --- | --- | --- | --- | "
@@ -792,6 +816,9 @@ def main(argv=None):
         p = sub.add_parser(name)
         p.add_argument("--dir", required=True)
         p.add_argument("-o", "--output", default=default)
+        if name == "biaxial":
+            p.add_argument("--bands", action="store_true",
+                           help="also the shear bands of each run (tools/shear_bands.py)")
     args = ap.parse_args(argv)
     try:
         return {"biaxial": biaxial, "shear": shear, "throughput": throughput}[args.what](args)

@@ -48,5 +48,5 @@ log "fitting: $PYTHON tools/mohr_coulomb.py --dir $STUDY_DIR/runs -o $STUDY_DIR/
   log "error: tools/mohr_coulomb.py failed (exit status $?)"
   status=1
 }
-study_figures biaxial || status=1
+study_figures biaxial --bands || status=1
 exit "$status"

@@ -634,12 +634,12 @@ study_census() {
   fi
 }
 
-# study_figures KIND: collect.sh's study-level results: tools/study_figures.py KIND (biaxial
-# or shear) on $STUDY_DIR/runs, written to $STUDY_DIR/figures/KIND.* (fits, tables, figures).
-# Too few runs for some fit or figure is logged, not an error (a partial study); a failure to
-# read the runs is: status 1.
+# study_figures KIND [OPTION...]: collect.sh's study-level results: tools/study_figures.py
+# KIND (biaxial or shear) on $STUDY_DIR/runs with the options, written to
+# $STUDY_DIR/figures/KIND.* (fits, tables, figures). Too few runs for some fit or figure is
+# logged, not an error (a partial study); a failure to read the runs is: status 1.
 study_figures() {
-  local cmd=("$STUDY_ROOT/tools/study_figures.py" "$1" --dir "$STUDY_DIR/runs" -o "$STUDY_DIR/figures/$1")
+  local cmd=("$STUDY_ROOT/tools/study_figures.py" "$1" --dir "$STUDY_DIR/runs" -o "$STUDY_DIR/figures/$1" "${@:2}")
   local status=0
   log "study-level results: $PYTHON $(shell_join "${cmd[@]}")"
   "$PYTHON" "${cmd[@]}" || status=$?

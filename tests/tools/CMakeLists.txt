@@ -20,3 +20,7 @@ set_tests_properties(tools.shear_plots PROPERTIES LABELS tools TIMEOUT 300)
 add_test(NAME tools.study_figures
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_study_figures.py)
 set_tests_properties(tools.study_figures PROPERTIES LABELS tools TIMEOUT 300)
+# The shear-band measurement (tools/shear_bands.py) on synthetic runs with known bands.
+add_test(NAME tools.shear_bands
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_shear_bands.py)
+set_tests_properties(tools.shear_bands PROPERTIES LABELS tools TIMEOUT 300)

@@ -8,7 +8,8 @@ made from exact envelopes: phi*_R = 7 + (phi_inf - 7)(1 - exp(-0.1 phi_s)) with 
 and 28 degrees, phi*_P = phi*_R + 0.5 phi_s, psi = 7 + 0.5 phi_s (+-0.3 degrees between the
 pressures), A*_P = 1.4 sigma_a, A*_R = 0.5 sigma_a. The fits must give back phi*_0, alpha, k,
 psi_0, the slope 1 of psi against delta phi*, beta, and a zero eq. 3.14 gap; two groups are
-too few (exit 1, what was not fitted said); no summary is bad input (exit 2).
+too few (exit 1, what was not fitted said); no summary is bad input (exit 2); --bands gives
+each group the orientation and thickness of the band drawn into its runs' rotations.
 shear: 4 runs on a 2 x 2 (mu_s, mu_r) grid, each with a run file (gamma = step / 3000), a
 summary (critical window gamma in [0.8, 2]) and an analysis file of 6 snapshots, the 2 outside
 the window carrying outlier values; one run has no analysis file and is left out with a
@@ -37,6 +38,7 @@ TOOL = os.path.join(TOOLS, "study_figures.py")
 
 sys.dont_write_bytecode = True
 sys.path.insert(0, TOOLS)
+sys.path.insert(0, HERE)  # test_shear_bands: its synthetic runs
 import study_figures  # noqa: E402
 
 PHI0, ALPHA, K, BETA_P, BETA_R = 7.0, 0.1, 0.5, 1.4, 0.5
@@ -119,6 +121,25 @@ class Biaxial(unittest.TestCase):
         with open(prefix + ".md") as f:
             md = f.read()
         self.assertIn("| β in A* = β σ_a (peak envelope) | 1.4", md)
+
+    def test_shear_bands_of_the_runs(self):
+        import test_shear_bands
+
+        runs = os.path.join(self.dir, "runs")
+        write_biaxial(runs, mus_s=(0.1, 0.3), mus_r=(0.0,), sigmas_a=(0.0,))
+        for d in sorted(os.listdir(runs)):
+            test_shear_bands.write_run(os.path.join(runs, d, "biaxial.h5"), [(60, 8, 0)])
+        prefix = os.path.join(self.dir, "b")
+        r = run_tool("biaxial", "--dir", runs, "-o", prefix, "--bands")
+        self.assertIn(r.returncode, (0, 1), r.stderr)  # 2 groups: eq. 3.10 is not fitted
+        with open(prefix + ".json") as f:
+            groups = json.load(f)["groups"]
+        self.assertEqual(len(groups), 2)
+        for g in groups:
+            self.assertLessEqual(abs(g["band_orientation"] - 60), 1)
+            self.assertLessEqual(abs(g["band_thickness_d"] - 8), 1)
+        with open(prefix + ".md") as f:
+            self.assertIn("shear band orientation", f.read())
 
     def test_too_few_groups_and_no_summary(self):
         runs = os.path.join(self.dir, "runs")
@@ -260,6 +281,16 @@ class Shear(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("run talus analyse again", r.stderr)
         self.assertFalse(os.path.exists(self.prefix + ".csv"))
+
+
+class Fits(unittest.TestCase):
+    def test_linear_fit_through_origin(self):
+        f = study_figures.linear_fit([1, 2, 3], [1.5, 2.9, 4.6], through_origin=True)
+        b = (1.5 + 2 * 2.9 + 3 * 4.6) / 14
+        self.assertAlmostEqual(f["b"], b, places=14)
+        res = np.array([1.5, 2.9, 4.6]) - b * np.array([1, 2, 3])
+        self.assertAlmostEqual(f["b_err"], math.sqrt(res @ res / 2 / 14), places=14)
+        self.assertIsNone(study_figures.linear_fit([1, 1], [2, 3]))
 
 
 class Throughput(unittest.TestCase):
