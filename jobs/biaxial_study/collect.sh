@@ -9,6 +9,8 @@
 # of $TASKS, when given: submit.sh --array passes its list) it looks at
 # $STUDY_DIR/<run_dir>/<summary> and classifies the run:
 #   complete    the summary says "completed": true
+#   failed      the summary records a "failure" (talus stopped the test: it became invalid);
+#               not listed for a rerun, which would fail the same way
 #   incomplete  the summary says "completed": false (the run ended before eps1 was reached)
 #   partial     output but no summary (interrupted or failed attempt)
 #   missing     no output at all

@@ -100,6 +100,17 @@ summary_completed() {
   [[ -f "$1" ]] && grep -Eq '"completed"[[:space:]]*:[[:space:]]*true' "$1"
 }
 
+# summary_failure FILE: prints the "failure" text of the summary JSON FILE (a run that talus
+# stopped because its test became invalid, e.g. a biaxial sample leaking through its
+# membranes); status 1 and nothing printed when there is none.
+summary_failure() {
+  [[ -f "$1" ]] || return 1
+  local text
+  text=$(sed -n 's/^[[:space:]]*"failure":[[:space:]]*"\(.*\)",\{0,1\}[[:space:]]*$/\1/p' "$1" | head -n 1)
+  [[ -n $text ]] || return 1
+  printf '%s\n' "$text"
+}
+
 # shell_join WORD...: the words as one command line that a shell reads back as the same
 # words (quoted with printf %q only where needed).
 shell_join() {
@@ -237,6 +248,11 @@ study_task() {
     fi
     log "skip: $summary says \"completed\": true ($params)"
     exit 0
+  fi
+  local failure
+  if failure=$(summary_failure "$summary"); then
+    log "not rerun: the run failed ($params): $failure. It would fail the same way again; to run it anyway, remove $out_dir"
+    exit 1
   fi
   # Every attempt passes --restart: talus continues from the newest valid checkpoint in the
   # run folder (<output stem>.checkpoint/, written every CHECKPOINT_MINUTES and on SIGTERM),
@@ -540,7 +556,8 @@ submit_job() {
 # study_census [--tasks SPEC]: collect.sh's census of the runs. From the working folder
 # (WORKDIR, else the repository root), for every row of $TABLE (only the tasks of SPEC, else
 # of $TASKS, when given), classifies $STUDY_DIR/<run_dir>/<summary> as
-# complete, incomplete, partial or missing; writes $STUDY_DIR/collect.csv and
+# complete, failed (a "failure" in the summary: not listed for a rerun), incomplete, partial
+# or missing; writes $STUDY_DIR/collect.csv and
 # $STUDY_DIR/missing_tasks.txt. Sets SCENE, STUDY_DIR, TABLE, PYTHON (defaults),
 # summary_name, census_total, census_complete and census_not_complete (the ids, as an
 # sbatch --array list; empty when all are complete).
@@ -585,7 +602,7 @@ study_census() {
     ((${#tasks[@]} > 0)) || die 2 "--tasks (TASKS): no task in '$task_spec'"
     for t in "${tasks[@]}"; do wanted[$t]=1; done
   fi
-  local -A count=([complete]=0 [incomplete]=0 [partial]=0 [missing]=0)
+  local -A count=([complete]=0 [failed]=0 [incomplete]=0 [partial]=0 [missing]=0)
   local not_complete=() report="$STUDY_DIR/collect.csv" task run_dir dir summary status line
   echo "task,status,run_dir" >"$report"
   census_total=0
@@ -599,6 +616,8 @@ study_census() {
     summary="$dir/$summary_name"
     if summary_completed "$summary"; then
       status=complete
+    elif summary_failure "$summary" >/dev/null; then
+      status=failed
     elif [[ -f $summary ]]; then
       status=incomplete
     elif [[ -d $dir && -n $(ls -A "$dir") ]]; then
@@ -609,7 +628,9 @@ study_census() {
     count[$status]=$((count[$status] + 1))
     census_total=$((census_total + 1))
     echo "$task,$status,$run_dir" >>"$report"
-    if [[ $status != complete ]]; then
+    if [[ $status == failed ]]; then
+      log "failed: task $task, $dir: $(summary_failure "$summary") (not to be rerun: it would fail the same way)"
+    elif [[ $status != complete ]]; then
       not_complete+=("$task")
       [[ $status == missing ]] || log "$status: task $task, $dir"
     fi
@@ -628,7 +649,7 @@ study_census() {
   # shellcheck disable=SC2034  # read by the study's collect.sh
   census_complete=${count[complete]}
   printf '%s\n' "$census_not_complete" >"$STUDY_DIR/missing_tasks.txt"
-  log "$census_total runs: ${count[complete]} complete, ${count[incomplete]} incomplete, ${count[partial]} partial, ${count[missing]} missing (per run: $report)"
+  log "$census_total runs: ${count[complete]} complete, ${count[failed]} failed, ${count[incomplete]} incomplete, ${count[partial]} partial, ${count[missing]} missing (per run: $report)"
   if [[ -n $census_not_complete ]]; then
     log "not complete: tasks $census_not_complete (also in $STUDY_DIR/missing_tasks.txt); to run them again: jobs/$STUDY/submit.sh --array '$census_not_complete' (completed runs are skipped in any case)"
   fi

@@ -459,6 +459,12 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         log::error(error);
         return 1;
       }
+      if (protocol_done && !protocol->failure().empty()) {
+        checkpoints.remove_all();  // a rerun would end the same way
+        log::error(protocol->failure() + "; wrote " + out_file.string() +
+                   " (the run up to that step)");
+        return 1;
+      }
       if (options.prepare && protocol_done)
         log::info("wrote the prepared sample " + spec.sample.file);
     }

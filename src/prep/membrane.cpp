@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <unordered_map>
 
@@ -192,6 +193,38 @@ Real mean_width(const std::vector<Vec2>& left, const std::vector<Real>& left_r,
   for (std::size_t k = 0; k < poly.size(); ++k)
     area2 += cross(poly[k], poly[(k + 1) % poly.size()]);
   return std::abs(0.5 * area2) / (y_top - y_floor);
+}
+
+std::vector<Vec2> membrane_polygon(const std::vector<Vec2>& left, const std::vector<Vec2>& right,
+                                   Real y_floor, Real y_top) {
+  TALUS_REQUIRE(!left.empty() && !right.empty(), "membrane_polygon: empty membrane chain");
+  std::vector<Vec2> poly;
+  poly.reserve(left.size() + right.size() + 4);
+  poly.emplace_back(left.front().x(), y_floor);
+  poly.insert(poly.end(), left.begin(), left.end());
+  poly.emplace_back(left.back().x(), y_top);
+  poly.emplace_back(right.back().x(), y_top);
+  poly.insert(poly.end(), right.rbegin(), right.rend());
+  poly.emplace_back(right.front().x(), y_floor);
+  return poly;
+}
+
+Real distance_outside(const std::vector<Vec2>& polygon, const Vec2& p) {
+  const std::size_t n = polygon.size();
+  bool inside = false;
+  Real d2 = std::numeric_limits<Real>::infinity();
+  for (std::size_t k = 0, j = n - 1; k < n; j = k++) {
+    const Vec2& a = polygon[j];
+    const Vec2& b = polygon[k];
+    if ((a.y() > p.y()) != (b.y() > p.y()) &&
+        p.x() < a.x() + (p.y() - a.y()) * (b.x() - a.x()) / (b.y() - a.y()))
+      inside = !inside;
+    const Vec2 ab = b - a;
+    const Real len2 = ab.squaredNorm();
+    const Real t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, Real(0), Real(1)) : Real(0);
+    d2 = std::min(d2, (p - (a + t * ab)).squaredNorm());
+  }
+  return inside ? 0 : std::sqrt(d2);
 }
 
 }  // namespace talus::prep

@@ -49,6 +49,7 @@ constexpr const char* kSummaryDefinition =
     "sigma2 over the eps_q window; psi = asin(-d eps_p / d eps_q) over the dilatancy window "
     "(> 0: dilation)";
 constexpr std::int64_t kNoCap = std::numeric_limits<std::int64_t>::max();
+constexpr std::int64_t kContainmentEvery = 10;  // steps between two containment checks
 
 void global_sum(solver::Simulation& sim, double* v, int n) {
   if (sim.coupling()) sim.coupling()->sum(v, n);
@@ -308,6 +309,18 @@ class BiaxialTest final : public Protocol {
     cx_.assign(nc, 0);
     cy_.assign(nc, 0);
     cr_.assign(nc, 0);
+    // Disks already outside the chains in the prepared sample (pinched between a chain and
+    // its wall) are not confined by the membranes: the containment check leaves them out.
+    outside0_.assign(sample.radius.size(), 0);
+    if (!left_.empty() && !right_.empty()) {
+      std::vector<Vec2> pl, pr;
+      for (GlobalId g : left_) pl.push_back(sample.position[static_cast<std::size_t>(g)]);
+      for (GlobalId g : right_) pr.push_back(sample.position[static_cast<std::size_t>(g)]);
+      const auto poly = prep::membrane_polygon(pl, pr, y_floor_, y_top0_);
+      for (std::size_t g = 0; g < sample.radius.size(); ++g)
+        if (slot_[g] < 0 && prep::distance_outside(poly, sample.position[g]) > sample.radius[g])
+          outside0_[g] = 1;
+    }
     Real sum_d = 0;
     for (Real r : sample.radius) sum_d += 2 * r;
     mean_d_ = sum_d / static_cast<Real>(sample.radius.size());
@@ -353,6 +366,11 @@ class BiaxialTest final : public Protocol {
        << " cement bonds; confinement until static, then the top wall down at up to " << b_.v_max
        << " m/s (ramp " << b_.ramp_time << " s) to eps1 = " << b_.axial_strain;
     log::info(os.str());
+    const auto n_out = std::count(outside0_.begin(), outside0_.end(), 1);
+    if (n_out > 0)
+      log::info("biaxial: " + std::to_string(n_out) +
+                " disk(s) of the prepared sample lie outside the membrane chains (not confined; "
+                "left out of the containment check)");
   }
 
   void before_step(solver::Simulation& sim) override {
@@ -396,6 +414,7 @@ class BiaxialTest final : public Protocol {
     gather(sim);
     update_geometry(sim);
     ++stage_steps_;
+    if (stage_steps_ % kContainmentEvery == 0 && check_containment(sim)) return true;
     const bodies::Wall& top = sim.walls()[kTop];
     // Trailing mean of the top-wall force over average_steps (reset when shearing starts).
     force_step_ = top.reaction().y();
@@ -467,6 +486,8 @@ class BiaxialTest final : public Protocol {
             v_rms_};
   }
 
+  std::string failure() const override { return failure_; }
+
   std::string progress() const override {
     std::ostringstream os;
     if (stage_ == 0) {
@@ -517,6 +538,7 @@ class BiaxialTest final : public Protocol {
                              {"H0", h0_},
                              {"L0", l0_}},
                             {{"definition", kSummaryDefinition},
+                             {"failure", failure_},
                              {"peak_status", analysis::peak_status_name(s.peak.status)}});
   }
 
@@ -530,8 +552,9 @@ class BiaxialTest final : public Protocol {
        << ",\n  \"scene\": " << json_string(files.scene_file)
        << ",\n  \"command_line\": " << json_string(files.command_line)
        << ",\n  \"sample_file\": " << json_string(sample_spec_.file)
-       << ",\n  \"completed\": " << (completed_ ? "true" : "false")
-       << ",\n  \"parameters\": {\"pressure\": " << json_number(b_.pressure)
+       << ",\n  \"completed\": " << (completed_ ? "true" : "false");
+    if (!failure_.empty()) os << ",\n  \"failure\": " << json_string(failure_);
+    os << ",\n  \"parameters\": {\"pressure\": " << json_number(b_.pressure)
        << ", \"friction\": " << json_number(friction_)
        << ", \"rolling_friction\": " << json_number(rolling_)
        << ", \"bond_strength\": " << json_number(bond_strength_)
@@ -644,6 +667,41 @@ class BiaxialTest final : public Protocol {
     width_ = prep::mean_width(pl, rl, pr, rr, y_floor_, y_top);
   }
 
+  /// The containment check: a disk (not of the membranes, and inside them in the prepared
+  /// sample) whose centre is outside the membrane polygon (prep::membrane_polygon) by more than
+  /// its radius has left the sample;
+  /// the test is then over (failure_). Every rank checks its disks; the counts are summed.
+  bool check_containment(solver::Simulation& sim) {
+    const std::size_t nl = left_.size(), nr = right_.size();
+    if (nl == 0 || nr == 0) return false;
+    std::vector<Vec2> pl, pr;
+    for (std::size_t k = 0; k < nl + nr; ++k) (k < nl ? pl : pr).emplace_back(cx_[k], cy_[k]);
+    const std::vector<Vec2> poly = prep::membrane_polygon(pl, pr, y_floor_, top_y(sim));
+    const auto& d = sim.disks();
+    double out[3] = {0, 0, 0};  // count, sum x, sum y
+    for (Index k = 0; k < d.n_local(); ++k) {
+      const auto g = static_cast<std::size_t>(d.global_id()[k]);
+      if (slot_[g] >= 0 || outside0_[g]) continue;
+      const Real dist = prep::distance_outside(poly, d.position()[k]);
+      if (dist > d.radius()[k]) {
+        out[0] += 1;
+        out[1] += d.position()[k].x();
+        out[2] += d.position()[k].y();
+      }
+    }
+    global_sum(sim, out, 3);
+    if (out[0] == 0) return false;
+    std::ostringstream os;
+    os << "biaxial: " << out[0]
+       << " disk(s) left the sample through the membranes (around x = " << out[1] / out[0]
+       << " m, y = " << out[2] / out[0] << " m) by step " << sim.step_index()
+       << (stage_ == 0 ? " during the confinement" : "") << ", eps1 = " << eps1_
+       << ": the test is not valid beyond this point and was stopped (summary: \"completed\": "
+          "false, \"failure\")";
+    failure_ = os.str();
+    return true;
+  }
+
   void start_shear(solver::Simulation& sim) {
     stage_ = 1;
     force_window_.clear();
@@ -679,6 +737,7 @@ class BiaxialTest final : public Protocol {
   std::string scene_file_;
   std::vector<GlobalId> left_, right_, loose_left_, loose_right_;
   std::vector<int> slot_;          // membrane slot of each global id, -1 if none
+  std::vector<char> outside0_;     // 1: outside the chains in the prepared sample (by global id)
   std::vector<int> side_of_slot_;  // 0 left, 1 right
   std::vector<Real> cx_, cy_, cr_;
   Real y_floor_, y_top0_, density_;
@@ -696,6 +755,7 @@ class BiaxialTest final : public Protocol {
   std::deque<Real> force_window_;
   double force_sum_ = 0;
   bool completed_ = false;
+  std::string failure_;  // why the test was stopped early ("" if it was not)
   std::vector<BiaxialRow> rows_;
   BiaxialSummary summary_;
 };

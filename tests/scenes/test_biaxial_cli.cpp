@@ -1,6 +1,7 @@
 // talus prepare and talus run on a biaxial scene, end to end: the prepared sample, the run
 // at 2 ranks with its outputs and summary, the refusals (existing sample, missing sample,
-// sample made from other settings) and a stop by a signal sent to one rank only.
+// sample made from other settings), a sample leaking through its membranes (a failed run) and
+// a stop by a signal sent to one rank only.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -70,6 +71,33 @@ TEST(BiaxialCli, PrepareThenRunAtTwoRanksWritesOutputsAndSummary) {
   EXPECT_NE(h.output.find("'eps_q'"), std::string::npos) << h.output;
   EXPECT_NE(h.output.find("'sigma1'"), std::string::npos) << h.output;
   EXPECT_NE(h.output.find("1.0"), std::string::npos) << h.output;
+  fs::remove_all(dir);
+}
+
+TEST(BiaxialCli, SampleLeakingThroughItsMembranesStopsTheRunAsAFailure) {
+  // Nearly frictionless, cohesionless and at 16 times the pressure, the tiny sample squeezes a
+  // disk out past a membrane's end by eps1 ~ 0.08: the run stops there, writes what it has,
+  // says why in its summary and exits 1, and leaves no checkpoint to resume.
+  const fs::path dir = talus_test::scratch("bcli", "leak");
+  const fs::path scene = write_scene(dir, 0.4);
+  ASSERT_EQ(prepare(scene).status, 0);
+  const Result r = shell(kTalus + " run " + scene.string() +
+                         " --set laws.0.friction=0.01 --set laws.0.bond_strength=0"
+                         " --set biaxial.pressure=16e6 --checkpoint-steps 1000 -o " +
+                         (dir / "out").string());
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("left the sample through the membranes"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "out" / "tiny.h5"));
+  EXPECT_FALSE(fs::exists(dir / "out" / "tiny.checkpoint"));
+  const std::string json = read_file(dir / "out" / "tiny.summary.json");
+  EXPECT_NE(json.find("\"completed\": false"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"failure\": \"biaxial: 1 disk(s) left the sample"), std::string::npos)
+      << json;
+  // The same scene with its own friction and cement keeps its disks: no false alarm.
+  const Result ok = shell(kTalus + " run " + scene.string() +
+                          " --set biaxial.axial_strain=0.1 -o " + (dir / "ok").string());
+  EXPECT_EQ(ok.status, 0) << ok.output;
+  EXPECT_EQ(ok.output.find("left the sample"), std::string::npos) << ok.output;
   fs::remove_all(dir);
 }
 

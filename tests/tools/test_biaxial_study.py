@@ -531,16 +531,26 @@ class Collect(StudyCase):
         os.makedirs(self.run_dir(6))
         with open(os.path.join(self.run_dir(6), "biaxial.h5"), "w") as f:
             f.write("partial")
+        self.write_summary(8, False, {"failure": "biaxial: 1 disk(s) left the sample"})
         r = self.run_cmd([os.path.join(STUDY, "collect.sh")], timeout=240)
         self.assertEqual(r.returncode, 1, r.stderr)  # runs missing
-        self.assertIn("630 runs: 5 complete, 1 incomplete, 1 partial, 623 missing", r.stderr)
+        self.assertIn("630 runs: 5 complete, 1 failed, 1 incomplete, 1 partial, 622 missing",
+                      r.stderr)
+        self.assertIn("failed: task 8", r.stderr)
+        self.assertIn("1 disk(s) left the sample (not to be rerun", r.stderr)
         with open(os.path.join(self.study_dir, "missing_tasks.txt")) as f:
-            self.assertEqual(f.read().strip(), "5-629")
+            self.assertEqual(f.read().strip(), "5-7,9-629")  # not the failed one
         with open(os.path.join(self.study_dir, "collect.csv"), newline="") as f:
             status = {int(row["task"]): row["status"] for row in csv.DictReader(f)}
         self.assertEqual(len(status), 630)
-        self.assertEqual([status[n] for n in range(8)], ["complete"] * 5 +
-                         ["incomplete", "partial", "missing"])
+        self.assertEqual([status[n] for n in range(9)], ["complete"] * 5 +
+                         ["incomplete", "partial", "missing", "failed"])
+        # its task is not run again (it would fail the same way)
+        self.make_sample()
+        r = self.task("--task", "8", MPIRUN="")
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("not rerun: the run failed", r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.run_dir(8), "args.txt")))
         with open(os.path.join(self.study_dir, "mohr_coulomb.json")) as f:
             fit = json.load(f)
         self.assertEqual(len(fit["groups"]), 1)
@@ -548,12 +558,12 @@ class Collect(StudyCase):
         # TASKS (submit.sh --array passes it): only those rows are counted
         r = self.run_cmd([os.path.join(STUDY, "collect.sh")], timeout=240, TASKS="0-6")
         self.assertEqual(r.returncode, 1, r.stderr)
-        self.assertIn("7 runs: 5 complete, 1 incomplete, 1 partial, 0 missing", r.stderr)
+        self.assertIn("7 runs: 5 complete, 0 failed, 1 incomplete, 1 partial, 0 missing", r.stderr)
         with open(os.path.join(self.study_dir, "missing_tasks.txt")) as f:
             self.assertEqual(f.read().strip(), "5-6")
         r = self.run_cmd([os.path.join(STUDY, "collect.sh"), "--tasks", "0-2,4%2"], timeout=240)
         self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertIn("4 runs: 4 complete, 0 incomplete, 0 partial, 0 missing", r.stderr)
+        self.assertIn("4 runs: 4 complete, 0 failed, 0 incomplete, 0 partial, 0 missing", r.stderr)
         for bad in ("x", "5-3", "1%a"):
             r = self.run_cmd([os.path.join(STUDY, "collect.sh")], TASKS=bad)
             self.assertEqual(r.returncode, 2, bad)

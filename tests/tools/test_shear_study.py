@@ -530,7 +530,7 @@ class Collect(StudyCase):
             f.write("partial")
         r = self.run_cmd([os.path.join(STUDY, "collect.sh")], timeout=240)
         self.assertEqual(r.returncode, 1, r.stderr)  # runs missing
-        self.assertIn("168 runs: 15 complete, 1 incomplete, 1 partial, 151 missing", r.stderr)
+        self.assertIn("168 runs: 15 complete, 0 failed, 1 incomplete, 1 partial, 151 missing", r.stderr)
         with open(os.path.join(self.study_dir, "missing_tasks.txt")) as f:
             self.assertEqual(f.read().strip(), "12-23,25-29,31-166")
         with open(os.path.join(self.study_dir, "collect.csv"), newline="") as f:
@@ -564,7 +564,7 @@ class Collect(StudyCase):
             self.write_full_summary(n)
         r = self.run_cmd([os.path.join(STUDY, "collect.sh")], timeout=240)
         self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertIn("168 runs: 168 complete, 0 incomplete, 0 partial, 0 missing", r.stderr)
+        self.assertIn("168 runs: 168 complete, 0 failed, 0 incomplete, 0 partial, 0 missing", r.stderr)
         with open(os.path.join(self.study_dir, "missing_tasks.txt")) as f:
             self.assertEqual(f.read().strip(), "")
         _, rows = self.read_csv(os.path.join(self.study_dir, "critical_state.csv"))

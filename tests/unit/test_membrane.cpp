@@ -162,6 +162,34 @@ TEST(Membrane, MeanWidthOfStraightColumns) {
   EXPECT_NEAR(w, 10.0 + 2 * 2.0 / 10.0, 1e-12);
 }
 
+TEST(Membrane, PolygonAndDistanceOutside) {
+  // Straight chains at x = 1 and x = 9 from y = 1 to y = 9, floor 0, top wall 10: the polygon
+  // is the rectangle [1, 9] x [0, 10].
+  std::vector<Vec2> left, right;
+  for (int j = 0; j < 5; ++j) {
+    left.emplace_back(1, 1 + 2 * j);
+    right.emplace_back(9, 1 + 2 * j);
+  }
+  const std::vector<Vec2> poly = prep::membrane_polygon(left, right, 0, 10);
+  ASSERT_EQ(poly.size(), 14u);
+  EXPECT_EQ(poly.front(), Vec2(1, 0));
+  EXPECT_EQ(poly[6], Vec2(1, 10));
+  EXPECT_EQ(poly[7], Vec2(9, 10));
+  EXPECT_EQ(poly.back(), Vec2(9, 0));
+  EXPECT_EQ(prep::distance_outside(poly, Vec2(5, 5)), 0);
+  EXPECT_EQ(prep::distance_outside(poly, Vec2(1.5, 9.5)), 0);
+  EXPECT_NEAR(prep::distance_outside(poly, Vec2(11, 5)), 2, 1e-15);
+  EXPECT_NEAR(prep::distance_outside(poly, Vec2(-0.5, 4)), 1.5, 1e-15);
+  EXPECT_NEAR(prep::distance_outside(poly, Vec2(12, 14)), 5, 1e-14);  // from the corner (9, 10)
+  EXPECT_NEAR(prep::distance_outside(poly, Vec2(5, -0.25)), 0.25, 1e-15);
+  // A chain bent inwards: a point between it and the old wall is outside.
+  right[2].x() = 6;
+  const std::vector<Vec2> bent = prep::membrane_polygon(left, right, 0, 10);
+  // (from the segment (9, 3)-(6, 5): |(-3, 2) x (-1, 2)| / sqrt(13))
+  EXPECT_NEAR(prep::distance_outside(bent, Vec2(8, 5)), 4 / std::sqrt(13.0), 1e-12);
+  EXPECT_EQ(prep::distance_outside(bent, Vec2(5, 5)), 0);
+}
+
 // ---- prepared sample files ------------------------------------------------------------------
 
 fs::path temp_dir(const std::string& name) {

@@ -49,6 +49,15 @@ std::vector<Real> covered_heights(const std::vector<Real>& y, Real y_floor, Real
 /// proportion to covered_heights (equal shares when they are all zero). Sums to p H.
 std::vector<Real> membrane_forces(const std::vector<Real>& y, Real y_floor, Real y_top, Real p);
 
+/// The sample's outline for the containment check of the biaxial test: the polygon through
+/// the chains' centres (left chain floor to top, then the right chain top to floor), closed
+/// along the floor and the top wall. Chains in floor-to-top order.
+std::vector<Vec2> membrane_polygon(const std::vector<Vec2>& left, const std::vector<Vec2>& right,
+                                   Real y_floor, Real y_top);
+
+/// 0 when p is inside `polygon` (even-odd rule), else the distance from p to its edges (m).
+Real distance_outside(const std::vector<Vec2>& polygon, const Vec2& p);
+
 /// Mean width <L> (m): area of the polygon through the outer edges (x - r on the left chain,
 /// x + r on the right chain) of the two chains, closed by the floor and the top wall, over
 /// the height y_top - y_floor. Chains in floor-to-top order.

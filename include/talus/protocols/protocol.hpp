@@ -54,6 +54,11 @@ class Protocol {
   /// After the output file is in place: the protocol's own files. Returns "" or an error
   /// message; only rank 0 writes, the driver shares the outcome.
   virtual std::string write_files(const RunFiles& files, int rank) = 0;
+  /// Non-empty when the protocol ended the run early because its test is no longer valid (the
+  /// biaxial sample leaking through its membranes): after_step returned true, the output and
+  /// the protocol's files (summary "completed": false) are written, then the run fails with
+  /// this message (exit 1) and its checkpoints are removed (a rerun would fail the same way).
+  virtual std::string failure() const { return {}; }
   /// Saves or loads the protocol's evolving state (stage, windows, recorded rows) between two
   /// steps. A restart builds the protocol from the scene, calls start(), restores the
   /// simulation and then calls this to load: what start() derives from the scene need not be
