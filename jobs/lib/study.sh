@@ -328,6 +328,8 @@ study_task() {
     else
       log "end: exit status 0 after ${elapsed} s, but $summary is missing or says \"completed\": false ($params)"
     fi
+  elif failure=$(summary_failure "$summary"); then
+    log "end: exit status $status after ${elapsed} s: the run FAILED ($params): $failure; not to be rerun (it would fail the same way)"
   else
     log "end: exit status $status after ${elapsed} s: FAILED or stopped ($params); the next attempt resumes it from its last checkpoint"
     task_requeue

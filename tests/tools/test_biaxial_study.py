@@ -63,6 +63,7 @@ printf '%s\n' "$@" > "$out/args.txt"
 case ${FAKE_MODE:-ok} in
   ok) printf '{\n  "completed": true,\n  "parameters": {}\n}\n' > "$out/biaxial.summary.json" ;;
   fail) echo "fake talus: failing" >&2; exit 1 ;;
+  invalid) printf '{\n  "completed": false,\n  "failure": "biaxial: 1 disk(s) left the sample",\n  "parameters": {}\n}\n' > "$out/biaxial.summary.json"; exit 1 ;;
   wait)
     trap 'echo term > "$out/term"; exit 1' TERM
     touch "$out/started"
@@ -545,8 +546,14 @@ class Collect(StudyCase):
         self.assertEqual(len(status), 630)
         self.assertEqual([status[n] for n in range(9)], ["complete"] * 5 +
                          ["incomplete", "partial", "missing", "failed"])
-        # its task is not run again (it would fail the same way)
+        # a run that fails so is said to have failed, and is not requeued
         self.make_sample()
+        r = self.task("--task", "9", MPIRUN="", FAKE_MODE="invalid")
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("the run FAILED", r.stderr)
+        self.assertIn("not to be rerun", r.stderr)
+        self.assertNotIn("resumes it", r.stderr)
+        # its task is not run again (it would fail the same way)
         r = self.task("--task", "8", MPIRUN="")
         self.assertEqual(r.returncode, 1, r.stderr)
         self.assertIn("not rerun: the run failed", r.stderr)
