@@ -59,9 +59,10 @@ include/talus/analysis/pdf.hpp on the pooled density: alpha below 1, beta above)
   The sign of mu* and of the partial coefficients is that of the shear (positive).
 
 throughput: reads the task logs STUDIES/logs/*.log (jobs/lib/study.sh's "end: exit status 0
-after N s: completed" lines) and the summaries under STUDIES/*/runs, and writes FILE.json
-(default STUDIES/throughput.json): per study the runs, their total and median wall time, the
-elapsed time from the first start to the last end, runs per hour.
+after N s: completed" lines, and the "the run FAILED" ones) and writes FILE.json (default
+STUDIES/throughput.json): per study the completed runs, their total and median wall time, the
+elapsed time from the first start to the last end, runs per hour and per core-hour, and the
+failed runs with their total wall time.
 
 Exit status: 0 done; 1 too few runs for a figure or a fit, or none usable (what is missing is
 said), 2 bad input (no summary found, unreadable files, bad option).
@@ -763,6 +764,7 @@ def plot_shear(prefix, recs):
 
 # ---- throughput ------------------------------------------------------------------------
 END = re.compile(r"^(\S+) \[task (\d+)\] end: exit status 0 after (\d+) s: completed")
+FAILED = re.compile(r"^(\S+) \[task (\d+)\] end: exit status \d+ after (\d+) s: the run FAILED")
 START = re.compile(r"^(\S+) \[task (\d+)\] start: ")
 
 
@@ -779,12 +781,15 @@ def throughput(args):
     for name in sorted(os.listdir(logs)):
         if not name.endswith(".log") or name.startswith("prepare"):
             continue
-        ends, starts = [], []
+        ends, starts, failed = [], [], []
         with open(os.path.join(logs, name), errors="replace") as f:
             for line in f:
                 m = END.match(line)
                 if m:
                     ends.append((stamp(m.group(1)), int(m.group(2)), int(m.group(3))))
+                m = FAILED.match(line)
+                if m:
+                    failed.append(int(m.group(3)))
                 m = START.match(line)
                 if m:
                     starts.append(stamp(m.group(1)))
@@ -796,7 +801,8 @@ def throughput(args):
             "runs": len(ends), "run_seconds_total": sum(walls),
             "run_seconds_median": statistics.median(walls), "run_seconds_max": max(walls),
             "elapsed_seconds": span, "runs_per_hour": len(ends) * 3600 / span if span > 0 else None,
-            "runs_per_core_hour": len(ends) * 3600 / sum(walls) if sum(walls) else None}
+            "runs_per_core_hour": len(ends) * 3600 / sum(walls) if sum(walls) else None,
+            "failed_runs": len(failed), "failed_seconds_total": sum(failed)}
     if not out["studies"]:
         raise InputError("no completed task in %s/*.log" % logs)
     path = args.output or os.path.join(args.dir, "throughput.json")

@@ -10,8 +10,10 @@
 #          own run_local.sh (task.sh: skip, restart, lock), the biaxial and the shear subset
 #          side by side (--jobs 2, default: one serial run per core; --jobs 1: one after the
 #          other), each run on one rank;
-# collect  the studies' collect.sh on those tasks, then tools/study_figures.py on both, and
-#          the throughput ($OUT/throughput.json: runs, their wall times, runs per hour);
+# collect  the studies' collect.sh on those tasks (the census, the Mohr-Coulomb fits, the
+#          critical-state table and tools/study_figures.py: $OUT/biaxial/figures/biaxial.* and
+#          $OUT/shear/figures/shear.*), then the throughput ($OUT/throughput.json: runs, their
+#          wall times, runs per core-hour, failed runs);
 # all      (default) run then collect.
 #
 # The tasks (rows of jobs/biaxial_study/table.csv and jobs/shear_study/table.csv):
@@ -98,8 +100,6 @@ collect_stage() {
     PYTHON="$PYTHON" jobs/biaxial_study/collect.sh || status=1
   env STUDY_DIR="$OUT/shear" SCENE="$SHEAR_SCENE" TASKS="$SHEAR_TASKS" WORKDIR="$PWD" \
     PYTHON="$PYTHON" jobs/shear_study/collect.sh || status=1
-  "$PYTHON" tools/study_figures.py biaxial --dir "$OUT/biaxial/runs" -o "$OUT/figures/biaxial" || status=1
-  "$PYTHON" tools/study_figures.py shear --dir "$OUT/shear/runs" -o "$OUT/figures/shear" || status=1
   "$PYTHON" tools/study_figures.py throughput --dir "$OUT" -o "$OUT/throughput.json" || status=1
   return "$status"
 }

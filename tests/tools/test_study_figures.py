@@ -306,7 +306,10 @@ class Throughput(unittest.TestCase):
                         "completed (mu_s=0.2)\n"
                         "2026-12-24T02:04:00+0000 [task 2] start: mu_s=0.3\n"
                         "2026-12-24T02:05:00+0000 [task 2] end: exit status 1 after 60 s: "
-                        "FAILED\n")
+                        "FAILED\n"
+                        "2026-12-24T02:05:00+0000 [task 3] start: mu_s=0.4\n"
+                        "2026-12-24T02:05:30+0000 [task 3] end: exit status 1 after 30 s: "
+                        "the run FAILED (mu_s=0.4): biaxial: 1 disk(s) left the sample\n")
             out = os.path.join(tmp, "t.json")
             r = run_tool("throughput", "--dir", tmp, "-o", out)
             self.assertEqual(r.returncode, 0, r.stderr)
@@ -316,6 +319,7 @@ class Throughput(unittest.TestCase):
             self.assertEqual(b["run_seconds_median"], 120)
             self.assertAlmostEqual(b["runs_per_core_hour"], 30.0)
             self.assertEqual(b["elapsed_seconds"], 240)
+            self.assertEqual((b["failed_runs"], b["failed_seconds_total"]), (1, 30))
 
 
 if __name__ == "__main__":
