@@ -60,6 +60,9 @@ void FabricAccumulator::add(const ContactSample& c) {
     d[2] += n.x() * n.x();
     d[3] += n.x() * n.y();
     d[4] += n.y() * n.y();
+  }
+  if (g < classes() && !c.wall) {  // the networks: grain-grain contacts only
+    const Vec2& n = c.normal;
     double* w = data_.data() + network_offset(xi >= settings_.network_split ? 1 : 0);
     w[0] += 1;
     w[1] += n.x() * n.x();

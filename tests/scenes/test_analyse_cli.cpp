@@ -136,7 +136,8 @@ with h5py.File(run_path, "r") as run, h5py.File(path, "r") as f:
         edges = fa["orientation_edges"][...]
         if edges.shape != (37,) or abs(edges[-1] - math.pi) > 1e-15: fail(name + " orientation edges")
         counts = [int(fa[w].attrs["count"]) for w in ("strong", "weak")]
-        if sum(counts) != fc: fail(name + " strong + weak %s != %d" % (counts, fc))
+        grain = int((((force * c["normal"][...]).sum(axis=1) > 0) & (bj >= 0)).sum())
+        if sum(counts) != grain: fail(name + " strong + weak %s != %d grain contacts" % (counts, grain))
         for w, cnt in zip(("strong", "weak"), counts):
             o = fa[w + "/orientation"][...]
             if cnt > 0 and abs(float((o * np.diff(edges)).sum()) - 1) > 1e-12:

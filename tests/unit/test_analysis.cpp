@@ -574,6 +574,9 @@ TEST(AnalysisFabric, StrongAndWeakNetworksAndTheirOrientations) {
     c.push_back(make_contact(-dir(97 * deg), -dir(97 * deg), 2.5, 0));
   }
   c.push_back(make_contact(Vec2(1, 0), Vec2(1, 0), 0, 0));  // no force: in neither network
+  ContactSample on_wall = make_contact(Vec2(0, 1), Vec2(0, 1), 1, 0);
+  on_wall.wall = true;  // a wall's contact: in the fabric, not in the networks
+  c.push_back(on_wall);
   const FabricResult r = compute_fabric(c);
   EXPECT_EQ(r.weak.count, 12);
   EXPECT_EQ(r.strong.count, 6);
@@ -595,10 +598,12 @@ TEST(AnalysisFabric, StrongAndWeakNetworksAndTheirOrientations) {
   EXPECT_NEAR(r.weak.theta, 0, 1e-12);
   EXPECT_NEAR(r.strong.a, 2, 1e-12);
   EXPECT_NEAR(r.strong.theta, 97 * deg - kPi, 1e-12);  // (-pi/2, pi/2]
-  // The networks' contacts are the force-carrying ones; the classes agree.
+  // The networks' contacts are the force-carrying grain-grain ones; the classes (which hold
+  // the wall's contact too) agree but for it.
   std::int64_t strong_classes = 0;
   for (const auto& cl : r.classes) strong_classes += cl.lower >= 1 ? cl.count : 0;
-  EXPECT_EQ(strong_classes, r.strong.count);
+  EXPECT_EQ(strong_classes, r.strong.count + 1);
+  EXPECT_EQ(r.count, r.strong.count + r.weak.count + 1);
   // An isotropic network has P = 1 / pi in every bin.
   std::vector<ContactSample> iso;
   for (int k = 0; k < 360; ++k) {

@@ -21,9 +21,10 @@
 //   mu*(xi) = (S^xi_xy + S^xi_yx) / (S_xx + S_yy),  S = sum f (x) l,
 // with the total trace, so the classes plus the "other" group (contacts that carry no force,
 // kept for their f (x) l only) sum to mu* exactly.
-// Strong and weak networks (thesis section 4.5, Fig. 4.20): the force-carrying contacts with
-// xi >= network_split (default 1: fn >= <fn>) and below it; for each its fabric, anisotropy a
-// and direction theta as for the total, and the distribution P(theta) of the contact
+// Strong and weak networks (thesis section 4.5, Fig. 4.20): the force-carrying grain-grain
+// contacts (not those with walls, whatever the WallPolicy: a wall's contacts all share its
+// normal) with xi >= network_split (default 1: fn >= <fn>) and below it; for each its fabric,
+// anisotropy a and direction theta as for the total, and the distribution P(theta) of the contact
 // directions theta = atan2(n_y, n_x) folded into [0, pi) (n and -n are one direction) over
 // `orientation_bins` equal bins: P_k = count_k / (N_network pi / bins), so that the integral
 // over [0, pi) is 1 and an isotropic network has P = 1 / pi.
