@@ -48,6 +48,10 @@ include/talus/analysis/pdf.hpp on the pooled density: alpha below 1, beta above)
   PREFIX_maps.png    isovalue maps over (mu_s, mu_r) of mu*, k, nu, nu', alpha, beta, xi0
                      (Figs. 4.7, 4.9, 4.10, 4.12, 4.18, 4.19, 4.23; linear interpolation
                      between the runs, which are marked);
+  PREFIX_pdf_maps.png  Figs. 4.18-4.19 whole: alpha and beta of the f_n, f_t and M PDFs
+                     (P ~ xi^alpha below the mean: the thesis's alpha is minus this one; at
+                     mu_s = 0 the f_t PDF, at mu_r = 0 the M PDF hold the walls' contacts
+                     only, the walls being rough);
   PREFIX_partial.png Fig. 4.8: mu* and its four partial coefficients against mu_s at the
                      mu_r closest to 0.3, and against mu_r at the mu_s closest to 0.4;
   PREFIX_pdf.png     the pooled PDFs of f_n (log-log below the mean, semi-log above) of the
@@ -580,9 +584,10 @@ def shear_run(summary_path):
     for w in ("strong", "weak"):
         rec["orientation"][w] = (None if orient[w] is None else
                                  (orient[w] / (orient_n[w] * np.diff(orient_edges))).tolist())
-    for q in ("fn",):
-        rec["alpha"], rec["alpha_err"] = rec["pdf"][q]["alpha"], rec["pdf"][q]["alpha_err"]
-        rec["beta"], rec["beta_err"] = rec["pdf"][q]["beta"], rec["pdf"][q]["beta_err"]
+    for q, tag in (("fn", ""), ("ft", "_t"), ("moment", "_M")):
+        for key in ("alpha", "alpha_err", "beta", "beta_err"):
+            name = key.replace("alpha", "alpha" + tag).replace("beta", "beta" + tag)
+            rec[name] = rec["pdf"][q][key] if q in rec["pdf"] else None
     return rec
 
 
@@ -590,10 +595,15 @@ SHEAR_COLUMNS = ["mu_s", "mu_r", "frames", "mu_star", "mu_star_err", "mu_frames"
                  "mu_frames_err", "mu_s-nr", "mu_ns-r", "mu_s-r", "mu_ns-nr", "k", "k_err",
                  "nu", "nu_err", "nu_skeleton", "nu_skeleton_err", "z", "a", "a_strong",
                  "a_weak", "xi0", "xi0_err",
-                 "alpha", "alpha_err", "beta", "beta_err", "I"]
+                 "alpha", "alpha_err", "beta", "beta_err", "alpha_t", "beta_t", "alpha_M",
+                 "beta_M", "I"]
 MAPS = [("mu_star", "μ* (Fig. 4.7)"), ("k", "k (Fig. 4.9)"), ("nu", "ν (Fig. 4.10)"),
         ("nu_skeleton", "ν′ (Fig. 4.12)"), ("alpha", "α of P(f_n) below ⟨f_n⟩ (Fig. 4.18)"),
         ("beta", "β of P(f_n) above ⟨f_n⟩ (Fig. 4.19)"), ("xi0", "ξ0 (Fig. 4.23)")]
+# Figs. 4.18 and 4.19 whole: the exponents of the three PDFs (P ~ xi^alpha below the mean,
+# exp(-beta xi) above; the thesis writes xi^-alpha: its alpha is minus this one)
+PDF_MAPS = [("alpha", "α_n"), ("alpha_t", "α_t"), ("alpha_M", "α_M"), ("beta", "β_n"),
+            ("beta_t", "β_t"), ("beta_M", "β_M")]
 
 
 def shear(args):
@@ -631,7 +641,10 @@ def write_shear_md(path, recs, folder):
              "analysed snapshots of that window ± standard errors; α, β: fits of the f_n PDF "
              "pooled over those snapshots." % (len(recs), folder), "",
              "Thesis (docs/model.md): μ* ≤ 0.3 at μ_r = 0; μ*(μ_s = 0) ≈ 0.15; μ* saturates "
-             "with μ_s at a level rising with μ_r.", "",
+             "with μ_s at a level rising with μ_r. Its force PDFs (eq. 4.12, P ∝ ξ^−α_n below "
+             "the mean: its α_n is minus the α here): medium S1 (μ_s 0.4, μ_r 0) α = +0.17, "
+             "β = 1.64; S2 (μ_s 0.7, μ_r 0.5) α = −0.36, β = 0.78, in this table's "
+             "convention.", "",
              "| μ_s | μ_r | frames | μ* | k | ν | ν′ | Z | α | β | ξ0 |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in recs:
@@ -659,9 +672,20 @@ def plot_shear(prefix, recs):
     status = 0
     x = np.array([r["mu_s"] for r in recs], float)
     y = np.array([r["mu_r"] for r in recs], float)
-    fig, axes = plt.subplots(2, 4, figsize=(16, 7.5))
+    status = max(status, draw_maps(prefix + "_maps.png", x, y, recs, MAPS, (2, 4)))
+    status = max(status, draw_maps(prefix + "_pdf_maps.png", x, y, recs, PDF_MAPS, (2, 3),
+                                   "Figs. 4.18-4.19: P ~ ξ^α below the mean, e^(-βξ) above "
+                                   "(the thesis's α is −α)"))
+    plot_partial_pdf_networks(prefix, recs)
+    return status
+
+
+def draw_maps(path, x, y, recs, maps, shape, suptitle=None):
+    """Isovalue maps over (mu_s, mu_r) of `maps` [(key, title)]; 1 if too few runs."""
+    status = 0
+    fig, axes = plt.subplots(*shape, figsize=(4 * shape[1], 3.75 * shape[0]))
     axes = axes.ravel()
-    for ax, (key, title) in zip(axes, MAPS):
+    for ax, (key, title) in zip(axes, maps):
         z = np.array([r[key] if finite(r.get(key)) else np.nan for r in recs], float)
         ok = np.isfinite(z)
         ax.set_title(title, fontsize=9)
@@ -682,11 +706,17 @@ def plot_shear(prefix, recs):
                     transform=ax.transAxes)
             status = 1
         ax.plot(x, y, "k.", ms=3)
-    axes[-1].axis("off")
+    for ax in axes[len(maps):]:
+        ax.axis("off")
+    if suptitle:
+        fig.suptitle(suptitle, fontsize=9)
     fig.tight_layout()
-    fig.savefig(prefix + "_maps.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
+    return status
 
+
+def plot_partial_pdf_networks(prefix, recs):
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     mus_r = sorted({r["mu_r"] for r in recs})
     mus_s = sorted({r["mu_s"] for r in recs})
@@ -759,7 +789,6 @@ def plot_shear(prefix, recs):
     fig.tight_layout()
     fig.savefig(prefix + "_networks.png", dpi=120)
     plt.close(fig)
-    return status
 
 
 # ---- throughput ------------------------------------------------------------------------

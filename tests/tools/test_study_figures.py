@@ -272,7 +272,8 @@ class Shear(unittest.TestCase):
             weak = np.array(x["orientation"]["weak"]) * math.pi / 36
             self.assertAlmostEqual(weak[5], 0.5, places=12)
             self.assertAlmostEqual(x["a_strong"], 0.6, places=12)
-        for suffix in (".csv", ".md", "_maps.png", "_partial.png", "_pdf.png", "_networks.png"):
+        for suffix in (".csv", ".md", "_maps.png", "_pdf_maps.png", "_partial.png", "_pdf.png",
+                       "_networks.png"):
             self.assertGreater(os.path.getsize(self.prefix + suffix), 0, suffix)
 
     def test_analysis_without_edges_is_refused(self):
