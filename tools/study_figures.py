@@ -510,12 +510,12 @@ def shear_run(summary_path):
         return None
     stem = summary_path[:-len(".summary.json")]
     run_h5, ana_h5 = stem + ".h5", stem + ".analysis.h5"
-    for path in (run_h5, ana_h5):
-        if not os.path.isfile(path):
-            warn("%s: no %s (talus analyse %s --frames all): left out"
-                 % (summary_path, path, run_h5) if path == ana_h5 else
-                 "%s: no run file %s: left out" % (summary_path, path))
-            return None
+    if not os.path.isfile(run_h5):
+        warn("%s: no run file %s: left out" % (summary_path, run_h5))
+        return None
+    if not os.path.isfile(ana_h5):
+        warn("%s: no %s (talus analyse %s --frames all): left out" % (summary_path, ana_h5, run_h5))
+        return None
     g0, g1 = cs["gamma_window"]
     with h5py.File(run_h5, "r") as r:
         steps = r["observables/shear/gamma/step"][()]

@@ -60,19 +60,18 @@ void FabricAccumulator::add(const ContactSample& c) {
     d[2] += n.x() * n.x();
     d[3] += n.x() * n.y();
     d[4] += n.y() * n.y();
-  }
-  if (g < classes() && !c.wall) {  // the networks: grain-grain contacts only
-    const Vec2& n = c.normal;
-    double* w = data_.data() + network_offset(xi >= settings_.network_split ? 1 : 0);
-    w[0] += 1;
-    w[1] += n.x() * n.x();
-    w[2] += n.x() * n.y();
-    w[3] += n.y() * n.y();
-    Real th = std::atan2(n.y(), n.x());
-    if (th < 0) th += kPi;
-    const int bins = settings_.orientation_bins;
-    const int k = std::clamp(static_cast<int>(th / kPi * bins), 0, bins - 1);
-    w[kNetworkHead + static_cast<std::size_t>(k)] += 1;
+    if (!c.wall) {  // the networks: grain-grain contacts only
+      double* w = data_.data() + network_offset(xi >= settings_.network_split ? 1 : 0);
+      w[0] += 1;
+      w[1] += n.x() * n.x();
+      w[2] += n.x() * n.y();
+      w[3] += n.y() * n.y();
+      Real th = std::atan2(n.y(), n.x());
+      if (th < 0) th += kPi;
+      const int bins = settings_.orientation_bins;
+      const int k = std::clamp(static_cast<int>(th / kPi * bins), 0, bins - 1);
+      w[kNetworkHead + static_cast<std::size_t>(k)] += 1;
+    }
   }
   d[5] += s(0, 0);
   d[6] += s(0, 1);

@@ -857,21 +857,10 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
   if (any_force) {
     fa = analysis::compute_fabric(contacts, fabric_settings);
   } else {
-    fa.a = fa.theta = fa.xi0 = fa.stress_angle = kNaN;
-    const auto& e = fabric_settings.class_edges;
-    for (std::size_t k = 0; k < e.size(); ++k) {
-      analysis::FabricClass cl;
-      cl.lower = e[k];
-      cl.upper = k + 1 < e.size() ? e[k + 1] : std::numeric_limits<Real>::infinity();
-      cl.xi_mean = cl.fraction = cl.a_prime = cl.mu_star = kNaN;
-      fa.classes.push_back(cl);
-    }
-    const int bins = fabric_settings.orientation_bins;
-    for (int k = 0; k <= bins; ++k) fa.orientation_edges.push_back(kPi * k / bins);
-    for (analysis::FabricNetwork* net : {&fa.strong, &fa.weak}) {
-      net->a = net->theta = kNaN;
-      net->orientation.assign(static_cast<std::size_t>(bins), kNaN);
-    }
+    // No force: the empty accumulator's result (NaN fabrics, empty classes and networks);
+    // the major stress direction of a zero stress is undefined too.
+    fa = analysis::FabricAccumulator(1, fabric_settings).result();
+    fa.stress_angle = kNaN;
   }
   const Real mean_fn = n_fn > 0 ? sum_fn / static_cast<Real>(n_fn) : kNaN;
 

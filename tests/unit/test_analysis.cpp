@@ -611,6 +611,25 @@ TEST(AnalysisFabric, StrongAndWeakNetworksAndTheirOrientations) {
     iso.push_back(make_contact(n, n, 1, 0));
   }
   for (const Real p : compute_fabric(iso).strong.orientation) EXPECT_NEAR(p, 1 / kPi, 1e-12);
+  // Without any contact (talus analyse on a frame without force): NaN fabrics, empty classes
+  // and networks, the edges still there.
+  const FabricResult none = FabricAccumulator(1).result();
+  EXPECT_EQ(none.count, 0);
+  EXPECT_TRUE(std::isnan(none.a) && std::isnan(none.theta) && std::isnan(none.xi0));
+  ASSERT_EQ(none.classes.size(), 13u);
+  for (const auto& cl : none.classes) {
+    EXPECT_EQ(cl.count, 0);
+    EXPECT_TRUE(std::isnan(cl.fraction) && std::isnan(cl.xi_mean) && std::isnan(cl.a_prime) &&
+                std::isnan(cl.mu_star));
+  }
+  EXPECT_TRUE(std::isinf(none.classes.back().upper));
+  EXPECT_EQ(none.orientation_edges.size(), 37u);
+  for (const auto* net : {&none.strong, &none.weak}) {
+    EXPECT_EQ(net->count, 0);
+    EXPECT_TRUE(std::isnan(net->a) && std::isnan(net->theta));
+    ASSERT_EQ(net->orientation.size(), 36u);
+    EXPECT_TRUE(std::isnan(net->orientation[0]));
+  }
   EXPECT_EQ(compute_fabric(iso).weak.count, 0);
   EXPECT_TRUE(std::isnan(compute_fabric(iso).weak.a));
 }
