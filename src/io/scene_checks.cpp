@@ -427,6 +427,7 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
        << "\naverage_steps = " << integer(b.average_steps)
        << "\ntop_mass = " << format_real(b.top_mass)
        << "\nmembrane_stretch = " << format_real(b.membrane_stretch)
+       << "\nanchor_membranes = " << (b.anchor_membranes ? "true" : "false")
        << "\nconfine_max_steps = " << integer(b.confine_max_steps)
        << "\nconfine_min_steps = " << integer(b.confine_min_steps)
        << "\nstatic_velocity = " << format_real(b.static_velocity)

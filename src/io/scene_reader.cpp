@@ -1099,9 +1099,9 @@ void Reader::read_biaxial(const toml::table& root, SceneSpec& s) {
   v.line = loc_of(t->source()).line;
   check_keys(*t, path,
              {"pressure", "v_max", "ramp_time", "axial_strain", "average_steps", "top_mass",
-              "membrane_stretch", "confine_max_steps", "confine_min_steps", "static_velocity",
-              "static_steps", "residual_window", "residual_relative", "dilatancy_window",
-              "peak_smoothing", "peak_window", "peak_drop", "summary"});
+              "membrane_stretch", "anchor_membranes", "confine_max_steps", "confine_min_steps",
+              "static_velocity", "static_steps", "residual_window", "residual_relative",
+              "dilatancy_window", "peak_smoothing", "peak_window", "peak_drop", "summary"});
   if (!root.contains("sample"))
     error_at(*t, path, "needs a [sample] section: the test runs on a prepared sample");
   if (require(*t, "pressure", path)) real(*t, "pressure", path, v.pressure, gt(0));
@@ -1111,6 +1111,7 @@ void Reader::read_biaxial(const toml::table& root, SceneSpec& s) {
   integer(*t, "average_steps", path, v.average_steps, ge(1));
   real(*t, "top_mass", path, v.top_mass, ge(0));
   real(*t, "membrane_stretch", path, v.membrane_stretch, closed(0, 1));
+  boolean(*t, "anchor_membranes", path, v.anchor_membranes);
   integer(*t, "confine_max_steps", path, v.confine_max_steps, ge(1));
   integer(*t, "confine_min_steps", path, v.confine_min_steps, ge(0));
   real(*t, "static_velocity", path, v.static_velocity, gt(0));

@@ -354,15 +354,37 @@ class BiaxialTest final : public Protocol {
             "disks?)";
       throw RuntimeError(os.str());
     }
+    // Each chain's ends anchored to the floor and the top wall (they slide along it, do not
+    // leave it), and not cemented: docs/model.md, "Membranes".
+    std::vector<std::pair<GlobalId, int>> anchors;
+    std::vector<GlobalId> ends;
+    if (b_.anchor_membranes)
+      for (const auto* chain : {&left_, &right_}) {
+        if (chain->empty()) continue;
+        anchors.emplace_back(chain->front(), kFloor);
+        anchors.emplace_back(chain->back(), kTop);
+        ends.push_back(chain->front());
+        ends.push_back(chain->back());
+      }
+    double anchored = 0;
+    if (!anchors.empty()) {
+      anchored = static_cast<double>(sim.anchor_to_walls(anchors));
+      global_sum(sim, &anchored, 1);
+      if (static_cast<std::size_t>(anchored) != anchors.size())
+        log::global_warning("biaxial: only " + std::to_string(static_cast<int>(anchored)) +
+                            " of the " + std::to_string(anchors.size()) +
+                            " membrane ends are near their wall and anchored to it");
+    }
     double bonds = 0;
-    if (sim.laws().any_bonds()) bonds = static_cast<double>(sim.create_bonds());
+    if (sim.laws().any_bonds()) bonds = static_cast<double>(sim.create_bonds(ends));
     global_sum(sim, &bonds, 1);
     gather(sim);
     update_geometry(sim);
     std::ostringstream os;
     os << "biaxial test: p = " << b_.pressure << " N/m, membranes of " << left_.size() << " and "
-       << right_.size() << " disks (" << pairs.size() << " links; "
-       << loose_left_.size() + loose_right_.size() << " loose disks loaded too), " << bonds
+       << right_.size() << " disks (" << pairs.size() << " links, " << anchored
+       << " ends anchored; " << loose_left_.size() + loose_right_.size()
+       << " loose disks loaded too), " << bonds
        << " cement bonds; confinement until static, then the top wall down at up to " << b_.v_max
        << " m/s (ramp " << b_.ramp_time << " s) to eps1 = " << b_.axial_strain;
     log::info(os.str());
@@ -416,16 +438,22 @@ class BiaxialTest final : public Protocol {
     ++stage_steps_;
     if (stage_steps_ % kContainmentEvery == 0 && check_containment(sim)) return true;
     const bodies::Wall& top = sim.walls()[kTop];
-    // Trailing mean of the top-wall force over average_steps (reset when shearing starts).
-    force_step_ = top.reaction().y();
+    // Trailing mean of the grains' force on the top wall over average_steps (reset when
+    // shearing starts): its reaction without the anchors' pull, which is the membranes'.
+    force_step_ = top.reaction().y() + pull_step_;
     force_window_.push_back(force_step_);
     force_sum_ += force_step_;
+    pull_window_.push_back(pull_step_);
+    pull_sum_ += pull_step_;
     if (static_cast<std::int64_t>(force_window_.size()) > b_.average_steps) {
       force_sum_ -= force_window_.front();
       force_window_.pop_front();
+      pull_sum_ -= pull_window_.front();
+      pull_window_.pop_front();
     }
     sigma1_step_ = force_step_ / width_;
     sigma1_ = force_sum_ / static_cast<double>(force_window_.size()) / width_;
+    anchor_pull_ = pull_sum_ / static_cast<double>(pull_window_.size()) / width_;
     phi_deg_ =
         sigma1_ + sigma2_ > 0
             ? std::asin(std::clamp((sigma1_ - sigma2_) / (sigma1_ + sigma2_), -1.0, 1.0)) * kDeg
@@ -464,11 +492,20 @@ class BiaxialTest final : public Protocol {
   }
 
   std::vector<std::pair<std::string, std::string>> columns() const override {
-    return {{"stage", ""},         {"sigma1", "N m-1"},   {"sigma1_step", "N m-1"},
-            {"sigma2", "N m-1"},   {"eps1", ""},          {"eps2", ""},
-            {"eps_q", ""},         {"eps_p", ""},         {"height", "m"},
-            {"width", "m"},        {"phi_deg", "degree"}, {"inertial_number", ""},
-            {"rms_speed", "m s-1"}};
+    return {{"stage", ""},
+            {"sigma1", "N m-1"},
+            {"sigma1_step", "N m-1"},
+            {"sigma2", "N m-1"},
+            {"eps1", ""},
+            {"eps2", ""},
+            {"eps_q", ""},
+            {"eps_p", ""},
+            {"height", "m"},
+            {"width", "m"},
+            {"phi_deg", "degree"},
+            {"inertial_number", ""},
+            {"rms_speed", "m s-1"},
+            {"anchor_pull", "N m-1"}};
   }
   std::vector<double> values() const override {
     return {static_cast<double>(stage_),
@@ -483,7 +520,8 @@ class BiaxialTest final : public Protocol {
             width_,
             phi_deg_,
             inertial_,
-            v_rms_};
+            v_rms_,
+            anchor_pull_};
   }
 
   std::string failure() const override { return failure_; }
@@ -561,9 +599,10 @@ class BiaxialTest final : public Protocol {
        << ", \"wall_friction\": " << json_number(wall_friction_)
        << ", \"v_max\": " << json_number(b_.v_max)
        << ", \"ramp_time\": " << json_number(b_.ramp_time)
-       << ", \"axial_strain\": " << json_number(b_.axial_strain) << ", \"n_disks\": " << n_disks_
-       << ", \"mean_diameter\": " << json_number(mean_d_) << ", \"dt\": " << json_number(dt_)
-       << ", \"tolerance\": " << json_number(tolerance_)
+       << ", \"axial_strain\": " << json_number(b_.axial_strain)
+       << ", \"anchor_membranes\": " << (b_.anchor_membranes ? "true" : "false")
+       << ", \"n_disks\": " << n_disks_ << ", \"mean_diameter\": " << json_number(mean_d_)
+       << ", \"dt\": " << json_number(dt_) << ", \"tolerance\": " << json_number(tolerance_)
        << ", \"criterion\": " << json_string(criterion_)
        << "},\n  \"initial\": {\"H0\": " << json_number(h0_) << ", \"L0\": " << json_number(l0_)
        << ", \"confinement_steps\": " << confine_steps_
@@ -632,7 +671,8 @@ class BiaxialTest final : public Protocol {
   /// Positions of the membrane disks (and the rms speed) over all ranks.
   void gather(solver::Simulation& sim) {
     const std::size_t nc = cx_.size();
-    std::vector<double> buf(3 * nc + 2, 0.0);
+    std::vector<double> buf(3 * nc + 3, 0.0);
+    buf[3 * nc + 2] = anchor_pull_on_top(sim);
     const auto& d = sim.disks();
     for (Index k = 0; k < d.n_local(); ++k) {
       buf[3 * nc] += d.mass()[k] * d.velocity()[k].squaredNorm();
@@ -651,6 +691,19 @@ class BiaxialTest final : public Protocol {
       cr_[k] = buf[3 * k + 2];
     }
     v_rms_ = buf[3 * nc + 1] > 0 ? std::sqrt(buf[3 * nc] / buf[3 * nc + 1]) : 0.0;
+    pull_step_ = buf[3 * nc + 2];
+  }
+
+  /// This rank's part of the anchors' pull on the top wall (N/m, >= 0): the force of the
+  /// anchored chain ends' links with the top wall when in tension (the only links to a wall).
+  static Real anchor_pull_on_top(const solver::Simulation& sim) {
+    Real pull = 0;
+    const auto& info = sim.contacts().info();
+    const auto& solve = sim.contacts().solve();
+    for (std::size_t k = 0; k < info.size(); ++k)
+      if (info[k].wall == kTop && info[k].bond == contacts::BondState::link && solve[k].rn < 0)
+        pull += sim.contact_force(k).y();  // on the disk, towards the wall (+y)
+    return pull;
   }
 
   void update_geometry(const solver::Simulation& sim) {
@@ -706,6 +759,8 @@ class BiaxialTest final : public Protocol {
     stage_ = 1;
     force_window_.clear();
     force_sum_ = 0;
+    pull_window_.clear();
+    pull_sum_ = 0;
     confine_steps_ = stage_steps_;
     stage_steps_ = 0;
     h0_ = height_;
@@ -730,6 +785,8 @@ class BiaxialTest final : public Protocol {
        width_before_, h0_, l0_, sigma1_, sigma2_, eps1_, eps2_, phi_deg_, inertial_);
     ar(inertial_max_, v_rms_, force_step_, sigma1_step_, force_window_, force_sum_, completed_,
        rows_);
+    ar.tag("biaxial_anchors");
+    ar(pull_step_, pull_window_, pull_sum_, anchor_pull_);
   }
 
   scenes::BiaxialSpec b_;
@@ -754,6 +811,9 @@ class BiaxialTest final : public Protocol {
   Real force_step_ = 0, sigma1_step_ = 0;
   std::deque<Real> force_window_;
   double force_sum_ = 0;
+  Real pull_step_ = 0, anchor_pull_ = 0;  // the anchors' pull on the top wall (N/m; per <L>)
+  std::deque<Real> pull_window_;
+  double pull_sum_ = 0;
   bool completed_ = false;
   std::string failure_;  // why the test was stopped early ("" if it was not)
   std::vector<BiaxialRow> rows_;

@@ -97,7 +97,30 @@ std::int64_t Simulation::add_links(const std::vector<std::pair<GlobalId, GlobalI
   return linked;
 }
 
-std::int64_t Simulation::create_bonds() {
+std::int64_t Simulation::anchor_to_walls(const std::vector<std::pair<GlobalId, int>>& disk_wall) {
+  if (coupling_) coupling_->begin_step(*this);
+  prepare_bodies();
+  update_contacts();
+  std::int64_t anchored = 0;
+  for (auto& c : contacts_.info()) {
+    if (c.wall < 0) continue;
+    for (const auto& [g, w] : disk_wall) {
+      if (c.key.a != g || c.wall != w) continue;
+      c.bond = BondState::link;
+      c.bond_data = contacts::Bond{};
+      c.bond_data.gap0 = std::max(c.gap, Real(0));
+      ++anchored;
+    }
+  }
+  has_links_ = true;
+  refresh_kernel();
+  return anchored;
+}
+
+std::int64_t Simulation::create_bonds(const std::vector<GlobalId>& excluded) {
+  std::vector<GlobalId> skip = excluded;
+  std::sort(skip.begin(), skip.end());
+  const auto skipped = [&](GlobalId g) { return std::binary_search(skip.begin(), skip.end(), g); };
   if (coupling_) coupling_->begin_step(*this);
   prepare_bodies();
   update_contacts();
@@ -109,6 +132,7 @@ std::int64_t Simulation::create_bonds() {
     const contacts::PairLaw& law = laws_.at_index(c.law);
     if (law.bond_strength <= 0 || c.bond != BondState::none) continue;
     if (c.gap >= law.bond_create_gap * c.lever) continue;
+    if (skipped(c.key.a) || (c.wall < 0 && skipped(c.key.b))) continue;
     c.bond = BondState::intact;
     const Index i = solve[k].i;
     c.bond_data = contacts::Bond{};

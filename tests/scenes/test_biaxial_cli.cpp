@@ -75,15 +75,18 @@ TEST(BiaxialCli, PrepareThenRunAtTwoRanksWritesOutputsAndSummary) {
 }
 
 TEST(BiaxialCli, SampleLeakingThroughItsMembranesStopsTheRunAsAFailure) {
-  // Nearly frictionless, cohesionless and at 16 times the pressure, the tiny sample squeezes a
-  // disk out past a membrane's end by eps1 ~ 0.08: the run stops there, writes what it has,
-  // says why in its summary and exits 1, and leaves no checkpoint to resume.
+  // Nearly frictionless, cohesionless and at 16 times the pressure, the tiny sample with its
+  // membranes' ends free on the walls squeezes a disk out past a chain's end by eps1 ~ 0.08:
+  // the run stops there, writes what it has, says why in its summary and exits 1, and leaves
+  // no checkpoint to resume.
   const fs::path dir = talus_test::scratch("bcli", "leak");
   const fs::path scene = write_scene(dir, 0.4);
   ASSERT_EQ(prepare(scene).status, 0);
-  const Result r = shell(kTalus + " run " + scene.string() +
-                         " --set laws.0.friction=0.01 --set laws.0.bond_strength=0"
-                         " --set biaxial.pressure=16e6 --checkpoint-steps 1000 -o " +
+  const std::string leaky =
+      " --set laws.0.friction=0.01 --set laws.0.bond_strength=0"
+      " --set biaxial.pressure=16e6";
+  const Result r = shell(kTalus + " run " + scene.string() + leaky +
+                         " --set biaxial.anchor_membranes=false --checkpoint-steps 1000 -o " +
                          (dir / "out").string());
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("left the sample through the membranes"), std::string::npos) << r.output;
@@ -93,7 +96,32 @@ TEST(BiaxialCli, SampleLeakingThroughItsMembranesStopsTheRunAsAFailure) {
   EXPECT_NE(json.find("\"completed\": false"), std::string::npos) << json;
   EXPECT_NE(json.find("\"failure\": \"biaxial: 1 disk(s) left the sample"), std::string::npos)
       << json;
-  // The same scene with its own friction and cement keeps its disks: no false alarm.
+  EXPECT_NE(json.find("\"anchor_membranes\": false"), std::string::npos) << json;
+  // The same test with the chains' ends anchored to the walls (the default) keeps its disks
+  // to eps1 = 0.2, 2.5 times the strain at which the free ends let one out.
+  const Result held = shell(kTalus + " run " + scene.string() + leaky +
+                            " --set biaxial.axial_strain=0.2 -o " + (dir / "held").string());
+  EXPECT_EQ(held.status, 0) << held.output;
+  EXPECT_EQ(held.output.find("left the sample"), std::string::npos) << held.output;
+  EXPECT_NE(held.output.find("4 ends anchored"), std::string::npos) << held.output;
+  const std::string held_json = read_file(dir / "held" / "tiny.summary.json");
+  EXPECT_NE(held_json.find("\"completed\": true"), std::string::npos) << held_json;
+  EXPECT_NE(held_json.find("\"anchor_membranes\": true"), std::string::npos) << held_json;
+  // The anchors pull on the top wall (this sample's chains go taut), and sigma1 is the grains'
+  // force only: sigma1_step <L> is the wall's reaction plus the pull (never less), and above it
+  // on some rows.
+  const Result pull = shell(
+      std::string(TALUS_PYTHON) + " -c \"import h5py, numpy as np; f = h5py.File('" +
+      (dir / "held" / "tiny.h5").string() +
+      "'); b = f['observables/biaxial']; s = b['stage/value'][:] == 1; "
+      "extra = (b['sigma1_step/value'][:] * b['width/value'][:] - "
+      "f['observables/walls/top/force/value'][:, 1])[s]; "
+      "scale = np.abs(f['observables/walls/top/force/value'][:, 1][s]).max(); "
+      "print('pull', b['anchor_pull/value'][:][s].max() > 0, extra.min() >= -1e-9 * scale, "
+      "extra.max() > 1e-3 * scale)\"");
+  ASSERT_EQ(pull.status, 0) << pull.output;
+  EXPECT_NE(pull.output.find("pull True True True"), std::string::npos) << pull.output;
+  // The scene with its own friction and cement keeps its disks: no false alarm.
   const Result ok = shell(kTalus + " run " + scene.string() +
                           " --set biaxial.axial_strain=0.1 -o " + (dir / "ok").string());
   EXPECT_EQ(ok.status, 0) << ok.output;

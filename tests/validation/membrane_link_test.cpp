@@ -157,3 +157,83 @@ TEST(MembraneLink, SqueezedChainShortensToAColumnInContactWithoutAnyLinkPulling)
     EXPECT_NEAR(sim.contacts().solve()[c].rn / kDt, F, 1e-6 * F) << "contact " << c;
   EXPECT_GE(least_rn, 0.0);  // no link ever pulled
 }
+
+namespace {
+
+/// Two touching disks of radius kR resting on a frictionless floor (y = 0), mu_s 0.3 between
+/// them, cement of sigma_a 1 MN/m on every contact, solved to a residual of 1e-12.
+solver::Simulation pair_on_floor() {
+  bodies::DiskStore d;
+  d.add(0, Vec2(0, kR), kR, kRho, 0);
+  d.add(1, Vec2(2 * kR, kR), kR, kRho, 0);
+  contacts::LawTable laws(2);
+  contacts::PairLaw grains;
+  grains.friction = 0.3;
+  grains.bond_strength = 1e6;
+  laws.set(0, 0, grains);
+  laws.set(0, 1, contacts::PairLaw{});  // disk-floor: frictionless, no cement
+  using bodies::AxisDrive;
+  using bodies::Wall;
+  std::vector<Wall> w;
+  w.emplace_back("floor", Wall::Shape::line, std::vector<Vec2>{Vec2::Zero()}, Vec2(0, 1), 1,
+                 AxisDrive{}, AxisDrive{}, 0.0);
+  solver::StepSettings s;
+  s.dt = kDt;
+  s.alert_distance = 0.05;
+  solver::NlgsSettings ns;
+  ns.criterion = solver::Criterion::residual;
+  ns.tolerance = 1e-12;
+  ns.max_sweeps = 10000;
+  return solver::Simulation(std::move(d), std::move(w), std::move(laws), geometry::PeriodicBox(), s,
+                            ns);
+}
+
+}  // namespace
+
+TEST(MembraneAnchor, AnchoredDiskSlidesAlongItsWallButCannotLeaveItAndIsNotCemented) {
+  // A membrane chain's end anchored to its wall (the biaxial test's default): disk 0's contact
+  // with the floor becomes a link of length 0. Pulled up by F and sideways by G, the disk stays
+  // on the floor (lifted by at most one step's travel, the theta scheme's overshoot at a link
+  // going taut, then held there), the anchor pulls with exactly F, and it slides freely along
+  // the floor: x(t) = G t^2 / (2 m) exactly. Disk 1, free, lifts off at F / m.
+  solver::Simulation sim = pair_on_floor();
+  ASSERT_EQ(sim.anchor_to_walls({{0, 0}}), 1);
+  // Cement on every contact but those of the excluded disk 0: only disk 1's contacts... and
+  // disk 1 touches only disk 0 and the (uncemented) floor: no bond at all.
+  EXPECT_EQ(sim.create_bonds({0}), 0);
+  const Real F = 3e4, G = 1e4;
+  const Real m = sim.disks().mass()[0];
+  sim.disks().external_force()[0] = Vec2(-G, F);
+  sim.disks().external_force()[1] = Vec2(0, F);
+  const Real travel = F / m * kDt * kDt;
+  Real held = 0;
+  for (int step = 1; step <= 100; ++step) {
+    sim.step();
+    ASSERT_TRUE(sim.last_report().solve.converged) << "step " << step;
+    const Real t = step * kDt;
+    const Real lift = sim.disks().position()[0].y() - kR;
+    EXPECT_GE(lift, -1e-12) << "step " << step;
+    EXPECT_LE(lift, travel) << "step " << step;
+    if (step > 3) {
+      EXPECT_NEAR(lift, held, 1e-12) << "step " << step;
+    }
+    if (step == 3) held = lift;
+    EXPECT_NEAR(sim.disks().position()[0].x(), -0.5 * G / m * t * t, 1e-12) << "step " << step;
+    EXPECT_NEAR(sim.disks().position()[1].y(), kR + 0.5 * F / m * t * t, 1e-12) << "step " << step;
+  }
+  bool found = false;
+  for (std::size_t k = 0; k < sim.contacts().size(); ++k) {
+    const auto& c = sim.contacts().info()[k];
+    EXPECT_NE(c.bond, contacts::BondState::intact) << "contact " << k;
+    if (c.wall != 0 || c.key.a != 0) continue;
+    found = true;
+    EXPECT_EQ(c.bond, contacts::BondState::link);
+    EXPECT_NEAR(sim.contact_force(k).y(), -F, 1e-6 * F);  // on the disk, towards the floor
+  }
+  EXPECT_TRUE(found) << "the anchor is gone";
+
+  // Without the exclusion the same pair is cemented (one disk-disk bond), so the exclusion is
+  // what keeps an anchored end free of the sample's cement.
+  solver::Simulation plain = pair_on_floor();
+  EXPECT_EQ(plain.create_bonds(), 1);
+}

@@ -192,6 +192,9 @@ struct BiaxialSpec {
   /// plus this * (r_i + r_j), so the chain can lengthen by up to this fraction and shorten
   /// freely; below about d_min / d_max, no disk can pass between two neighbours.
   Real membrane_stretch = 0.1;
+  /// Each chain's end disks linked to the floor and the top wall (they slide and roll along
+  /// it but cannot leave it, so no disk escapes between a chain and a wall) and not cemented.
+  bool anchor_membranes = true;
   std::int64_t confine_max_steps = 20000;
   std::int64_t confine_min_steps = 100;
   Real static_velocity = 1e-4;     ///< end of confinement: speeds < this sqrt(p/rho) ...

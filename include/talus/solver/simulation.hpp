@@ -54,8 +54,9 @@ class Simulation {
   const StepReport& step();
 
   /// Creates cement bonds now for every contact with gap < delta_cre * l (whose law has
-  /// sigma_a > 0); returns the number created. Needs up-to-date contacts: detects first.
-  std::int64_t create_bonds();
+  /// sigma_a > 0), except the contacts of the disks listed in `excluded` (global ids); returns
+  /// the number created. Needs up-to-date contacts: detects first.
+  std::int64_t create_bonds(const std::vector<GlobalId>& excluded = {});
 
   /// Turns the contacts between the given pairs of disks (global ids) into membrane links
   /// (unbreakable ropes: see contacts::BondState::link). A link's length, the largest gap it
@@ -66,6 +67,13 @@ class Simulation {
   /// ghost layer is widened to (gap_fraction + stretch) * 2 r_max for the rest of the run.
   std::int64_t add_links(const std::vector<std::pair<GlobalId, GlobalId>>& pairs, Real gap_fraction,
                          Real stretch);
+
+  /// Anchors disks to walls: the contact between each given disk (global id) and wall (index)
+  /// becomes a link (contacts::BondState::link) of length max(gap, 0) at this call, so the
+  /// disk slides and rolls freely along the wall but cannot move away from it. Detects first;
+  /// the disk must be within the detection distance of the wall. Returns the number anchored
+  /// on this rank (sum over the ranks). Collective in a parallel run.
+  std::int64_t anchor_to_walls(const std::vector<std::pair<GlobalId, int>>& disk_wall);
 
   /// Re-derives the kernel features from the laws and the walls' drives (after a wall changes
   /// drive).
