@@ -16,7 +16,7 @@ import talus_h5  # noqa: E402
 
 OBSERVABLES = ("n_contacts", "n_active", "sweeps", "converged", "crit_sum_n", "crit_quad",
                "residual", "kinetic_energy", "bonds_intact", "bonds_broken_tension",
-               "bonds_broken_sliding", "bonds_broken_rolling", "max_penetration",
+               "bonds_broken_sliding", "bonds_broken_rolling", "links", "max_penetration",
                "not_converged_steps", "guard_extended_steps")
 
 

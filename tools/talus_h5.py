@@ -19,7 +19,7 @@ PARTICLE_SERIES = ("position", "velocity", "angle", "omega")
 CONTACT_FIELDS = ("body_i", "body_j", "point", "normal", "impulse", "force", "moment", "gap",
                   "bond")
 BOND_STATES = {0: "none", 1: "intact", 2: "broken_tension", 3: "broken_sliding",
-               4: "broken_rolling"}
+               4: "broken_rolling", 5: "link"}
 
 
 def to_str(x):

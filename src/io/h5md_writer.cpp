@@ -596,6 +596,7 @@ struct H5mdWriter::Impl {
     add_series("bonds_broken_tension", H5T_STD_I64LE, true, 1, "");
     add_series("bonds_broken_sliding", H5T_STD_I64LE, true, 1, "");
     add_series("bonds_broken_rolling", H5T_STD_I64LE, true, 1, "");
+    add_series("links", H5T_STD_I64LE, true, 1, "");
     add_series("max_penetration", H5T_IEEE_F64LE, false, 1, "m");
     add_series("not_converged_steps", H5T_STD_I64LE, true, 1, "");
     add_series("guard_extended_steps", H5T_STD_I64LE, true, 1, "");
@@ -1105,6 +1106,7 @@ void H5mdWriter::append_observables(const solver::StepReport& r,
                                r.bonds_broken_tension,
                                r.bonds_broken_sliding,
                                r.bonds_broken_rolling,
+                               r.links,
                                r.solve.not_converged_steps,
                                r.solve.guard_extended_steps};
   const double reals[] = {r.solve.crit_sum_n, r.solve.crit_quad, r.solve.residual,

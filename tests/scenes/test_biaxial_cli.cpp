@@ -110,17 +110,25 @@ TEST(BiaxialCli, SampleLeakingThroughItsMembranesStopsTheRunAsAFailure) {
   // The anchors pull on the top wall (this sample's chains go taut), and sigma1 is the grains'
   // force only: sigma1_step <L> is the wall's reaction plus the pull (never less), and above it
   // on some rows.
-  const Result pull = shell(
-      std::string(TALUS_PYTHON) + " -c \"import h5py, numpy as np; f = h5py.File('" +
-      (dir / "held" / "tiny.h5").string() +
-      "'); b = f['observables/biaxial']; s = b['stage/value'][:] == 1; "
-      "extra = (b['sigma1_step/value'][:] * b['width/value'][:] - "
-      "f['observables/walls/top/force/value'][:, 1])[s]; "
-      "scale = np.abs(f['observables/walls/top/force/value'][:, 1][s]).max(); "
-      "print('pull', b['anchor_pull/value'][:][s].max() > 0, extra.min() >= -1e-9 * scale, "
-      "extra.max() > 1e-3 * scale)\"");
+  const Result pull =
+      shell(std::string(TALUS_PYTHON) + " -c \"import h5py, numpy as np; f = h5py.File('" +
+            (dir / "held" / "tiny.h5").string() +
+            "'); b = f['observables/biaxial']; s = b['stage/value'][:] == 1; "
+            "extra = (b['sigma1_step/value'][:] * b['width/value'][:] - "
+            "f['observables/walls/top/force/value'][:, 1])[s]; "
+            "scale = np.abs(f['observables/walls/top/force/value'][:, 1][s]).max(); "
+            "print('pull', b['anchor_pull/value'][:][s].max() > 0, extra.min() >= -1e-9 * scale, "
+            "extra.max() > 1e-3 * scale); l = f['observables/links/value'][:]; "
+            "print('links', l.min(), l.max())\"");
   ASSERT_EQ(pull.status, 0) << pull.output;
   EXPECT_NE(pull.output.find("pull True True True"), std::string::npos) << pull.output;
+  // Every chain link and the four anchors, all along the run (links never break).
+  const auto at = held.output.find(" links, 4 ends anchored");
+  ASSERT_NE(at, std::string::npos) << held.output;
+  const auto from = held.output.rfind('(', at) + 1;
+  const long chain_links = std::stol(held.output.substr(from, at - from));
+  const std::string n = std::to_string(chain_links + 4);
+  EXPECT_NE(pull.output.find("links " + n + " " + n), std::string::npos) << pull.output;
   // The scene with its own friction and cement keeps its disks: no false alarm.
   const Result ok = shell(kTalus + " run " + scene.string() +
                           " --set biaxial.axial_strain=0.1 -o " + (dir / "ok").string());
