@@ -55,6 +55,8 @@ TEST(BiaxialCli, PrepareThenRunAtTwoRanksWritesOutputsAndSummary) {
       shell(kMpi + "-n 2 " + kTalus + " run " + scene.string() + " -o " + (dir / "out").string());
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("shear  eps1"), std::string::npos) << "no progress line\n" << r.output;
+  // Both chains' ends found and anchored across the two ranks.
+  EXPECT_NE(r.output.find(" links, 4 ends anchored"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(dir / "out" / "tiny.h5"));
   EXPECT_TRUE(fs::exists(dir / "out" / "tiny.xdmf"));
   const std::string json = read_file(dir / "out" / "tiny.summary.json");
