@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Tables a protocol benchmark (tools/bench_biaxial.sh, tools/bench_shear.sh) and projects
+"""Tables a protocol benchmark (tools/bench_protocol.sh biaxial|shear) and projects
 the thesis's costs.
 
     bench_protocol.py RUNS.csv --kind biaxial|shear --short S --long L --sample SAMPLE.h5 \

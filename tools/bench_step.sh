@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
-# Cost of a time step on the thesis-size scenes, short form of tools/bench_shear.sh and
-# tools/bench_biaxial.sh for comparing builds side by side: the shear scene
+# Cost of a time step on the thesis-size scenes, short form of
+# tools/bench_protocol.sh shear|biaxial for comparing builds side by side: the shear scene
 # (input/shear.toml, 7000 disks) for SHEAR steps and the biaxial scene (input/biaxial.toml,
 # 5000 disks) for BIAXIAL steps, on 1 and 2 ranks, for every talus binary given, the binaries
 # taking turns within each repetition (so a change in the machine's load hits them alike).
 # Time per step from observables/wall_seconds, medians over REPS repetitions, in two windows
 # per scene: steps 2-20 (the matched window of the bench scripts) and steps LATE-end (shear:
 # one sweep per step, so the step is nearly all work outside the sweeps). Prints a table and
-# writes out/bench/step/step.json. Needs the prepared samples (tools/bench_shear.sh and
-# tools/bench_biaxial.sh make them).
+# writes out/bench/step/step.json. Needs the prepared samples (tools/bench_protocol.sh shear
+# and tools/bench_protocol.sh biaxial make them).
 #
 # Usage: tools/bench_step.sh [-r REPS] [-s SHEAR] [-b BIAXIAL] [-l LATE] [-B BIAXIAL_SAMPLE]
 #                            TALUS [TALUS ...]
