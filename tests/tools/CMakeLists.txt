@@ -5,11 +5,11 @@ add_test(NAME tools.mohr_coulomb
 set_tests_properties(tools.mohr_coulomb PROPERTIES LABELS tools TIMEOUT 300)
 # The biaxial-study job scripts (jobs/biaxial_study), without SLURM and with a stand-in talus.
 add_test(NAME tools.biaxial_study
-         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_biaxial_study.py)
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_study.py biaxial)
 set_tests_properties(tools.biaxial_study PROPERTIES LABELS tools TIMEOUT 300)
 # The simple-shear-study job scripts (jobs/shear_study), without SLURM and with a stand-in talus.
 add_test(NAME tools.shear_study
-         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_shear_study.py)
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_study.py shear)
 set_tests_properties(tools.shear_study PROPERTIES LABELS tools TIMEOUT 300)
 # The simple-shear plots (tools/plot_shear.py, tools/plot_microstructure.py) on a synthetic run,
 # summary and analysis file.
