@@ -61,6 +61,7 @@ while getopts "$optstring" opt; do
 done
 ((OPTIND > $#)) || { echo "bench_protocol.sh: unexpected argument: ${!OPTIND}" >&2; exit 2; }
 talus="$build/talus"
+jobs=$(nproc)  # before OMP_NUM_THREADS=1, which nproc honours
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
 cd "$root"
 
@@ -83,7 +84,7 @@ if [[ ! -x "$talus" ]] || [[ -n "$(find "$root/src" "$root/include" "$root/CMake
   else
     cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DTALUS_BUILD_TESTS=OFF >/dev/null
   fi
-  run cmake --build "$build" -j"$(nproc)" --target talus
+  run cmake --build "$build" -j"$jobs" --target talus
 fi
 
 scene=input/$kind.toml
