@@ -16,10 +16,10 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "talus/app/run_driver.hpp"
 #include "talus/core/build_info.hpp"
 #include "talus/core/log.hpp"
 #include "talus/io/analyse.hpp"
-#include "talus/io/run_driver.hpp"
 #include "talus/parallel/environment.hpp"
 
 namespace {
@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
   // run and prepare: handlers before MPI starts, so that a scheduler's early SIGTERM is kept
   // for the first step's checkpoint (the other commands keep the default: a signal ends them).
   if (argc > 1 && (std::strcmp(argv[1], "run") == 0 || std::strcmp(argv[1], "prepare") == 0))
-    talus::io::install_signal_handlers();
+    talus::app::install_signal_handlers();
   talus::parallel::Environment env(&argc, &argv);
   std::vector<std::string> args(argv + 1, argv + argc);
   std::string command_line;
@@ -149,7 +149,7 @@ int main(int argc, char** argv) {
   if (command != "run" && command != "check" && command != "prepare")
     return usage_error("unknown command '" + command + "'");
 
-  talus::io::RunOptions options;
+  talus::app::RunOptions options;
   options.command_line = command_line;
   options.prepare = command == "prepare";
   for (std::size_t k = 1; k < args.size(); ++k) {
@@ -210,8 +210,8 @@ int main(int argc, char** argv) {
   }
   if (options.scene_path.empty()) return usage_error(command + " needs a scene file");
   try {
-    if (command == "check") return talus::io::check_scene(options, env.comm());
-    return talus::io::run_scene(options, env.comm());
+    if (command == "check") return talus::app::check_scene(options, env.comm());
+    return talus::app::run_scene(options, env.comm());
   } catch (const std::exception& e) {
     talus::log::error(e.what());
     return 1;

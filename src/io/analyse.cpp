@@ -1,6 +1,6 @@
 #include "talus/io/analyse.hpp"
 
-#include "talus/io/hdf5_file.hpp"
+#include "talus/h5/hdf5_file.hpp"
 
 #include <hdf5.h>
 

@@ -13,7 +13,7 @@
 #include "talus/core/build_info.hpp"
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
-#include "talus/io/hdf5_file.hpp"
+#include "talus/h5/hdf5_file.hpp"
 
 namespace talus::io {
 

@@ -7,15 +7,15 @@
 #include <utility>
 
 #include "talus/core/error.hpp"
-#include "talus/io/hdf5_file.hpp"
+#include "talus/h5/hdf5_file.hpp"
 
 namespace talus::prep {
 
 namespace {
 
-using io::h5::Id;
-using io::h5::Reader;
-using io::h5::Writer;
+using h5::Id;
+using h5::Reader;
+using h5::Writer;
 
 constexpr const char* kFormat = "talus prepared sample";
 constexpr std::int64_t kFormatVersion = 1;
@@ -24,7 +24,7 @@ constexpr std::int64_t kFormatVersion = 1;
 
 void write_sample(const std::string& path, const PreparedSample& s) {
   TALUS_REQUIRE(s.position.size() == s.radius.size(), "write_sample: positions and radii differ");
-  io::h5::write_file_atomically(path, [&](const Writer& w) {
+  h5::write_file_atomically(path, [&](const Writer& w) {
     const hid_t root = w.file;
     w.attr_str(root, "format", kFormat);
     w.attr_i64(root, "format_version", kFormatVersion);
@@ -64,9 +64,9 @@ void write_sample(const std::string& path, const PreparedSample& s) {
 }
 
 PreparedSample read_sample(const std::string& path) {
-  Id file(io::h5::open_for_reading(path, "prepared sample",
-                                   ": make it first with `talus prepare <scene>` (the scene's "
-                                   "[sample] section says how)"),
+  Id file(h5::open_for_reading(path, "prepared sample",
+                               ": make it first with `talus prepare <scene>` (the scene's "
+                               "[sample] section says how)"),
           H5Fclose);
   Reader r{file.get(), path, kFormat};
   if (H5Aexists(file.get(), "format") <= 0 || r.attr_str("format") != kFormat)

@@ -3,7 +3,7 @@
 #include <sstream>
 
 #include "talus/core/build_info.hpp"
-#include "talus/io/hdf5_file.hpp"
+#include "talus/h5/hdf5_file.hpp"
 #include "talus/solver/delassus.hpp"
 
 namespace talus::problem {
@@ -14,9 +14,9 @@ constexpr const char* kProblemFormat = "talus contact problem";
 constexpr const char* kSolutionFormat = "talus contact solution";
 constexpr std::int64_t kVersion = 1;
 
-using io::h5::Id;
-using io::h5::Reader;
-using io::h5::Writer;
+using h5::Id;
+using h5::Reader;
+using h5::Writer;
 
 std::string version_text() {
   std::ostringstream os;
@@ -62,7 +62,7 @@ void write_header(const Writer& w, const char* format, const std::string& source
 
 void write_problem(const std::string& path, const ContactProblem& p) {
   validate(p, "write_problem(" + path + ")");
-  io::h5::write_file_atomically(path, [&](const Writer& w) {
+  h5::write_file_atomically(path, [&](const Writer& w) {
     const hid_t root = w.file;
     write_header(w, kProblemFormat, p.source);
     w.attr_i64(root, "step", p.step);
@@ -118,8 +118,8 @@ void write_problem(const std::string& path, const ContactProblem& p) {
 }
 
 ContactProblem read_problem(const std::string& path) {
-  Id file(io::h5::open_for_reading(path, "contact problem",
-                                   " (save one with `talus run SCENE --save-problem STEP`)"),
+  Id file(h5::open_for_reading(path, "contact problem",
+                               " (save one with `talus run SCENE --save-problem STEP`)"),
           H5Fclose);
   Reader r{file.get(), path, kProblemFormat};
   check_format(r, kProblemFormat);
@@ -190,7 +190,7 @@ void write_solution(const std::string& path, const ContactProblem& p, const Solu
                     s.rs.size() == p.n_contacts() && s.v.size() == p.n_bodies() &&
                     s.w.size() == p.n_bodies(),
                 "write_solution: the solution does not fit the problem");
-  io::h5::write_file_atomically(path, [&](const Writer& w) {
+  h5::write_file_atomically(path, [&](const Writer& w) {
     const hid_t root = w.file;
     write_header(w, kSolutionFormat, p.source);
     w.attr_str(root, "method", s.method);
@@ -211,8 +211,8 @@ void write_solution(const std::string& path, const ContactProblem& p, const Solu
 }
 
 Solution read_solution(const std::string& path, const ContactProblem& p) {
-  Id file(io::h5::open_for_reading(path, "contact solution",
-                                   " (make one with `talus solve PROBLEM --save-solution FILE`)"),
+  Id file(h5::open_for_reading(path, "contact solution",
+                               " (make one with `talus solve PROBLEM --save-solution FILE`)"),
           H5Fclose);
   Reader r{file.get(), path, kSolutionFormat};
   check_format(r, kSolutionFormat);

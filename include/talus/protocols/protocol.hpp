@@ -1,6 +1,6 @@
 // Test protocols: what drives a run beyond the scene's fixed loads and drives (stages,
 // loads that follow the sample, stop criteria, observables and a summary). The run loop
-// (io/run_driver.cpp) calls them around each step; a protocol never calls MPI itself: global
+// (app/run_driver.cpp) calls them around each step; a protocol never calls MPI itself: global
 // quantities go through the simulation's Coupling (sum / max), which is the identity on one
 // rank. Every member function is collective: all ranks call it in the same order.
 //

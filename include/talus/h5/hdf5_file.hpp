@@ -14,7 +14,7 @@
 
 #include "talus/core/error.hpp"
 
-namespace talus::io::h5 {
+namespace talus::h5 {
 
 /// Owns an HDF5 id.
 class Id {
@@ -134,4 +134,4 @@ void write_file_atomically(const std::string& path, const std::function<void(con
 hid_t open_for_reading(const std::string& path, const std::string& kind,
                        const std::string& missing_hint);
 
-}  // namespace talus::io::h5
+}  // namespace talus::h5

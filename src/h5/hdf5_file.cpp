@@ -1,9 +1,9 @@
-#include "talus/io/hdf5_file.hpp"
+#include "talus/h5/hdf5_file.hpp"
 
 #include <cstdio>
 #include <filesystem>
 
-namespace talus::io::h5 {
+namespace talus::h5 {
 
 void Writer::attr_str(hid_t obj, const char* name, const std::string& value) const {
   Id type(H5Tcopy(H5T_C_S1), H5Tclose);
@@ -111,4 +111,4 @@ hid_t open_for_reading(const std::string& path, const std::string& kind,
   return f;
 }
 
-}  // namespace talus::io::h5
+}  // namespace talus::h5

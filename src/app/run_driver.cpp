@@ -1,4 +1,4 @@
-#include "talus/io/run_driver.hpp"
+#include "talus/app/run_driver.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -25,9 +25,13 @@
 #include "talus/protocols/shear.hpp"
 #include "talus/scenes/build.hpp"
 
-namespace talus::io {
+namespace talus::app {
 
 namespace fs = std::filesystem;
+using io::Checkpoints;
+using io::H5mdWriter;
+using io::OutputInfo;
+using io::read_scene;
 
 namespace {
 
@@ -513,4 +517,4 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   }
 }
 
-}  // namespace talus::io
+}  // namespace talus::app

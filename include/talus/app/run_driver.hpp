@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-namespace talus::io {
+namespace talus::app {
 
 struct RunOptions {
   std::string scene_path;
@@ -40,4 +40,4 @@ int run_scene(const RunOptions& options, MPI_Comm comm);
 /// Validates a scene (reads it, builds it) without running or writing anything.
 int check_scene(const RunOptions& options, MPI_Comm comm);
 
-}  // namespace talus::io
+}  // namespace talus::app
