@@ -77,28 +77,97 @@ add_custom_target(talus_build_info
                   BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/build_info.cpp
                   COMMENT "talus version stamp" VERBATIM)
 
-# ---- library --------------------------------------------------------------------------------
-file(GLOB_RECURSE talus_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
-list(FILTER talus_sources EXCLUDE REGEX "/src/app/")
-if(NOT TALUS_HAVE_PETSC)
-  list(FILTER talus_sources EXCLUDE REGEX "/petsc_")
-endif()
-add_library(talus_lib STATIC ${talus_sources} ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
-add_dependencies(talus_lib talus_build_info)
-target_include_directories(talus_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)
-target_include_directories(talus_lib SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
-target_compile_definitions(talus_lib PUBLIC ${HDF5_C_DEFINITIONS} TOML_HEADER_ONLY=0
+# ---- modules --------------------------------------------------------------------------------
+# The module order, lowest first (docs/architecture.md): a module includes and links only itself
+# and modules before it. This list is the one place the order is written: talus_module()
+# refuses a link against a later module, and tools/check_layers.py (the layers.* tests) checks
+# every #include "talus/<module>/..." against it.
+set(TALUS_MODULES core parallel h5 geometry bodies detection contacts laws solver domain scenes
+                  analysis prep io protocols problem app)
+# The modules that may call MPI directly (MPI_ names, <mpi.h>), also checked by
+# tools/check_layers.py; the others go through parallel/ or a solver::Coupling.
+set(TALUS_MPI_MODULES parallel domain io problem app)
+
+# What every module compiles and links with: the public headers, the external libraries and
+# their definitions (the same flags for every translation unit).
+add_library(talus_base INTERFACE)
+target_include_directories(talus_base INTERFACE ${CMAKE_SOURCE_DIR}/include)
+target_include_directories(talus_base SYSTEM INTERFACE ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(talus_base INTERFACE ${HDF5_C_DEFINITIONS} TOML_HEADER_ONLY=0
                            $<$<BOOL:${TALUS_HAVE_PETSC}>:TALUS_HAVE_PETSC=1>)
-target_link_libraries(talus_lib PUBLIC MPI::MPI_CXX Eigen3::Eigen tomlplusplus::tomlplusplus
-                      ${HDF5_C_LIBRARIES} PRIVATE talus_warnings)
+target_link_libraries(talus_base INTERFACE MPI::MPI_CXX Eigen3::Eigen tomlplusplus::tomlplusplus
+                      ${HDF5_C_LIBRARIES})
 if(TALUS_HAVE_PETSC)
-  target_link_libraries(talus_lib PUBLIC PkgConfig::PETSC)
+  target_link_libraries(talus_base INTERFACE PkgConfig::PETSC)
 endif()
 
-add_executable(talus src/app/main.cpp)
-file(GLOB talus_app_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/app/*.cpp)
-target_sources(talus PRIVATE ${talus_app_sources})
-target_link_libraries(talus PRIVATE talus_lib talus_warnings)
+# Fails unless every module in `uses` comes before `module` in TALUS_MODULES.
+function(talus_check_uses module)
+  list(FIND TALUS_MODULES ${module} own)
+  if(own LESS 0)
+    message(FATAL_ERROR "talus: module '${module}' is not in TALUS_MODULES")
+  endif()
+  foreach(dep IN LISTS ARGN)
+    list(FIND TALUS_MODULES ${dep} pos)
+    if(pos LESS 0 OR NOT pos LESS own)
+      message(FATAL_ERROR "talus: module '${module}' may not use '${dep}' "
+                          "(TALUS_MODULES: ${TALUS_MODULES})")
+    endif()
+  endforeach()
+endfunction()
+
+# talus_module(NAME [USES MODULE...] [SOURCES EXTRA...] [EXECUTABLE TARGET]): the library
+# talus_NAME of src/NAME/*.cpp (an INTERFACE library for a header-only module; with EXECUTABLE,
+# the program TARGET instead), linked on exactly the modules it includes directly, which must
+# come before it (tools/check_layers.py checks that USES matches the includes).
+function(talus_module name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "EXECUTABLE" "USES;SOURCES")
+  talus_check_uses(${name} ${arg_USES})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${name}/*.cpp)
+  if(NOT TALUS_HAVE_PETSC)
+    list(FILTER sources EXCLUDE REGEX "/petsc_")
+  endif()
+  list(TRANSFORM arg_USES PREPEND talus_ OUTPUT_VARIABLE deps)
+  if(arg_EXECUTABLE)
+    add_executable(${arg_EXECUTABLE} ${sources} ${arg_SOURCES})
+    target_link_libraries(${arg_EXECUTABLE} PRIVATE ${deps} talus_warnings)
+  elseif(sources OR arg_SOURCES)
+    add_library(talus_${name} STATIC ${sources} ${arg_SOURCES})
+    target_link_libraries(talus_${name} PUBLIC talus_base ${deps} PRIVATE talus_warnings)
+  else()
+    add_library(talus_${name} INTERFACE)
+    target_link_libraries(talus_${name} INTERFACE talus_base ${deps})
+  endif()
+endfunction()
+
+talus_module(core SOURCES ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
+add_dependencies(talus_core talus_build_info)
+talus_module(parallel USES core)
+talus_module(h5 USES core)
+talus_module(geometry USES core)
+talus_module(bodies USES core geometry)
+talus_module(detection USES core geometry bodies)
+talus_module(contacts USES core)
+talus_module(laws USES core)
+talus_module(solver USES core geometry bodies detection contacts laws)
+talus_module(domain USES core parallel geometry solver)
+talus_module(scenes USES core solver)
+talus_module(analysis USES core)
+talus_module(prep USES core h5)
+talus_module(io USES core h5 bodies contacts solver scenes analysis)
+talus_module(protocols USES core bodies solver scenes analysis prep io)
+talus_module(problem USES core h5 contacts solver domain)
+
+# Every library module, for the tests and benchmarks.
+add_library(talus_lib INTERFACE)
+foreach(module IN LISTS TALUS_MODULES)
+  if(TARGET talus_${module})
+    target_link_libraries(talus_lib INTERFACE talus_${module})
+  endif()
+endforeach()
+
+# The app module: the talus executable (command line, run loop, talus solve).
+talus_module(app EXECUTABLE talus USES core parallel domain scenes io protocols problem)
 
 # ---- tests and benchmarks -------------------------------------------------------------------
 if(TALUS_BUILD_TESTS)
