@@ -24,3 +24,30 @@ set_tests_properties(tools.study_figures PROPERTIES LABELS tools TIMEOUT 300)
 add_test(NAME tools.shear_bands
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_shear_bands.py)
 set_tests_properties(tools.shear_bands PROPERTIES LABELS tools TIMEOUT 300)
+# The module layering (tools/check_layers.py; the order and the MPI modules are the lists
+# TALUS_MODULES and TALUS_MPI_MODULES of the top-level CMakeLists.txt): no wrong-way include,
+# no raw MPI outside the MPI modules, every module target linked on exactly what it includes.
+add_test(NAME layers.include_order
+         COMMAND /usr/bin/python3 -B ${CMAKE_SOURCE_DIR}/tools/check_layers.py
+                 --root ${CMAKE_SOURCE_DIR} --report)
+set_tests_properties(layers.include_order PROPERTIES LABELS "unit;layers" TIMEOUT 120)
+# The check itself on fake trees: a wrong-way include, raw MPI, an unknown folder, an extra
+# file and mismatched CMake links must fail, a clean tree must pass.
+add_test(NAME layers.check_detects_violations
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_check_layers.py)
+set_tests_properties(layers.check_detects_violations PROPERTIES LABELS "unit;layers" TIMEOUT 120)
+# No module library needs a symbol that only a module outside its links defines (nm over the
+# static libraries): a wrong-way call, which the static link of a program may let through.
+set(talus_layer_libs)
+foreach(module IN LISTS TALUS_MODULES)
+  if(TARGET talus_${module})
+    get_target_property(type talus_${module} TYPE)
+    if(type STREQUAL "STATIC_LIBRARY")
+      list(APPEND talus_layer_libs --lib ${module}=$<TARGET_FILE:talus_${module}>)
+    endif()
+  endif()
+endforeach()
+add_test(NAME layers.link_order
+         COMMAND /usr/bin/python3 -B ${CMAKE_SOURCE_DIR}/tools/check_layers.py
+                 --root ${CMAKE_SOURCE_DIR} ${talus_layer_libs})
+set_tests_properties(layers.link_order PROPERTIES LABELS "unit;layers" TIMEOUT 120)
