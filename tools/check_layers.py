@@ -77,6 +77,14 @@ def archive_symbols(path):
     return defined, undefined
 
 
+def demangle(name):
+    try:
+        out = subprocess.run(["c++filt", name], capture_output=True, text=True, check=True)
+        return out.stdout.strip() or name
+    except (OSError, subprocess.CalledProcessError):
+        return name
+
+
 def link_errors(libs, targets, rank):
     """Calls from a module library into a module that is not among its (transitive) links."""
     closure = {}
@@ -96,8 +104,8 @@ def link_errors(libs, targets, rank):
         for name in sorted(syms[m][1] - have):
             owners = sorted((d for d in syms if d not in reach and name in syms[d][0]), key=rank.get)
             if owners:
-                errors.append(f"{libs[m]}: {m} calls {name}, defined in {', '.join(owners)}, "
-                              f"which talus_{m} does not link")
+                errors.append(f"{libs[m]}: {m} calls {demangle(name)}, defined in "
+                              f"{', '.join(owners)}, which talus_{m} does not link")
     return errors
 
 
