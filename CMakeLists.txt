@@ -86,7 +86,7 @@ set(TALUS_MODULES core parallel h5 geometry bodies detection contacts laws solve
                   analysis prep io protocols problem app)
 # The modules that may call MPI directly (MPI_ names, <mpi.h>), also checked by
 # tools/check_layers.py; the others go through parallel/ or a solver::Coupling.
-set(TALUS_MPI_MODULES parallel domain io problem app)
+set(TALUS_MPI_MODULES parallel domain io app)
 
 # What every module compiles and links with: the public headers, the external libraries and
 # their definitions (the same flags for every translation unit).
@@ -156,7 +156,7 @@ talus_module(analysis USES core)
 talus_module(prep USES core h5)
 talus_module(io USES core h5 bodies contacts solver scenes analysis)
 talus_module(protocols USES core bodies solver scenes analysis prep io)
-talus_module(problem USES core h5 contacts solver domain)
+talus_module(problem USES core parallel h5 contacts solver domain)
 
 # Every library module, for the tests and benchmarks.
 add_library(talus_lib INTERFACE)

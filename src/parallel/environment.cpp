@@ -51,4 +51,32 @@ double max(double value, MPI_Comm comm) {
   return out;
 }
 
+int rank(Comm comm) {
+  int r = 0;
+  MPI_Comm_rank(comm, &r);
+  return r;
+}
+
+int size(Comm comm) {
+  int n = 1;
+  MPI_Comm_size(comm, &n);
+  return n;
+}
+
+void sum_in_place(double* values, int n, Comm comm) {
+  MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_DOUBLE, MPI_SUM, comm);
+}
+
+void sum_in_place(int* values, int n, Comm comm) {
+  MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_INT, MPI_SUM, comm);
+}
+
+void min_in_place(int* values, int n, Comm comm) {
+  MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_INT, MPI_MIN, comm);
+}
+
+void max_in_place(double* values, int n, Comm comm) {
+  MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_DOUBLE, MPI_MAX, comm);
+}
+
 }  // namespace talus::parallel

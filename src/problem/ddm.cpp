@@ -8,10 +8,10 @@ namespace talus::problem {
 using contacts::ContactSolve;
 
 ProblemDdm::ProblemDdm(const ContactProblem& p, const std::vector<ContactSolve>& warm,
-                       MPI_Comm comm)
+                       parallel::Comm comm)
     : comm_(comm) {
-  MPI_Comm_rank(comm_, &rank_);
-  MPI_Comm_size(comm_, &size_);
+  rank_ = parallel::rank(comm_);
+  size_ = parallel::size(comm_);
   TALUS_REQUIRE(warm.size() == p.n_contacts(), "ProblemDdm: one warm start per contact");
   const auto n = static_cast<std::size_t>(p.n_disks);
   const std::size_t nb = p.n_bodies();
@@ -45,8 +45,8 @@ ProblemDdm::ProblemDdm(const ContactProblem& p, const std::vector<ContactSolve>&
     multiplicity_[b] = touched_[b];
     if (touched_[b]) first[b] = rank_;
   }
-  MPI_Allreduce(MPI_IN_PLACE, multiplicity_.data(), static_cast<int>(nb), MPI_INT, MPI_SUM, comm_);
-  MPI_Allreduce(MPI_IN_PLACE, first.data(), static_cast<int>(nb), MPI_INT, MPI_MIN, comm_);
+  parallel::sum_in_place(multiplicity_.data(), static_cast<int>(nb), comm_);
+  parallel::min_in_place(first.data(), static_cast<int>(nb), comm_);
   counted_.assign(nb, 0);
   for (std::size_t b = 0; b < nb; ++b)
     counted_[b] = static_cast<char>(first[b] == rank_ || (first[b] == size_ && rank_ == 0));
@@ -82,7 +82,7 @@ std::vector<ContactSolve> ProblemDdm::gather_contacts(const ContactProblem& p) {
     r[3 * ids_[q] + 1] = contacts_[q].rt;
     r[3 * ids_[q] + 2] = contacts_[q].rs;
   }
-  MPI_Allreduce(MPI_IN_PLACE, r.data(), static_cast<int>(r.size()), MPI_DOUBLE, MPI_SUM, comm_);
+  parallel::sum_in_place(r.data(), static_cast<int>(r.size()), comm_);
   std::vector<ContactSolve> out = p.contacts;
   for (std::size_t k = 0; k < out.size(); ++k) {
     out[k].rn = r[3 * k];
@@ -93,11 +93,11 @@ std::vector<ContactSolve> ProblemDdm::gather_contacts(const ContactProblem& p) {
 }
 
 void ProblemDdm::sum(double* values, int n) {
-  MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_DOUBLE, MPI_SUM, comm_);
+  parallel::sum_in_place(values, n, comm_);
 }
 
 void ProblemDdm::max(double* values, int n) {
-  MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_DOUBLE, MPI_MAX, comm_);
+  parallel::max_in_place(values, n, comm_);
 }
 
 void ProblemDdm::begin_step(solver::Simulation&) {
@@ -119,8 +119,7 @@ void ProblemDdm::average_interface(solver::SolverBodies& bodies, double& glue) {
     buffer_[3 * a + 1] = mine ? bodies.v[b].y() : 0.0;
     buffer_[3 * a + 2] = mine ? bodies.w[b] : 0.0;
   }
-  MPI_Allreduce(MPI_IN_PLACE, buffer_.data(), static_cast<int>(buffer_.size()), MPI_DOUBLE, MPI_SUM,
-                comm_);
+  parallel::sum_in_place(buffer_.data(), static_cast<int>(buffer_.size()), comm_);
   for (std::size_t a = 0; a < interface_.size(); ++a) {
     const auto b = static_cast<std::size_t>(interface_[a]);
     if (!touched_[b]) continue;

@@ -59,11 +59,11 @@ struct Context {
   const ContactProblem* p = nullptr;
   const Solution* reference = nullptr;
   const TaoSettings* settings = nullptr;
-  MPI_Comm comm = MPI_COMM_NULL;
-  int dofs = 2;         // per contact: N, T (and S with rolling)
-  Mat W = nullptr;      ///< D W D
-  Vec b = nullptr;      ///< D b
-  Vec scale = nullptr;  ///< D: r = D y
+  parallel::Comm comm{};  ///< set by trace_tao
+  int dofs = 2;           // per contact: N, T (and S with rolling)
+  Mat W = nullptr;        ///< D W D
+  Vec b = nullptr;        ///< D b
+  Vec scale = nullptr;    ///< D: r = D y
   Vec rwork = nullptr;
   VecScatter to_all = nullptr;
   Vec all = nullptr;
@@ -120,7 +120,7 @@ TracePoint measure(Context& c, const std::vector<contacts::ContactSolve>& cs) {
   tp.iteration = c.inner_total;
   tp.outer = c.outer;
   double sec = c.solver_seconds;
-  MPI_Allreduce(MPI_IN_PLACE, &sec, 1, MPI_DOUBLE, MPI_MAX, c.comm);
+  parallel::max_in_place(&sec, 1, c.comm);
   tp.seconds = sec;
   tp.error = errors(*c.p, cs, bodies, c.reference ? *c.reference : c.zero);
   if (!c.reference) tp.error.impulse = tp.error.velocity = std::numeric_limits<Real>::quiet_NaN();
@@ -216,12 +216,10 @@ PetscErrorCode monitor(Tao tao, void* ctx) {
 }  // namespace
 
 TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
-                      const TaoSettings& settings, MPI_Comm comm) {
+                      const TaoSettings& settings, parallel::Comm comm) {
   ensure_petsc(settings.petsc_options);
   TraceResult out;
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
+  const int rank = parallel::rank(comm), size = parallel::size(comm);
   out.ranks = size;
   Context c;
   c.p = &p;
@@ -381,7 +379,7 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
     check(VecRestoreArrayRead(xs, &xa), "VecRestoreArrayRead");
     check(VecRestoreArrayRead(b.obj, &ba), "VecRestoreArrayRead");
     check(VecRestoreArrayRead(scale.obj, &sa), "VecRestoreArrayRead");
-    MPI_Allreduce(MPI_IN_PLACE, &big, 1, MPI_DOUBLE, MPI_MAX, comm);
+    parallel::max_in_place(&big, 1, comm);
     big = settings.box_factor * std::max(big, PetscReal(1e-300));
     check(VecCopy(lo.obj, lo_f), "VecCopy");
     check(VecCopy(hi.obj, hi_f), "VecCopy");
@@ -409,7 +407,7 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
     check(VecRestoreArrayRead(lo.obj, &la), "VecRestoreArrayRead");
     check(VecRestoreArrayRead(hi.obj, &ha), "VecRestoreArrayRead");
     check(VecRestoreArrayRead(xs, &xa), "VecRestoreArrayRead");
-    MPI_Allreduce(MPI_IN_PLACE, &use, 1, MPI_DOUBLE, MPI_MAX, comm);
+    parallel::max_in_place(&use, 1, comm);
     return use / box;
   };
   // A Tao of the configured type on the QP with Hessian H (W, or its reduced block).
@@ -464,8 +462,8 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
       check(VecRestoreArrayRead(x.obj, &xa), "VecRestoreArrayRead");
       check(VecRestoreArray(xf.obj, &fa), "VecRestoreArray");
     }
-    PetscInt kept = static_cast<PetscInt>(idx.size());
-    MPI_Allreduce(MPI_IN_PLACE, &kept, 1, MPIU_INT, MPI_SUM, comm);
+    const auto kept =
+        static_cast<PetscInt>(parallel::sum(static_cast<long long>(idx.size()), comm));
     if (kept == 0) return TAO_CONVERGED_USER;  // every variable is fixed: x solves the QP
     Own<IS, ISDestroy> keep;
     check(ISCreateGeneral(comm, static_cast<PetscInt>(idx.size()), idx.data(), PETSC_COPY_VALUES,

@@ -56,15 +56,15 @@ Solution zero_solution(const ContactProblem& p) {
 }
 
 TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
-                       const NlgsVariant& variant, const TraceSettings& settings, MPI_Comm comm) {
+                       const NlgsVariant& variant, const TraceSettings& settings,
+                       parallel::Comm comm) {
   TraceResult out;
-  MPI_Comm_size(comm, &out.ranks);
+  out.ranks = parallel::size(comm);
   ProblemDdm ddm(p, p.contacts, comm);
   std::vector<ContactSolve>& contacts = ddm.contacts();
   std::vector<std::size_t> ids = ddm.ids();
   if (variant.shuffled && contacts.size() > 1) {
-    int rank = 0;
-    MPI_Comm_rank(comm, &rank);
+    const int rank = parallel::rank(comm);
     std::vector<std::size_t> perm(contacts.size());
     std::iota(perm.begin(), perm.end(), std::size_t{0});
     std::mt19937_64 rng(variant.seed + 0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(rank));
@@ -124,7 +124,7 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
       continue;
     }
     double sec = seconds;
-    if (many) MPI_Allreduce(MPI_IN_PLACE, &sec, 1, MPI_DOUBLE, MPI_MAX, comm);
+    if (many) parallel::max_in_place(&sec, 1, comm);
     // Measures: criteria of this sweep, then errors of the iterate.
     double g[6] = {sum_prev, sum_n, 0, 0, glue, 0};
     for (std::size_t q = 0; q < contacts.size(); ++q) {
@@ -132,7 +132,7 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
       g[2] += w_norm2(c, c.rn - before[3 * q], c.rt - before[3 * q + 1], c.rs - before[3 * q + 2]);
       g[3] += w_norm2(c, c.rn, c.rt, c.rs);
     }
-    if (many) MPI_Allreduce(MPI_IN_PLACE, g, 5, MPI_DOUBLE, MPI_SUM, comm);
+    if (many) parallel::sum_in_place(g, 5, comm);
     TracePoint tp;
     tp.iteration = it;
     tp.seconds = sec;
@@ -141,7 +141,7 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
     tp.gluing = g[3] > 0 ? std::sqrt(g[4] / g[3]) : std::sqrt(g[4]);
     double s[6];
     error_sums(p, contacts, ids, bodies, ddm.counted_bodies(), reference ? *reference : zero, s);
-    if (many) MPI_Allreduce(MPI_IN_PLACE, s, 6, MPI_DOUBLE, MPI_SUM, comm);
+    if (many) parallel::sum_in_place(s, 6, comm);
     tp.error = errors_from_sums(s);
     if (!reference) tp.error.impulse = tp.error.velocity = nan;
     out.points.push_back(tp);

@@ -25,6 +25,13 @@ class Environment {
   int rank_ = 0, size_ = 1;
 };
 
+/// The communicator type, for the modules that hold or pass on a communicator without calling
+/// MPI themselves (only the modules of TALUS_MPI_MODULES in CMakeLists.txt call MPI).
+using Comm = MPI_Comm;
+/// This rank's number in `comm`, and the number of ranks of `comm`.
+int rank(Comm comm);
+int size(Comm comm);
+
 /// Logical AND of `ok` over all ranks (collective).
 bool all_ok(bool ok, MPI_Comm comm);
 /// Sum over ranks (collective).
@@ -32,5 +39,11 @@ double sum(double value, MPI_Comm comm);
 long long sum(long long value, MPI_Comm comm);
 /// Maximum over ranks (collective).
 double max(double value, MPI_Comm comm);
+/// Element-wise reductions of `n` values over the ranks, in place: every rank gets the result
+/// (collective).
+void sum_in_place(double* values, int n, Comm comm);
+void sum_in_place(int* values, int n, Comm comm);
+void min_in_place(int* values, int n, Comm comm);
+void max_in_place(double* values, int n, Comm comm);
 
 }  // namespace talus::parallel

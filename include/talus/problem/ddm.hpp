@@ -10,10 +10,9 @@
 // numerics are the same: sum of the copies, divided by m).
 #pragma once
 
-#include <mpi.h>
-
 #include <vector>
 
+#include "talus/parallel/environment.hpp"
 #include "talus/problem/contact_problem.hpp"
 #include "talus/solver/coupling.hpp"
 
@@ -23,7 +22,7 @@ class ProblemDdm final : public solver::Coupling {
  public:
   /// Collective. `warm`: the impulses to start from, one per problem contact.
   ProblemDdm(const ContactProblem& p, const std::vector<contacts::ContactSolve>& warm,
-             MPI_Comm comm);
+             parallel::Comm comm);
   ProblemDdm(const ProblemDdm&) = delete;
   ProblemDdm& operator=(const ProblemDdm&) = delete;
 
@@ -54,7 +53,7 @@ class ProblemDdm final : public solver::Coupling {
   void end_step(solver::Simulation&) override;
 
  private:
-  MPI_Comm comm_;
+  parallel::Comm comm_;
   int rank_ = 0, size_ = 1;
   std::vector<contacts::ContactSolve> contacts_;
   std::vector<std::size_t> ids_;

@@ -13,10 +13,9 @@
 // Built only when PETSc is found (TALUS_HAVE_PETSC).
 #pragma once
 
-#include <mpi.h>
-
 #include <string>
 
+#include "talus/parallel/environment.hpp"
 #include "talus/problem/trace.hpp"
 
 namespace talus::problem {
@@ -49,6 +48,6 @@ struct TaoSettings {
 
 /// Collective over comm. Starts from the problem's warm start.
 TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
-                      const TaoSettings& settings, MPI_Comm comm);
+                      const TaoSettings& settings, parallel::Comm comm);
 
 }  // namespace talus::problem

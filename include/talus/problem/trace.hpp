@@ -3,12 +3,11 @@
 // iterations); the measures taken at the sample points are excluded.
 #pragma once
 
-#include <mpi.h>
-
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "talus/parallel/environment.hpp"
 #include "talus/problem/contact_problem.hpp"
 
 namespace talus::problem {
@@ -56,7 +55,8 @@ struct TraceResult {
 /// warm start. `reference` may be null (then only the residual and criteria are traced).
 /// Collective over comm.
 TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
-                       const NlgsVariant& variant, const TraceSettings& settings, MPI_Comm comm);
+                       const NlgsVariant& variant, const TraceSettings& settings,
+                       parallel::Comm comm);
 
 /// Zero impulses and the free velocities: a stand-in reference when there is none (only
 /// the residual is then meaningful).
