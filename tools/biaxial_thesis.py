@@ -197,6 +197,8 @@ def collect(args):
             "steps": steps,
             "sweeps_mean": sweeps,
             "wall_hours": wall / 3600 if wall else None,
+            "talus_version": s.get("talus_version"),
+            "anchor_membranes": p.get("anchor_membranes", False),
         })
     if not rows:
         print("no summaries under ./runs", file=sys.stderr)
@@ -252,6 +254,10 @@ def collect(args):
                     e = None if e is None else e / scale
                     vals.append(f"{fmt(v)} ± {fmt(e)}" if e is not None else fmt(v))
                 f.write(f"| {label} | " + " | ".join(vals) + f" | {ref:g} |\n")
+        versions = sorted({str(r["talus_version"]) for r in rows})
+        anchored = sorted({"anchored" if r["anchor_membranes"] else "free" for r in rows})
+        f.write(f"\nRuns by talus {', '.join(versions)}; membrane ends {', '.join(anchored)} "
+                "(`biaxial.anchor_membranes`).\n")
     plot(rows, args.out + ".png")
     print(open(args.out + ".md").read())
     return 0

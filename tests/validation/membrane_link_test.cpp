@@ -22,8 +22,21 @@ using namespace talus;
 
 constexpr Real kR = 0.5, kRho = 2600, kDt = 1e-3;
 
-/// n disks of radius kR in a row along x, gap0 apart, mu_s 0.3, solved to a residual of
-/// 1e-12.
+/// A simulation of these bodies with steps of kDt, solved to a residual of 1e-12.
+solver::Simulation tight_sim(bodies::DiskStore d, std::vector<bodies::Wall> walls,
+                             contacts::LawTable laws, int max_sweeps) {
+  solver::StepSettings s;
+  s.dt = kDt;
+  s.alert_distance = 0.05;
+  solver::NlgsSettings ns;
+  ns.criterion = solver::Criterion::residual;
+  ns.tolerance = 1e-12;
+  ns.max_sweeps = max_sweeps;
+  return solver::Simulation(std::move(d), std::move(walls), std::move(laws),
+                            geometry::PeriodicBox(), s, ns);
+}
+
+/// n disks of radius kR in a row along x, gap0 apart, mu_s 0.3.
 solver::Simulation row_of_disks(int n, Real gap0, Real rolling_friction, int max_sweeps) {
   bodies::DiskStore d;
   for (int k = 0; k < n; ++k) d.add(k, Vec2(k * (2 * kR + gap0), 0), kR, kRho, 0);
@@ -32,14 +45,7 @@ solver::Simulation row_of_disks(int n, Real gap0, Real rolling_friction, int max
   p.friction = 0.3;
   p.rolling_friction = rolling_friction;
   laws.set(0, 0, p);
-  solver::StepSettings s;
-  s.dt = kDt;
-  s.alert_distance = 0.05;
-  solver::NlgsSettings ns;
-  ns.criterion = solver::Criterion::residual;
-  ns.tolerance = 1e-12;
-  ns.max_sweeps = max_sweeps;
-  return solver::Simulation(std::move(d), {}, std::move(laws), geometry::PeriodicBox(), s, ns);
+  return tight_sim(std::move(d), {}, std::move(laws), max_sweeps);
 }
 
 solver::Simulation pair_sim(Real gap0) {
@@ -161,7 +167,7 @@ TEST(MembraneLink, SqueezedChainShortensToAColumnInContactWithoutAnyLinkPulling)
 namespace {
 
 /// Two touching disks of radius kR resting on a frictionless floor (y = 0), mu_s 0.3 between
-/// them, cement of sigma_a 1 MN/m on every contact, solved to a residual of 1e-12.
+/// them, cement of sigma_a 1 MN/m on every contact.
 solver::Simulation pair_on_floor() {
   bodies::DiskStore d;
   d.add(0, Vec2(0, kR), kR, kRho, 0);
@@ -177,15 +183,7 @@ solver::Simulation pair_on_floor() {
   std::vector<Wall> w;
   w.emplace_back("floor", Wall::Shape::line, std::vector<Vec2>{Vec2::Zero()}, Vec2(0, 1), 1,
                  AxisDrive{}, AxisDrive{}, 0.0);
-  solver::StepSettings s;
-  s.dt = kDt;
-  s.alert_distance = 0.05;
-  solver::NlgsSettings ns;
-  ns.criterion = solver::Criterion::residual;
-  ns.tolerance = 1e-12;
-  ns.max_sweeps = 10000;
-  return solver::Simulation(std::move(d), std::move(w), std::move(laws), geometry::PeriodicBox(), s,
-                            ns);
+  return tight_sim(std::move(d), std::move(w), std::move(laws), 10000);
 }
 
 }  // namespace
