@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "talus/core/files.hpp"
+
 namespace talus::h5 {
 
 void Writer::attr_str(hid_t obj, const char* name, const std::string& value) const {
@@ -76,11 +78,8 @@ std::int64_t Reader::attr_i64(const char* name) const {
 
 void write_file_atomically(const std::string& path,
                            const std::function<void(const Writer&)>& fill) {
-  namespace fs = std::filesystem;
-  const std::string tmp = path + ".tmp";
-  std::error_code ec;
-  if (fs::path(path).has_parent_path()) fs::create_directories(fs::path(path).parent_path(), ec);
-  if (ec) throw RuntimeError("cannot create the folder of " + path + ": " + ec.message());
+  const std::string tmp = core::temporary_path(path);
+  core::create_parent_folder(path);
   try {
     QuietErrors quiet;
     Id file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
@@ -91,11 +90,7 @@ void write_file_atomically(const std::string& path,
     std::remove(tmp.c_str());
     throw;
   }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw RuntimeError("cannot rename " + tmp + " to " + path + ": " + ec.message());
-  }
+  core::move_into_place(tmp, path);
 }
 
 hid_t open_for_reading(const std::string& path, const std::string& kind,

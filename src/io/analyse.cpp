@@ -27,6 +27,7 @@
 #include "talus/analysis/stress.hpp"
 #include "talus/core/build_info.hpp"
 #include "talus/core/error.hpp"
+#include "talus/core/files.hpp"
 #include "talus/core/log.hpp"
 #include "talus/core/types.hpp"
 
@@ -1072,17 +1073,7 @@ int analyse(const AnalyseOptions& options) {
     std::remove(tmp.c_str());
     throw;
   }
-  fs::rename(tmp, out_path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    std::string m = "cannot rename ";
-    m += tmp;
-    m += " to ";
-    m += out_path;
-    m += ": ";
-    m += ec.message();
-    throw RuntimeError(m);
-  }
+  core::move_into_place(tmp, out_path);
   std::printf("wrote %s\n", out_path.c_str());
   std::fflush(stdout);
   return 0;

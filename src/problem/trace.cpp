@@ -3,14 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <limits>
 #include <numeric>
 #include <random>
 #include <sstream>
 
 #include "talus/core/error.hpp"
+#include "talus/core/files.hpp"
 #include "talus/core/log.hpp"
 #include "talus/problem/ddm.hpp"
 
@@ -165,13 +164,8 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
 
 void write_trace_csv(const std::string& path, const std::string& label, int ranks,
                      const std::string& problem, const std::vector<TracePoint>& points) {
-  namespace fs = std::filesystem;
-  const std::string tmp = path + ".tmp";
+  std::ostringstream f;
   {
-    std::error_code ec;
-    if (fs::path(path).has_parent_path()) fs::create_directories(fs::path(path).parent_path(), ec);
-    std::ofstream f(tmp);
-    if (!f) throw RuntimeError("cannot write " + tmp);
     f << "problem,method,ranks,iteration,outer,seconds,impulse_error,velocity_error,residual,"
          "sum_n,quad,gluing\n";
     f.precision(9);
@@ -179,11 +173,8 @@ void write_trace_csv(const std::string& path, const std::string& label, int rank
       f << problem << ',' << label << ',' << ranks << ',' << t.iteration << ',' << t.outer << ','
         << t.seconds << ',' << t.error.impulse << ',' << t.error.velocity << ',' << t.error.residual
         << ',' << t.sum_n << ',' << t.quad << ',' << t.gluing << '\n';
-    if (!f) throw RuntimeError("cannot write " + tmp);
   }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw RuntimeError("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  core::write_text_atomically(path, f.str());
 }
 
 }  // namespace talus::problem

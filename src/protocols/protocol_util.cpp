@@ -3,16 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <sstream>
 
 #include "talus/core/build_info.hpp"
+#include "talus/core/files.hpp"
 
 namespace talus::protocols::detail {
-
-namespace fs = std::filesystem;
 
 std::string version_string() {
   return std::string(talus::version()) + "+" + talus::git_hash();
@@ -68,21 +65,10 @@ std::string json_string(const std::string& s) {
 }
 
 std::string write_text_file(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return "cannot write " + tmp;
-    out << text;
-    if (!out.flush()) {
-      std::remove(tmp.c_str());
-      return "cannot write " + tmp;
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    return "cannot rename " + tmp + " to " + path + ": " + ec.message();
+  try {
+    core::write_text_atomically(path, text);
+  } catch (const RuntimeError& e) {
+    return e.what();
   }
   return "";
 }
