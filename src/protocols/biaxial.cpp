@@ -280,6 +280,27 @@ class Preparation final : public Protocol {
 
 // ---- biaxial test ---------------------------------------------------------------------------
 
+/// Mean of the last `length` values pushed (fewer at the start), kept as a running sum.
+struct TrailingMean {
+  std::size_t length = 1;
+  std::deque<Real> window;
+  double sum = 0;
+  void push(Real v) {
+    window.push_back(v);
+    sum += v;
+    if (window.size() > length) {
+      sum -= window.front();
+      window.pop_front();
+    }
+  }
+  Real mean() const { return sum / static_cast<double>(window.size()); }
+  bool full() const { return window.size() == length; }
+  void clear() {
+    window.clear();
+    sum = 0;
+  }
+};
+
 class BiaxialTest final : public Protocol {
  public:
   static constexpr int kFloor = 0, kTop = 1;
@@ -296,6 +317,7 @@ class BiaxialTest final : public Protocol {
         y_top0_(sample.y_top),
         density_(sample.density),
         n_disks_(static_cast<std::int64_t>(sample.radius.size())) {
+    force_.length = pull_.length = static_cast<std::size_t>(b_.average_steps);
     // Slots: left chain, right chain, then the loose disks of each side.
     slot_.assign(sample.radius.size(), -1);
     int next = 0;
@@ -441,19 +463,11 @@ class BiaxialTest final : public Protocol {
     // Trailing mean of the grains' force on the top wall over average_steps (reset when
     // shearing starts): its reaction without the anchors' pull, which is the membranes'.
     force_step_ = top.reaction().y() + pull_step_;
-    force_window_.push_back(force_step_);
-    force_sum_ += force_step_;
-    pull_window_.push_back(pull_step_);
-    pull_sum_ += pull_step_;
-    if (static_cast<std::int64_t>(force_window_.size()) > b_.average_steps) {
-      force_sum_ -= force_window_.front();
-      force_window_.pop_front();
-      pull_sum_ -= pull_window_.front();
-      pull_window_.pop_front();
-    }
+    force_.push(force_step_);
+    pull_.push(pull_step_);
     sigma1_step_ = force_step_ / width_;
-    sigma1_ = force_sum_ / static_cast<double>(force_window_.size()) / width_;
-    anchor_pull_ = pull_sum_ / static_cast<double>(pull_window_.size()) / width_;
+    sigma1_ = force_.mean() / width_;
+    anchor_pull_ = pull_.mean() / width_;
     phi_deg_ =
         sigma1_ + sigma2_ > 0
             ? std::asin(std::clamp((sigma1_ - sigma2_) / (sigma1_ + sigma2_), -1.0, 1.0)) * kDeg
@@ -482,7 +496,7 @@ class BiaxialTest final : public Protocol {
     inertial_max_ = std::max(inertial_max_, inertial_);
     // The summary uses the rows whose force window is full (the first average_steps of the
     // shear stage hold the start-up).
-    if (static_cast<std::int64_t>(force_window_.size()) == b_.average_steps)
+    if (force_.full())
       rows_.push_back(BiaxialRow{eps1_ - eps2_, eps1_ + eps2_, sigma1_, sigma2_, phi_deg_});
     if (eps1_ >= b_.axial_strain) {
       completed_ = true;
@@ -757,10 +771,8 @@ class BiaxialTest final : public Protocol {
 
   void start_shear(solver::Simulation& sim) {
     stage_ = 1;
-    force_window_.clear();
-    force_sum_ = 0;
-    pull_window_.clear();
-    pull_sum_ = 0;
+    force_.clear();
+    pull_.clear();
     confine_steps_ = stage_steps_;
     stage_steps_ = 0;
     h0_ = height_;
@@ -783,10 +795,10 @@ class BiaxialTest final : public Protocol {
     ar.tag("biaxial");
     ar(cx_, cy_, cr_, stage_, stage_steps_, quiet_steps_, confine_steps_, height_, width_,
        width_before_, h0_, l0_, sigma1_, sigma2_, eps1_, eps2_, phi_deg_, inertial_);
-    ar(inertial_max_, v_rms_, force_step_, sigma1_step_, force_window_, force_sum_, completed_,
+    ar(inertial_max_, v_rms_, force_step_, sigma1_step_, force_.window, force_.sum, completed_,
        rows_);
     ar.tag("biaxial_anchors");
-    ar(pull_step_, pull_window_, pull_sum_, anchor_pull_);
+    ar(pull_step_, pull_.window, pull_.sum, anchor_pull_);
   }
 
   scenes::BiaxialSpec b_;
@@ -809,11 +821,10 @@ class BiaxialTest final : public Protocol {
   Real sigma1_ = 0, sigma2_ = 0, eps1_ = 0, eps2_ = 0, phi_deg_ = 0, inertial_ = 0;
   Real inertial_max_ = 0, v_rms_ = 0;
   Real force_step_ = 0, sigma1_step_ = 0;
-  std::deque<Real> force_window_;
-  double force_sum_ = 0;
+  // Trailing means over average_steps of the grains' force on the top wall and of the
+  // anchors' pull on it (N/m), reset when shearing starts.
+  TrailingMean force_, pull_;
   Real pull_step_ = 0, anchor_pull_ = 0;  // the anchors' pull on the top wall (N/m; per <L>)
-  std::deque<Real> pull_window_;
-  double pull_sum_ = 0;
   bool completed_ = false;
   std::string failure_;  // why the test was stopped early ("" if it was not)
   std::vector<BiaxialRow> rows_;
