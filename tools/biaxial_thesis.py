@@ -95,8 +95,15 @@ CASES["ch5_p4_v2.5_dt5e-5"] = {**CASES["ch5_p4"], **FAST, "solver.dt": 5e-5,
 #                                  --set sample.file=prepared/biaxial.seed2.sample.h5)
 # for the sample-to-sample scatter of the peak at p = 4 MN/m.
 SEED2 = {"sample.seed": 2, "sample.file": "prepared/biaxial.seed2.sample.h5"}
-for _name in ("ch5_p4", "nocem_p4"):
+for _name in FULL:
     CASES[_name + "_v2.5_s2"] = {**CASES[_name], **FAST, **SEED2}
+# Checks of the residual state of the anchored membranes at p = 16 MN/m (the cheapest
+# pressure): half the time step (sigma1 still averaged over 0.1 s) and a 5 times tighter
+# stopping tolerance, against ch5_p16_v2.5; the second sample's three pressures
+# (`collect --suffix _v2.5_s2`) for a second Mohr-Coulomb fit.
+CASES["ch5_p16_v2.5_dt1e-4"] = {**CASES["ch5_p16"], **FAST, "solver.dt": 1e-4,
+                                "biaxial.average_steps": 1000}
+CASES["ch5_p16_v2.5_tol1e-4"] = {**CASES["ch5_p16"], **FAST, "solver.tolerance": 1e-4}
 THESIS = {"phi_P": 38.5, "phi_R": 26.2, "c_P": 88e3, "c_R": 13e3, "psi": 15.0}
 
 
