@@ -24,6 +24,13 @@ set_tests_properties(tools.study_figures PROPERTIES LABELS tools TIMEOUT 300)
 add_test(NAME tools.shear_bands
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_shear_bands.py)
 set_tests_properties(tools.shear_bands PROPERTIES LABELS tools TIMEOUT 300)
+# The shared reader of talus's files (tools/talus_h5.py): its helpers, and its declared layout
+# against the files the talus binary writes (a shear and a biaxial run, their summaries, an
+# analysis file, prepared samples, a contact problem, its solution and trace).
+add_test(NAME tools.talus_h5
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_talus_h5.py
+                 --talus $<TARGET_FILE:talus>)
+set_tests_properties(tools.talus_h5 PROPERTIES LABELS tools TIMEOUT 300)
 # The module layering (tools/check_layers.py; the order and the MPI modules are the lists
 # TALUS_MODULES and TALUS_MPI_MODULES of the top-level CMakeLists.txt): no wrong-way include,
 # no raw MPI outside the MPI modules, every module target linked on exactly what it includes.
