@@ -55,7 +55,7 @@ def read_run(row):
         contacts = np.asarray(obs["n_contacts"].value, dtype=np.int64)
         active = np.asarray(obs["n_active"].value, dtype=np.int64)
         kinetic = np.asarray(obs["kinetic_energy"].value, dtype=np.float64)
-        build = {k: talus_h5.to_str(v) for k, v in run.file["parameters/build"].attrs.items()}
+        build = {k: talus_h5.to_str(v) for k, v in run.file[talus_h5.BUILD].attrs.items()}
     if int(sweeps.sum()) != total_sweeps:
         print(f"warning: {row['h5']}: observables sum to {sweeps.sum()} sweeps, log says "
               f"{total_sweeps}", file=sys.stderr)

@@ -14,10 +14,10 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import talus_h5  # noqa: E402
 
-OBSERVABLES = ("n_contacts", "n_active", "sweeps", "converged", "crit_sum_n", "crit_quad",
-               "residual", "kinetic_energy", "bonds_intact", "bonds_broken_tension",
-               "bonds_broken_sliding", "bonds_broken_rolling", "links", "max_penetration",
-               "not_converged_steps", "guard_extended_steps")
+# The run's observables (docs/output.md), the timings left out as before.
+OBSERVABLES = tuple(n for n in talus_h5.RUN_OBSERVABLES if n not in talus_h5.TIMING_OBSERVABLES)
+DISKS, BOX, CONTACT_FRAMES = talus_h5.DISKS, talus_h5.BOX, talus_h5.CONTACT_FRAMES
+disk_path = talus_h5.disk_path
 
 
 class Checker:
@@ -45,7 +45,7 @@ class Checker:
         g = self.need(path, "group")
         if g is None:
             return 0
-        for name in ("step", "time", "value"):
+        for name in talus_h5.SERIES_PARTS:
             if name not in g:
                 self.err("missing %s/%s" % (path, name))
                 return 0
@@ -63,78 +63,80 @@ class Checker:
 
     def check(self):
         f = self.f
-        h5md = self.need("h5md", "group")
+        h5md = self.need(talus_h5.H5MD, "group")
         if h5md is not None:
             if list(h5md.attrs.get("version", [])) != [1, 1]:
-                self.err("h5md/version is not [1, 1]")
-            for g in ("author", "creator"):
-                if "h5md/" + g not in f or "name" not in f["h5md/" + g].attrs:
-                    self.err("missing h5md/%s with a name" % g)
-        box = self.need("particles/disks/box", "group")
+                self.err("%s/version is not [1, 1]" % talus_h5.H5MD)
+            for g in talus_h5.H5MD_GROUPS:
+                if g not in f or "name" not in f[g].attrs:
+                    self.err("missing %s with a name" % g)
+        box = self.need(BOX, "group")
         if box is not None:
             if int(box.attrs.get("dimension", 0)) != 2:
-                self.err("particles/disks/box: dimension is not 2")
+                self.err("%s: dimension is not 2" % BOX)
             boundary = talus_h5.to_str(box.attrs.get("boundary", np.array([])))
             if len(boundary) != 2 or any(b not in ("periodic", "none") for b in boundary):
-                self.err("particles/disks/box: bad boundary %s" % boundary)
+                self.err("%s: bad boundary %s" % (BOX, boundary))
             elif "periodic" in boundary and "edges" not in box:
-                self.err("particles/disks/box: periodic without edges")
+                self.err("%s: periodic without edges" % BOX)
         n = self.run.n_disks
         self.n_frames = 0
-        if "particles/disks/position" in f:
-            self.n_frames = self.series("particles/disks/position", (n, 2))
+        if disk_path("position") in f:
+            self.n_frames = self.series(disk_path("position"), (n, 2))
             for name, shape in (("velocity", (n, 2)), ("angle", (n,)), ("omega", (n,))):
-                if self.series("particles/disks/" + name, shape) != self.n_frames:
-                    self.err("particles/disks/%s has a different number of frames" % name)
-        for name in ("radius", "material", "id"):
-            d = f.get("particles/disks/" + name)
+                if self.series(disk_path(name), shape) != self.n_frames:
+                    self.err("%s has a different number of frames" % disk_path(name))
+        for name in talus_h5.DISK_STATIC:
+            d = f.get(disk_path(name))
             if d is not None and d.shape != (n,):
-                self.err("particles/disks/%s has shape %s, expected (%d,)" % (name, d.shape, n))
-        if "particles/disks/id" in f and n > 0:
-            if not np.array_equal(f["particles/disks/id"][...], np.arange(n)):
-                self.err("particles/disks/id is not 0..N-1 (rows are global ids)")
-        if "particles/disks/radius" in f and n > 0 and np.any(f["particles/disks/radius"][...] <= 0):
-            self.err("particles/disks/radius has non-positive values")
+                self.err("%s has shape %s, expected (%d,)" % (disk_path(name), d.shape, n))
+        if disk_path("id") in f and n > 0:
+            if not np.array_equal(f[disk_path("id")][...], np.arange(n)):
+                self.err("%s is not 0..N-1 (rows are global ids)" % disk_path("id"))
+        if disk_path("radius") in f and n > 0 and np.any(f[disk_path("radius")][...] <= 0):
+            self.err("%s has non-positive values" % disk_path("radius"))
         # contacts
-        self.need("contacts/frames", "group")
+        self.need(CONTACT_FRAMES, "group")
         self.n_contacts_last = None
         for name in self.run.contact_frames():
-            g = f["contacts/frames/" + name]
-            if "step" not in g.attrs or "time" not in g.attrs:
-                self.err("contacts/frames/%s lacks step/time attributes" % name)
+            where = talus_h5.contact_frame_path(name)
+            g = f[where]
+            if any(a not in g.attrs for a in talus_h5.CONTACT_FRAME_ATTRS):
+                self.err("%s lacks step/time attributes" % where)
             m = g["body_i"].shape[0] if "body_i" in g else -1
             widths = {"body_i": (), "body_j": (), "point": (2,), "normal": (2,),
                       "impulse": (3,), "force": (2,), "moment": (), "gap": (), "bond": ()}
             for field, w in widths.items():
                 if field not in g:
-                    self.err("missing contacts/frames/%s/%s" % (name, field))
+                    self.err("missing %s/%s" % (where, field))
                 elif g[field].shape != (m,) + w:
-                    self.err("contacts/frames/%s/%s has shape %s" % (name, field, g[field].shape))
+                    self.err("%s/%s has shape %s" % (where, field, g[field].shape))
             if m > 0 and "body_i" in g and "body_j" in g:
                 bi, bj = g["body_i"][...], g["body_j"][...]
                 if np.any(bi < 0) or np.any(bi >= max(n, 1)) or np.any(bj >= max(n, 1)):
-                    self.err("contacts/frames/%s: body ids out of range" % name)
+                    self.err("%s: body ids out of range" % where)
             self.n_contacts_last = m
         # observables
         self.n_rows = 0
-        if self.need("observables", "group") is not None and len(f["observables"]) > 0:
+        if (self.need(talus_h5.OBSERVABLES, "group") is not None
+                and len(f[talus_h5.OBSERVABLES]) > 0):
             rows = set()
             for name in OBSERVABLES:
-                rows.add(self.series("observables/" + name, ()))
-            for wname in f.get("observables/walls", {}):
-                for q in ("position", "force"):
-                    rows.add(self.series("observables/walls/%s/%s" % (wname, q), (2,)))
+                rows.add(self.series(talus_h5.observable_path(name, part=None), ()))
+            for wname in f.get(talus_h5.WALL_OBSERVABLES, {}):
+                for q in talus_h5.WALL_QUANTITIES:
+                    rows.add(self.series(talus_h5.wall_observable_path(wname, q, None), (2,)))
             if len(rows) != 1:
                 self.err("observables have different row counts: %s" % sorted(rows))
             self.n_rows = max(rows) if rows else 0
-        p = self.need("parameters", "group")
+        p = self.need(talus_h5.PARAMETERS, "group")
         if p is not None:
-            self.need("parameters/scene", "dataset")
+            self.need(talus_h5.SCENE, "dataset")
             for a in ("scene_file", "command_line", "kernel", "materials"):
                 if a not in p.attrs:
-                    self.err("parameters lacks attribute " + a)
-            if "parameters/build" not in f:
-                self.err("missing parameters/build")
+                    self.err("%s lacks attribute %s" % (talus_h5.PARAMETERS, a))
+            if talus_h5.BUILD not in f:
+                self.err("missing " + talus_h5.BUILD)
         return not self.errors
 
     # ---- XDMF ------------------------------------------------------------------------
@@ -188,7 +190,7 @@ class Checker:
 
         grids = root.findall(".//Grid[@GridType='Uniform']")
         n = self.run.n_disks
-        times = self.f["particles/disks/position/time"][...] if self.n_frames else []
+        times = self.f[disk_path("position", "time")][...] if self.n_frames else []
         if len(grids) != self.n_frames:
             self.err("XDMF has %d grids for %d frames" % (len(grids), self.n_frames))
         for k, g in enumerate(grids):
@@ -219,7 +221,7 @@ def main():
     with run:
         c = Checker(run)
         c.check()
-        creator = run.file.get("h5md/creator")
+        creator = run.file.get(talus_h5.H5MD_CREATOR)
         print("file: %s" % args.file)
         if creator is not None:
             print("creator: %s %s" % (talus_h5.to_str(creator.attrs.get("name", b"?")),
@@ -242,7 +244,7 @@ def main():
                 grids = c.check_xdmf(xdmf)
                 if len(c.errors) == n_before:
                     print("xdmf: ok (%d grids)" % grids)
-            elif c.n_frames and "particles/disks/id" in run.file:
+            elif c.n_frames and disk_path("id") in run.file:
                 c.err("missing XDMF companion " + xdmf)
     for e in c.errors:
         print("error: " + e, file=sys.stderr)

@@ -225,14 +225,14 @@ def wall_force(drive, wall, t):
 
 def measure(h5, case):
     with talus_h5.Run(h5) as run:
-        spec = tomllib.loads(talus_h5.to_str(run.file["parameters/scene"][()]))
+        spec = tomllib.loads(talus_h5.to_str(run.file[talus_h5.SCENE][()]))
         obs = run.observables()
         walls = run.wall_observables()
         stat = run.static()
         frame_steps, _ = run.frame_steps()
         frames = [run.frame(k) for k in range(run.n_frames)]
-        dt = float(run.file["parameters"].attrs["dt"])
-        wall_names = talus_h5.to_str(run.file["parameters"].attrs["wall_names"])
+        dt = float(run.file[talus_h5.PARAMETERS].attrs["dt"])
+        wall_names = talus_h5.to_str(run.file[talus_h5.PARAMETERS].attrs["wall_names"])
     theta = spec["solver"].get("theta", 0.5)
     g = np.array(spec.get("gravity", [0.0, 0.0]), dtype=float)
     densities = [m.get("density", 2600.0) for m in spec["materials"]]
