@@ -38,6 +38,8 @@ import time
 
 HERE = os.getcwd()
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(REPO, "tools"))
+import talus_h5  # noqa: E402
 SCENE = os.path.join(REPO, "input", "biaxial.toml")
 
 COMMON = {
@@ -121,12 +123,16 @@ def command(case, binary):
     return cmd
 
 
+def run_file(case):
+    """The case's run file (input/biaxial.toml's output, under runs/CASE)."""
+    return os.path.join(HERE, "runs", case, "biaxial.h5")
+
+
 def summary_of(case):
-    path = os.path.join(HERE, "runs", case, "biaxial.summary.json")
+    path = talus_h5.summary_path(run_file(case))
     if not os.path.exists(path):
         return None
-    with open(path) as f:
-        return json.load(f)
+    return talus_h5.read_summary(path)
 
 
 def run(args):
@@ -161,7 +167,6 @@ def state(s, key, field):
 
 
 def collect(args):
-    sys.path.insert(0, os.path.join(REPO, "tools"))
     rows = []
     for case in CASES:
         if args.suffix and not case.endswith(args.suffix):
@@ -169,17 +174,14 @@ def collect(args):
         s = summary_of(case)
         if s is None:
             continue
-        h5 = os.path.join(HERE, "runs", case, "biaxial.h5")
         steps = sweeps = wall = None
         try:
-            import h5py
             import numpy as np
-            with h5py.File(h5, "r") as f:
-                ob = f["observables"]
-                steps = int(ob["sweeps/step"][-1])
-                sw = ob["sweeps/value"][:]
+            with talus_h5.open_file(run_file(case)) as f:
+                steps = int(f[talus_h5.observable_path("sweeps", part="step")][-1])
+                sw = f[talus_h5.observable_path("sweeps")][:]
                 sweeps = float(np.mean(sw))
-                wall = float(ob["wall_seconds/value"][-1])
+                wall = float(f[talus_h5.observable_path("wall_seconds")][-1])
         except Exception as e:  # a run still going: no summary yet anyway
             print(f"{case}: {e}", file=sys.stderr)
         st = settings(case)
@@ -216,7 +218,7 @@ def collect(args):
         w.writeheader()
         w.writerows(rows)
     # Mohr-Coulomb fits of the cemented and the cohesionless runs at 4, 8, 16 MN/m.
-    sums = [os.path.join(HERE, "runs", c, "biaxial.summary.json")
+    sums = [talus_h5.summary_path(run_file(c))
             for c in (b + args.suffix for b in FULL)
             if (summary_of(c) or {}).get("completed")]
     fits = {}
@@ -271,21 +273,20 @@ def collect(args):
 
 
 def plot(rows, out):
-    import h5py
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
     for r in rows:
-        h5 = os.path.join(HERE, "runs", r["case"], "biaxial.h5")
         try:
-            with h5py.File(h5, "r") as f:
-                ob = f["observables/biaxial"]
-                stage = ob["stage/value"][:]
+            with talus_h5.open_file(run_file(r["case"])) as f:
+                def ob(name):
+                    return f[talus_h5.observable_path(name, "biaxial")][:]
+                stage = ob("stage")
                 sel = stage >= 1
-                eq = ob["eps_q/value"][:][sel]
-                a1.plot(eq, ob["phi_deg/value"][:][sel], lw=0.8, label=r["case"])
-                a2.plot(eq, ob["eps_p/value"][:][sel], lw=0.8, label=r["case"])
+                eq = ob("eps_q")[sel]
+                a1.plot(eq, ob("phi_deg")[sel], lw=0.8, label=r["case"])
+                a2.plot(eq, ob("eps_p")[sel], lw=0.8, label=r["case"])
         except (OSError, KeyError):
             continue
     a1.axhline(THESIS["phi_R"], color="k", ls=":", lw=0.8)

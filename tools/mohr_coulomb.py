@@ -52,6 +52,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import talus_h5  # noqa: E402
+
 GROUP_KEYS = ("friction", "rolling_friction", "bond_strength")
 STATES = ("peak", "residual")
 MN = 1e-6  # N/m -> MN/m
@@ -79,11 +82,7 @@ def rounded(x):
 
 # ---- reading ---------------------------------------------------------------------------
 def find_summaries(folder):
-    out = []
-    for root, dirs, files in os.walk(folder):
-        dirs.sort()
-        out += [os.path.join(root, f) for f in sorted(files) if f.endswith(".summary.json")]
-    return out
+    return talus_h5.find_summaries(folder)
 
 
 def peak_source(s, rule, path):
@@ -104,8 +103,7 @@ def peak_source(s, rule, path):
 def read_run(path, include_incomplete, peak_rule="thesis"):
     """One run: dict path, key (group), pressure, states {name: (sigma1, sigma2)}; or None."""
     try:
-        with open(path) as f:
-            s = json.load(f)
+        s = talus_h5.read_summary(path)
     except (OSError, ValueError) as e:
         warn("ignoring %s: %s" % (path, e))
         return None

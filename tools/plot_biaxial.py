@@ -37,7 +37,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-GROUP = "observables/biaxial"
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import talus_h5  # noqa: E402
+
+GROUP = talus_h5.protocol_path("biaxial")
 
 # Summary parameter -> (symbol, scale, unit) for labels and titles.
 PARAMETERS = {
@@ -58,8 +61,7 @@ class InputError(Exception):
 
 
 def summary_path(h5_path):
-    stem, _ = os.path.splitext(h5_path)
-    return stem + ".summary.json"
+    return talus_h5.summary_path(h5_path)
 
 
 def read_summary(h5_path):
@@ -68,8 +70,7 @@ def read_summary(h5_path):
     if not os.path.isfile(path):
         return None
     try:
-        with open(path) as f:
-            return json.load(f)
+        return talus_h5.read_summary(path)
     except (OSError, ValueError) as e:
         print("plot_biaxial: warning: ignoring %s: %s" % (path, e), file=sys.stderr)
         return None
