@@ -57,8 +57,14 @@ from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch  # noqa: E402
 
-PDF_QUANTITIES = (("fn", "f_n", "N/m", "tab:blue"), ("ft", "|f_t|", "N/m", "tab:orange"),
-                  ("moment", "|M|", "N", "tab:green"))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import talus_h5  # noqa: E402
+
+FRAMES = talus_h5.ANALYSIS_FRAMES
+CONTACT_FRAMES = talus_h5.CONTACT_FRAMES
+
+PDF_QUANTITIES = tuple(zip(talus_h5.ANALYSIS_PDFS, ("f_n", "|f_t|", "|M|"), ("N/m", "N/m", "N"),
+                           ("tab:blue", "tab:orange", "tab:green")))
 POPULATION_COLORS = {"s-nr": "tab:red", "ns-r": "tab:blue", "s-r": "tab:purple",
                      "ns-nr": "tab:green"}
 POPULATION_TEXT = {"s-nr": "sliding,\nnot rolling", "ns-r": "rolling,\nnot sliding",
@@ -75,10 +81,7 @@ def warn(message):
     print("plot_microstructure: warning: " + message, file=sys.stderr)
 
 
-def to_str(x):
-    if isinstance(x, (bytes, np.bytes_)):
-        return x.decode("utf-8").rstrip("\0")
-    return str(x)
+to_str = talus_h5.to_str
 
 
 def attr(g, name, default=float("nan")):
@@ -114,17 +117,18 @@ def open_h5(path, what):
 # ---- analysis file ---------------------------------------------------------------------
 def pick_frame(f, path, k):
     """Name of the analysis frame K (see --frame)."""
-    if "frames" not in f or not isinstance(f["frames"], h5py.Group) or not len(f["frames"]):
-        raise InputError("%s: no frames/ group with frames (not an analysis file?)" % path)
-    names = sorted(f["frames"].keys())
+    if FRAMES not in f or not isinstance(f[FRAMES], h5py.Group) or not len(f[FRAMES]):
+        raise InputError("%s: no %s/ group with frames (not an analysis file?)" % (path, FRAMES))
+    names = sorted(f[FRAMES].keys())
     if k < 0:
         if -k > len(names):
             raise InputError("%s: --frame %d: only %d frames" % (path, k, len(names)))
         return names[k]
     name = "%06d" % k
-    if name not in f["frames"]:
+    if name not in f[FRAMES]:
         shown = ", ".join(names[:5]) + (" …" if len(names) > 5 else "")
-        raise InputError("%s: no frames/%s (frames: %s)" % (path, name, shown))
+        raise InputError("%s: no %s (frames: %s)" % (path, talus_h5.analysis_frame_path(name),
+                                                     shown))
     return name
 
 
@@ -136,7 +140,7 @@ def load_analysis(path, k):
     """The frame's content as nested dicts (missing sub-groups are absent)."""
     with open_h5(path, "analysis file") as f:
         name = pick_frame(f, path, k)
-        g = f["frames/" + name]
+        g = f[talus_h5.analysis_frame_path(name)]
         out = {"name": name, "step": attr(g, "step"), "time": attr(g, "time"),
                "volume": attr(g, "volume")}
         if "stress" in g:
@@ -185,9 +189,9 @@ def load_analysis(path, k):
 def load_run(path, frame):
     """The run's contact snapshot and particle frame at the analysis frame's step."""
     with open_h5(path, "run file") as f:
-        if "contacts/frames" not in f or not len(f["contacts/frames"]):
-            raise InputError("%s: no contact snapshots (contacts/frames)" % path)
-        cf = f["contacts/frames"]
+        if CONTACT_FRAMES not in f or not len(f[CONTACT_FRAMES]):
+            raise InputError("%s: no contact snapshots (%s)" % (path, CONTACT_FRAMES))
+        cf = f[CONTACT_FRAMES]
         names = sorted(cf.keys())
         steps = {n: attr(cf[n], "step") for n in names}
         match = [n for n in names if steps[n] == frame["step"]]
@@ -195,28 +199,30 @@ def load_run(path, frame):
             cname = match[0]
         elif frame["name"] in cf:
             cname = frame["name"]
-            warn("%s: no contact snapshot at step %s: using contacts/frames/%s (step %s)" % (
-                path, fmt(frame["step"], digits=12), cname, fmt(steps[cname], digits=12)))
+            warn("%s: no contact snapshot at step %s: using %s (step %s)" % (
+                path, fmt(frame["step"], digits=12), talus_h5.contact_frame_path(cname),
+                fmt(steps[cname], digits=12)))
         else:
             raise InputError("%s: no contact snapshot at step %s (analysis frame %s)" % (
                 path, fmt(frame["step"], digits=12), frame["name"]))
         c = cf[cname]
         missing = [n for n in ("body_i", "body_j", "normal", "force") if n not in c]
         if missing:
-            raise InputError("%s: contacts/frames/%s has no %s" % (path, cname,
-                                                                   ", ".join(missing)))
+            raise InputError("%s: %s has no %s" % (path, talus_h5.contact_frame_path(cname),
+                                                   ", ".join(missing)))
         contacts = {n: c[n][...] for n in ("body_i", "body_j", "point", "normal", "force",
                                            "moment") if n in c}
         contacts["name"], contacts["step"] = cname, steps[cname]
         disks = None
-        d = f["particles/disks"] if "particles/disks" in f else None
+        d = f[talus_h5.DISKS] if talus_h5.DISKS in f else None
         if d is not None and "position" in d and "radius" in d:
             psteps = d["position/step"][...] if "step" in d["position"] else None
             nframes = d["position/value"].shape[0]
             if nframes:
                 if psteps is None or not len(psteps):
                     idx = nframes - 1
-                    warn("%s: no particles/disks/position/step: using the last frame" % path)
+                    warn("%s: no %s: using the last frame"
+                         % (path, talus_h5.disk_path("position", "step")))
                 else:
                     idx = int(np.argmin(np.abs(psteps.astype(float) - contacts["step"])))
                     if psteps[idx] != contacts["step"]:

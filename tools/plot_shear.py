@@ -43,7 +43,10 @@ from matplotlib import patheffects  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-GROUP = "observables/shear"
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import talus_h5  # noqa: E402
+
+GROUP = talus_h5.protocol_path("shear")
 POPULATIONS = (("mu_star_s_nr", "s-nr (sliding, not rolling)", "tab:red"),
                ("mu_star_ns_r", "ns-r (rolling, not sliding)", "tab:blue"),
                ("mu_star_s_r", "s-r (sliding and rolling)", "tab:purple"),
@@ -77,8 +80,7 @@ def warn(message):
 
 
 def summary_path(h5_path):
-    stem, _ = os.path.splitext(h5_path)
-    return stem + ".summary.json"
+    return talus_h5.summary_path(h5_path)
 
 
 def read_summary(h5_path):
@@ -87,8 +89,7 @@ def read_summary(h5_path):
     if not os.path.isfile(path):
         return None
     try:
-        with open(path) as f:
-            data = json.load(f)
+        data = talus_h5.read_summary(path)
     except (OSError, ValueError) as e:
         warn("ignoring %s: %s" % (path, e))
         return None

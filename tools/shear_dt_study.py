@@ -26,17 +26,18 @@ Measures over the steady part (gamma >= --from):
 """
 import argparse
 import csv
-import json
 import os
 import subprocess
 import sys
 import time
 
-import h5py
 import numpy as np
 
 HERE = os.getcwd()
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(REPO, "tools"))
+import talus_h5  # noqa: E402
+
 FIELDS = ["case", "dt", "sets", "gamma_from", "gamma_to", "snapshots", "Z", "Z_se", "floating",
           "floating_se", "nu_skel", "Z_01", "Z_otf", "mu_star", "mu_star_se", "mu_wall",
           "mu_wall_se", "nu", "I", "F_mean_over_sigmaL", "dF_rel", "F_cv", "sweeps_mean",
@@ -86,21 +87,22 @@ def main():
         sys.exit(f"run failed ({r.returncode}):\n{r.stderr[-3000:]}")
     wall = time.time() - t0
     h5 = os.path.join(out, "shear_small.h5")
-    an = os.path.join(out, "shear_small.analysis.h5")
+    an = talus_h5.analysis_path(h5)
     r = subprocess.run([a.bin, "analyse", h5, "--frames", "all", "--overwrite", "-o", an],
                        env=env, capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit(f"analyse failed:\n{r.stderr[-3000:]}")
-    with open(os.path.join(out, "shear_small.summary.json")) as f:
-        summ = json.load(f)
+    summ = talus_h5.read_summary(talus_h5.summary_path(h5))
     cs = summ["critical_state"]
 
-    with h5py.File(h5, "r") as f:
-        o = f["observables"]
-        step = o["shear/gamma/step"][()]
-        gamma = o["shear/gamma/value"][()]
+    def obs(name, protocol=None, part="value"):
+        return f[talus_h5.observable_path(name, protocol, part)][()]
+
+    with talus_h5.open_file(h5) as f:
+        step = obs("gamma", "shear", "step")
+        gamma = obs("gamma", "shear")
         sel = gamma >= a.gfrom
-        fy = o["walls/top/force/value"][()][:, 1]
+        fy = f[talus_h5.wall_observable_path("top", "force")][()][:, 1]
         # Sign: the disks push the top wall up; use the magnitude.
         fy = np.abs(fy[sel])
         df = np.diff(fy)
@@ -108,16 +110,16 @@ def main():
         F_cv = float(np.std(fy) / np.mean(fy))
         length = 30.0
         sigmaL = 1e6 * length
-        z_otf = o["shear/coordination/value"][()][sel]
-        sweeps = o["sweeps/value"][()][sel]
-        resid = o["residual/value"][()][sel]
-        act = o["n_active/value"][()][sel] / np.maximum(o["n_contacts/value"][()][sel], 1)
-        nu_obs = o["shear/packing_fraction/value"][()][sel]
+        z_otf = obs("coordination", "shear")[sel]
+        sweeps = obs("sweeps")[sel]
+        resid = obs("residual")[sel]
+        act = obs("n_active")[sel] / np.maximum(obs("n_contacts")[sel], 1)
+        nu_obs = obs("packing_fraction", "shear")[sel]
         gam_of_step = dict(zip(step.tolist(), gamma.tolist()))
         # Z with a threshold, from the raw snapshots
         z01 = {}
-        n = f["particles/disks/radius"].shape[0]
-        for k, g in f["contacts/frames"].items():
+        n = f[talus_h5.disk_path("radius")].shape[0]
+        for k, g in f[talus_h5.CONTACT_FRAMES].items():
             fn = g["impulse"][()][:, 0]
             bj = g["body_j"][()]
             fn = fn  # impulse; the ratio to the mean is what counts
@@ -129,8 +131,8 @@ def main():
             onwall = bj < 0
             z01[int(g.attrs["step"])] = (2 * np.sum(c & ~onwall) + np.sum(c & onwall)) / n
     Z, fl, nus, z01s = [], [], [], []
-    with h5py.File(an, "r") as f:
-        for k, g in f["frames"].items():
+    with talus_h5.open_file(an) as f:
+        for k, g in f[talus_h5.ANALYSIS_FRAMES].items():
             st = int(g.attrs["step"])
             if gam_of_step.get(st, -1) < a.gfrom:
                 continue
