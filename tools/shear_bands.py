@@ -38,6 +38,9 @@ import sys
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import talus_h5  # noqa: E402
+
 EDGE_D = 2.0  # disks within this many <d> of the edges are left out
 MIN_PER_BIN = 3
 CONJUGATE_CONTRAST = 0.5  # a conjugate band stands out at least half as much as the band
@@ -50,9 +53,9 @@ class InputError(Exception):
 
 def frames_of(f):
     try:
-        steps = f["particles/disks/position/step"][()]
+        steps = f[talus_h5.disk_path("position", "step")][()]
     except KeyError:
-        raise InputError("no particles/disks/position frames")
+        raise InputError("no %s frames" % talus_h5.disk_path("position"))
     if len(steps) < 2:
         raise InputError("%d particle frame(s): two are needed" % len(steps))
     return steps
@@ -60,10 +63,11 @@ def frames_of(f):
 
 def shear_start(f):
     try:
-        stage = f["observables/biaxial/stage/value"][()]
-        step = f["observables/biaxial/stage/step"][()]
+        stage = f[talus_h5.observable_path("stage", "biaxial")][()]
+        step = f[talus_h5.observable_path("stage", "biaxial", "step")][()]
     except KeyError:
-        raise InputError("no observables/biaxial/stage (not a biaxial run?)")
+        raise InputError("no %s (not a biaxial run?)"
+                         % talus_h5.observable_path("stage", "biaxial", None))
     rows = np.nonzero(stage >= 1)[0]
     if len(rows) == 0:
         raise InputError("the run never reached its shear stage")
@@ -109,12 +113,10 @@ def band_of(x, y, rot, width, betas):
 
 
 def measure(path, from_step=None, to_step=None):
-    import h5py
-
     if not os.path.isfile(path):
         raise InputError("%s: no such file" % path)
     try:
-        f = h5py.File(path, "r")
+        f = talus_h5.open_file(path)
     except OSError as e:
         raise InputError("%s: cannot open it: %s" % (path, e))
     with f:
@@ -125,10 +127,10 @@ def measure(path, from_step=None, to_step=None):
         if not 0 <= i0 < i1 < len(steps):
             raise InputError("%s: no two frames between steps %s and %s (frames at %s)"
                              % (path, start, to_step, steps.tolist()))
-        pos = f["particles/disks/position/value"][i1]
-        angle = f["particles/disks/angle/value"]
+        pos = f[talus_h5.disk_path("position", "value")][i1]
+        angle = f[talus_h5.disk_path("angle", "value")]
         rot = np.abs(angle[i1] - angle[i0])
-        radius = f["particles/disks/radius"][()]
+        radius = f[talus_h5.disk_path("radius")][()]
     d = float(np.mean(2 * radius))
     x, y = pos[:, 0], pos[:, 1]
     # the sample's extent without the few disks a run may eject; rotations clipped at their

@@ -88,6 +88,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mohr_coulomb  # noqa: E402
+import talus_h5  # noqa: E402
 
 MN = 1e-6
 # Thesis chapter 3 (section 3.3) and chapter 4 (docs/model.md, "Scenes of the thesis").
@@ -155,9 +156,8 @@ def run_bands(summary_path):
     """tools/shear_bands.py on the run next to a summary: (orientation, thickness) or None."""
     import shear_bands
 
-    stem = summary_path[:-len(".summary.json")]
     try:
-        b = shear_bands.measure(stem + ".h5")["band"]
+        b = shear_bands.measure(talus_h5.run_of_summary(summary_path))["band"]
     except shear_bands.InputError as e:
         warn("no shear band for %s: %s" % (summary_path, e))
         return None
@@ -175,8 +175,7 @@ def biaxial_groups(folder, bands=False):
             continue
         runs.append(r)
         band[path] = run_bands(path) if bands else None
-        with open(path) as f:
-            d = json.load(f).get("dilatancy")
+        d = talus_h5.read_summary(path).get("dilatancy")
         psi[path] = d.get("psi_deg") if isinstance(d, dict) else None
     if not runs:
         raise InputError("no usable biaxial summary under %s" % folder)
@@ -497,10 +496,7 @@ def find_shear_runs(folder):
 
 def shear_run(summary_path):
     """One completed run's record, or None (with a warning)."""
-    import h5py
-
-    with open(summary_path) as f:
-        s = json.load(f)
+    s = talus_h5.read_summary(summary_path)
     if s.get("completed") is not True:
         warn("%s: not completed: left out" % summary_path)
         return None
@@ -508,8 +504,8 @@ def shear_run(summary_path):
     if not isinstance(cs, dict) or not cs.get("gamma_window"):
         warn("%s: no critical_state: left out" % summary_path)
         return None
-    stem = summary_path[:-len(".summary.json")]
-    run_h5, ana_h5 = stem + ".h5", stem + ".analysis.h5"
+    run_h5 = talus_h5.run_of_summary(summary_path)
+    ana_h5 = talus_h5.analysis_path(run_h5)
     if not os.path.isfile(run_h5):
         warn("%s: no run file %s: left out" % (summary_path, run_h5))
         return None
@@ -517,9 +513,9 @@ def shear_run(summary_path):
         warn("%s: no %s (talus analyse %s --frames all): left out" % (summary_path, ana_h5, run_h5))
         return None
     g0, g1 = cs["gamma_window"]
-    with h5py.File(run_h5, "r") as r:
-        steps = r["observables/shear/gamma/step"][()]
-        gamma = r["observables/shear/gamma/value"][()]
+    with talus_h5.open_file(run_h5) as r:
+        steps = r[talus_h5.observable_path("gamma", "shear", "step")][()]
+        gamma = r[talus_h5.observable_path("gamma", "shear")][()]
     rec = {"mu_s": p.get("friction"), "mu_r": p.get("rolling_friction"),
            "mu_star": cs.get("mu_star"), "mu_star_err": cs.get("mu_star_error"),
            "nu": cs.get("packing_fraction"), "nu_err": cs.get("packing_fraction_error"),
@@ -530,8 +526,8 @@ def shear_run(summary_path):
     orient = {"strong": None, "weak": None}
     orient_n = {"strong": 0, "weak": 0}
     orient_edges = None
-    with h5py.File(ana_h5, "r") as a:
-        frames = a["frames"]
+    with talus_h5.open_file(ana_h5) as a:
+        frames = a[talus_h5.ANALYSIS_FRAMES]
         for name in sorted(frames):
             fr = frames[name]
             gam = float(np.interp(fr.attrs["step"], steps, gamma))
@@ -553,14 +549,14 @@ def shear_run(summary_path):
                 raise InputError("%s: fabric has no strong/weak networks (an analysis of a "
                                  "talus before 2026-12-24): run talus analyse again" % ana_h5)
             orient_edges = fa["orientation_edges"][()]
-            for w in ("strong", "weak"):
+            for w in talus_h5.ANALYSIS_NETWORKS:
                 n_w = int(fa[w].attrs["count"])
                 per["a_" + w].append(float(fa[w].attrs["a"]))
                 if n_w > 0:  # back to counts: P_k n width_k
                     c = fa[w + "/orientation"][()] * n_w * np.diff(orient_edges)
                     orient[w] = c if orient[w] is None else orient[w] + c
                     orient_n[w] += n_w
-            for q in ("fn", "ft", "moment"):
+            for q in talus_h5.ANALYSIS_PDFS:
                 g = fr["pdf/" + q]
                 if "edges" not in g:
                     raise InputError("%s: pdf/%s has no edges (an analysis of a talus before "
