@@ -23,25 +23,28 @@ top wall travels D = axial_strain H0 (biaxial) or gamma H0 (shear), so
 import argparse
 import csv
 import json
+import os
 import statistics
 import sys
 import tomllib
 
-import h5py
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import talus_h5  # noqa: E402
 
 MATCHED = (2, 20)
 
 
 def window(f, a, b):
     """Time per step, mean sweeps and contacts over steps (a, b]."""
-    steps = f["observables/n_contacts/step"][:]
-    ws = f["observables/wall_seconds/value"][:]
+    steps = f[talus_h5.observable_path("n_contacts", part="step")][:]
+    ws = f[talus_h5.observable_path("wall_seconds")][:]
     ia, ib = int(np.searchsorted(steps, a)), int(np.searchsorted(steps, b))
     sel = slice(ia + 1, ib + 1)
     return ((ws[ib] - ws[ia]) / (steps[ib] - steps[ia]),
-            float(np.mean(f["observables/sweeps/value"][sel])),
-            float(np.mean(f["observables/n_contacts/value"][sel])))
+            float(np.mean(f[talus_h5.observable_path("sweeps")][sel])),
+            float(np.mean(f[talus_h5.observable_path("n_contacts")][sel])))
 
 
 def main():
@@ -67,7 +70,7 @@ def main():
         sh = scene["shear"]
         v, ramp, strain = sh.get("velocity", 0.2), sh.get("ramp_time", 0.1), sh.get("gamma", 5.0)
         per, per_name, n_study = 1.0, "per unit gamma", 168
-    with h5py.File(a.sample, "r") as s:
+    with talus_h5.open_file(a.sample) as s:
         h0 = float(s.attrs["y_top"] - s.attrs["y_floor"])
         n_disks = int(s.attrs["n_disks"])
     runs = {}
@@ -84,7 +87,7 @@ def main():
     for p, files in sorted(runs.items()):
         m, s = [], []
         for path in files:
-            with h5py.File(path, "r") as f:
+            with talus_h5.open_file(path) as f:
                 m.append(window(f, *MATCHED))
                 s.append(window(f, a.short, a.long))
         t_m = statistics.median(x[0] for x in m)

@@ -8,10 +8,16 @@ values must be bit-identical. Timings (observables/wall_seconds) are not compare
 differences are printed), 2 on bad input.
 """
 import argparse
+import os
 import sys
 
 import h5py
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import talus_h5  # noqa: E402
+
+GROUPS = [talus_h5.PARTICLES, talus_h5.OBSERVABLES, talus_h5.CONTACTS]
 
 
 def datasets(group, prefix=""):
@@ -31,7 +37,7 @@ def main():
     ap.add_argument("b")
     ap.add_argument("--rtol", type=float, default=0.0)
     ap.add_argument("--atol", type=float, default=0.0)
-    ap.add_argument("--groups", nargs="+", default=["particles", "observables", "contacts"])
+    ap.add_argument("--groups", nargs="+", default=GROUPS)
     args = ap.parse_args()
     try:
         fa, fb = h5py.File(args.a, "r"), h5py.File(args.b, "r")
@@ -49,7 +55,7 @@ def main():
         da, db = ({"/" + g: f[g]} if isinstance(f[g], h5py.Dataset) else datasets(f[g], "/" + g)
                   for f in (fa, fb))
         for path in sorted(set(da) | set(db)):
-            if "/wall_seconds/" in path:
+            if any("/%s/" % t in path for t in talus_h5.TIMING_OBSERVABLES):
                 continue  # a timing, different in every run
             if path not in da or path not in db:
                 problems.append(f"{path}: present in only one file")

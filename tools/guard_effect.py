@@ -26,6 +26,9 @@ import time
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import talus_h5  # noqa: E402
+
 
 def run(args, label, sets, out_dir):
     cmd = [args.talus, "run", args.scene, "-o", out_dir, "--overwrite"]
@@ -43,33 +46,35 @@ def run(args, label, sets, out_dir):
     if not h5:
         sys.exit("guard_effect: no output file in " + out_dir)
     row = {"case": label, "seconds": round(seconds, 2)}
-    with h5py.File(h5[0], "r") as f:
-        o = f["observables"]
-        sweeps = o["sweeps/value"][:]
-        steps = o["sweeps/step"][:]
+    with talus_h5.open_file(h5[0]) as f:
+        def obs(name, part="value"):
+            return f[talus_h5.observable_path(name, part=part)][:]
+        sweeps = obs("sweeps")
+        steps = obs("sweeps", "step")
         row["steps"] = int(steps[-1])
         row["rows"] = int(len(steps))
         row["sweeps_sampled"] = int(sweeps.sum())
         row["mean_sweeps"] = float(sweeps.mean())
-        row["residual_max"] = float(o["residual/value"][:].max())
-        row["residual_median"] = float(np.median(o["residual/value"][:]))
-        row["not_converged_steps"] = int(o["not_converged_steps/value"][-1])
-        if "guard_extended_steps" in o:
-            row["guard_extended_steps"] = int(o["guard_extended_steps/value"][-1])
-        row["kinetic_max"] = float(o["kinetic_energy/value"][:].max())
+        row["residual_max"] = float(obs("residual").max())
+        row["residual_median"] = float(np.median(obs("residual")))
+        row["not_converged_steps"] = int(obs("not_converged_steps")[-1])
+        if talus_h5.observable_path("guard_extended_steps", part=None) in f:
+            row["guard_extended_steps"] = int(obs("guard_extended_steps")[-1])
+        row["kinetic_max"] = float(obs("kinetic_energy").max())
         if args.wall:
-            force = o["walls/%s/force/value" % args.wall][:]
-            radius = f["particles/disks/radius"]
+            force = f[talus_h5.wall_observable_path(args.wall, "force")][:]
+            radius = f[talus_h5.disk_path("radius")]
             radius = radius["value"][...] if isinstance(radius, h5py.Group) else radius[...]
-            rho = f["particles/disks/density"] if "density" in f["particles/disks"] else None
+            # No density in today's files (docs/output.md): --density is used.
+            density = talus_h5.disk_path("density")
+            rho = f[density] if density in f else None
             density = args.density if rho is None else float(np.asarray(rho).ravel()[0])
             weight = density * np.pi * (np.asarray(radius) ** 2).sum() * abs(args.gravity)
             fn = np.abs(force[5:, 1]) / weight
             row["wall_force_min_W"] = float(fn.min())
             row["wall_force_max_W"] = float(fn.max())
-    for js in glob.glob(os.path.join(out_dir, "*.summary.json")):
-        with open(js) as fh:
-            s = json.load(fh)
+    for js in glob.glob(os.path.join(out_dir, "*" + talus_h5.SUMMARY_SUFFIX)):
+        s = talus_h5.read_summary(js)
         for key in ("peak", "residual"):
             if isinstance(s.get(key), dict) and "phi_deg" in s[key]:
                 row[key + "_phi_deg"] = s[key]["phi_deg"]

@@ -19,7 +19,6 @@ Usage: /usr/bin/python3 tools/work_precision.py [--problems DIR] [--out DIR] [--
 --only reruns some problems and keeps the others' results in the JSON.
 """
 import argparse
-import csv
 import json
 import os
 import subprocess
@@ -29,6 +28,8 @@ import time
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import talus_h5  # noqa: E402
 # Where the solve starts: the saved warm start for the problems of a running test; the
 # settled column is at rest, its warm start is already the solution, so it starts cold.
 START = {"column": "cold"}
@@ -58,14 +59,7 @@ def solve(talus, ranks, problem, args):
 
 
 def read_trace(path):
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    out = {k: np.array([float(r[k]) for r in rows]) for k in
-           ("iteration", "outer", "seconds", "impulse_error", "velocity_error", "residual",
-            "sum_n", "quad", "gluing")}
-    out["method"] = rows[0]["method"] if rows else "?"
-    out["ranks"] = int(rows[0]["ranks"]) if rows else 0
-    return out
+    return talus_h5.read_trace(path)
 
 
 def time_to(trace, key, level):
