@@ -60,27 +60,29 @@ for rep in $(seq 1 "$reps"); do
   done
   echo "bench_step: rep $rep done ($(uptime))"
 done
-"$python" - "$rows" "$late" "$out/step.json" <<'PY'
+"$python" - "$rows" "$late" "$out/step.json" "$root/tools" <<'PY'
 import csv, json, sys
-import h5py
 import numpy as np
 
 rows, late, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+sys.path.insert(0, sys.argv[4])
+import talus_h5  # noqa: E402
+obs = talus_h5.observable_path
 
 def window(f, a, b):
-    steps = f["observables/n_contacts/step"][:]
-    ws = f["observables/wall_seconds/value"][:]
+    steps = f[obs("n_contacts", part="step")][:]
+    ws = f[obs("wall_seconds")][:]
     b = min(b, int(steps[-1]))
     ia, ib = int(np.searchsorted(steps, a)), int(np.searchsorted(steps, b))
     sel = slice(ia + 1, ib + 1)
     return ((ws[ib] - ws[ia]) / (steps[ib] - steps[ia]),
-            float(np.mean(f["observables/sweeps/value"][sel])),
-            float(np.mean(f["observables/n_contacts/value"][sel])))
+            float(np.mean(f[obs("sweeps")][sel])),
+            float(np.mean(f[obs("n_contacts")][sel])))
 
 res = {}
 for r in csv.DictReader(open(rows)):
-    with h5py.File(r["h5"], "r") as f:
-        last = int(f["observables/n_contacts/step"][-1])
+    with talus_h5.open_file(r["h5"]) as f:
+        last = int(f[obs("n_contacts", part="step")][-1])
         wins = {"2-20": window(f, 2, 20)}
         if last > late + 10:
             wins[f"{late}-{last}"] = window(f, late, last)

@@ -31,14 +31,17 @@ start=$(date +%s)
 run thesis sum_n 5e-4
 run tight sum_n 5e-5
 run residual residual 1e-4
-/usr/bin/python3 - "$out" "$root/docs/bench/tolerance_effect.json" "$start" <<'PY'
-import json, sys, time, h5py, numpy as np
+/usr/bin/python3 - "$out" "$root/docs/bench/tolerance_effect.json" "$start" "$root/tools" <<'PY'
+import json, sys, time, numpy as np
 out, dest, start = sys.argv[1], sys.argv[2], float(sys.argv[3])
+sys.path.insert(0, sys.argv[4])
+import talus_h5  # noqa: E402
 rows = {}
 for name in ("thesis", "tight", "residual"):
-    s = json.load(open(f"{out}/{name}/biaxial_small.summary.json"))
-    with h5py.File(f"{out}/{name}/biaxial_small.h5", "r") as f:
-        obs = f["observables"]
+    h5 = f"{out}/{name}/biaxial_small.h5"
+    s = talus_h5.read_summary(talus_h5.summary_path(h5))
+    with talus_h5.open_file(h5) as f:
+        obs = f[talus_h5.OBSERVABLES]
         sweeps = np.asarray(obs["sweeps"]["value"]) if "sweeps" in obs else np.array([np.nan])
         wall = np.asarray(obs["wall_seconds"]["value"]) if "wall_seconds" in obs else np.array([np.nan])
     rows[name] = {"criterion": s["parameters"]["criterion"], "tolerance": s["parameters"]["tolerance"],
