@@ -29,7 +29,6 @@ Exit status: 0 done; 1 no completed run (nothing written) or some completed runs
 """
 import argparse
 import csv
-import json
 import math
 import os
 import re
@@ -37,6 +36,8 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import talus_h5  # noqa: E402
 TABLE_COLUMNS = ["task", "friction", "rolling_friction", "run_dir"]
 CSV_COLUMNS = ["mu_s", "mu_r", "mu_wall", "mu_wall_error", "mu_star", "mu_star_error", "nu",
                "nu_error", "I"]
@@ -93,8 +94,7 @@ def collect(table, study_dir, summary_name):
         if not os.path.isfile(path):
             continue
         try:
-            with open(path) as f:
-                s = json.load(f)
+            s = talus_h5.read_summary(path)
         except (OSError, ValueError) as e:
             # collect.sh counts it complete if it says "completed": true (its grep)
             with open(path, errors="replace") as f:
