@@ -63,6 +63,10 @@ CONTACT_UNITS = {"body_i": "", "body_j": "", "point": "m", "normal": "",
                  "impulse": "N s m-1, N s m-1, N s", "force": "N m-1", "moment": "N",
                  "gap": "m", "bond": ""}
 CONTACT_FIELDS = tuple(CONTACT_UNITS)
+# With a force window (output.contacts_average): each contact's mean force and moment over
+# the snapshot's last window_steps steps (window_seconds), which `talus analyse` then uses.
+CONTACT_WINDOW_UNITS = {"force_mean": "N m-1", "moment_mean": "N"}
+CONTACT_WINDOW_ATTRS = ("window_steps", "window_seconds")
 BOND_STATES = {0: "none", 1: "intact", 2: "broken_tension", 3: "broken_sliding",
                4: "broken_rolling", 5: "link"}
 
@@ -200,7 +204,7 @@ ANALYSIS_NETWORKS = ("strong", "weak")
 # The groups of one frame (relative to ANALYSIS_FRAMES/<name>; "" is the frame group itself):
 # group -> (attributes, datasets).
 ANALYSIS_FRAME = {
-    "": (("step", "time", "volume", "n_disks", "n_contacts"), ()),
+    "": (("step", "time", "volume", "n_disks", "n_contacts", "force_window_steps"), ()),
     "stress": (("p", "q", "mu_star", "sigma1", "sigma2", "angle"), ("sigma",)),
     "populations": (("mu_star_other", "k", "force_carrying"),
                     ("names", "count", "fraction", "mu_star")),
@@ -409,6 +413,12 @@ class Run:
             raise IndexError("no contact snapshots in " + self.path)
         g = self.file[contact_frame_path(names[k])]
         out = {name: g[name][...] for name in CONTACT_FIELDS}
+        for name in CONTACT_WINDOW_UNITS:
+            if name in g:
+                out[name] = g[name][...]
+        for name in CONTACT_WINDOW_ATTRS:
+            if name in g.attrs:
+                out[name] = g.attrs[name].item()
         out["step"] = int(g.attrs["step"])
         out["time"] = float(g.attrs["time"])
         return out

@@ -177,6 +177,27 @@ int check_scene(const RunOptions& options, MPI_Comm comm) {
   }
 }
 
+/// Steps of the force window of the contact snapshots (output.contacts_average / dt,
+/// rounded, at least 1); a window longer than the steps between two snapshots is an input
+/// error.
+std::int64_t force_window_steps(const scenes::RunPlan& plan) {
+  const auto& out = plan.output;
+  if (!(out.contacts_average > 0)) return 1;
+  const double dt = plan.simulation->step_settings().dt;
+  const auto k = std::max<std::int64_t>(1, std::llround(out.contacts_average / dt));
+  const std::int64_t every = out.contacts_every > 0 ? out.contacts_every : out.frame_every;
+  if (every > 0 && k > every) {
+    std::ostringstream os;
+    os << "output.contacts_average = " << out.contacts_average << " s is " << k
+       << " steps of solver.dt = " << dt << " s, more than the " << every
+       << " steps between two contact snapshots (output.contacts_every"
+       << (out.contacts_every > 0 ? "" : ", here frame_every") << "): shorten it or write "
+       << "the snapshots less often";
+    throw InputError(os.str());
+  }
+  return k;
+}
+
 void install_signal_handlers() {
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
@@ -190,6 +211,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   scenes::SceneSpec spec;
   protocols::ProtocolRun run;
   fs::path out_file;
+  std::int64_t window_steps = 1;  // steps a contact snapshot averages its forces over
   try {
     spec = read_scene(options.scene_path, options.overrides);
     if (options.prepare && spec.sample.enabled && fs::exists(spec.sample.file) &&
@@ -198,6 +220,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
                        " exists; talus does not replace it: pass --overwrite or change "
                        "sample.file");
     run = make_plan(spec, options.prepare, rank, size);
+    window_steps = force_window_steps(run.plan);
     // The disk list of the scene is not needed any more: free it before the run.
     std::vector<scenes::DiskSpec>().swap(spec.file_disks);
     std::vector<scenes::DiskSpec>().swap(spec.disks);
@@ -380,6 +403,10 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         log::info("created " + std::to_string(n) + " cement bonds at step " + std::to_string(s));
       }
       if (protocol) protocol->before_step(sim);
+      // The force window of the next contact snapshot starts window_steps steps before it.
+      if (window_steps > 1 && contacts_every > 0 &&
+          (sim.step_index() + window_steps) % contacts_every == 0)
+        sim.start_force_window();
       const solver::StepReport& rep = sim.step();
       counters.total_sweeps += rep.solve.sweeps;
       if (protocol) protocol_done = protocol->after_step(sim);
@@ -392,7 +419,8 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       if ((frame_every > 0 && k % frame_every == 0) || last)
         writer.write_frame(k, sim.time(), sim.disks());
       if ((contacts_every > 0 && k % contacts_every == 0) || last)
-        writer.write_contacts(k, sim.time(), sim.contacts(), sim.disks());
+        writer.write_contacts(k, sim.time(), sim.contacts(), sim.disks(),
+                              window_steps > 1 ? sim.force_window_steps() : 0);
       const double elapsed = clock.seconds();
       if (elapsed - last_progress >= out.progress_seconds || last) {
         last_progress = elapsed;

@@ -16,7 +16,7 @@ using contacts::ContactSolve;
 
 namespace {
 
-constexpr int kContactPacked = 21;
+constexpr int kContactPacked = 24;
 constexpr int kTagUp = 7301, kTagDown = 7302;
 
 void pack_contact(const ContactSolve& s, const ContactInfo& c, std::vector<double>& out) {
@@ -40,7 +40,10 @@ void pack_contact(const ContactSolve& s, const ContactInfo& c, std::vector<doubl
                                     s.n.y(),
                                     c.point.x(),
                                     c.point.y(),
-                                    c.gap};
+                                    c.gap,
+                                    c.window_rn,
+                                    c.window_rt,
+                                    c.window_rs};
   out.insert(out.end(), v, v + kContactPacked);
 }
 
@@ -64,6 +67,9 @@ void unpack_contact(const double* in, contacts::ContactList& list) {
   s.n = Vec2(in[16], in[17]);
   c.point = Vec2(in[18], in[19]);
   c.gap = in[20];
+  c.window_rn = in[21];
+  c.window_rt = in[22];
+  c.window_rs = in[23];
   s.i = s.j = -1;  // resolved again from the key at the next contact update
   list.solve().push_back(s);
   list.info().push_back(c);

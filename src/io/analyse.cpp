@@ -762,8 +762,14 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
   const auto bi = in.read<std::int64_t>(g + "/body_i", H5T_NATIVE_INT64);
   const auto bj = in.read<std::int64_t>(g + "/body_j", H5T_NATIVE_INT64);
   const auto normal = in.read<double>(g + "/normal", H5T_NATIVE_DOUBLE, {2});
-  const auto force = in.read<double>(g + "/force", H5T_NATIVE_DOUBLE, {2});
-  const auto moment = in.read<double>(g + "/moment", H5T_NATIVE_DOUBLE);
+  // A snapshot with a force window (output.contacts_average): every measure takes the
+  // contacts' mean forces over the window, not the impulses of the snapshot's one step.
+  const bool windowed = in.has(g + "/force_mean");
+  const std::int64_t window_steps = windowed ? in.attr_i64(g, "window_steps") : 1;
+  const auto force =
+      in.read<double>(g + (windowed ? "/force_mean" : "/force"), H5T_NATIVE_DOUBLE, {2});
+  const auto moment =
+      in.read<double>(g + (windowed ? "/moment_mean" : "/moment"), H5T_NATIVE_DOUBLE);
   const auto gap = in.read<double>(g + "/gap", H5T_NATIVE_DOUBLE);
   const std::size_t m = bi.size();
   if (bj.size() != m || normal.size() != 2 * m || force.size() != 2 * m || moment.size() != m ||
@@ -883,6 +889,7 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
   out.attr_f64(fg.get(), "volume", volume);
   out.attr_i64(fg.get(), "n_disks", run.n);
   out.attr_i64(fg.get(), "n_contacts", static_cast<std::int64_t>(m));
+  out.attr_i64(fg.get(), "force_window_steps", window_steps);
   {
     Id sg = out.group(fg.get(), "stress");
     const double sigma[4] = {st.sigma(0, 0), st.sigma(0, 1), st.sigma(1, 0), st.sigma(1, 1)};

@@ -976,7 +976,7 @@ void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskSto
 }
 
 void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::ContactList& contacts,
-                                const bodies::DiskStore& disks) {
+                                const bodies::DiskStore& disks, std::int64_t window_steps) {
   Impl& m = *impl_;
   TALUS_REQUIRE(!m.closed, "write_contacts after close");
   const std::size_t n = contacts.size();
@@ -987,6 +987,8 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
   std::vector<std::int64_t> bi(n), bj(n);
   std::vector<double> point(2 * n), normal(2 * n), impulse(3 * n), force(2 * n), moment(n), gap(n);
   std::vector<std::uint8_t> bond(n);
+  const bool windowed = window_steps > 1;
+  std::vector<double> force_mean(windowed ? 2 * n : 0), moment_mean(windowed ? n : 0);
   (void)disks;
   // Rows in global key order (body_i, then body_j), whatever the rank count: all contacts of
   // a disk i are on the rank that owns i, so sorting locally and placing each disk's block
@@ -1016,6 +1018,15 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
     moment[k] = s.rs / dt;
     gap[k] = c.gap;
     bond[k] = static_cast<std::uint8_t>(c.bond);
+    if (windowed) {
+      // The window's mean force in the snapshot's frame (n of this step: over a window of a
+      // few milliseconds a contact's normal turns by a negligible angle).
+      const Real span = static_cast<Real>(window_steps) * dt;
+      const Vec2 fm = (c.window_rn * s.n + c.window_rt * perp_cw(s.n)) / span;
+      force_mean[2 * k] = fm.x();
+      force_mean[2 * k + 1] = fm.y();
+      moment_mean[k] = c.window_rs / span;
+    }
   }
   m.global_sum(0, bad,
                "write_contacts: needs OutputInfo::dt > 0 and contacts whose bodies are in the "
@@ -1031,6 +1042,10 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
     H5Obj grp = m.create_group(g);
     m.attr_i64(grp.get(), "/" + g, "step", step);
     m.attr_f64(grp.get(), "/" + g, "time", time);
+    if (windowed) {
+      m.attr_i64(grp.get(), "/" + g, "window_steps", window_steps);
+      m.attr_f64(grp.get(), "/" + g, "window_seconds", static_cast<double>(window_steps) * dt);
+    }
   }
   struct Item {
     const char* name;
@@ -1038,19 +1053,24 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
     hsize_t width;
     const void* data;
     const char* unit;
+    bool window_only = false;  ///< written only with a force window
   };
   const Item items[] = {
-      {"body_i", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bi.data(), ""},
-      {"body_j", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bj.data(), ""},
-      {"point", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, point.data(), "m"},
-      {"normal", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, normal.data(), ""},
-      {"impulse", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, impulse.data(), "N s m-1, N s m-1, N s"},
-      {"force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, force.data(), "N m-1"},
-      {"moment", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, moment.data(), "N"},
-      {"gap", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, gap.data(), "m"},
-      {"bond", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, bond.data(), ""},
+      {"body_i", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bi.data(), "", false},
+      {"body_j", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bj.data(), "", false},
+      {"point", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, point.data(), "m", false},
+      {"normal", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, normal.data(), "", false},
+      {"impulse", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, impulse.data(), "N s m-1, N s m-1, N s",
+       false},
+      {"force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, force.data(), "N m-1", false},
+      {"moment", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, moment.data(), "N", false},
+      {"gap", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, gap.data(), "m", false},
+      {"bond", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, bond.data(), "", false},
+      {"force_mean", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, force_mean.data(), "N m-1", true},
+      {"moment_mean", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, moment_mean.data(), "N", true},
   };
   for (const Item& it : items) {
+    if (it.window_only && !windowed) continue;
     const std::string path = g + "/" + it.name;
     std::vector<hsize_t> dims{static_cast<hsize_t>(total)};
     if (it.width > 1) dims.push_back(it.width);

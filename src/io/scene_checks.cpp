@@ -450,6 +450,7 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
   const auto& o = s.output;
   os << "\n[output]\nfile = " << quote(o.file) << "\nframe_every = " << integer(o.frame_every)
      << "\ncontacts_every = " << integer(o.contacts_every)
+     << "\ncontacts_average = " << format_real(o.contacts_average)
      << "\nobservables_every = " << integer(o.observables_every)
      << "\nprogress_seconds = " << format_real(o.progress_seconds) << "\n";
   return os.str();

@@ -1013,12 +1013,14 @@ void Reader::read_misc(const toml::table& root, SceneSpec& s) {
   if (const toml::table* t = table(root, "output", "")) {
     const std::string path = "output";
     check_keys(*t, path,
-               {"file", "frame_every", "contacts_every", "observables_every", "progress_seconds"});
+               {"file", "frame_every", "contacts_every", "contacts_average", "observables_every",
+                "progress_seconds"});
     if (string(*t, "file", path, s.output.file) && s.output.file.empty()) {
       error_at(*t->get("file"), "output.file", "must not be empty");
     }
     integer(*t, "frame_every", path, s.output.frame_every, ge(0));
     integer(*t, "contacts_every", path, s.output.contacts_every, ge(0));
+    real(*t, "contacts_average", path, s.output.contacts_average, ge(0));
     integer(*t, "observables_every", path, s.output.observables_every, ge(1));
     real(*t, "progress_seconds", path, s.output.progress_seconds, ge(0));
   }

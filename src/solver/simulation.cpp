@@ -64,6 +64,11 @@ Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
   for (Index k = 0; k < disks_.n_local(); ++k) box_.wrap(disks_.position()[k]);
 }
 
+void Simulation::start_force_window() {
+  for (ContactInfo& c : contacts_.info()) c.window_rn = c.window_rt = c.window_rs = 0;
+  window_steps_ = 0;
+}
+
 void Simulation::refresh_kernel() {
   nlgs_.set_features(features_of(laws_, walls_));
 }
@@ -248,6 +253,9 @@ void Simulation::update_contacts() {
       cs.rs = ps.rs;
       ci.bond = prev.info()[p].bond;
       ci.bond_data = prev.info()[p].bond_data;
+      ci.window_rn = prev.info()[p].window_rn;
+      ci.window_rt = prev.info()[p].window_rt;
+      ci.window_rs = prev.info()[p].window_rs;
     }
   };
 
@@ -506,6 +514,7 @@ const StepReport& Simulation::step() {
   rupture_bonds();
   time_ = t_end;
   ++step_index_;
+  ++window_steps_;
 
   // Observables of the step.
   report_.step = step_index_;
@@ -521,8 +530,11 @@ const StepReport& Simulation::step() {
   Real max_pen = 0;
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
     const ContactSolve& c = contacts_.solve()[k];
-    const ContactInfo& ci = contacts_.info()[k];
+    ContactInfo& ci = contacts_.info()[k];
     if (c.rn != 0 || c.rt != 0 || c.rs != 0) ++report_.n_active;
+    ci.window_rn += c.rn;
+    ci.window_rt += c.rt;
+    ci.window_rs += c.rs;
     switch (ci.bond) {
       case BondState::intact:
         ++report_.bonds_intact;
@@ -708,6 +720,7 @@ struct StateRefs {
   std::int64_t &broken_tension, &broken_sliding, &broken_rolling;
   bool& has_links;
   Real& link_gap_fraction;
+  std::int64_t& window_steps;
   StepReport& report;
 };
 
@@ -721,7 +734,7 @@ void io_state(core::Archive& ar, StateRefs& x) {
   for (bodies::Wall& w : x.walls) ar(w);
   ar(x.disks, x.contacts, x.nlgs);
   ar(x.detection_distance, x.step_index, x.time, x.broken_tension, x.broken_sliding,
-     x.broken_rolling, x.has_links, x.link_gap_fraction);
+     x.broken_rolling, x.has_links, x.link_gap_fraction, x.window_steps);
   // The last step's report: protocols and the driver read it between steps.
   StepReport& r = x.report;
   SolveReport& s = r.solve;
@@ -748,6 +761,7 @@ void Simulation::checkpoint(core::Archive& ar) {
               broken_rolling_,
               has_links_,
               link_gap_fraction_,
+              window_steps_,
               report_};
   io_state(ar, x);
   if (ar.loading()) refresh_kernel();
@@ -761,11 +775,11 @@ void Simulation::merge_checkpoint(core::Archive& ar) {
   contacts::ContactList contacts;
   Nlgs nlgs = nlgs_;
   Real detection = 0, time = 0, gap_fraction = 0;
-  std::int64_t step = 0, tension = 0, sliding = 0, rolling = 0;
+  std::int64_t step = 0, tension = 0, sliding = 0, rolling = 0, window = 0;
   bool links = false;
   StepReport report;
-  StateRefs x{walls,   disks,   contacts, nlgs,  detection,    step,  time,
-              tension, sliding, rolling,  links, gap_fraction, report};
+  StateRefs x{walls,   disks,   contacts, nlgs,  detection,    step,   time,
+              tension, sliding, rolling,  links, gap_fraction, window, report};
   io_state(ar, x);
   if (step != step_index_)
     throw RuntimeError("checkpoint: its ranks' states are of different steps (" +

@@ -172,3 +172,118 @@ TEST(ShearCli, OnTheFlyAndOfflineAnalysesAgreeOnTheSameSnapshots) {
   }
   fs::remove_all(dir);
 }
+
+/// Checks the force window of run B's snapshots against run A's per-step snapshots (the same
+/// trajectory: the snapshots do not change the dynamics): at each windowed snapshot of step s,
+/// force_mean and moment_mean are the means of A's impulses over steps s-K+1..s, in the frame
+/// of step s. Prints "mismatches 0 windows W" and exits 0 when they agree.
+const char* kWindowCheck = R"PY(import sys
+import h5py, numpy as np
+a, b, K = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r"), int(sys.argv[3])
+dt = float(a["parameters"].attrs["dt"])
+per_step = {int(g.attrs["step"]): g for g in a["contacts/frames"].values()}
+bad = windows = 0
+for g in b["contacts/frames"].values():
+    s = int(g.attrs["step"])
+    if "force_mean" not in g:
+        continue
+    windows += 1
+    bad += int(g.attrs["window_steps"]) != K
+    bad += abs(float(g.attrs["window_seconds"]) - K * dt) > 1e-12
+    keys = list(zip(g["body_i"][...], g["body_j"][...]))
+    acc = {k: np.zeros(3) for k in keys}
+    for step in range(s - K + 1, s + 1):
+        h = per_step[step]
+        for k, imp in zip(zip(h["body_i"][...], h["body_j"][...]), h["impulse"][...]):
+            if k in acc:
+                acc[k] += imp
+    n = g["normal"][...]
+    t = np.stack([n[:, 1], -n[:, 0]], axis=1)
+    S = np.array([acc[k] for k in keys]) / (K * dt)
+    f = S[:, :1] * n + S[:, 1:2] * t
+    scale = np.abs(f).max() + 1e-300
+    err = max(np.abs(f - g["force_mean"][...]).max() / scale,
+              np.abs(S[:, 2] - g["moment_mean"][...]).max() / (np.abs(S[:, 2]).max() + 1e-300))
+    print(s, len(keys), err)
+    bad += err > 1e-12
+print("mismatches", bad, "windows", windows)
+sys.exit(1 if bad or windows < 3 else 0)
+PY)PY";
+
+TEST(ShearCli, ForceWindowAveragesTheStepsBeforeEachSnapshotAndSurvivesARestart) {
+  // Snapshots every 10 steps, each with its contacts' mean force over the last 4 steps
+  // (output.contacts_average = 2 ms at dt = 0.5 ms). Checked: exactly the mean of the
+  // per-step impulses of those steps (a second run with a snapshot at every step); the same
+  // at 2 ranks on the first snapshot (solves to 1e-6: 1e-3 of the largest force); a run that
+  // fails after a checkpoint taken inside a window (step 28, window 27..30) and restarts
+  // writes the same file bit for bit; `talus analyse` reads the window; a window longer than
+  // the steps between two snapshots is refused before anything is written.
+  const fs::path dir = talus_test::scratch("scli", "window");
+  const fs::path scene = write_scene(dir);
+  std::ofstream(dir / "window.py") << kWindowCheck;
+  Result r = shell(kTalus + " prepare " + scene.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string base = kTalus + " run " + scene.string() + " --set solver.steps=40 ";
+  const std::string win =
+      "--set output.contacts_every=10 --set output.contacts_average=2e-3 "
+      "--set output.frame_every=10 ";
+  r = shell(base + "--set output.contacts_every=1 -o " + (dir / "steps").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = shell(base + win + "-o " + (dir / "win").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = shell(std::string(TALUS_PYTHON) + " " + (dir / "window.py").string() + " " +
+            (dir / "steps" / "tiny_shear.h5").string() + " " +
+            (dir / "win" / "tiny_shear.h5").string() + " 4");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("mismatches 0 windows 4"), std::string::npos) << r.output;
+
+  // Two ranks: the first window's mean forces agree with one rank's.
+  r = shell(kMpi + "-n 2 " + base + win + "-o " + (dir / "win2").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ostringstream py;
+  py << TALUS_PYTHON << " -c \"import h5py, numpy as np, sys\n"
+     << "a = h5py.File('" << (dir / "win" / "tiny_shear.h5").string()
+     << "')['contacts/frames/000000']\n"
+     << "b = h5py.File('" << (dir / "win2" / "tiny_shear.h5").string()
+     << "')['contacts/frames/000000']\n"
+     << "same = (a['body_i'][...] == b['body_i'][...]).all() and "
+        "(a['body_j'][...] == b['body_j'][...]).all()\n"
+     << "fa, fb = a['force_mean'][...], b['force_mean'][...]\n"
+     << "d = np.abs(fa - fb).max() / np.abs(fa).max()\n"
+     << "print('same contacts', same, 'difference', d, int(b.attrs['window_steps']))\n"
+     << "sys.exit(0 if same and d < 1e-3 and int(b.attrs['window_steps']) == 4 else 1)\"";
+  r = shell(py.str());
+  EXPECT_EQ(r.status, 0) << r.output;
+
+  // A checkpoint inside a window, a failure, a restart: the same file as the run above.
+  const std::string part = "-o " + (dir / "part").string();
+  r = shell("TALUS_TEST_FAIL_RANK=0 TALUS_TEST_FAIL_STEP=29 " + base + win + part +
+            " --checkpoint-steps 7");
+  EXPECT_NE(r.status, 0) << r.output;
+  r = shell(base + win + part + " --restart");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed from the checkpoint of step 28"), std::string::npos) << r.output;
+  r = shell(std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/compare_runs.py " +
+            (dir / "win" / "tiny_shear.h5").string() + " " +
+            (dir / "part" / "tiny_shear.h5").string());
+  EXPECT_EQ(r.status, 0) << r.output;
+
+  // The analysis takes the window's forces.
+  r = shell(kTalus + " analyse " + (dir / "win" / "tiny_shear.h5").string() + " --frames all");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = shell(std::string(TALUS_PYTHON) + " -c \"import h5py\nf = h5py.File('" +
+            (dir / "win" / "tiny_shear.analysis.h5").string() +
+            "')\nprint(sorted(int(g.attrs['force_window_steps']) for g in "
+            "f['frames'].values()))\"");
+  EXPECT_NE(r.output.find("[4, 4, 4, 4]"), std::string::npos) << r.output;
+
+  // Too long a window: an input error naming the key, no output folder content.
+  r = shell(base + "--set output.contacts_every=10 --set output.contacts_average=6e-3 -o " +
+            (dir / "long").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("output.contacts_average = 0.006 s is 12 steps"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "long" / "tiny_shear.h5"));
+  EXPECT_FALSE(fs::exists(dir / "long" / "tiny_shear.h5.tmp"));
+  fs::remove_all(dir);
+}

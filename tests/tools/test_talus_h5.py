@@ -199,7 +199,9 @@ class Layout(unittest.TestCase):
         with open(os.path.join(d, "tiny.toml"), "w") as f:
             f.write(BIAXIAL % {"dir": d})
         talus("prepare", "tiny_shear.toml", cwd=d)
-        talus("run", "tiny_shear.toml", "-o", "shear", cwd=d)
+        # Contact snapshots every 20 steps with a force window of 8 of them.
+        talus("run", "tiny_shear.toml", "-o", "shear", "--set", "output.contacts_average=4e-3",
+              cwd=d)
         cls.shear = os.path.join(d, "shear", "tiny_shear.h5")
         talus("analyse", cls.shear, "--frames", "all", cwd=d)
         talus("prepare", "tiny.toml", cwd=d)
@@ -247,12 +249,20 @@ class Layout(unittest.TestCase):
             self.assertNames(f[T.CONTACTS], [T.CONTACT_FRAMES.split("/")[-1]], T.CONTACTS)
             frames = f[T.CONTACT_FRAMES]
             self.assertGreater(len(frames), 0)
+            windowed = 0
             for name in frames:
                 g = f[T.contact_frame_path(name)]
-                self.assertNames(g, T.CONTACT_FIELDS, g.name)
-                self.assertNames(g.attrs, T.CONTACT_FRAME_ATTRS, g.name)
-                for field, u in T.CONTACT_UNITS.items():
+                w = "force_mean" in g
+                windowed += w
+                self.assertNames(g, T.CONTACT_FIELDS + (tuple(T.CONTACT_WINDOW_UNITS) if w else ()),
+                                 g.name)
+                self.assertNames(g.attrs, T.CONTACT_FRAME_ATTRS + (T.CONTACT_WINDOW_ATTRS if w else ()),
+                                 g.name)
+                units = dict(T.CONTACT_UNITS, **(T.CONTACT_WINDOW_UNITS if w else {}))
+                for field, u in units.items():
                     self.assertEqual(unit(g[field]), u, g.name + "/" + field)
+            # The shear run has a force window (setUpClass), the biaxial run none.
+            self.assertEqual(windowed > 0, protocol == "shear", path)
             # observables
             obs = f[T.OBSERVABLES]
             self.assertNames([n for n in obs if n not in ("walls", protocol)],
@@ -303,7 +313,8 @@ class Layout(unittest.TestCase):
             self.assertEqual(set(run.frame(-1)) - {"index", "step", "time"},
                              set(T.PARTICLE_SERIES))
             self.assertEqual(set(run.observables()), set(T.RUN_OBSERVABLES))
-            self.assertEqual(set(run.contacts(-1)) - {"step", "time"}, set(T.CONTACT_FIELDS))
+            self.assertEqual(set(run.contacts(-1)) - {"step", "time"} - set(T.CONTACT_WINDOW_UNITS)
+                             - set(T.CONTACT_WINDOW_ATTRS), set(T.CONTACT_FIELDS))
             self.assertEqual(set(run.wall_observables()), set(run.walls()))
 
     def test_analysis_file(self):

@@ -103,6 +103,9 @@ struct ContactInfo {
   int law = 0;                 ///< index into the LawTable
   BondState bond = BondState::none;
   Bond bond_data;
+  /// Impulses N, T, S summed over the steps of the current force window (since
+  /// solver::Simulation::start_force_window): what a contact snapshot averages.
+  Real window_rn = 0, window_rt = 0, window_rs = 0;
 };
 
 /// Index of a set of contact keys for look-ups by key in O(1): an open-addressing hash table
@@ -161,7 +164,7 @@ class ContactList {
   /// Saves or loads the list in its order, every field (the next step's warm start, bonds and
   /// the order of bonds held beyond the alert distance depend on it).
   void checkpoint(core::Archive& ar) {
-    ar.tag("contacts");
+    ar.tag("contacts-2");  // 2: with the force window's sums
     std::uint64_t n = solve_.size();
     ar(n);
     ar.expect(n * 8);
@@ -176,7 +179,7 @@ class ContactList {
     for (ContactInfo& c : info_) {
       Bond& b = c.bond_data;
       ar(c.key.a, c.key.b, c.wall, c.piece, c.gap, c.lever, c.branch, c.point, c.law, c.bond,
-         b.point_i, b.point_j, b.gap0, b.slide, b.roll);
+         b.point_i, b.point_j, b.gap0, b.slide, b.roll, c.window_rn, c.window_rt, c.window_rs);
     }
   }
 

@@ -51,9 +51,12 @@ class H5mdWriter {
   /// global-id order, at (step, time).
   void write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks);
   /// The contacts owned by this rank: body global ids (wall: -1 - wall index), contact point,
-  /// normal, impulses N T S, forces, gap, bond state, at (step, time).
+  /// normal, impulses N T S, forces, gap, bond state, at (step, time). With
+  /// window_steps > 1 also each contact's mean force and moment over the last window_steps
+  /// steps (its window sums, ContactInfo::window_*, over window_steps dt), `force_mean` and
+  /// `moment_mean`, and the group attributes `window_steps` and `window_seconds`.
   void write_contacts(std::int64_t step, Real time, const contacts::ContactList& contacts,
-                      const bodies::DiskStore& disks);
+                      const bodies::DiskStore& disks, std::int64_t window_steps = 0);
   /// Declares a protocol's own observables (name, unit), written as float64 series under
   /// observables/<group>/<name>; call before the first append_observables. Collective.
   void declare_extra_observables(const std::string& group,

@@ -144,7 +144,11 @@ struct OutputSpec {
   std::string file = "talus.h5";  ///< HDF5 file name inside the output folder
   std::int64_t frame_every =
       100;  ///< steps between frames (positions, velocities); 0: first/last only
-  std::int64_t contacts_every = 0;     ///< steps between contact snapshots; 0: with every frame
+  std::int64_t contacts_every = 0;  ///< steps between contact snapshots; 0: with every frame
+  /// Seconds over which a contact snapshot also averages each contact's force (the steps
+  /// up to the snapshot; round(contacts_average / dt) of them, at most the steps between
+  /// two snapshots); 0 or one step: the snapshot's step only.
+  Real contacts_average = 0;
   std::int64_t observables_every = 1;  ///< steps between observable rows
   Real progress_seconds = 10.0;        ///< wall-clock seconds between progress lines (rank 0)
 };

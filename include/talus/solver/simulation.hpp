@@ -81,6 +81,16 @@ class Simulation {
 
   std::int64_t step_index() const { return step_index_; }
   Real time() const { return time_; }
+
+  /// Starts a new force window: every contact's window sums (ContactInfo::window_rn, _rt,
+  /// _rs) are zeroed and each following step adds its impulses to them, so that a contact
+  /// snapshot can give the contacts' mean force over a fixed time instead of one step's
+  /// impulse (rigid contacts: the force of one step is impulsive, its support fluctuates
+  /// from step to step; docs/model.md, "Force windows"). Contacts that enter the list later
+  /// start from zero. Local; call on every rank at the same step.
+  void start_force_window();
+  /// Steps summed since the last start_force_window() (since step 0 when never called).
+  std::int64_t force_window_steps() const { return window_steps_; }
   const StepReport& last_report() const { return report_; }
 
   bodies::DiskStore& disks() { return disks_; }
@@ -171,8 +181,9 @@ class Simulation {
   StepReport report_;
   std::int64_t broken_tension_ = 0, broken_sliding_ = 0, broken_rolling_ = 0;
   bool has_links_ = false;
-  Real link_gap_fraction_ = 0;  // links exist up to this gap / (r_i + r_j)
-  Real min_detection_ = 0;      // m: a floor on the detection distance (while adding links)
+  Real link_gap_fraction_ = 0;     // links exist up to this gap / (r_i + r_j)
+  std::int64_t window_steps_ = 0;  // steps in the contacts' window sums
+  Real min_detection_ = 0;         // m: a floor on the detection distance (while adding links)
 };
 
 }  // namespace talus::solver
