@@ -7,8 +7,10 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -369,4 +371,65 @@ TEST(Decomposition, ConfinedCompressionStressMatchesSerialStatistics) {
   EXPECT_GT(par, *lo - 0.5 * spread);
   EXPECT_LT(par, *hi + 0.5 * spread);
   EXPECT_GT(par, 0.0);
+}
+
+namespace {
+
+/// (key a, key b, value) of every contact of every rank, on every rank.
+std::vector<std::array<double, 3>> gather_contacts(const talus::solver::Simulation& sim,
+                                                   bool window) {
+  std::vector<double> mine;
+  const auto& info = sim.contacts().info();
+  const auto& solve = sim.contacts().solve();
+  for (std::size_t k = 0; k < info.size(); ++k) {
+    mine.push_back(static_cast<double>(info[k].key.a));
+    mine.push_back(static_cast<double>(info[k].key.b));
+    mine.push_back(window ? info[k].window_rn : solve[k].rn);
+  }
+  int n = static_cast<int>(mine.size()), size = world_size();
+  std::vector<int> counts(size), offsets(size + 1, 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  for (int r = 0; r < size; ++r) offsets[r + 1] = offsets[r] + counts[r];
+  std::vector<double> all(offsets[size]);
+  MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE,
+                 MPI_COMM_WORLD);
+  std::vector<std::array<double, 3>> out;
+  for (std::size_t k = 0; k + 2 < all.size(); k += 3)
+    out.push_back({all[k], all[k + 1], all[k + 2]});
+  return out;
+}
+
+}  // namespace
+
+TEST(Decomposition, ForceWindowSumsMoveWithTheirContactsAcrossRepartitions) {
+  // The dense pile under gravity, repartitioned every 4 steps (threshold 1): contacts change
+  // owner. Each contact's window sum after 12 steps must be exactly the sum of its 12 normal
+  // impulses (or of those since it entered the list), whatever rank held it at each step.
+  auto run = make_run(
+      kDense, true,
+      {"parallel.imbalance_threshold=1.0", "parallel.check_every=4", "solver.tolerance=1e-4"});
+  auto& sim = run->sim();
+  sim.start_force_window();
+  std::map<std::pair<double, double>, double> expected;
+  for (int s = 0; s < 12; ++s) {
+    sim.step();
+    for (const auto& c : gather_contacts(sim, false)) expected[{c[0], c[1]}] += c[2];
+  }
+  const auto window = gather_contacts(sim, true);
+  ASSERT_GT(window.size(), 3000u);
+  std::size_t differ = 0, missing = 0;
+  for (const auto& c : window) {
+    const auto it = expected.find({c[0], c[1]});
+    if (it == expected.end()) {
+      ++missing;
+      continue;
+    }
+    if (c[2] != it->second) ++differ;  // same additions in the same order: equal
+  }
+  EXPECT_EQ(missing, 0u);
+  EXPECT_EQ(differ, 0u);
+  EXPECT_EQ(sim.force_window_steps(), 12);
+  if (world_size() > 1) {
+    EXPECT_GT(run->decomposition->repartitions(), 0);
+  }
 }
