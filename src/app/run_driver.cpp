@@ -18,11 +18,9 @@
 #include "talus/domain/decomposition.hpp"
 #include "talus/io/checkpoint.hpp"
 #include "talus/io/h5md_writer.hpp"
-#include "talus/io/scene_reader.hpp"
 #include "talus/parallel/environment.hpp"
 #include "talus/problem/problem_file.hpp"
-#include "talus/protocols/biaxial.hpp"
-#include "talus/protocols/shear.hpp"
+#include "talus/protocols/registry.hpp"
 #include "talus/scenes/build.hpp"
 
 namespace talus::app {
@@ -31,7 +29,7 @@ namespace fs = std::filesystem;
 using io::Checkpoints;
 using io::H5mdWriter;
 using io::OutputInfo;
-using io::read_scene;
+using protocols::read_scene;
 
 namespace {
 
@@ -130,32 +128,13 @@ std::string default_output_dir(const std::string& scene) {
   return (fs::path("out") / fs::path(scene).stem()).string();
 }
 
-/// The run plan of a scene: a plain scene, or a protocol ([biaxial], `talus prepare`).
-protocols::ProtocolRun make_plan(const scenes::SceneSpec& spec, bool prepare, int rank, int size) {
-  if (prepare) {
-    if (!spec.sample.enabled)
-      throw InputError({Diagnostic{spec.source_file, 0, "sample",
-                                   "no [sample] section: `talus prepare` has nothing to make"}});
-    return protocols::make_preparation(spec, rank, size);
-  }
-  if (spec.biaxial.enabled) return protocols::make_biaxial(spec, rank, size);
-  if (spec.shear.enabled) return protocols::make_shear(spec, rank, size);
-  if (spec.sample.enabled)
-    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
-                                 "a [sample] alone is made with `talus prepare`; `talus run` "
-                                 "needs a test section ([biaxial] or [shear])"}});
-  protocols::ProtocolRun run;
-  run.plan = scenes::build_run(spec, rank, size);
-  return run;
-}
-
 }  // namespace
 
 int check_scene(const RunOptions& options, MPI_Comm comm) {
   (void)comm;
   try {
     const scenes::SceneSpec spec = read_scene(options.scene_path, options.overrides);
-    const protocols::ProtocolRun run = make_plan(spec, options.prepare, 0, 1);
+    const protocols::ProtocolRun run = protocols::make_protocol_run(spec, options.prepare, 0, 1);
     const scenes::RunPlan& plan = run.plan;
     const auto& sim = *plan.simulation;
     std::ostringstream os;
@@ -197,7 +176,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       throw InputError("prepared sample " + spec.sample.file +
                        " exists; talus does not replace it: pass --overwrite or change "
                        "sample.file");
-    run = make_plan(spec, options.prepare, rank, size);
+    run = protocols::make_protocol_run(spec, options.prepare, rank, size);
     // The disk list of the scene is not needed any more: free it before the run.
     std::vector<scenes::DiskSpec>().swap(spec.file_disks);
     std::vector<scenes::DiskSpec>().swap(spec.disks);

@@ -419,34 +419,7 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
   if (s.sample.enabled)
     os << "\n[sample]\nfile = " << quote(s.sample.file) << "\n"
        << sample_section_toml(s.sample).substr(std::string("[sample]\n").size());
-  if (s.biaxial.enabled) {
-    const auto& b = s.biaxial;
-    os << "\n[biaxial]\npressure = " << format_real(b.pressure)
-       << "\nv_max = " << format_real(b.v_max) << "\nramp_time = " << format_real(b.ramp_time)
-       << "\naxial_strain = " << format_real(b.axial_strain)
-       << "\naverage_steps = " << integer(b.average_steps)
-       << "\ntop_mass = " << format_real(b.top_mass)
-       << "\nmembrane_stretch = " << format_real(b.membrane_stretch)
-       << "\nanchor_membranes = " << (b.anchor_membranes ? "true" : "false")
-       << "\nconfine_max_steps = " << integer(b.confine_max_steps)
-       << "\nconfine_min_steps = " << integer(b.confine_min_steps)
-       << "\nstatic_velocity = " << format_real(b.static_velocity)
-       << "\nstatic_steps = " << integer(b.static_steps) << "\nresidual_window = ["
-       << format_real(b.residual_from) << ", " << format_real(b.residual_to) << "]"
-       << "\nresidual_relative = " << (b.residual_relative ? "true" : "false")
-       << "\ndilatancy_window = [" << format_real(b.dilatancy_from) << ", "
-       << format_real(b.dilatancy_to) << "]\nsummary = " << quote(b.summary) << "\n";
-  }
-  if (s.shear.enabled) {
-    const auto& h = s.shear;
-    os << "\n[shear]\npressure = " << format_real(h.pressure)
-       << "\nvelocity = " << format_real(h.velocity) << "\nramp_time = " << format_real(h.ramp_time)
-       << "\ngamma = " << format_real(h.gamma) << "\ntop_mass = " << format_real(h.top_mass)
-       << "\ncritical_window = [" << format_real(h.critical_from) << ", "
-       << format_real(h.critical_to) << "]\nblocks = " << h.blocks
-       << "\nanalysis_every = " << integer(h.analysis_every) << "\nsummary = " << quote(h.summary)
-       << "\n";
-  }
+  for (const auto& section : s.protocol_sections) os << "\n" << section->resolved_toml();
   const auto& o = s.output;
   os << "\n[output]\nfile = " << quote(o.file) << "\nframe_every = " << integer(o.frame_every)
      << "\ncontacts_every = " << integer(o.contacts_every)
@@ -458,6 +431,19 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
 }  // namespace talus::io::detail
 
 namespace talus::io {
+
+std::string toml_real(Real v) {
+  return detail::format_real(v);
+}
+std::string toml_string(const std::string& s) {
+  return detail::quote(s);
+}
+std::string toml_integer(std::int64_t v) {
+  return detail::integer(v);
+}
+std::string toml_bool(bool v) {
+  return v ? "true" : "false";
+}
 
 std::string sample_section_toml(const scenes::SampleSpec& v) {
   using detail::format_real;

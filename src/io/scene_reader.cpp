@@ -1,9 +1,11 @@
 // TOML scene reader with validation (format: docs/input.md).
 //
 // Flow: parse the file (toml++), apply the --set overrides to the parsed table, walk the table
-// against the schema below (every key, type and range; unknown keys with a suggestion), check
-// references (materials, laws), read the disk files, check the geometry, and either throw one
-// InputError with every problem or return the resolved SceneSpec with its TOML text.
+// against the schema below (every key, type and range; unknown keys with a suggestion; the
+// protocols' sections through the parsers the caller hands in, on a SectionReader of the same
+// helpers: io/scene_section.hpp), check references (materials, laws), read the disk files,
+// check the geometry, and either throw one InputError with every problem or return the
+// resolved SceneSpec with its TOML text.
 #include "talus/io/scene_reader.hpp"
 
 #include <toml++/toml.h>
@@ -119,42 +121,6 @@ std::string format_number(double v) {
   return detail::format_real(v);
 }
 
-/// An allowed interval of numbers.
-struct Range {
-  std::optional<double> lo, hi;
-  bool lo_open = false, hi_open = false;
-  bool contains(double v) const {
-    if (lo && !(lo_open ? v > *lo : v >= *lo)) return false;
-    if (hi && !(hi_open ? v < *hi : v <= *hi)) return false;
-    return true;
-  }
-  std::string describe() const {
-    const auto format_real = format_number;
-    if (lo && hi) {
-      return std::string("in ") + (lo_open ? "(" : "[") + format_real(*lo) + ", " +
-             format_real(*hi) + (hi_open ? ")" : "]");
-    }
-    if (lo) return (lo_open ? "> " : ">= ") + format_real(*lo);
-    if (hi) return (hi_open ? "< " : "<= ") + format_real(*hi);
-    return "a number";
-  }
-};
-Range any() {
-  return {};
-}
-Range gt(double v) {
-  return {v, std::nullopt, true, false};
-}
-Range ge(double v) {
-  return {v, std::nullopt, false, false};
-}
-Range closed(double a, double b) {
-  return {a, b, false, false};
-}
-Range open_interval(double a, double b) {
-  return {a, b, true, true};
-}
-
 /// Where a node came from: the scene file and line, or "--set" for override values (their
 /// source is the override string, or none for tables created on the way).
 struct Loc {
@@ -171,15 +137,14 @@ Loc loc_of(const toml::source_region& s) {
 
 class Reader {
  public:
-  Reader(std::string scene_name, fs::path base_dir)
-      : scene_(std::move(scene_name)), base_dir_(std::move(base_dir)) {}
+  Reader(std::string scene_name, fs::path base_dir, const std::vector<SceneSection>& sections)
+      : scene_(std::move(scene_name)), base_dir_(std::move(base_dir)), sections_(sections) {}
 
   std::vector<Diagnostic> diags;
 
   void apply_override(toml::table& root, const std::string& text);
   SceneSpec read(const toml::table& root);
 
- private:
   // Reporting.
   void error(const Loc& l, std::string key, std::string message) {
     diags.push_back(Diagnostic{l.file, l.line, std::move(key), std::move(message)});
@@ -189,8 +154,13 @@ class Reader {
   }
 
   // Schema helpers: each returns true when the key is present and valid (and sets `out`).
+  // (Public: the SectionReader of a protocol's section calls them.)
+  template <class Names>
+  void check_keys(const toml::table& t, const std::string& path, const Names& allowed);
   void check_keys(const toml::table& t, const std::string& path,
-                  std::initializer_list<std::string_view> allowed);
+                  std::initializer_list<std::string_view> allowed) {
+    check_keys<std::initializer_list<std::string_view>>(t, path, allowed);
+  }
   bool require(const toml::table& t, std::string_view key, const std::string& path);
   bool real(const toml::table& t, std::string_view key, const std::string& path, Real& out,
             const Range& range = any());
@@ -212,6 +182,7 @@ class Reader {
   template <class F>
   void entries(const toml::table& root, std::string_view key, F&& f);
 
+ private:
   // Sections.
   void read_materials(const toml::table& root, SceneSpec& s);
   bool material_ref(const toml::table& t, const std::string& path, std::string& out, bool required,
@@ -228,12 +199,12 @@ class Reader {
   void read_solver(const toml::table& root, SceneSpec& s);
   void read_misc(const toml::table& root, SceneSpec& s);
   void read_sample(const toml::table& root, SceneSpec& s);
-  void read_biaxial(const toml::table& root, SceneSpec& s);
-  void read_shear(const toml::table& root, SceneSpec& s);
+  void read_protocol_sections(const toml::table& root, SceneSpec& s);
   void check_law_coverage(const SceneSpec& s);
 
   std::string scene_;
   fs::path base_dir_;
+  const std::vector<SceneSection>& sections_;
   std::set<std::string> material_names_;
   /// First user (description) of each material, by disks and by walls.
   std::map<std::string, std::string> disk_users_, wall_users_;
@@ -344,8 +315,8 @@ void Reader::apply_override(toml::table& root, const std::string& text) {
 
 // ---- schema helpers -------------------------------------------------------------------------
 
-void Reader::check_keys(const toml::table& t, const std::string& path,
-                        std::initializer_list<std::string_view> allowed) {
+template <class Names>
+void Reader::check_keys(const toml::table& t, const std::string& path, const Names& allowed) {
   for (auto&& [k, v] : t) {
     const std::string_view name = k.str();
     if (std::find(allowed.begin(), allowed.end(), name) != allowed.end()) continue;
@@ -1090,95 +1061,98 @@ void Reader::read_sample(const toml::table& root, SceneSpec& s) {
              "(thesis chapter 3)");
 }
 
-void Reader::read_biaxial(const toml::table& root, SceneSpec& s) {
-  const toml::table* t = table(root, "biaxial", "");
-  if (!t) return;
-  const std::string path = "biaxial";
-  auto& v = s.biaxial;
-  v.enabled = true;
-  v.line = loc_of(t->source()).line;
-  check_keys(*t, path,
-             {"pressure", "v_max", "ramp_time", "axial_strain", "average_steps", "top_mass",
-              "membrane_stretch", "anchor_membranes", "confine_max_steps", "confine_min_steps",
-              "static_velocity", "static_steps", "residual_window", "residual_relative",
-              "dilatancy_window", "peak_smoothing", "peak_window", "peak_drop", "summary"});
-  if (!root.contains("sample"))
-    error_at(*t, path, "needs a [sample] section: the test runs on a prepared sample");
-  if (require(*t, "pressure", path)) real(*t, "pressure", path, v.pressure, gt(0));
-  real(*t, "v_max", path, v.v_max, gt(0));
-  real(*t, "ramp_time", path, v.ramp_time, ge(0));
-  real(*t, "axial_strain", path, v.axial_strain, open_interval(0, 1));
-  integer(*t, "average_steps", path, v.average_steps, ge(1));
-  real(*t, "top_mass", path, v.top_mass, ge(0));
-  real(*t, "membrane_stretch", path, v.membrane_stretch, closed(0, 1));
-  boolean(*t, "anchor_membranes", path, v.anchor_membranes);
-  integer(*t, "confine_max_steps", path, v.confine_max_steps, ge(1));
-  integer(*t, "confine_min_steps", path, v.confine_min_steps, ge(0));
-  real(*t, "static_velocity", path, v.static_velocity, gt(0));
-  integer(*t, "static_steps", path, v.static_steps, ge(1));
-  boolean(*t, "residual_relative", path, v.residual_relative);
-  auto window = [&](const char* key, Real& from, Real& to, bool fraction) {
-    if (!t->contains(key)) return;
-    std::vector<Real> w;
-    const std::string k = join_path(path, key);
-    if (!numbers(*t->get(key), k, 2, w, "an array of 2 numbers [from, to]")) return;
-    if (!(w[0] >= 0 && w[1] > w[0] && (!fraction || w[1] <= 1))) {
-      error_at(*t->get(key), k,
-               fraction ? "must be [a, b] with 0 <= a < b <= 1 (fractions of the final eps_q; "
-                          "set residual_relative = false for eps_q values)"
-                        : "must be [a, b] with 0 <= a < b (eps_q values)");
-      return;
-    }
-    from = w[0];
-    to = w[1];
-  };
-  window("residual_window", v.residual_from, v.residual_to, v.residual_relative);
-  window("dilatancy_window", v.dilatancy_from, v.dilatancy_to, false);
-  real(*t, "peak_smoothing", path, v.peak_smoothing, gt(0));
-  window("peak_window", v.peak_from, v.peak_to, false);
-  real(*t, "peak_drop", path, v.peak_drop, gt(0));
-  string(*t, "summary", path, v.summary);
-}
+// ---- the protocols' sections ---------------------------------------------------------------
 
-void Reader::read_shear(const toml::table& root, SceneSpec& s) {
-  const toml::table* t = table(root, "shear", "");
-  if (!t) return;
-  const std::string path = "shear";
-  auto& v = s.shear;
-  v.enabled = true;
-  v.line = loc_of(t->source()).line;
-  check_keys(*t, path,
-             {"pressure", "velocity", "ramp_time", "gamma", "top_mass", "critical_window", "blocks",
-              "analysis_every", "summary"});
-  if (!root.contains("sample"))
-    error_at(*t, path,
-             "needs a [sample] section (periodic = true): the test runs on a prepared sample");
-  else if (!s.sample.periodic && root.get("sample")->is_table())
-    error_at(*root.get("sample"), "sample.periodic",
-             "must be true for the simple shear test (the sample is periodic along x)");
-  if (root.contains("biaxial"))
-    error_at(*t, path, "a scene has one test: [biaxial] or [shear], not both");
-  if (require(*t, "pressure", path)) real(*t, "pressure", path, v.pressure, gt(0));
-  real(*t, "velocity", path, v.velocity, gt(0));
-  real(*t, "ramp_time", path, v.ramp_time, ge(0));
-  real(*t, "gamma", path, v.gamma, gt(0));
-  real(*t, "top_mass", path, v.top_mass, ge(0));
-  if (t->contains("critical_window")) {
-    std::vector<Real> w;
-    const std::string k = "shear.critical_window";
-    if (numbers(*t->get("critical_window"), k, 2, w, "an array of 2 numbers [from, to]")) {
-      if (!(w[0] >= 0 && w[1] > w[0] && w[1] <= 1)) {
-        error_at(*t->get("critical_window"), k,
-                 "must be [a, b] with 0 <= a < b <= 1 (fractions of the final gamma)");
-      } else {
-        v.critical_from = w[0];
-        v.critical_to = w[1];
-      }
-    }
+/// The schema helpers on one protocol section, for its parser.
+class TableSectionReader final : public SectionReader {
+ public:
+  TableSectionReader(Reader& reader, const toml::table& root, const toml::table& table,
+                     std::string path)
+      : r_(reader), root_(root), t_(table), path_(std::move(path)) {}
+
+  const std::string& path() const override { return path_; }
+  int line() const override { return loc_of(t_.source()).line; }
+  void check_keys(std::initializer_list<std::string_view> allowed) override {
+    r_.check_keys(t_, path_, allowed);
   }
-  integer32(*t, "blocks", path, v.blocks, ge(2));
-  integer(*t, "analysis_every", path, v.analysis_every, ge(1));
-  string(*t, "summary", path, v.summary);
+  bool has(std::string_view key) const override { return t_.contains(key); }
+  bool require(std::string_view key) override { return r_.require(t_, key, path_); }
+  bool real(std::string_view key, Real& out, const Range& range) override {
+    return r_.real(t_, key, path_, out, range);
+  }
+  bool integer(std::string_view key, std::int64_t& out, const Range& range) override {
+    return r_.integer(t_, key, path_, out, range);
+  }
+  bool integer32(std::string_view key, int& out, const Range& range) override {
+    return r_.integer32(t_, key, path_, out, range);
+  }
+  bool unsigned64(std::string_view key, std::uint64_t& out) override {
+    return r_.unsigned64(t_, key, path_, out);
+  }
+  bool boolean(std::string_view key, bool& out) override { return r_.boolean(t_, key, path_, out); }
+  bool string(std::string_view key, std::string& out) override {
+    return r_.string(t_, key, path_, out);
+  }
+  bool choice(std::string_view key, std::string& out,
+              std::initializer_list<std::string_view> options) override {
+    return r_.choice(t_, key, path_, out, options);
+  }
+  bool numbers(std::string_view key, std::size_t count, std::vector<Real>& out,
+               const char* what) override {
+    const toml::node* n = t_.get(key);
+    if (!n) return false;
+    return r_.numbers(*n, join_path(path_, key), count, out, what);
+  }
+  void error(std::string_view key, std::string message) override {
+    if (const toml::node* n = t_.get(key))
+      r_.error_at(*n, join_path(path_, key), std::move(message));
+    else
+      r_.error_at(t_, join_path(path_, key), std::move(message));
+  }
+  void error_here(std::string message) override { r_.error_at(t_, path_, std::move(message)); }
+  bool root_has(std::string_view key) const override { return root_.contains(key); }
+  bool root_is_table(std::string_view key) const override {
+    const toml::node* n = root_.get(key);
+    return n && n->is_table();
+  }
+  void error_at_root(std::string_view root_key, std::string key, std::string message) override {
+    if (const toml::node* n = root_.get(root_key))
+      r_.error_at(*n, std::move(key), std::move(message));
+    else
+      r_.error_at(root_, std::move(key), std::move(message));
+  }
+
+ private:
+  Reader& r_;
+  const toml::table& root_;
+  const toml::table& t_;
+  std::string path_;
+};
+
+void Reader::read_protocol_sections(const toml::table& root, SceneSpec& s) {
+  // "[biaxial] or [shear]": the sections a scene chooses its one test from.
+  std::string names;
+  for (std::size_t k = 0; k < sections_.size(); ++k)
+    names += (k == 0                      ? ""
+              : k + 1 == sections_.size() ? " or "
+                                          : ", ") +
+             ("[" + sections_[k].name + "]");
+  bool have_test = false;
+  for (const SceneSection& section : sections_) {
+    const toml::table* t = table(root, section.name, "");
+    if (!t) continue;
+    if (have_test)
+      error_at(*t, section.name,
+               "a scene has one test: " + names +
+                   (sections_.size() == 2 ? ", not both" : ", only one of them"));
+    have_test = true;
+    TableSectionReader reader(*this, root, *t, section.name);
+    std::shared_ptr<scenes::ProtocolSection> spec = section.parse(reader, s);
+    if (!spec) continue;
+    spec->name = section.name;
+    spec->line = reader.line();
+    s.protocol_sections.push_back(std::move(spec));
+  }
 }
 
 void Reader::check_law_coverage(const SceneSpec& s) {
@@ -1214,10 +1188,11 @@ void Reader::check_law_coverage(const SceneSpec& s) {
 SceneSpec Reader::read(const toml::table& root) {
   SceneSpec s;
   s.source_file = scene_;
-  check_keys(
-      root, "",
-      {"title", "materials", "laws", "disks", "generate", "disk_file", "walls", "loads", "periodic",
-       "gravity", "solver", "bonds", "parallel", "output", "sample", "biaxial", "shear"});
+  std::vector<std::string_view> keys = {
+      "title",    "materials", "laws",   "disks", "generate", "disk_file", "walls", "loads",
+      "periodic", "gravity",   "solver", "bonds", "parallel", "output",    "sample"};
+  for (const SceneSection& section : sections_) keys.push_back(section.name);
+  check_keys(root, "", keys);
   read_materials(root, s);
   read_laws(root, s);
   read_disks(root, s);
@@ -1228,16 +1203,16 @@ SceneSpec Reader::read(const toml::table& root) {
   read_solver(root, s);
   read_misc(root, s);
   read_sample(root, s);
-  read_biaxial(root, s);
-  read_shear(root, s);
+  read_protocol_sections(root, s);
   check_law_coverage(s);
   detail::check_geometry(s, known_disks_, diags);
   return s;
 }
 
 SceneSpec read_table(toml::table root, const std::string& name, const fs::path& base_dir,
-                     const std::vector<std::string>& overrides) {
-  Reader reader(name, base_dir);
+                     const std::vector<std::string>& overrides,
+                     const std::vector<SceneSection>& sections) {
+  Reader reader(name, base_dir, sections);
   for (const std::string& o : overrides) reader.apply_override(root, o);
   SceneSpec spec = reader.read(root);
   if (!reader.diags.empty()) throw InputError(std::move(reader.diags));
@@ -1246,7 +1221,8 @@ SceneSpec read_table(toml::table root, const std::string& name, const fs::path& 
 }
 
 SceneSpec read_text(const std::string& text, const std::string& name, const fs::path& base_dir,
-                    const std::vector<std::string>& overrides) {
+                    const std::vector<std::string>& overrides,
+                    const std::vector<SceneSection>& sections) {
   toml::table root;
   try {
     root = toml::parse(text, name);
@@ -1254,12 +1230,30 @@ SceneSpec read_text(const std::string& text, const std::string& name, const fs::
     throw InputError({Diagnostic{name, static_cast<int>(e.source().begin.line), "",
                                  "TOML syntax error: " + std::string(e.description())}});
   }
-  return read_table(std::move(root), name, base_dir, overrides);
+  return read_table(std::move(root), name, base_dir, overrides, sections);
 }
 
 }  // namespace
 
-scenes::SceneSpec read_scene(const std::string& path, const std::vector<std::string>& overrides) {
+bool Range::contains(double v) const {
+  if (lo && !(lo_open ? v > *lo : v >= *lo)) return false;
+  if (hi && !(hi_open ? v < *hi : v <= *hi)) return false;
+  return true;
+}
+
+std::string Range::describe() const {
+  const auto format_real = format_number;
+  if (lo && hi) {
+    return std::string("in ") + (lo_open ? "(" : "[") + format_real(*lo) + ", " + format_real(*hi) +
+           (hi_open ? ")" : "]");
+  }
+  if (lo) return (lo_open ? "> " : ">= ") + format_real(*lo);
+  if (hi) return (hi_open ? "< " : "<= ") + format_real(*hi);
+  return "a number";
+}
+
+scenes::SceneSpec read_scene(const std::string& path, const std::vector<std::string>& overrides,
+                             const std::vector<SceneSection>& sections) {
   std::error_code dir_ec;
   if (fs::is_directory(path, dir_ec)) {
     throw InputError({Diagnostic{path, 0, "", "'" + path + "' is a folder, not a scene file"}});
@@ -1274,13 +1268,14 @@ scenes::SceneSpec read_scene(const std::string& path, const std::vector<std::str
   }
   std::ostringstream os;
   os << in.rdbuf();
-  return read_text(os.str(), path, fs::path(path).parent_path(), overrides);
+  return read_text(os.str(), path, fs::path(path).parent_path(), overrides, sections);
 }
 
 scenes::SceneSpec read_scene_string(const std::string& text, const std::string& name,
-                                    const std::vector<std::string>& overrides) {
+                                    const std::vector<std::string>& overrides,
+                                    const std::vector<SceneSection>& sections) {
   const std::string file = name.empty() ? std::string("<string>") : name;
-  return read_text(text, file, fs::path(file).parent_path(), overrides);
+  return read_text(text, file, fs::path(file).parent_path(), overrides, sections);
 }
 
 }  // namespace talus::io

@@ -306,7 +306,7 @@ class BiaxialTest final : public Protocol {
   static constexpr int kFloor = 0, kTop = 1;
 
   BiaxialTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
-      : b_(spec.biaxial),
+      : b_(biaxial_spec(spec)),
         sample_spec_(spec.sample),
         scene_file_(spec.source_file),
         left_(sample.membrane_left),
@@ -801,7 +801,7 @@ class BiaxialTest final : public Protocol {
     ar(pull_step_, pull_.window, pull_.sum, anchor_pull_);
   }
 
-  scenes::BiaxialSpec b_;
+  BiaxialSpec b_;
   scenes::SampleSpec sample_spec_;
   std::string scene_file_;
   std::vector<GlobalId> left_, right_, loose_left_, loose_right_;
@@ -840,8 +840,90 @@ bodies::Wall segment_wall(const std::string& name, Real x0, Real x1, Real y, int
 
 }  // namespace
 
-BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows,
-                                 const scenes::BiaxialSpec& b) {
+// ---- the [biaxial] section ------------------------------------------------------------------
+
+std::shared_ptr<scenes::ProtocolSection> read_biaxial_section(io::SectionReader& r,
+                                                              const scenes::SceneSpec&) {
+  using io::closed;
+  using io::ge;
+  using io::gt;
+  using io::open_interval;
+  auto spec = std::make_shared<BiaxialSpec>();
+  auto& v = *spec;
+  v.enabled = true;
+  r.check_keys({"pressure", "v_max", "ramp_time", "axial_strain", "average_steps", "top_mass",
+                "membrane_stretch", "anchor_membranes", "confine_max_steps", "confine_min_steps",
+                "static_velocity", "static_steps", "residual_window", "residual_relative",
+                "dilatancy_window", "peak_smoothing", "peak_window", "peak_drop", "summary"});
+  if (!r.root_has("sample"))
+    r.error_here("needs a [sample] section: the test runs on a prepared sample");
+  if (r.require("pressure")) r.real("pressure", v.pressure, gt(0));
+  r.real("v_max", v.v_max, gt(0));
+  r.real("ramp_time", v.ramp_time, ge(0));
+  r.real("axial_strain", v.axial_strain, open_interval(0, 1));
+  r.integer("average_steps", v.average_steps, ge(1));
+  r.real("top_mass", v.top_mass, ge(0));
+  r.real("membrane_stretch", v.membrane_stretch, closed(0, 1));
+  r.boolean("anchor_membranes", v.anchor_membranes);
+  r.integer("confine_max_steps", v.confine_max_steps, ge(1));
+  r.integer("confine_min_steps", v.confine_min_steps, ge(0));
+  r.real("static_velocity", v.static_velocity, gt(0));
+  r.integer("static_steps", v.static_steps, ge(1));
+  r.boolean("residual_relative", v.residual_relative);
+  auto window = [&](const char* key, Real& from, Real& to, bool fraction) {
+    if (!r.has(key)) return;
+    std::vector<Real> w;
+    if (!r.numbers(key, 2, w, "an array of 2 numbers [from, to]")) return;
+    if (!(w[0] >= 0 && w[1] > w[0] && (!fraction || w[1] <= 1))) {
+      r.error(key, fraction ? "must be [a, b] with 0 <= a < b <= 1 (fractions of the final eps_q; "
+                              "set residual_relative = false for eps_q values)"
+                            : "must be [a, b] with 0 <= a < b (eps_q values)");
+      return;
+    }
+    from = w[0];
+    to = w[1];
+  };
+  window("residual_window", v.residual_from, v.residual_to, v.residual_relative);
+  window("dilatancy_window", v.dilatancy_from, v.dilatancy_to, false);
+  r.real("peak_smoothing", v.peak_smoothing, gt(0));
+  window("peak_window", v.peak_from, v.peak_to, false);
+  r.real("peak_drop", v.peak_drop, gt(0));
+  r.string("summary", v.summary);
+  return spec;
+}
+
+std::string BiaxialSpec::resolved_toml() const {
+  // (The peak settings are not written: the resolved scene of earlier versions had none, and
+  // a checkpoint's scene hash is taken over this text.)
+  using io::toml_integer;
+  using io::toml_real;
+  std::ostringstream os;
+  os << "[biaxial]\npressure = " << toml_real(pressure) << "\nv_max = " << toml_real(v_max)
+     << "\nramp_time = " << toml_real(ramp_time) << "\naxial_strain = " << toml_real(axial_strain)
+     << "\naverage_steps = " << toml_integer(average_steps)
+     << "\ntop_mass = " << toml_real(top_mass)
+     << "\nmembrane_stretch = " << toml_real(membrane_stretch)
+     << "\nanchor_membranes = " << io::toml_bool(anchor_membranes)
+     << "\nconfine_max_steps = " << toml_integer(confine_max_steps)
+     << "\nconfine_min_steps = " << toml_integer(confine_min_steps)
+     << "\nstatic_velocity = " << toml_real(static_velocity)
+     << "\nstatic_steps = " << toml_integer(static_steps) << "\nresidual_window = ["
+     << toml_real(residual_from) << ", " << toml_real(residual_to) << "]"
+     << "\nresidual_relative = " << io::toml_bool(residual_relative) << "\ndilatancy_window = ["
+     << toml_real(dilatancy_from) << ", " << toml_real(dilatancy_to)
+     << "]\nsummary = " << io::toml_string(summary) << "\n";
+  return os.str();
+}
+
+const BiaxialSpec& biaxial_spec(const scenes::SceneSpec& scene) {
+  static const BiaxialSpec none;
+  const BiaxialSpec* b = scene.find_section<BiaxialSpec>();
+  return b ? *b : none;
+}
+
+// ---- summary --------------------------------------------------------------------------------
+
+BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows, const BiaxialSpec& b) {
   BiaxialSummary s;
   if (rows.empty()) return s;
   std::size_t imax = 0;
@@ -1008,7 +1090,8 @@ ProtocolRun make_preparation(const scenes::SceneSpec& spec, int rank, int n_rank
 }
 
 ProtocolRun make_biaxial(const scenes::SceneSpec& spec, int rank, int n_ranks) {
-  TALUS_REQUIRE(spec.biaxial.enabled && spec.sample.enabled, "make_biaxial without [biaxial]");
+  TALUS_REQUIRE(biaxial_spec(spec).enabled && spec.sample.enabled,
+                "make_biaxial without [biaxial]");
   const prep::PreparedSample sample = prep::read_sample(spec.sample.file);
   const std::string wanted = io::sample_section_toml(spec.sample);
   if (sample.preparation != wanted) {
@@ -1038,7 +1121,7 @@ ProtocolRun make_biaxial(const scenes::SceneSpec& spec, int rank, int n_ranks) {
   const Real area = sd.area, mean_d = sd.mean_d, r_min = sd.r_min;
   const Real w = sample.x_right - sample.x_left;
   const Real h = sample.y_top - sample.y_floor;
-  const auto& b = spec.biaxial;
+  const auto& b = biaxial_spec(spec);
   // Default top-wall mass: one layer of disks along it.
   const Real top_mass = b.top_mass > 0 ? b.top_mass : sample.density * area * mean_d / h;
   // Force-driven along y during the confinement (the protocol sets p <L> every step).

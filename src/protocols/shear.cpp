@@ -42,7 +42,7 @@ class ShearTest final : public Protocol {
   static constexpr int kFloor = 0, kTop = 1;
 
   ShearTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
-      : s_(spec.shear),
+      : s_(shear_spec(spec)),
         sample_file_(spec.sample.file),
         length_(sample.x_right - sample.x_left),
         y_floor_(sample.y_floor),
@@ -287,7 +287,7 @@ class ShearTest final : public Protocol {
     ar(completed_, rows_gamma_, rows_mu_, rows_nu_, rows_i_, rows_mu_star_, from_, to_);
   }
 
-  scenes::ShearSpec s_;
+  ShearSpec s_;
   std::string sample_file_;
   Real length_, y_floor_, y_top0_, density_;
   std::int64_t n_disks_;
@@ -304,6 +304,65 @@ class ShearTest final : public Protocol {
 };
 
 }  // namespace
+
+// ---- the [shear] section --------------------------------------------------------------------
+
+std::shared_ptr<scenes::ProtocolSection> read_shear_section(io::SectionReader& r,
+                                                            const scenes::SceneSpec& scene) {
+  using io::ge;
+  using io::gt;
+  auto spec = std::make_shared<ShearSpec>();
+  auto& v = *spec;
+  v.enabled = true;
+  r.check_keys({"pressure", "velocity", "ramp_time", "gamma", "top_mass", "critical_window",
+                "blocks", "analysis_every", "summary"});
+  if (!r.root_has("sample"))
+    r.error_here("needs a [sample] section (periodic = true): the test runs on a prepared sample");
+  else if (!scene.sample.periodic && r.root_is_table("sample"))
+    r.error_at_root("sample", "sample.periodic",
+                    "must be true for the simple shear test (the sample is periodic along x)");
+  if (r.require("pressure")) r.real("pressure", v.pressure, gt(0));
+  r.real("velocity", v.velocity, gt(0));
+  r.real("ramp_time", v.ramp_time, ge(0));
+  r.real("gamma", v.gamma, gt(0));
+  r.real("top_mass", v.top_mass, ge(0));
+  if (r.has("critical_window")) {
+    std::vector<Real> w;
+    if (r.numbers("critical_window", 2, w, "an array of 2 numbers [from, to]")) {
+      if (!(w[0] >= 0 && w[1] > w[0] && w[1] <= 1)) {
+        r.error("critical_window",
+                "must be [a, b] with 0 <= a < b <= 1 (fractions of the final gamma)");
+      } else {
+        v.critical_from = w[0];
+        v.critical_to = w[1];
+      }
+    }
+  }
+  r.integer32("blocks", v.blocks, ge(2));
+  r.integer("analysis_every", v.analysis_every, ge(1));
+  r.string("summary", v.summary);
+  return spec;
+}
+
+std::string ShearSpec::resolved_toml() const {
+  using io::toml_real;
+  std::ostringstream os;
+  os << "[shear]\npressure = " << toml_real(pressure) << "\nvelocity = " << toml_real(velocity)
+     << "\nramp_time = " << toml_real(ramp_time) << "\ngamma = " << toml_real(gamma)
+     << "\ntop_mass = " << toml_real(top_mass) << "\ncritical_window = ["
+     << toml_real(critical_from) << ", " << toml_real(critical_to) << "]\nblocks = " << blocks
+     << "\nanalysis_every = " << io::toml_integer(analysis_every)
+     << "\nsummary = " << io::toml_string(summary) << "\n";
+  return os.str();
+}
+
+const ShearSpec& shear_spec(const scenes::SceneSpec& scene) {
+  static const ShearSpec none;
+  const ShearSpec* s = scene.find_section<ShearSpec>();
+  return s ? *s : none;
+}
+
+// ---- block means ----------------------------------------------------------------------------
 
 BlockMean block_mean(const std::vector<Real>& values, int blocks) {
   BlockMean b;
@@ -337,7 +396,7 @@ BlockMean block_mean(const std::vector<Real>& values, int blocks) {
 }
 
 ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
-  TALUS_REQUIRE(spec.shear.enabled && spec.sample.enabled, "make_shear without [shear]");
+  TALUS_REQUIRE(shear_spec(spec).enabled && spec.sample.enabled, "make_shear without [shear]");
   const prep::PreparedSample sample = prep::read_sample(spec.sample.file);
   if (sample.preparation != io::sample_section_toml(spec.sample))
     throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
@@ -356,7 +415,7 @@ ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
       distribute_disks(sample.position, sample.radius, sample.density, mat, rank, n_ranks);
   bodies::DiskStore& disks = sd.disks;
   const Real area = sd.area, mean_d = sd.mean_d, r_min = sd.r_min;
-  const auto& sh = spec.shear;
+  const auto& sh = shear_spec(spec);
   const Real length = sample.x_right - sample.x_left;
   const Real h = sample.y_top - sample.y_floor;
   const Real top_mass = sh.top_mass > 0 ? sh.top_mass : sample.density * area * mean_d / h;

@@ -305,7 +305,8 @@ TEST(BiaxialSummary, PeakResidualAndDilatancyOfASyntheticCurve) {
     r.phi_deg = std::asin(q) * 180 / kPi;
     rows.push_back(r);
   }
-  scenes::BiaxialSpec b;  // defaults: residual [0.7, 1] of the final eps_q, dilatancy [0.01, 0.05]
+  protocols::BiaxialSpec
+      b;  // defaults: residual [0.7, 1] of the final eps_q, dilatancy [0.01, 0.05]
   const auto s = protocols::summarize_biaxial(rows, b);
   ASSERT_TRUE(s.has_peak && s.has_residual && s.has_dilatancy && s.has_max);
   // The largest phi of a row, and the peak of the smoothed curve (a 0.002 window, 5 rows, at
@@ -349,7 +350,7 @@ TEST(BiaxialSummary, PeakResidualAndDilatancyOfASyntheticCurve) {
 }
 
 TEST(BiaxialSummary, EmptyHistoryHasNothing) {
-  const auto s = protocols::summarize_biaxial({}, scenes::BiaxialSpec{});
+  const auto s = protocols::summarize_biaxial({}, protocols::BiaxialSpec{});
   EXPECT_FALSE(s.has_peak || s.has_residual || s.has_dilatancy);
 }
 

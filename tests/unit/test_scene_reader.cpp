@@ -9,13 +9,16 @@
 
 #include "talus/core/error.hpp"
 #include "talus/io/scene_reader.hpp"
+#include "talus/protocols/biaxial.hpp"
+#include "talus/protocols/registry.hpp"
 
 namespace {
 
 using talus::Diagnostic;
 using talus::InputError;
-using talus::io::read_scene;
-using talus::io::read_scene_string;
+// The reader with every registered protocol section ([biaxial], [shear]).
+using talus::protocols::read_scene;
+using talus::protocols::read_scene_string;
 namespace fs = std::filesystem;
 
 // A valid scene using most sections. Line numbers matter in some tests: keep it stable.
@@ -882,11 +885,11 @@ pressure = 1e6
 TEST(SceneReader, BiaxialSceneNeedsNoStepCountAndResolvesDefaults) {
   const auto s = read_scene_string(kBiaxial, "b.toml");
   EXPECT_TRUE(s.sample.enabled);
-  EXPECT_TRUE(s.biaxial.enabled);
+  EXPECT_TRUE(talus::protocols::biaxial_spec(s).enabled);
   EXPECT_EQ(s.solver.steps, 0);
-  EXPECT_EQ(s.biaxial.v_max, 0.25);
-  EXPECT_EQ(s.biaxial.residual_from, 0.7);
-  EXPECT_TRUE(s.biaxial.residual_relative);
+  EXPECT_EQ(talus::protocols::biaxial_spec(s).v_max, 0.25);
+  EXPECT_EQ(talus::protocols::biaxial_spec(s).residual_from, 0.7);
+  EXPECT_TRUE(talus::protocols::biaxial_spec(s).residual_relative);
   EXPECT_EQ(s.sample.relax_damping, 0.02);
   // The resolved text reads back to the same scene and the same preparation.
   const auto t = read_scene_string(s.resolved_text, "r.toml");
@@ -927,7 +930,7 @@ TEST(SceneReader, ShippedBiaxialScenesAreValid) {
     SCOPED_TRACE(name);
     try {
       const auto s = read_scene((input / name).string());
-      EXPECT_TRUE(s.biaxial.enabled && s.sample.enabled);
+      EXPECT_TRUE(talus::protocols::biaxial_spec(s).enabled && s.sample.enabled);
       std::ifstream in(input / name);
       std::string first;
       std::getline(in, first);

@@ -21,6 +21,7 @@
 #include "talus/io/scene_reader.hpp"
 #include "talus/prep/sample_file.hpp"
 #include "talus/protocols/biaxial.hpp"
+#include "talus/protocols/registry.hpp"
 
 namespace {
 
@@ -120,7 +121,7 @@ const Fixture& fixture() {
     fs::create_directories(x.dir);
     g_cleanup.dir = x.dir;
     x.sample = (x.dir / "sample.h5").string();
-    const auto spec = io::read_scene_string(scene_text(x.sample, 0.0), "biaxial_test.toml");
+    const auto spec = protocols::read_scene_string(scene_text(x.sample, 0.0), "biaxial_test.toml");
     protocols::ProtocolRun run = protocols::make_preparation(spec, 0, 1);
     const std::int64_t steps = drive(run, spec.sample.relax_max_steps);
     EXPECT_GT(steps, 0) << "the relaxation did not end";
@@ -156,7 +157,8 @@ struct BiaxialRun {
 
 BiaxialRun run_biaxial(Real bond_strength) {
   const auto& f = fixture();
-  const auto spec = io::read_scene_string(scene_text(f.sample, bond_strength), "biaxial_test.toml");
+  const auto spec =
+      protocols::read_scene_string(scene_text(f.sample, bond_strength), "biaxial_test.toml");
   protocols::ProtocolRun run = protocols::make_biaxial(spec, 0, 1);
   const auto cols = run.protocol->columns();
   std::map<std::string, std::size_t> col;
@@ -189,7 +191,7 @@ BiaxialRun run_biaxial(Real bond_strength) {
     out.rows.push_back(r);
   };
   out.completed = drive(run, 40000, before, after) > 0;
-  out.summary = protocols::summarize_biaxial(out.rows, spec.biaxial);
+  out.summary = protocols::summarize_biaxial(out.rows, protocols::biaxial_spec(spec));
   return out;
 }
 

@@ -18,6 +18,8 @@
 
 #include "talus/analysis/profile.hpp"
 #include "talus/io/scene_reader.hpp"
+#include "talus/protocols/biaxial.hpp"  // make_preparation
+#include "talus/protocols/registry.hpp"
 #include "talus/protocols/shear.hpp"
 
 namespace {
@@ -80,7 +82,7 @@ const std::string& sample_file() {
     fs::create_directories(d);
     g_cleanup.dir = d;
     const std::string file = (d / "sample.h5").string();
-    const auto spec = io::read_scene_string(scene_text(file, 0, 0), "shear_test.toml");
+    const auto spec = protocols::read_scene_string(scene_text(file, 0, 0), "shear_test.toml");
     protocols::ProtocolRun run = protocols::make_preparation(spec, 0, 1);
     solver::Simulation& sim = *run.plan.simulation;
     run.protocol->start(sim);
@@ -106,7 +108,8 @@ struct ShearRun {
 };
 
 ShearRun run_shear(Real mu_s, Real mu_r) {
-  const auto spec = io::read_scene_string(scene_text(sample_file(), mu_s, mu_r), "shear_test.toml");
+  const auto spec =
+      protocols::read_scene_string(scene_text(sample_file(), mu_s, mu_r), "shear_test.toml");
   protocols::ProtocolRun run = protocols::make_shear(spec, 0, 1);
   solver::Simulation& sim = *run.plan.simulation;
   const auto cols = run.protocol->columns();

@@ -20,18 +20,58 @@
 #include <memory>
 
 #include "talus/analysis/peak.hpp"
+#include "talus/io/scene_section.hpp"
 #include "talus/protocols/protocol.hpp"
 #include "talus/scenes/build.hpp"
 #include "talus/scenes/scene_spec.hpp"
 
 namespace talus::protocols {
 
-/// A run plan with its protocol.
-struct ProtocolRun {
-  scenes::RunPlan plan;  ///< n_steps is a cap (INT64_MAX when the scene sets none)
-  std::unique_ptr<Protocol> protocol;
-  std::string output_path;  ///< where the run's H5MD file goes ("" : the usual -o folder)
+/// The biaxial compression test of thesis chapter 3 on a prepared sample.
+struct BiaxialSpec final : scenes::ProtocolSection {
+  bool enabled = false;     ///< true when the scene has [biaxial]
+  Real pressure = 0;        ///< N/m^2 (N/m in 2D): p on the membranes and the top wall
+  Real v_max = 0.25;        ///< m/s: top-wall speed (downwards) after the ramp
+  Real ramp_time = 1.0;     ///< s: the speed grows linearly from 0 over this time
+  Real axial_strain = 0.2;  ///< the test ends when eps1 reaches this
+  /// sigma1 is the top-wall force averaged over this many steps (the force on a rigid wall
+  /// driven at a velocity fluctuates strongly from step to step)
+  std::int64_t average_steps = 200;
+  Real top_mass = 0;  ///< kg/m; 0: the mass of one layer of disks along the top wall
+  /// Membrane links (ropes between chain neighbours): a link's length is its gap at the start
+  /// plus this * (r_i + r_j), so the chain can lengthen by up to this fraction and shorten
+  /// freely; below about d_min / d_max, no disk can pass between two neighbours.
+  Real membrane_stretch = 0.1;
+  /// Each chain's end disks linked to the floor and the top wall (they slide and roll along
+  /// it but cannot leave it, so no disk escapes between a chain and a wall) and not cemented.
+  bool anchor_membranes = true;
+  std::int64_t confine_max_steps = 20000;
+  std::int64_t confine_min_steps = 100;
+  Real static_velocity = 1e-4;     ///< end of confinement: speeds < this sqrt(p/rho) ...
+  std::int64_t static_steps = 50;  ///< ... over this many consecutive steps
+  /// Range of the residual state: fractions of the final eps_q when residual_relative
+  /// (default [0.7, 1]: the last 30 % of the test), else eps_q values.
+  Real residual_from = 0.7, residual_to = 1.0;
+  bool residual_relative = true;
+  /// eps_q range of the dilatancy fit at the start of shearing.
+  Real dilatancy_from = 0.01, dilatancy_to = 0.05;
+  /// The peak (analysis/peak.hpp): width of the centred eps_q window of the running mean of
+  /// sigma1 and sigma2, ...
+  Real peak_smoothing = 0.002;
+  /// ... the eps_q range where the peak may lie (peak_to < 0: up to the residual window's start),
+  Real peak_from = 0, peak_to = -1;
+  /// ... and the least height of a peak above the residual angle (degrees).
+  Real peak_drop = 2.0;
+  std::string summary;  ///< summary JSON file name in the output folder ("": <stem>.summary.json)
+
+  std::string resolved_toml() const override;
 };
+
+/// Reads and validates [biaxial] (registered in protocols/registry.cpp).
+std::shared_ptr<scenes::ProtocolSection> read_biaxial_section(io::SectionReader& r,
+                                                              const scenes::SceneSpec& scene);
+/// The scene's [biaxial], or defaults (enabled = false) when it has none.
+const BiaxialSpec& biaxial_spec(const scenes::SceneSpec& scene);
 
 /// `talus prepare`: deposition and relaxation of spec.sample; writes the sample file at the
 /// end. Every rank deposits the same sample (deterministic) and keeps its share of the disks.
@@ -75,6 +115,6 @@ struct BiaxialRow {
 /// analysis::find_peak with peak_smoothing, peak_drop, the residual angle and the eps_q range
 /// peak_window (default [0, residual_from]). Max: the row of largest phi. Dilatancy:
 /// least-squares slope of eps_p against eps_q over the dilatancy window.
-BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows, const scenes::BiaxialSpec& b);
+BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows, const BiaxialSpec& b);
 
 }  // namespace talus::protocols

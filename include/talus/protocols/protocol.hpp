@@ -4,15 +4,17 @@
 // quantities go through the simulation's Coupling (sum / max), which is the identity on one
 // rank. Every member function is collective: all ranks call it in the same order.
 //
-// Registry: a scene selects its protocol by its section ([biaxial]; `talus prepare` for
-// [sample]); see make_protocol_run in protocols/registry.hpp.
+// Registry: a scene selects its protocol by its section ([biaxial], [shear]; `talus prepare`
+// for [sample]); see make_protocol_run in protocols/registry.hpp.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "talus/core/archive.hpp"
+#include "talus/scenes/build.hpp"
 #include "talus/solver/simulation.hpp"
 
 namespace talus::io {
@@ -64,6 +66,13 @@ class Protocol {
   /// simulation and then calls this to load: what start() derives from the scene need not be
   /// saved, what the steps change must be.
   virtual void checkpoint(core::Archive& ar) = 0;
+};
+
+/// A run plan with its protocol.
+struct ProtocolRun {
+  scenes::RunPlan plan;  ///< n_steps is a cap (INT64_MAX when the scene sets none)
+  std::unique_ptr<Protocol> protocol;
+  std::string output_path;  ///< where the run's H5MD file goes ("" : the usual -o folder)
 };
 
 }  // namespace talus::protocols

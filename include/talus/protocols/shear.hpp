@@ -12,9 +12,38 @@
 // errors from block averages.
 #pragma once
 
-#include "talus/protocols/biaxial.hpp"
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "talus/io/scene_section.hpp"
+#include "talus/protocols/protocol.hpp"
+#include "talus/scenes/scene_spec.hpp"
 
 namespace talus::protocols {
+
+/// The simple shear test of thesis chapter 4 on a periodic prepared sample.
+struct ShearSpec final : scenes::ProtocolSection {
+  bool enabled = false;  ///< true when the scene has [shear]
+  Real pressure = 0;     ///< N/m^2 (N/m in 2D): sigma, the vertical stress on the top wall
+  Real velocity = 0.2;   ///< m/s: horizontal speed of the top wall after the ramp
+  Real ramp_time = 0.1;  ///< s: the speed grows linearly from 0 over this time
+  Real gamma = 5.0;      ///< the test ends when the cumulated shear strain reaches this
+  Real top_mass = 0;     ///< kg/m; 0: the mass of one layer of disks along the top wall
+  /// Critical-state window: fractions of the final gamma (default: the last 60 %).
+  Real critical_from = 0.4, critical_to = 1.0;
+  int blocks = 10;                   ///< blocks of the standard errors
+  std::int64_t analysis_every = 10;  ///< steps between on-the-fly contact analyses
+  std::string summary;               ///< summary JSON name ("": <stem>.summary.json)
+
+  std::string resolved_toml() const override;
+};
+
+/// Reads and validates [shear] (registered in protocols/registry.cpp).
+std::shared_ptr<scenes::ProtocolSection> read_shear_section(io::SectionReader& r,
+                                                            const scenes::SceneSpec& scene);
+/// The scene's [shear], or defaults (enabled = false) when it has none.
+const ShearSpec& shear_spec(const scenes::SceneSpec& scene);
 
 /// `talus run` with [shear]: reads the periodic prepared sample and builds the test.
 ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -177,59 +178,15 @@ struct SampleSpec {
   int line = 0;
 };
 
-/// The biaxial compression test of thesis chapter 3 on a prepared sample.
-struct BiaxialSpec {
-  bool enabled = false;
-  Real pressure = 0;        ///< N/m^2 (N/m in 2D): p on the membranes and the top wall
-  Real v_max = 0.25;        ///< m/s: top-wall speed (downwards) after the ramp
-  Real ramp_time = 1.0;     ///< s: the speed grows linearly from 0 over this time
-  Real axial_strain = 0.2;  ///< the test ends when eps1 reaches this
-  /// sigma1 is the top-wall force averaged over this many steps (the force on a rigid wall
-  /// driven at a velocity fluctuates strongly from step to step)
-  std::int64_t average_steps = 200;
-  Real top_mass = 0;  ///< kg/m; 0: the mass of one layer of disks along the top wall
-  /// Membrane links (ropes between chain neighbours): a link's length is its gap at the start
-  /// plus this * (r_i + r_j), so the chain can lengthen by up to this fraction and shorten
-  /// freely; below about d_min / d_max, no disk can pass between two neighbours.
-  Real membrane_stretch = 0.1;
-  /// Each chain's end disks linked to the floor and the top wall (they slide and roll along
-  /// it but cannot leave it, so no disk escapes between a chain and a wall) and not cemented.
-  bool anchor_membranes = true;
-  std::int64_t confine_max_steps = 20000;
-  std::int64_t confine_min_steps = 100;
-  Real static_velocity = 1e-4;     ///< end of confinement: speeds < this sqrt(p/rho) ...
-  std::int64_t static_steps = 50;  ///< ... over this many consecutive steps
-  /// Range of the residual state: fractions of the final eps_q when residual_relative
-  /// (default [0.7, 1]: the last 30 % of the test), else eps_q values.
-  Real residual_from = 0.7, residual_to = 1.0;
-  bool residual_relative = true;
-  /// eps_q range of the dilatancy fit at the start of shearing.
-  Real dilatancy_from = 0.01, dilatancy_to = 0.05;
-  /// The peak (analysis/peak.hpp): width of the centred eps_q window of the running mean of
-  /// sigma1 and sigma2, ...
-  Real peak_smoothing = 0.002;
-  /// ... the eps_q range where the peak may lie (peak_to < 0: up to the residual window's start),
-  Real peak_from = 0, peak_to = -1;
-  /// ... and the least height of a peak above the residual angle (degrees).
-  Real peak_drop = 2.0;
-  std::string summary;  ///< summary JSON file name in the output folder ("": <stem>.summary.json)
-  int line = 0;
-};
-
-/// The simple shear test of thesis chapter 4 on a periodic prepared sample.
-struct ShearSpec {
-  bool enabled = false;
-  Real pressure = 0;     ///< N/m^2 (N/m in 2D): sigma, the vertical stress on the top wall
-  Real velocity = 0.2;   ///< m/s: horizontal speed of the top wall after the ramp
-  Real ramp_time = 0.1;  ///< s: the speed grows linearly from 0 over this time
-  Real gamma = 5.0;      ///< the test ends when the cumulated shear strain reaches this
-  Real top_mass = 0;     ///< kg/m; 0: the mass of one layer of disks along the top wall
-  /// Critical-state window: fractions of the final gamma (default: the last 60 %).
-  Real critical_from = 0.4, critical_to = 1.0;
-  int blocks = 10;                   ///< blocks of the standard errors
-  std::int64_t analysis_every = 10;  ///< steps between on-the-fly contact analyses
-  std::string summary;               ///< summary JSON name ("": <stem>.summary.json)
-  int line = 0;
+/// A scene section that its protocol reads, validates and resolves itself ([biaxial], [shear]:
+/// the protocol's files; protocols/registry.hpp lists them). The scene holds it without
+/// knowing its type; the protocol finds its own with SceneSpec::find_section.
+struct ProtocolSection {
+  virtual ~ProtocolSection() = default;
+  /// The section as resolved TOML ("[name]\nkey = value\n..."), for SceneSpec::resolved_text.
+  virtual std::string resolved_toml() const = 0;
+  std::string name;  ///< its top-level key ("biaxial")
+  int line = 0;      ///< line of its header, for messages
 };
 
 /// The whole scene.
@@ -254,8 +211,16 @@ struct SceneSpec {
   ParallelSpec parallel;
   OutputSpec output;
   SampleSpec sample;
-  BiaxialSpec biaxial;
-  ShearSpec shear;
+  /// The protocols' own sections, as their protocols resolved them (at most one test).
+  std::vector<std::shared_ptr<const ProtocolSection>> protocol_sections;
+
+  /// The protocol section of type T, or nullptr.
+  template <class T>
+  const T* find_section() const {
+    for (const auto& p : protocol_sections)
+      if (const auto* t = dynamic_cast<const T*>(p.get())) return t;
+    return nullptr;
+  }
 };
 
 }  // namespace talus::scenes
