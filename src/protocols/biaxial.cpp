@@ -145,10 +145,11 @@ class Preparation final : public Protocol {
     return false;
   }
 
-  std::vector<std::pair<std::string, std::string>> columns() const override {
-    return {{"rms_speed", "m s-1"}, {"wall_speed", "m s-1"}, {"wall_position", "m"}};
+  std::vector<Observable> observables() const override {
+    return {{"rms_speed", "m s-1", [this] { return v_rms_; }},
+            {"wall_speed", "m s-1", [this] { return wall_speed_; }},
+            {"wall_position", "m", [this] { return wall_x_; }}};
   }
-  std::vector<double> values() const override { return {v_rms_, wall_speed_, wall_x_}; }
 
   std::string progress() const override {
     std::ostringstream os;
@@ -505,37 +506,21 @@ class BiaxialTest final : public Protocol {
     return false;
   }
 
-  std::vector<std::pair<std::string, std::string>> columns() const override {
-    return {{"stage", ""},
-            {"sigma1", "N m-1"},
-            {"sigma1_step", "N m-1"},
-            {"sigma2", "N m-1"},
-            {"eps1", ""},
-            {"eps2", ""},
-            {"eps_q", ""},
-            {"eps_p", ""},
-            {"height", "m"},
-            {"width", "m"},
-            {"phi_deg", "degree"},
-            {"inertial_number", ""},
-            {"rms_speed", "m s-1"},
-            {"anchor_pull", "N m-1"}};
-  }
-  std::vector<double> values() const override {
-    return {static_cast<double>(stage_),
-            sigma1_,
-            sigma1_step_,
-            sigma2_,
-            eps1_,
-            eps2_,
-            eps1_ - eps2_,
-            eps1_ + eps2_,
-            height_,
-            width_,
-            phi_deg_,
-            inertial_,
-            v_rms_,
-            anchor_pull_};
+  std::vector<Observable> observables() const override {
+    return {{"stage", "", [this] { return static_cast<double>(stage_); }},
+            {"sigma1", "N m-1", [this] { return sigma1_; }},
+            {"sigma1_step", "N m-1", [this] { return sigma1_step_; }},
+            {"sigma2", "N m-1", [this] { return sigma2_; }},
+            {"eps1", "", [this] { return eps1_; }},
+            {"eps2", "", [this] { return eps2_; }},
+            {"eps_q", "", [this] { return eps1_ - eps2_; }},
+            {"eps_p", "", [this] { return eps1_ + eps2_; }},
+            {"height", "m", [this] { return height_; }},
+            {"width", "m", [this] { return width_; }},
+            {"phi_deg", "degree", [this] { return phi_deg_; }},
+            {"inertial_number", "", [this] { return inertial_; }},
+            {"rms_speed", "m s-1", [this] { return v_rms_; }},
+            {"anchor_pull", "N m-1", [this] { return anchor_pull_; }}};
   }
 
   std::string failure() const override { return failure_; }

@@ -100,28 +100,23 @@ class ShearTest final : public Protocol {
     return false;
   }
 
-  std::vector<std::pair<std::string, std::string>> columns() const override {
-    return {{"gamma", ""},
-            {"tau", "N m-1"},
-            {"sigma", "N m-1"},
-            {"mu_wall", ""},
-            {"height", "m"},
-            {"volume", "m2"},
-            {"packing_fraction", ""},
-            {"shear_rate", "s-1"},
-            {"inertial_number", ""},
-            {"mu_star", ""},
-            {"mu_star_s_nr", ""},
-            {"mu_star_ns_r", ""},
-            {"mu_star_s_r", ""},
-            {"mu_star_ns_nr", ""},
-            {"fabric_anisotropy", ""},
-            {"coordination", ""}};
-  }
-  std::vector<double> values() const override {
-    return {gamma_,      tau_,        sigma_,      mu_wall_, height_,     length_ * height_,
-            nu_,         rate_,       inertial_,   mu_star_, partial_[0], partial_[1],
-            partial_[2], partial_[3], anisotropy_, z_};
+  std::vector<Observable> observables() const override {
+    return {{"gamma", "", [this] { return gamma_; }},
+            {"tau", "N m-1", [this] { return tau_; }},
+            {"sigma", "N m-1", [this] { return sigma_; }},
+            {"mu_wall", "", [this] { return mu_wall_; }},
+            {"height", "m", [this] { return height_; }},
+            {"volume", "m2", [this] { return length_ * height_; }},
+            {"packing_fraction", "", [this] { return nu_; }},
+            {"shear_rate", "s-1", [this] { return rate_; }},
+            {"inertial_number", "", [this] { return inertial_; }},
+            {"mu_star", "", [this] { return mu_star_; }},
+            {"mu_star_s_nr", "", [this] { return partial_[0]; }},
+            {"mu_star_ns_r", "", [this] { return partial_[1]; }},
+            {"mu_star_s_r", "", [this] { return partial_[2]; }},
+            {"mu_star_ns_nr", "", [this] { return partial_[3]; }},
+            {"fabric_anisotropy", "", [this] { return anisotropy_; }},
+            {"coordination", "", [this] { return z_; }}};
   }
 
   std::string progress() const override {

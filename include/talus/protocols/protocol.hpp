@@ -8,6 +8,7 @@
 // for [sample]); see make_protocol_run in protocols/registry.hpp.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -32,8 +33,19 @@ struct RunFiles {
   bool overwrite = false;
 };
 
+/// One observable of a protocol: a per-step scalar of the observable rows.
+struct Observable {
+  std::string name;
+  std::string unit;               ///< "N m-1", "m s-1", "" (dimensionless)
+  std::function<double()> value;  ///< its value after the last step (the same on every rank)
+};
+
 class Protocol {
  public:
+  Protocol() = default;
+  // Not copyable: the observables' getters point at this object.
+  Protocol(const Protocol&) = delete;
+  Protocol& operator=(const Protocol&) = delete;
   virtual ~Protocol() = default;
   /// Name of the observable group and of the protocol ("biaxial", "preparation").
   virtual std::string name() const = 0;
@@ -43,10 +55,14 @@ class Protocol {
   virtual void before_step(solver::Simulation& sim) = 0;
   /// After each step: observables; returns true when the protocol is complete.
   virtual bool after_step(solver::Simulation& sim) = 0;
-  /// Extra observables (name, unit), written under observables/<name()>/.
-  virtual std::vector<std::pair<std::string, std::string>> columns() const = 0;
-  /// Their values after the last step, in the order of columns().
-  virtual std::vector<double> values() const = 0;
+  /// The protocol's observables, declared once as one list (name, unit, getter) and written
+  /// under observables/<name()>/<observable>: the writer's columns and every row come from it.
+  /// Called once (the list is kept); the getters read the protocol's own state.
+  virtual std::vector<Observable> observables() const = 0;
+  /// The observables' (name, unit), in the list's order (for the writer).
+  std::vector<std::pair<std::string, std::string>> columns() const;
+  /// Their values after the last step, in the list's order (one observable row).
+  std::vector<double> values() const;
   /// A short text for the progress line (e.g. "stage shear  eps1 0.012  phi 27.3 deg").
   virtual std::string progress() const = 0;
   /// Fraction of the protocol done, in [0, 1] (for the time left), or < 0 when unknown.
@@ -66,6 +82,11 @@ class Protocol {
   /// simulation and then calls this to load: what start() derives from the scene need not be
   /// saved, what the steps change must be.
   virtual void checkpoint(core::Archive& ar) = 0;
+
+ private:
+  const std::vector<Observable>& observable_list() const;
+  mutable std::vector<Observable> observables_;  ///< observables(), once
+  mutable bool have_observables_ = false;
 };
 
 /// A run plan with its protocol.
