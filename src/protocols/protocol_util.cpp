@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "talus/core/build_info.hpp"
@@ -71,6 +72,33 @@ std::string write_text_file(const std::string& path, const std::string& text) {
     return e.what();
   }
   return "";
+}
+
+void global_sum(solver::Simulation& sim, double* v, int n) {
+  if (sim.coupling()) sim.coupling()->sum(v, n);
+}
+
+Real rms_speed(solver::Simulation& sim) {
+  const auto& d = sim.disks();
+  double s[2] = {0, 0};
+  for (Index k = 0; k < d.n_local(); ++k) {
+    s[0] += d.mass()[k] * d.velocity()[k].squaredNorm();
+    s[1] += d.mass()[k];
+  }
+  global_sum(sim, s, 2);
+  return s[1] > 0 ? std::sqrt(s[0] / s[1]) : 0.0;
+}
+
+std::int64_t step_cap(const scenes::SolverSpec& s) {
+  if (s.steps > 0) return s.steps;
+  if (s.duration > 0) return static_cast<std::int64_t>(std::ceil(s.duration / s.dt - 1e-9));
+  return std::numeric_limits<std::int64_t>::max();
+}
+
+bodies::Wall segment_wall(const std::string& name, Real x0, Real x1, Real y, int material,
+                          bodies::AxisDrive dx, bodies::AxisDrive dy, Real mass) {
+  return bodies::Wall(name, bodies::Wall::Shape::segment, {Vec2(x0, y), Vec2(x1, y)}, Vec2(0, 1),
+                      material, dx, dy, mass);
 }
 
 }  // namespace talus::protocols::detail

@@ -6,7 +6,9 @@
 #include <vector>
 
 #include "talus/bodies/disk_store.hpp"
+#include "talus/bodies/wall.hpp"
 #include "talus/scenes/scene_spec.hpp"
+#include "talus/solver/simulation.hpp"
 
 namespace talus::protocols::detail {
 
@@ -32,5 +34,17 @@ SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector
                              Real density, int material, int rank, int n_ranks);
 /// Writes `text` to `path` through "<path>.tmp"; returns "" or an error message.
 std::string write_text_file(const std::string& path, const std::string& text);
+
+/// Sums `v[0..n)` over the ranks in place (the simulation's coupling; nothing on one rank).
+/// Collective.
+void global_sum(solver::Simulation& sim, double* v, int n);
+/// Mass-weighted rms speed of the disks (m/s), over all ranks. Collective.
+Real rms_speed(solver::Simulation& sim);
+/// The step cap of a protocol's run: solver.steps, else ceil(duration / dt), else none
+/// (INT64_MAX).
+std::int64_t step_cap(const scenes::SolverSpec& s);
+/// A horizontal segment wall from x0 to x1 at height y (m), normal +y; mass in kg/m.
+bodies::Wall segment_wall(const std::string& name, Real x0, Real x1, Real y, int material,
+                          bodies::AxisDrive dx = {}, bodies::AxisDrive dy = {}, Real mass = 0);
 
 }  // namespace talus::protocols::detail

@@ -3,6 +3,7 @@
 #include "talus/core/error.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/protocols/biaxial.hpp"
+#include "talus/protocols/preparation.hpp"
 #include "talus/protocols/shear.hpp"
 
 namespace talus::protocols {

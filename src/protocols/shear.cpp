@@ -20,22 +20,19 @@
 #include "talus/io/h5md_writer.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/prep/sample_file.hpp"
+#include "talus/protocols/prepared_sample.hpp"
 
 namespace talus::protocols {
 
 namespace fs = std::filesystem;
 
-using detail::distribute_disks;
 using detail::find_law;
 using detail::json_number;
 using detail::json_string;
-using detail::SampleDisks;
 using detail::version_string;
 using detail::write_text_file;
 
 namespace {
-
-constexpr std::int64_t kNoCap = std::numeric_limits<std::int64_t>::max();
 
 class ShearTest final : public Protocol {
  public:
@@ -392,24 +389,13 @@ BlockMean block_mean(const std::vector<Real>& values, int blocks) {
 
 ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
   TALUS_REQUIRE(shear_spec(spec).enabled && spec.sample.enabled, "make_shear without [shear]");
-  const prep::PreparedSample sample = prep::read_sample(spec.sample.file);
-  if (sample.preparation != io::sample_section_toml(spec.sample))
-    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
-                                 "the prepared sample " + spec.sample.file +
-                                     " was made from other [sample] settings: run `talus "
-                                     "prepare` again, or point sample.file at another file"}});
-  if (!sample.periodic)
-    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample.periodic",
-                                 "the simple shear test needs a periodic sample (periodic = "
-                                 "true in [sample])"}});
-  const int mat =
-      scenes::material_index(spec, spec.sample.material, spec.sample.line, "sample.material");
-  const int wall_mat = scenes::material_index(spec, spec.sample.wall_material, spec.sample.line,
-                                              "sample.wall_material");
-  SampleDisks sd =
-      distribute_disks(sample.position, sample.radius, sample.density, mat, rank, n_ranks);
-  bodies::DiskStore& disks = sd.disks;
-  const Real area = sd.area, mean_d = sd.mean_d, r_min = sd.r_min;
+  LoadedSample loaded = load_prepared_sample(
+      spec, true, "the simple shear test needs a periodic sample (periodic = true in [sample])",
+      rank, n_ranks);
+  const prep::PreparedSample& sample = loaded.sample;
+  const int wall_mat = loaded.wall_material;
+  bodies::DiskStore& disks = loaded.disks;
+  const Real area = loaded.area, mean_d = loaded.mean_d, r_min = loaded.r_min;
   const auto& sh = shear_spec(spec);
   const Real length = sample.x_right - sample.x_left;
   const Real h = sample.y_top - sample.y_floor;
@@ -432,12 +418,7 @@ ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
       std::move(disks), std::move(walls), scenes::law_table(spec),
       geometry::PeriodicBox(sample.x_left, sample.x_right), scenes::step_settings(spec, r_min),
       scenes::nlgs_settings(spec.solver));
-  const auto& sv = spec.solver;
-  run.plan.n_steps =
-      sv.steps > 0
-          ? sv.steps
-          : (sv.duration > 0 ? static_cast<std::int64_t>(std::ceil(sv.duration / sv.dt - 1e-9))
-                             : kNoCap);
+  run.plan.n_steps = detail::step_cap(spec.solver);
   run.plan.output = spec.output;
   run.plan.parallel = spec.parallel;
   run.protocol = std::make_unique<ShearTest>(spec, sample);

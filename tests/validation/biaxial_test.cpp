@@ -21,6 +21,7 @@
 #include "talus/io/scene_reader.hpp"
 #include "talus/prep/sample_file.hpp"
 #include "talus/protocols/biaxial.hpp"
+#include "talus/protocols/preparation.hpp"
 #include "talus/protocols/registry.hpp"
 
 namespace {

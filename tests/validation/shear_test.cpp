@@ -18,7 +18,7 @@
 
 #include "talus/analysis/profile.hpp"
 #include "talus/io/scene_reader.hpp"
-#include "talus/protocols/biaxial.hpp"  // make_preparation
+#include "talus/protocols/preparation.hpp"
 #include "talus/protocols/registry.hpp"
 #include "talus/protocols/shear.hpp"
 

@@ -1,13 +1,6 @@
-// The sample preparation and the biaxial compression test of thesis chapter 3
-// (docs/model.md "Sample preparation" and "Biaxial test"; scene keys in docs/input.md).
-//
-// Preparation (`talus prepare`): geometric deposition of the [sample] disks between two
-// lateral walls (prep/deposition.hpp), a top wall fixed at the top of the deposit, then a
-// relaxation with frictionless, cohesionless contacts under a force p H on the right wall
-// until static (rms disk speed and wall speed below static_velocity * sqrt(p / rho) for
-// static_steps consecutive steps); then the membrane chains along both lateral walls are
-// selected (prep/membrane.hpp), and the sample is written (prep/sample_file.hpp) with its
-// packing fraction and coordination number.
+// The biaxial compression test of thesis chapter 3 (docs/model.md "Biaxial test"; scene keys
+// in docs/input.md), on a sample prepared by `talus prepare` (protocols/preparation.hpp) and
+// loaded by protocols/prepared_sample.hpp.
 //
 // Test (`talus run` with [biaxial]): the prepared sample between a fixed floor and a top wall;
 // the lateral walls are replaced by the membranes (chains of disks joined by membrane links,
@@ -72,10 +65,6 @@ std::shared_ptr<scenes::ProtocolSection> read_biaxial_section(io::SectionReader&
                                                               const scenes::SceneSpec& scene);
 /// The scene's [biaxial], or defaults (enabled = false) when it has none.
 const BiaxialSpec& biaxial_spec(const scenes::SceneSpec& scene);
-
-/// `talus prepare`: deposition and relaxation of spec.sample; writes the sample file at the
-/// end. Every rank deposits the same sample (deterministic) and keeps its share of the disks.
-ProtocolRun make_preparation(const scenes::SceneSpec& spec, int rank, int n_ranks);
 
 /// `talus run` with [biaxial]: reads the prepared sample (InputError if missing or made from
 /// other [sample] settings) and builds the test.
