@@ -19,6 +19,7 @@
 #include "talus/io/scene_reader.hpp"
 #include "talus/prep/membrane.hpp"
 #include "talus/prep/sample_file.hpp"
+#include "talus/protocols/operations.hpp"
 #include "talus/protocols/prepared_sample.hpp"
 
 namespace talus::protocols {
@@ -75,8 +76,6 @@ struct TrailingMean {
 
 class BiaxialTest final : public Protocol {
  public:
-  static constexpr int kFloor = 0, kTop = 1;
-
   BiaxialTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
       : b_(biaxial_spec(spec)),
         sample_spec_(spec.sample),
@@ -90,6 +89,7 @@ class BiaxialTest final : public Protocol {
         density_(sample.density),
         n_disks_(static_cast<std::int64_t>(sample.radius.size())) {
     force_.length = pull_.length = static_cast<std::size_t>(b_.average_steps);
+    quiet_.needed = b_.static_steps;
     // Slots: left chain, right chain, then the loose disks of each side.
     slot_.assign(sample.radius.size(), -1);
     int next = 0;
@@ -135,6 +135,8 @@ class BiaxialTest final : public Protocol {
   std::string name() const override { return "biaxial"; }
 
   void start(solver::Simulation& sim) override {
+    floor_ = sim.wall_index("floor");
+    top_ = sim.wall_index("top");
     std::vector<std::pair<GlobalId, GlobalId>> pairs;
     for (const auto* chain : {&left_, &right_})
       for (std::size_t k = 0; k + 1 < chain->size(); ++k)
@@ -155,8 +157,8 @@ class BiaxialTest final : public Protocol {
     if (b_.anchor_membranes)
       for (const auto* chain : {&left_, &right_}) {
         if (chain->empty()) continue;
-        anchors.emplace_back(chain->front(), kFloor);
-        anchors.emplace_back(chain->back(), kTop);
+        anchors.emplace_back(chain->front(), floor_);
+        anchors.emplace_back(chain->back(), top_);
         ends.push_back(chain->front());
         ends.push_back(chain->back());
       }
@@ -213,10 +215,7 @@ class BiaxialTest final : public Protocol {
     if (stage_ == 0) {
       // Confinement: p on the top wall over the sample's current mean width (the wall itself
       // is longer than the sample, so a pressure drive would overload it).
-      bodies::AxisDrive drive;
-      drive.kind = bodies::AxisDrive::Kind::force;
-      drive.value = -b_.pressure * width_;
-      sim.walls()[kTop].set_drive(1, drive);
+      push_wall(sim, top_, 1, -b_.pressure * width_);
     }
     auto& d = sim.disks();
     for (Index k = 0; k < d.n_local(); ++k) {
@@ -231,7 +230,7 @@ class BiaxialTest final : public Protocol {
     update_geometry(sim);
     ++stage_steps_;
     if (stage_steps_ % kContainmentEvery == 0 && check_containment(sim)) return true;
-    const bodies::Wall& top = sim.walls()[kTop];
+    const bodies::Wall& top = sim.walls()[static_cast<std::size_t>(top_)];
     // Trailing mean of the grains' force on the top wall over average_steps (reset when
     // shearing starts): its reaction without the anchors' pull, which is the membranes'.
     force_step_ = top.reaction().y() + pull_step_;
@@ -249,9 +248,8 @@ class BiaxialTest final : public Protocol {
       // may keep moving in their cages).
       const Real limit = b_.static_velocity * v_ref_;
       const Real width_rate = std::abs(width_ - width_before_) / sim.step_settings().dt;
-      quiet_steps_ =
-          (std::abs(top.velocity().y()) < limit && width_rate < limit) ? quiet_steps_ + 1 : 0;
-      const bool settled = stage_steps_ >= b_.confine_min_steps && quiet_steps_ >= b_.static_steps;
+      const bool still = quiet_.observe(std::abs(top.velocity().y()) < limit && width_rate < limit);
+      const bool settled = stage_steps_ >= b_.confine_min_steps && still;
       if (settled || stage_steps_ >= b_.confine_max_steps) {
         if (!settled)
           log::global_warning("biaxial: the confinement did not reach the static criterion in " +
@@ -435,7 +433,7 @@ class BiaxialTest final : public Protocol {
 
  private:
   Real top_y(const solver::Simulation& sim) const {
-    return y_top0_ + sim.walls()[kTop].displacement().y();
+    return y_top0_ + sim.walls()[static_cast<std::size_t>(top_)].displacement().y();
   }
 
   /// Positions of the membrane disks (and the rms speed) over all ranks.
@@ -466,12 +464,12 @@ class BiaxialTest final : public Protocol {
 
   /// This rank's part of the anchors' pull on the top wall (N/m, >= 0): the force of the
   /// anchored chain ends' links with the top wall when in tension (the only links to a wall).
-  static Real anchor_pull_on_top(const solver::Simulation& sim) {
+  Real anchor_pull_on_top(const solver::Simulation& sim) const {
     Real pull = 0;
     const auto& info = sim.contacts().info();
     const auto& solve = sim.contacts().solve();
     for (std::size_t k = 0; k < info.size(); ++k)
-      if (info[k].wall == kTop && info[k].bond == contacts::BondState::link && solve[k].rn < 0)
+      if (info[k].wall == top_ && info[k].bond == contacts::BondState::link && solve[k].rn < 0)
         pull += sim.contact_force(k).y();  // on the disk, towards the wall (+y)
     return pull;
   }
@@ -533,14 +531,7 @@ class BiaxialTest final : public Protocol {
     stage_steps_ = 0;
     h0_ = height_;
     l0_ = width_;
-    bodies::AxisDrive drive;
-    drive.kind = bodies::AxisDrive::Kind::velocity;
-    drive.value = -b_.v_max;
-    drive.ramp_time = b_.ramp_time;
-    drive.start = sim.time();
-    drive.initial = sim.walls()[kTop].velocity().y();  // no jump in the wall's speed
-    sim.walls()[kTop].set_drive(1, drive);
-    sim.refresh_kernel();
+    ramp_wall_velocity(sim, top_, 1, -b_.v_max, b_.ramp_time);  // no jump in its speed
     std::ostringstream os;
     os << "biaxial: confined in " << confine_steps_ << " steps; shearing from H0 = " << h0_
        << " m, L0 = " << l0_ << " m at t = " << sim.time() << " s";
@@ -549,7 +540,7 @@ class BiaxialTest final : public Protocol {
 
   void checkpoint(core::Archive& ar) override {
     ar.tag("biaxial");
-    ar(cx_, cy_, cr_, stage_, stage_steps_, quiet_steps_, confine_steps_, height_, width_,
+    ar(cx_, cy_, cr_, stage_, stage_steps_, quiet_.count, confine_steps_, height_, width_,
        width_before_, h0_, l0_, sigma1_, sigma2_, eps1_, eps2_, phi_deg_, inertial_);
     ar(inertial_max_, v_rms_, force_step_, sigma1_step_, force_.window, force_.sum, completed_,
        rows_);
@@ -572,7 +563,9 @@ class BiaxialTest final : public Protocol {
   Real dt_ = 0, tolerance_ = 0;
   std::string criterion_;
   int stage_ = 0;
-  std::int64_t stage_steps_ = 0, quiet_steps_ = 0, confine_steps_ = 0;
+  int floor_ = 0, top_ = 1;  // the walls "floor" and "top"
+  std::int64_t stage_steps_ = 0, confine_steps_ = 0;
+  QuietSteps quiet_;  // the confinement's static criterion
   Real height_ = 0, width_ = 0, width_before_ = 0, h0_ = 0, l0_ = 0;
   Real sigma1_ = 0, sigma2_ = 0, eps1_ = 0, eps2_ = 0, phi_deg_ = 0, inertial_ = 0;
   Real inertial_max_ = 0, v_rms_ = 0;

@@ -16,6 +16,7 @@
 #include "talus/prep/deposition.hpp"
 #include "talus/prep/membrane.hpp"
 #include "talus/prep/sample_file.hpp"
+#include "talus/protocols/operations.hpp"
 
 namespace talus::protocols {
 
@@ -49,12 +50,13 @@ class Preparation final : public Protocol {
         top_(top),
         preparation_(io::sample_section_toml(spec.sample)) {
     v_ref_ = std::sqrt(spec_.relax_pressure / density_);
+    quiet_.needed = spec_.static_steps;
   }
 
   std::string name() const override { return "preparation"; }
 
   void start(solver::Simulation& sim) override {
-    (void)sim;
+    pushed_ = sim.wall_index(spec_.periodic ? "top" : "right");
     std::ostringstream os;
     os << "deposited " << radii_.size() << " disks in " << std::setprecision(3)
        << deposition_seconds_ << " s (geometric deposition, top at " << top_
@@ -67,28 +69,19 @@ class Preparation final : public Protocol {
 
   /// Numerical damping of the relaxation: frictionless rattlers and the pushed wall would
   /// otherwise keep their speed without gravity; the relaxed state is what matters here.
-  void before_step(solver::Simulation& sim) override {
-    const Real keep = 1 - spec_.relax_damping;
-    if (keep == 1) return;
-    auto& d = sim.disks();
-    for (Index k = 0; k < d.n_local(); ++k) {
-      d.velocity()[k] *= keep;
-      d.omega()[k] *= keep;
-    }
-    for (auto& w : sim.walls()) w.velocity() *= keep;
-  }
+  void before_step(solver::Simulation& sim) override { damp_velocities(sim, spec_.relax_damping); }
 
   bool after_step(solver::Simulation& sim) override {
     ++steps_;
     // The pushed wall: the right one (x), or the top one (y) of a periodic sample.
     const int axis = spec_.periodic ? 1 : 0;
-    const bodies::Wall& pushed = sim.walls()[spec_.periodic ? kPeriodicTop : kRight];
+    const bodies::Wall& pushed = sim.walls()[static_cast<std::size_t>(pushed_)];
     v_rms_ = rms_speed(sim);
     wall_speed_ = std::abs(pushed.velocity()[axis]);
     wall_x_ = (spec_.periodic ? top_ : spec_.width) + pushed.displacement()[axis];
     const Real limit = spec_.static_velocity * v_ref_;
-    quiet_steps_ = (v_rms_ < limit && wall_speed_ < limit) ? quiet_steps_ + 1 : 0;
-    if (steps_ >= spec_.relax_min_steps && quiet_steps_ >= spec_.static_steps) {
+    const bool still = quiet_.observe(v_rms_ < limit && wall_speed_ < limit);
+    if (steps_ >= spec_.relax_min_steps && still) {
       finalize(sim);
       return true;
     }
@@ -140,9 +133,6 @@ class Preparation final : public Protocol {
     }
     return "";
   }
-
-  static constexpr int kFloor = 0, kLeft = 1, kRight = 2, kTop = 3;  // walled sample
-  static constexpr int kPeriodicTop = 1;                             // periodic: floor, top
 
  private:
   void finalize(solver::Simulation& sim) {
@@ -223,7 +213,7 @@ class Preparation final : public Protocol {
 
   void checkpoint(core::Archive& ar) override {
     ar.tag("preparation");
-    ar(steps_, quiet_steps_, v_rms_, wall_speed_, wall_x_, done_);
+    ar(steps_, quiet_.count, v_rms_, wall_speed_, wall_x_, done_);
   }
 
   scenes::SampleSpec spec_;
@@ -231,7 +221,9 @@ class Preparation final : public Protocol {
   Real density_, deposition_seconds_, top_;
   std::string preparation_;
   Real v_ref_ = 1;
-  std::int64_t steps_ = 0, quiet_steps_ = 0;
+  std::int64_t steps_ = 0;
+  QuietSteps quiet_;  // speeds below the limit
+  int pushed_ = 0;    // the pushed wall: "right", or "top" of a periodic sample
   Real v_rms_ = 0, wall_speed_ = 0, wall_x_ = 0;
   bool done_ = false;
   prep::PreparedSample sample_;

@@ -36,8 +36,6 @@ namespace {
 
 class ShearTest final : public Protocol {
  public:
-  static constexpr int kFloor = 0, kTop = 1;
-
   ShearTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
       : s_(shear_spec(spec)),
         sample_file_(spec.sample.file),
@@ -67,6 +65,7 @@ class ShearTest final : public Protocol {
   std::string name() const override { return "shear"; }
 
   void start(solver::Simulation& sim) override {
+    top_ = sim.wall_index("top");
     update(sim);
     std::ostringstream os;
     os << "simple shear: sigma = " << s_.pressure << " N/m on the top wall, " << n_disks_
@@ -78,7 +77,7 @@ class ShearTest final : public Protocol {
   void before_step(solver::Simulation&) override {}
 
   bool after_step(solver::Simulation& sim) override {
-    const bodies::Wall& top = sim.walls()[kTop];
+    const bodies::Wall& top = sim.walls()[static_cast<std::size_t>(top_)];
     const Real vx = top.velocity().x();
     // Cumulated shear strain: the top wall's displacement over the current height.
     gamma_ += sim.step_settings().dt * vx / height_;
@@ -179,7 +178,7 @@ class ShearTest final : public Protocol {
 
  private:
   void update(const solver::Simulation& sim) {
-    const bodies::Wall& top = sim.walls()[kTop];
+    const bodies::Wall& top = sim.walls()[static_cast<std::size_t>(top_)];
     height_ = y_top0_ + top.displacement().y() - y_floor_;
     // The disks hold the wall back (reaction along -x) and push it up (+y).
     tau_ = -top.reaction().x() / length_;
@@ -285,6 +284,7 @@ class ShearTest final : public Protocol {
   std::int64_t n_disks_;
   Real area_ = 0, mean_d_ = 0, v_ref_ = 1;
   Real friction_ = 0, rolling_ = 0, wall_friction_ = 0, wall_rolling_ = 0, dt_ = 0;
+  int top_ = 1;  // the wall "top"
   std::int64_t steps_ = 0;
   Real gamma_ = 0, height_ = 0, tau_ = 0, sigma_ = 0, mu_wall_ = 0, nu_ = 0, rate_ = 0;
   Real inertial_ = 0, mu_star_ = 0, anisotropy_ = 0, z_ = 0;

@@ -68,6 +68,18 @@ void Simulation::refresh_kernel() {
   nlgs_.set_features(features_of(laws_, walls_));
 }
 
+int Simulation::wall_index(std::string_view name) const {
+  for (std::size_t k = 0; k < walls_.size(); ++k)
+    if (walls_[k].name() == name) return static_cast<int>(k);
+  throw RuntimeError("no wall named '" + std::string(name) + "'");
+}
+
+void Simulation::set_wall_drive(int index, int axis, const bodies::AxisDrive& drive) {
+  TALUS_REQUIRE(index >= 0 && index < static_cast<int>(walls_.size()), "no wall " << index);
+  walls_[static_cast<std::size_t>(index)].set_drive(axis, drive);
+  refresh_kernel();
+}
+
 std::int64_t Simulation::add_links(const std::vector<std::pair<GlobalId, GlobalId>>& pairs,
                                    Real gap_fraction, Real stretch) {
   TALUS_REQUIRE(stretch >= 0, "membrane link stretch must be >= 0");

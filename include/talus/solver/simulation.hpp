@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -78,6 +79,19 @@ class Simulation {
   /// Re-derives the kernel features from the laws and the walls' drives (after a wall changes
   /// drive).
   void refresh_kernel();
+
+  /// Index of the wall named `name` (bodies::Wall::name()) in walls(); RuntimeError when there
+  /// is none. Walls keep their index for the whole run.
+  int wall_index(std::string_view name) const;
+  bodies::Wall& wall(std::string_view name) {
+    return walls_[static_cast<std::size_t>(wall_index(name))];
+  }
+  const bodies::Wall& wall(std::string_view name) const {
+    return walls_[static_cast<std::size_t>(wall_index(name))];
+  }
+  /// Gives one axis of wall `index` a new drive and re-derives the kernel features (a wall that
+  /// becomes force-driven, or stops being so, changes what the sweep kernel must handle).
+  void set_wall_drive(int index, int axis, const bodies::AxisDrive& drive);
 
   std::int64_t step_index() const { return step_index_; }
   Real time() const { return time_; }
