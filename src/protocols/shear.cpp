@@ -20,29 +20,24 @@
 #include "talus/io/h5md_writer.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/prep/sample_file.hpp"
+#include "talus/protocols/prepared_sample.hpp"
 
 namespace talus::protocols {
 
 namespace fs = std::filesystem;
 
-using detail::distribute_disks;
 using detail::find_law;
 using detail::json_number;
 using detail::json_string;
-using detail::SampleDisks;
 using detail::version_string;
 using detail::write_text_file;
 
 namespace {
 
-constexpr std::int64_t kNoCap = std::numeric_limits<std::int64_t>::max();
-
 class ShearTest final : public Protocol {
  public:
-  static constexpr int kFloor = 0, kTop = 1;
-
   ShearTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
-      : s_(spec.shear),
+      : s_(shear_spec(spec)),
         sample_file_(spec.sample.file),
         length_(sample.x_right - sample.x_left),
         y_floor_(sample.y_floor),
@@ -70,6 +65,7 @@ class ShearTest final : public Protocol {
   std::string name() const override { return "shear"; }
 
   void start(solver::Simulation& sim) override {
+    top_ = sim.wall_index("top");
     update(sim);
     std::ostringstream os;
     os << "simple shear: sigma = " << s_.pressure << " N/m on the top wall, " << n_disks_
@@ -81,7 +77,7 @@ class ShearTest final : public Protocol {
   void before_step(solver::Simulation&) override {}
 
   bool after_step(solver::Simulation& sim) override {
-    const bodies::Wall& top = sim.walls()[kTop];
+    const bodies::Wall& top = sim.walls()[static_cast<std::size_t>(top_)];
     const Real vx = top.velocity().x();
     // Cumulated shear strain: the top wall's displacement over the current height.
     gamma_ += sim.step_settings().dt * vx / height_;
@@ -100,28 +96,23 @@ class ShearTest final : public Protocol {
     return false;
   }
 
-  std::vector<std::pair<std::string, std::string>> columns() const override {
-    return {{"gamma", ""},
-            {"tau", "N m-1"},
-            {"sigma", "N m-1"},
-            {"mu_wall", ""},
-            {"height", "m"},
-            {"volume", "m2"},
-            {"packing_fraction", ""},
-            {"shear_rate", "s-1"},
-            {"inertial_number", ""},
-            {"mu_star", ""},
-            {"mu_star_s_nr", ""},
-            {"mu_star_ns_r", ""},
-            {"mu_star_s_r", ""},
-            {"mu_star_ns_nr", ""},
-            {"fabric_anisotropy", ""},
-            {"coordination", ""}};
-  }
-  std::vector<double> values() const override {
-    return {gamma_,      tau_,        sigma_,      mu_wall_, height_,     length_ * height_,
-            nu_,         rate_,       inertial_,   mu_star_, partial_[0], partial_[1],
-            partial_[2], partial_[3], anisotropy_, z_};
+  std::vector<Observable> observables() const override {
+    return {{"gamma", "", [this] { return gamma_; }},
+            {"tau", "N m-1", [this] { return tau_; }},
+            {"sigma", "N m-1", [this] { return sigma_; }},
+            {"mu_wall", "", [this] { return mu_wall_; }},
+            {"height", "m", [this] { return height_; }},
+            {"volume", "m2", [this] { return length_ * height_; }},
+            {"packing_fraction", "", [this] { return nu_; }},
+            {"shear_rate", "s-1", [this] { return rate_; }},
+            {"inertial_number", "", [this] { return inertial_; }},
+            {"mu_star", "", [this] { return mu_star_; }},
+            {"mu_star_s_nr", "", [this] { return partial_[0]; }},
+            {"mu_star_ns_r", "", [this] { return partial_[1]; }},
+            {"mu_star_s_r", "", [this] { return partial_[2]; }},
+            {"mu_star_ns_nr", "", [this] { return partial_[3]; }},
+            {"fabric_anisotropy", "", [this] { return anisotropy_; }},
+            {"coordination", "", [this] { return z_; }}};
   }
 
   std::string progress() const override {
@@ -187,7 +178,7 @@ class ShearTest final : public Protocol {
 
  private:
   void update(const solver::Simulation& sim) {
-    const bodies::Wall& top = sim.walls()[kTop];
+    const bodies::Wall& top = sim.walls()[static_cast<std::size_t>(top_)];
     height_ = y_top0_ + top.displacement().y() - y_floor_;
     // The disks hold the wall back (reaction along -x) and push it up (+y).
     tau_ = -top.reaction().x() / length_;
@@ -287,12 +278,13 @@ class ShearTest final : public Protocol {
     ar(completed_, rows_gamma_, rows_mu_, rows_nu_, rows_i_, rows_mu_star_, from_, to_);
   }
 
-  scenes::ShearSpec s_;
+  ShearSpec s_;
   std::string sample_file_;
   Real length_, y_floor_, y_top0_, density_;
   std::int64_t n_disks_;
   Real area_ = 0, mean_d_ = 0, v_ref_ = 1;
   Real friction_ = 0, rolling_ = 0, wall_friction_ = 0, wall_rolling_ = 0, dt_ = 0;
+  int top_ = 1;  // the wall "top"
   std::int64_t steps_ = 0;
   Real gamma_ = 0, height_ = 0, tau_ = 0, sigma_ = 0, mu_wall_ = 0, nu_ = 0, rate_ = 0;
   Real inertial_ = 0, mu_star_ = 0, anisotropy_ = 0, z_ = 0;
@@ -304,6 +296,65 @@ class ShearTest final : public Protocol {
 };
 
 }  // namespace
+
+// ---- the [shear] section --------------------------------------------------------------------
+
+std::shared_ptr<scenes::ProtocolSection> read_shear_section(io::SectionReader& r,
+                                                            const scenes::SceneSpec& scene) {
+  using io::ge;
+  using io::gt;
+  auto spec = std::make_shared<ShearSpec>();
+  auto& v = *spec;
+  v.enabled = true;
+  r.check_keys({"pressure", "velocity", "ramp_time", "gamma", "top_mass", "critical_window",
+                "blocks", "analysis_every", "summary"});
+  if (!r.root_has("sample"))
+    r.error_here("needs a [sample] section (periodic = true): the test runs on a prepared sample");
+  else if (!scene.sample.periodic && r.root_is_table("sample"))
+    r.error_at_root("sample", "sample.periodic",
+                    "must be true for the simple shear test (the sample is periodic along x)");
+  if (r.require("pressure")) r.real("pressure", v.pressure, gt(0));
+  r.real("velocity", v.velocity, gt(0));
+  r.real("ramp_time", v.ramp_time, ge(0));
+  r.real("gamma", v.gamma, gt(0));
+  r.real("top_mass", v.top_mass, ge(0));
+  if (r.has("critical_window")) {
+    std::vector<Real> w;
+    if (r.numbers("critical_window", 2, w, "an array of 2 numbers [from, to]")) {
+      if (!(w[0] >= 0 && w[1] > w[0] && w[1] <= 1)) {
+        r.error("critical_window",
+                "must be [a, b] with 0 <= a < b <= 1 (fractions of the final gamma)");
+      } else {
+        v.critical_from = w[0];
+        v.critical_to = w[1];
+      }
+    }
+  }
+  r.integer32("blocks", v.blocks, ge(2));
+  r.integer("analysis_every", v.analysis_every, ge(1));
+  r.string("summary", v.summary);
+  return spec;
+}
+
+std::string ShearSpec::resolved_toml() const {
+  using io::toml_real;
+  std::ostringstream os;
+  os << "[shear]\npressure = " << toml_real(pressure) << "\nvelocity = " << toml_real(velocity)
+     << "\nramp_time = " << toml_real(ramp_time) << "\ngamma = " << toml_real(gamma)
+     << "\ntop_mass = " << toml_real(top_mass) << "\ncritical_window = ["
+     << toml_real(critical_from) << ", " << toml_real(critical_to) << "]\nblocks = " << blocks
+     << "\nanalysis_every = " << io::toml_integer(analysis_every)
+     << "\nsummary = " << io::toml_string(summary) << "\n";
+  return os.str();
+}
+
+const ShearSpec& shear_spec(const scenes::SceneSpec& scene) {
+  static const ShearSpec none;
+  const ShearSpec* s = scene.find_section<ShearSpec>();
+  return s ? *s : none;
+}
+
+// ---- block means ----------------------------------------------------------------------------
 
 BlockMean block_mean(const std::vector<Real>& values, int blocks) {
   BlockMean b;
@@ -337,26 +388,15 @@ BlockMean block_mean(const std::vector<Real>& values, int blocks) {
 }
 
 ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
-  TALUS_REQUIRE(spec.shear.enabled && spec.sample.enabled, "make_shear without [shear]");
-  const prep::PreparedSample sample = prep::read_sample(spec.sample.file);
-  if (sample.preparation != io::sample_section_toml(spec.sample))
-    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
-                                 "the prepared sample " + spec.sample.file +
-                                     " was made from other [sample] settings: run `talus "
-                                     "prepare` again, or point sample.file at another file"}});
-  if (!sample.periodic)
-    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample.periodic",
-                                 "the simple shear test needs a periodic sample (periodic = "
-                                 "true in [sample])"}});
-  const int mat =
-      scenes::material_index(spec, spec.sample.material, spec.sample.line, "sample.material");
-  const int wall_mat = scenes::material_index(spec, spec.sample.wall_material, spec.sample.line,
-                                              "sample.wall_material");
-  SampleDisks sd =
-      distribute_disks(sample.position, sample.radius, sample.density, mat, rank, n_ranks);
-  bodies::DiskStore& disks = sd.disks;
-  const Real area = sd.area, mean_d = sd.mean_d, r_min = sd.r_min;
-  const auto& sh = spec.shear;
+  TALUS_REQUIRE(shear_spec(spec).enabled && spec.sample.enabled, "make_shear without [shear]");
+  LoadedSample loaded = load_prepared_sample(
+      spec, true, "the simple shear test needs a periodic sample (periodic = true in [sample])",
+      rank, n_ranks);
+  const prep::PreparedSample& sample = loaded.sample;
+  const int wall_mat = loaded.wall_material;
+  bodies::DiskStore& disks = loaded.disks;
+  const Real area = loaded.area, mean_d = loaded.mean_d, r_min = loaded.r_min;
+  const auto& sh = shear_spec(spec);
   const Real length = sample.x_right - sample.x_left;
   const Real h = sample.y_top - sample.y_floor;
   const Real top_mass = sh.top_mass > 0 ? sh.top_mass : sample.density * area * mean_d / h;
@@ -378,12 +418,7 @@ ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
       std::move(disks), std::move(walls), scenes::law_table(spec),
       geometry::PeriodicBox(sample.x_left, sample.x_right), scenes::step_settings(spec, r_min),
       scenes::nlgs_settings(spec.solver));
-  const auto& sv = spec.solver;
-  run.plan.n_steps =
-      sv.steps > 0
-          ? sv.steps
-          : (sv.duration > 0 ? static_cast<std::int64_t>(std::ceil(sv.duration / sv.dt - 1e-9))
-                             : kNoCap);
+  run.plan.n_steps = detail::step_cap(spec.solver);
   run.plan.output = spec.output;
   run.plan.parallel = spec.parallel;
   run.protocol = std::make_unique<ShearTest>(spec, sample);
