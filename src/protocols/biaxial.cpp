@@ -658,9 +658,7 @@ std::string BiaxialSpec::resolved_toml() const {
 }
 
 const BiaxialSpec& biaxial_spec(const scenes::SceneSpec& scene) {
-  static const BiaxialSpec none;
-  const BiaxialSpec* b = scene.find_section<BiaxialSpec>();
-  return b ? *b : none;
+  return scene.section_or_default<BiaxialSpec>();
 }
 
 // ---- summary --------------------------------------------------------------------------------

@@ -349,9 +349,7 @@ std::string ShearSpec::resolved_toml() const {
 }
 
 const ShearSpec& shear_spec(const scenes::SceneSpec& scene) {
-  static const ShearSpec none;
-  const ShearSpec* s = scene.find_section<ShearSpec>();
-  return s ? *s : none;
+  return scene.section_or_default<ShearSpec>();
 }
 
 // ---- block means ----------------------------------------------------------------------------

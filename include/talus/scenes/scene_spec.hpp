@@ -225,6 +225,14 @@ struct SceneSpec {
       if (const auto* t = dynamic_cast<const T*>(p.get())) return t;
     return nullptr;
   }
+  /// The protocol section of type T, or a default-constructed T (its documented defaults,
+  /// `enabled` false) when the scene has none.
+  template <class T>
+  const T& section_or_default() const {
+    static const T none;
+    const T* t = find_section<T>();
+    return t ? *t : none;
+  }
 };
 
 }  // namespace talus::scenes
