@@ -156,6 +156,11 @@ int check_scene(const RunOptions& options, MPI_Comm comm) {
   }
 }
 
+/// Steps between two contact snapshots: output.contacts_every, or frame_every when 0.
+std::int64_t contact_snapshot_every(const scenes::OutputSpec& out) {
+  return out.contacts_every > 0 ? out.contacts_every : out.frame_every;
+}
+
 /// Steps of the force window of the contact snapshots (output.contacts_average / dt,
 /// rounded, at least 1); a window longer than the steps between two snapshots is an input
 /// error.
@@ -164,7 +169,7 @@ std::int64_t force_window_steps(const scenes::RunPlan& plan) {
   if (!(out.contacts_average > 0)) return 1;
   const double dt = plan.simulation->step_settings().dt;
   const auto k = std::max<std::int64_t>(1, std::llround(out.contacts_average / dt));
-  const std::int64_t every = out.contacts_every > 0 ? out.contacts_every : out.frame_every;
+  const std::int64_t every = contact_snapshot_every(out);
   if (every > 0 && k > every) {
     std::ostringstream os;
     os << "output.contacts_average = " << out.contacts_average << " s is " << k
@@ -346,7 +351,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
 
     const auto& out = plan.output;
     const std::int64_t frame_every = out.frame_every;
-    const std::int64_t contacts_every = out.contacts_every > 0 ? out.contacts_every : frame_every;
+    const std::int64_t contacts_every = contact_snapshot_every(out);
     Stopwatch clock;
     double last_progress = 0, last_checkpoint = 0;
     const double checkpoint_seconds = 60.0 * options.checkpoint_minutes;

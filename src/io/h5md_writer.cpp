@@ -1012,7 +1012,11 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
     impulse[3 * k] = s.rn;
     impulse[3 * k + 1] = s.rt;
     impulse[3 * k + 2] = s.rs;
-    const Vec2 fo = (s.rn * s.n + s.rt * perp_cw(s.n)) / dt;
+    // Force of impulses (rn, rt) over a duration, in the global frame.
+    const auto force_of = [&](Real rn, Real rt, Real span) {
+      return Vec2((rn * s.n + rt * perp_cw(s.n)) / span);
+    };
+    const Vec2 fo = force_of(s.rn, s.rt, dt);
     force[2 * k] = fo.x();
     force[2 * k + 1] = fo.y();
     moment[k] = s.rs / dt;
@@ -1022,7 +1026,7 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
       // The window's mean force in the snapshot's frame (n of this step: over a window of a
       // few milliseconds a contact's normal turns by a negligible angle).
       const Real span = static_cast<Real>(window_steps) * dt;
-      const Vec2 fm = (c.window_rn * s.n + c.window_rt * perp_cw(s.n)) / span;
+      const Vec2 fm = force_of(c.window_rn, c.window_rt, span);
       force_mean[2 * k] = fm.x();
       force_mean[2 * k + 1] = fm.y();
       moment_mean[k] = c.window_rs / span;
