@@ -31,6 +31,7 @@ a too fast start does (the inertia of the ramp raises the peak).
 import argparse
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
@@ -92,13 +93,21 @@ for _name in FULL:
 # first 3 % of ch5_p4_v2.5.
 CASES["ch5_p4_v2.5_dt5e-5"] = {**CASES["ch5_p4"], **FAST, "solver.dt": 5e-5,
                                "biaxial.axial_strain": 0.03, "biaxial.average_steps": 2000}
-# A second sample (deposition seed 2, prepared like the first:
-# talus prepare input/biaxial.toml --set sample.seed=2
-#                                  --set sample.file=prepared/biaxial.seed2.sample.h5)
-# for the sample-to-sample scatter of the peak at p = 4 MN/m.
-SEED2 = {"sample.seed": 2, "sample.file": "prepared/biaxial.seed2.sample.h5"}
-for _name in FULL:
-    CASES[_name + "_v2.5_s2"] = {**CASES[_name], **FAST, **SEED2}
+# Further samples (deposition seeds 2, 3, 4, each prepared like the first:
+# talus prepare input/biaxial.toml --set sample.seed=N
+#                                  --set sample.file=prepared/biaxial.seedN.sample.h5)
+# for the sample-to-sample scatter (`collect --suffix _v2.5_sN` fits one sample; `ensemble`
+# fits them together).
+SEEDS = (2, 3, 4)
+
+
+def seed_settings(seed):
+    return {"sample.seed": seed, "sample.file": f"prepared/biaxial.seed{seed}.sample.h5"}
+
+
+for _seed in SEEDS:
+    for _name in FULL:
+        CASES[f"{_name}_v2.5_s{_seed}"] = {**CASES[_name], **FAST, **seed_settings(_seed)}
 # Checks of the residual state of the anchored membranes at p = 16 MN/m (the cheapest
 # pressure): half the time step (sigma1 still averaged over 0.1 s) and a 5 times tighter
 # stopping tolerance, against ch5_p16_v2.5; the second sample's three pressures
@@ -272,6 +281,206 @@ def collect(args):
     return 0
 
 
+# ---- ensemble: several samples together --------------------------------------------------
+# The fixed residual window in eps_q: after the softening (the mean phi of sample 1 changes by
+# about 1 degree between eps_q 0.1-0.15 and 0.15-0.2) and before sample 2's upper block slid
+# far along its band (after eps_q 0.25). Chosen on samples 1 and 2, before samples 3 and 4
+# were run.
+RESIDUAL_WINDOW = (0.15, 0.25)
+EQ_BINS = (0.0, 0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35)
+MATERIALS = {"ch5": "cemented", "nocem": "cohesionless"}
+PRESSURES = (4, 8, 16)
+
+
+def sample_suffix(seed):
+    return "_v2.5" if seed == 1 else f"_v2.5_s{seed}"
+
+
+def ensemble(args):
+    """Per-sample and pooled Mohr-Coulomb fits of every sample with all three pressures."""
+    import numpy as np
+    import mohr_coulomb as mc
+    samples = (1,) + SEEDS
+    windows = {"default": None, "fixed": RESIDUAL_WINDOW}
+    out = {"residual_window_fixed": list(RESIDUAL_WINDOW), "thesis": THESIS, "materials": {}}
+    curves = []
+    for mat, label in MATERIALS.items():
+        per_sample, runs_by_window = [], {w: [] for w in windows}
+        for seed in samples:
+            cases = [f"{mat}_p{p}{sample_suffix(seed)}" for p in PRESSURES]
+            sums = [summary_of(c) for c in cases]
+            if not all(s and s.get("completed") for s in sums):
+                continue
+            entry = {"seed": seed, "runs": {}}
+            for p, c, s in zip(PRESSURES, cases, sums):
+                eq = phi = None
+                with talus_h5.open_file(run_file(c)) as f:
+                    def ob(name):
+                        return np.asarray(f[talus_h5.observable_path(name, "biaxial")][:])
+                    shear = ob("stage") >= 1
+                    eq, phi = ob("eps_q")[shear], ob("phi_deg")[shear]
+                    path = talus_h5.observable_path("anchor_pull", "biaxial")
+                    pull = np.asarray(f[path][:])[shear] if path in f else None  # newer runs
+                bins = []
+                for lo, hi in zip(EQ_BINS[:-1], EQ_BINS[1:]):
+                    sel = (eq >= lo) & (eq < hi)
+                    bins.append(float(phi[sel].mean()) if sel.any() else None)
+                fixed = mc.residual_in_window(talus_h5.summary_path(run_file(c)),
+                                              *RESIDUAL_WINDOW)
+                entry["runs"][p] = {
+                    "case": c, "peak_phi_deg": state(s, "peak", "phi_deg"),
+                    "peak_eps_q": state(s, "peak", "eps_q"),
+                    "residual_phi_deg": state(s, "residual", "phi_deg"),
+                    "residual_eps_q_window": state(s, "residual", "eps_q_window"),
+                    "fixed_residual_phi_deg": math.degrees(math.asin(
+                        (fixed[0] - fixed[1]) / (fixed[0] + fixed[1]))),
+                    "psi_deg": state(s, "dilatancy", "psi_deg"),
+                    "phi_bins_deg": bins, "eps_q_end": float(eq[-1]),
+                    "anchor_pull_end_over_sigma1": None if pull is None else
+                    float(pull[-1] / s["residual"]["sigma1"])}
+                curves.append((mat, seed, p, eq, phi))
+            for w, window in windows.items():
+                rr = [mc.read_run(talus_h5.summary_path(run_file(c)), False, "thesis", window)
+                      for c in cases]
+                runs_by_window[w] += rr
+                for state_name in ("peak", "residual"):
+                    if state_name == "peak" and w != "default":
+                        continue
+                    used = [r for r in rr if state_name in r["states"]]
+                    if len(used) < 2:
+                        continue
+                    fit = mc.fit_envelope([r["states"][state_name][0] for r in used],
+                                          [r["states"][state_name][1] for r in used])
+                    key = state_name if state_name == "peak" else f"residual_{w}"
+                    entry[key] = {k: fit[k] for k in ("phi_deg", "c", "n")}
+            per_sample.append(entry)
+        if not per_sample:
+            continue
+        pooled = {}
+        for w in windows:
+            for state_name in ("peak", "residual"):
+                if state_name == "peak" and w != "default":
+                    continue
+                used = [r for r in runs_by_window[w] if state_name in r["states"]]
+                if len({r["pressure"] for r in used}) < 2:
+                    continue
+                fit = mc.fit_envelope([r["states"][state_name][0] for r in used],
+                                      [r["states"][state_name][1] for r in used])
+                key = state_name if state_name == "peak" else f"residual_{w}"
+                pooled[key] = {k: fit[k] for k in ("phi_deg", "phi_err_deg", "c", "c_err", "n")}
+        spread = {}
+        for key in ("peak", "residual_default", "residual_fixed"):
+            for field in ("phi_deg", "c"):
+                v = [e[key][field] for e in per_sample if key in e and e[key][field] is not None]
+                if v:
+                    spread[f"{key}_{field}"] = {
+                        "mean": float(np.mean(v)), "sd": float(np.std(v, ddof=1)) if len(v) > 1
+                        else None, "min": float(min(v)), "max": float(max(v)), "n": len(v)}
+        psi = [r["psi_deg"] for e in per_sample for r in e["runs"].values()
+               if r["psi_deg"] is not None]
+        spread["psi_deg"] = {"mean": float(np.mean(psi)), "sd": float(np.std(psi, ddof=1))
+                             if len(psi) > 1 else None, "n": len(psi)}
+        out["materials"][label] = {"samples": per_sample, "pooled": pooled, "spread": spread}
+    if not out["materials"]:
+        print("no sample with all three pressures completed under ./runs", file=sys.stderr)
+        return 2
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out + ".json", "w") as f:
+        json.dump(out, f, indent=1)
+    write_ensemble_md(out, args.out + ".md")
+    plot_ensemble(curves, args.out + ".png")
+    print(open(args.out + ".md").read())
+    return 0
+
+
+def write_ensemble_md(out, path):
+    fmt = lambda v, d=1: "–" if v is None or v != v else f"{v:.{d}f}"
+    lo, hi = out["residual_window_fixed"]
+    with open(path, "w") as f:
+        f.write("Generated by `tools/biaxial_thesis.py ensemble` from the runs' summaries and "
+                f"observables. Residual: `default` = the summary's (last 30 % of each test), "
+                f"`fixed` = eps_q in [{lo}, {hi}].\n")
+        for label, m in out["materials"].items():
+            f.write(f"\n### {label}\n\n| sample | p (MN/m) | peak phi (eps_q) | residual phi "
+                    "default / fixed | psi | phi over eps_q bins | anchors' pull / sigma1 at "
+                    "the end |\n|---|---|---|---|---|---|---|\n")
+            for e in m["samples"]:
+                for p, r in e["runs"].items():
+                    bins = " / ".join(fmt(b) for b in r["phi_bins_deg"])
+                    pull = r["anchor_pull_end_over_sigma1"]
+                    f.write(f"| {e['seed']} | {p} | {fmt(r['peak_phi_deg'])} "
+                            f"({fmt(r['peak_eps_q'], 3)}) | {fmt(r['residual_phi_deg'])} / "
+                            f"{fmt(r['fixed_residual_phi_deg'])} | {fmt(r['psi_deg'])} | {bins} "
+                            f"| {fmt(pull and 100 * pull)} % |\n")
+            f.write("\nBins: " + ", ".join(f"{a}-{b}" for a, b in zip(EQ_BINS[:-1], EQ_BINS[1:]))
+                    + ".\n\n| fit | " + " | ".join(f"sample {e['seed']}" for e in m["samples"])
+                    + " | mean ± sd over samples | pooled fit (all runs) | thesis |\n|---|"
+                    + "---|" * (len(m["samples"]) + 3) + "\n")
+            for key, field, scale, unit, ref in (
+                    ("peak", "phi_deg", 1, "deg", THESIS["phi_P"]),
+                    ("peak", "c", 1e3, "kN/m", THESIS["c_P"] / 1e3),
+                    ("residual_default", "phi_deg", 1, "deg", THESIS["phi_R"]),
+                    ("residual_default", "c", 1e3, "kN/m", THESIS["c_R"] / 1e3),
+                    ("residual_fixed", "phi_deg", 1, "deg", THESIS["phi_R"]),
+                    ("residual_fixed", "c", 1e3, "kN/m", THESIS["c_R"] / 1e3)):
+                cells = []
+                for e in m["samples"]:
+                    v = (e.get(key) or {}).get(field)
+                    cells.append(fmt(None if v is None else v / scale, 1 if field != "c" else 0))
+                sp = m["spread"].get(f"{key}_{field}") or {}
+                d = 1 if field != "c" else 0
+                mean = sp.get("mean")
+                sd = sp.get("sd")
+                ms = ("–" if mean is None else f"{mean / scale:.{d}f} ± "
+                      f"{fmt(None if sd is None else sd / scale, d)}")
+                pl = m["pooled"].get(key) or {}
+                err = pl.get("phi_err_deg" if field == "phi_deg" else "c_err")
+                pv = pl.get(field)
+                ps = ("–" if pv is None else f"{pv / scale:.{d}f} ± "
+                      f"{fmt(None if err is None else err / scale, d)}")
+                name = {"peak": "peak", "residual_default": "residual (default)",
+                        "residual_fixed": f"residual (eps_q {lo}-{hi})"}[key]
+                sym = "phi*" if field == "phi_deg" else "c"
+                f.write(f"| {name} {sym} ({unit}) | " + " | ".join(cells)
+                        + f" | {ms} | {ps} | {ref:g} |\n")
+            psi = m["spread"]["psi_deg"]
+            f.write(f"| psi (deg), all runs | | | | | {psi['mean']:.1f} ± "
+                    f"{fmt(psi['sd'])} (n {psi['n']}) | | {THESIS['psi']:g} |\n"
+                    if len(m["samples"]) == 4 else
+                    f"\npsi over all runs: {psi['mean']:.1f} ± {fmt(psi['sd'])} deg "
+                    f"(n {psi['n']}); thesis {THESIS['psi']:g}.\n")
+
+
+def plot_ensemble(curves, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    mats = [m for m in MATERIALS if any(c[0] == m for c in curves)]
+    fig, axes = plt.subplots(len(mats), len(PRESSURES), figsize=(13, 4 * len(mats)),
+                             sharex=True, sharey=True, squeeze=False)
+    colors = {1: "tab:blue", 2: "tab:orange", 3: "tab:green", 4: "tab:red"}
+    for i, mat in enumerate(mats):
+        for j, p in enumerate(PRESSURES):
+            ax = axes[i][j]
+            for m, seed, pp, eq, phi in curves:
+                if m == mat and pp == p:
+                    ax.plot(eq, phi, lw=0.7, color=colors.get(seed, "k"), label=f"sample {seed}")
+            ax.axhline(THESIS["phi_R"], color="k", ls=":", lw=0.8)
+            ax.axhline(THESIS["phi_P"], color="k", ls="--", lw=0.8)
+            ax.axvspan(*RESIDUAL_WINDOW, color="0.9", zorder=0)
+            ax.set_title(f"{MATERIALS[mat]}, p = {p} MN/m", fontsize=10)
+            if i == len(mats) - 1:
+                ax.set_xlabel("eps_q")
+            if j == 0:
+                ax.set_ylabel("phi (deg)")
+            ax.set_ylim(0, 50)
+            ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle("thesis-size biaxial, several samples: thesis phi*_P (dashed), phi*_R "
+                 "(dotted); grey: fixed residual window", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+
+
 def plot(rows, out):
     import matplotlib
     matplotlib.use("Agg")
@@ -310,7 +519,13 @@ def main():
     c.add_argument("--suffix", default="",
                    help="only the cases whose name ends with this (e.g. _v2.5); the fits "
                    "take ch5_pP+SUFFIX and nocem_pP+SUFFIX")
+    e = sub.add_parser("ensemble", help="every sample with all three pressures: per-sample "
+                       "and pooled Mohr-Coulomb fits, a fixed residual window, the spread")
+    e.add_argument("--out", default=os.path.join(REPO, "docs", "bench",
+                                                 "biaxial_thesis_ensemble"))
     a = ap.parse_args()
+    if a.what == "ensemble":
+        return ensemble(a)
     if a.what == "run":
         unknown = [c for c in (a.only or []) if c not in CASES]
         if unknown:

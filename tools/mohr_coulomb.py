@@ -29,7 +29,15 @@ variance SSR / (n - 2)) propagated to first order; with exactly 2 points they ar
 at every pressure: if the scatter grows with p, the errors (above all of phi*) are optimistic.
 
 Outputs:
-  PREFIX.json   {"peak_rule": "thesis" or "max", "groups": [...], "skipped": [...]}: per group
+The residual state (--residual-window FROM TO): by default the summary's "residual" (the
+run's biaxial.residual_window, by default the last 30 % of the test); with the option, the
+means of sigma1 and sigma2 over FROM <= eps_q <= TO of the shear-stage rows of each run file's
+observables (every observables_every steps; a run that ended before TO is left out, with a
+warning). A fixed strain window compares runs over the same deformation where the default one
+follows each run's own end.
+
+  PREFIX.json   {"peak_rule": "thesis" or "max", "residual_window": null or [FROM, TO],
+                "groups": [...], "skipped": [...]}: per group
                 its parameters, pressures, runs, and for "peak" and "residual": n, pressures, phi_deg, phi_err_deg, c, c_err,
                 A_star, A_star_err (N/m), r2, slope, intercept (null when not fitted)
   PREFIX.csv    one row per group and state
@@ -100,8 +108,33 @@ def peak_source(s, rule, path):
     return s.get("peak")
 
 
-def read_run(path, include_incomplete, peak_rule="thesis"):
-    """One run: dict path, key (group), pressure, states {name: (sigma1, sigma2)}; or None."""
+def residual_in_window(summary_file, lo, hi):
+    """(sigma1, sigma2, rows) of the residual state over the eps_q window [lo, hi], from the
+    observables of the summary's run file (<stem>.h5): the means of sigma1 and sigma2 over the
+    shear-stage rows (stage 1) with lo <= eps_q <= hi, the same means the run's summary takes
+    over its own window but on the rows written every observables_every steps. Raises
+    ValueError when the run file has no such rows or the test ended before hi."""
+    run_file = talus_h5.run_of_summary(summary_file)
+    with talus_h5.open_file(run_file) as f:
+        def ob(name):
+            return np.asarray(f[talus_h5.observable_path(name, "biaxial")][:], float)
+        stage, eq, s1, s2 = ob("stage"), ob("eps_q"), ob("sigma1"), ob("sigma2")
+    shear = stage >= 1
+    if not shear.any():
+        raise ValueError("%s: no shear-stage rows" % run_file)
+    if eq[shear].max() < hi:
+        raise ValueError("%s: the test ended at eps_q = %.4g, before the window's end %.4g"
+                         % (run_file, eq[shear].max(), hi))
+    sel = shear & (eq >= lo) & (eq <= hi)
+    if not sel.any():
+        raise ValueError("%s: no rows with %.4g <= eps_q <= %.4g" % (run_file, lo, hi))
+    return float(s1[sel].mean()), float(s2[sel].mean()), int(sel.sum())
+
+
+def read_run(path, include_incomplete, peak_rule="thesis", residual_window=None):
+    """One run: dict path, key (group), pressure, states {name: (sigma1, sigma2)}; or None.
+    With residual_window (lo, hi), the residual state is the one over that eps_q window
+    (residual_in_window) instead of the summary's."""
     try:
         s = talus_h5.read_summary(path)
     except (OSError, ValueError) as e:
@@ -122,6 +155,14 @@ def read_run(path, include_incomplete, peak_rule="thesis"):
     states = {}
     for name in STATES:
         src = peak_source(s, peak_rule, path) if name == "peak" else s.get(name)
+        if name == "residual" and residual_window is not None:
+            try:
+                s1, s2, _ = residual_in_window(path, *residual_window)
+            except (OSError, KeyError, ValueError) as e:
+                warn("%s: no residual state in eps_q %s: %s" % (path, list(residual_window), e))
+                continue
+            states[name] = (max(s1, s2), min(s1, s2))
+            continue
         s1, s2 = number(src, "sigma1"), number(src, "sigma2")
         if s2 is None and s1 is not None:
             s2 = values[-1]  # the confining pressure
@@ -350,7 +391,13 @@ def main():
     ap.add_argument("--peak", choices=("thesis", "max"), default="thesis",
                     help="peak state: the summary's thesis peak (default) or the largest phi "
                          "of a single row")
+    ap.add_argument("--residual-window", nargs=2, type=float, metavar=("FROM", "TO"),
+                    help="residual state over this eps_q window, from each run file's "
+                         "observables, instead of the summary's window (default: the "
+                         "summary's, biaxial.residual_window)")
     args = ap.parse_args()
+    if args.residual_window and not 0 <= args.residual_window[0] < args.residual_window[1]:
+        ap.error("--residual-window FROM TO needs 0 <= FROM < TO")
     paths = list(args.summaries)
     if args.dir:
         if not os.path.isdir(args.dir):
@@ -364,7 +411,8 @@ def main():
         if not os.path.isfile(p):
             print("mohr_coulomb: %s: no such file" % p, file=sys.stderr)
             return 2
-    runs = [r for r in (read_run(p, args.include_incomplete, args.peak) for p in paths) if r]
+    runs = [r for r in (read_run(p, args.include_incomplete, args.peak, args.residual_window)
+                        for p in paths) if r]
     if not runs:
         print("mohr_coulomb: none of the %d summaries could be used" % len(paths),
               file=sys.stderr)
@@ -393,7 +441,8 @@ def main():
         g["plot"] = png
         written.append(png)
     with open(args.prefix + ".json", "w") as f:
-        json.dump({"peak_rule": args.peak, "groups": groups, "skipped": skipped}, f, indent=2)
+        json.dump({"peak_rule": args.peak, "residual_window": args.residual_window,
+                   "groups": groups, "skipped": skipped}, f, indent=2)
     write_csv(args.prefix + ".csv", groups)
     written = [args.prefix + ".json", args.prefix + ".csv"] + written
 

@@ -345,6 +345,74 @@ def write_biaxial_run(folder, stem, p=1e6, bond=4e6, with_summary=True):
     return path
 
 
+class ResidualWindowTest(unittest.TestCase):
+    """--residual-window FROM TO: the residual from the run files' observables."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="talus_mcw_")
+        self.addCleanup(self.tmp.cleanup)
+        self.runs = []
+        for p in (4e6, 8e6, 16e6):
+            folder = os.path.join(self.tmp.name, "p%g" % (p / 1e6))
+            os.makedirs(folder)
+            h5 = write_biaxial_run(folder, "biaxial", p=p, bond=1e5)
+            self.runs.append((p, h5, os.path.join(folder, "biaxial.summary.json")))
+
+    def expected(self, h5, lo, hi):
+        with h5py.File(h5, "r") as f:
+            eq = f["observables/biaxial/eps_q/value"][:]
+            st = f["observables/biaxial/stage/value"][:]
+            s1 = f["observables/biaxial/sigma1/value"][:]
+            s2 = f["observables/biaxial/sigma2/value"][:]
+        sel = (st >= 1) & (eq >= lo) & (eq <= hi)
+        self.assertGreater(sel.sum(), 10)
+        return s1[sel].mean(), s2[sel].mean()
+
+    def test_the_summary_window_gives_the_summary_residual(self):
+        for p, h5, js in self.runs:
+            with open(js) as f:
+                res = json.load(f)["residual"]
+            s1, s2, n = mohr_coulomb.residual_in_window(js, *res["eps_q_window"])
+            self.assertAlmostEqual(s1 / res["sigma1"], 1.0, places=12)
+            self.assertEqual(s2, p)
+            self.assertGreater(n, 10)
+
+    def test_fit_uses_the_given_window(self):
+        lo, hi = 0.05, 0.1  # still softening: above the summaries' residual (0.14-0.2)
+        prefix = os.path.join(self.tmp.name, "out", "mc")
+        proc = run_tool("mohr_coulomb.py", *[js for _, _, js in self.runs],
+                        "--residual-window", str(lo), str(hi), "-o", prefix)
+        self.assertEqual(proc.returncode, 0, proc.stderr)
+        with open(prefix + ".json") as f:
+            out = json.load(f)
+        self.assertEqual(out["residual_window"], [lo, hi])
+        circles = out["groups"][0]["residual"]["circles"]
+        self.assertEqual(len(circles), 3)
+        for c in circles:
+            h5 = [h for p, h, _ in self.runs if p == c["pressure"]][0]
+            s1, s2 = self.expected(h5, lo, hi)
+            self.assertAlmostEqual(c["sigma1"] / s1, 1.0, places=12)
+        default = run_tool("mohr_coulomb.py", *[js for _, _, js in self.runs],
+                           "-o", prefix + "_default")
+        self.assertEqual(default.returncode, 0, default.stderr)
+        with open(prefix + "_default.json") as f:
+            phi_default = json.load(f)["groups"][0]["residual"]["phi_deg"]
+        self.assertGreater(out["groups"][0]["residual"]["phi_deg"], phi_default + 0.5)
+
+    def test_a_window_past_the_end_leaves_the_run_out(self):
+        prefix = os.path.join(self.tmp.name, "out", "late")
+        proc = run_tool("mohr_coulomb.py", *[js for _, _, js in self.runs],
+                        "--residual-window", "0.15", "0.5", "-o", prefix)
+        self.assertIn("before the window's end", proc.stderr)
+        with open(prefix + ".json") as f:
+            self.assertEqual(json.load(f)["groups"][0]["residual"]["n"], 0)
+
+    def test_bad_window_is_an_error(self):
+        proc = run_tool("mohr_coulomb.py", self.runs[0][2], "--residual-window", "0.2", "0.1")
+        self.assertEqual(proc.returncode, 2)
+        self.assertIn("FROM < TO", proc.stderr)
+
+
 class PlotBiaxialTest(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory(prefix="talus_biax_")
