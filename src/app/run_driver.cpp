@@ -12,7 +12,10 @@
 #include <sstream>
 
 #include "talus/core/archive.hpp"
+#include "talus/core/build_info.hpp"
 #include "talus/core/error.hpp"
+#include "talus/core/files.hpp"
+#include "talus/core/json.hpp"
 #include "talus/core/log.hpp"
 #include "talus/core/timer.hpp"
 #include "talus/domain/decomposition.hpp"
@@ -159,6 +162,26 @@ int check_scene(const RunOptions& options, MPI_Comm comm) {
 /// Steps between two contact snapshots: output.contacts_every, or frame_every when 0.
 std::int64_t contact_snapshot_every(const scenes::OutputSpec& out) {
   return out.contacts_every > 0 ? out.contacts_every : out.frame_every;
+}
+
+/// Writes the protocol's summary (protocols::Summary), if it has one, as JSON in the output
+/// folder through write-then-rename. Returns "" or an error message. Rank 0 only.
+std::string write_summary(const protocols::Protocol& protocol, const protocols::RunFiles& files) {
+  std::optional<protocols::Summary> summary = protocol.summary();
+  if (!summary) return "";
+  core::Json doc = core::Json::object();
+  doc.set("talus_version", talus::version_string())
+      .set("scene", files.scene_file)
+      .set("command_line", files.command_line)
+      .append(std::move(summary->fields));
+  const std::string name =
+      summary->file.empty() ? files.output_stem + ".summary.json" : summary->file;
+  try {
+    core::write_text_atomically((fs::path(files.output_dir) / name).string(), doc.document());
+  } catch (const RuntimeError& e) {
+    return e.what();
+  }
+  return "";
 }
 
 /// Steps of the force window of the contact snapshots (output.contacts_average / dt,
@@ -466,7 +489,8 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       files.scene_file = options.scene_path;
       files.command_line = options.command_line;
       files.overwrite = options.overwrite || resumed_step >= 0;
-      std::string error = protocol->write_files(files, rank);
+      std::string error = rank == 0 ? write_summary(*protocol, files) : std::string();
+      if (error.empty()) error = protocol->write_files(files, rank);
       int len = static_cast<int>(error.size());
       MPI_Bcast(&len, 1, MPI_INT, 0, comm);
       error.resize(static_cast<std::size_t>(len));

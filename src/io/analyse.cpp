@@ -1064,10 +1064,7 @@ int analyse(const AnalyseOptions& options) {
     }
     const Output out(tmp);
     out.attr_str(of.get(), "source", path);
-    std::string version = talus::version();
-    version += "+";
-    version += talus::git_hash();
-    out.attr_str(of.get(), "talus_version", version);
+    out.attr_str(of.get(), "talus_version", talus::version_string());
     out.attr_str(of.get(), "volume_method", run.periodic_walls ? "periodic_walls" : "bounding_box");
     Id frames = out.group(of.get(), "frames");
     Displacement disp(in, run);

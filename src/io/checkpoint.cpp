@@ -235,7 +235,7 @@ std::string Checkpoints::write(std::int64_t step, const std::vector<char>& state
       m << "talus checkpoint " << kFormat << "\n"
         << "step " << step << "\n"
         << "ranks " << size_ << "\n"
-        << "build " << talus::version() << "+" << talus::git_hash() << "\n"
+        << "build " << talus::version_string() << "\n"
         << "output_bytes " << bytes << "\n"
         << "output_fnv1a " << h << "\n";
       m.close();
@@ -299,9 +299,9 @@ std::string Checkpoints::try_restore(std::int64_t step, std::vector<std::vector<
         reason = "its copy of the output is missing";
       else if (n != bytes || h != hash)
         reason = "its copy of the output is corrupt (checksum or size differs)";
-      else if (build != std::string(talus::version()) + "+" + talus::git_hash())
+      else if (build != talus::version_string())
         log::warning("checkpoint " + dir.string() + " was written by talus " + build +
-                     ", this is " + talus::version() + "+" + talus::git_hash() +
+                     ", this is " + talus::version_string() +
                      ": the continued run is not bit-identical to an uninterrupted one of either");
     }
   }

@@ -484,8 +484,7 @@ struct H5mdWriter::Impl {
       attr_str(a.get(), "/h5md/author", "name", "talus");
       H5Obj c = create_group("h5md/creator");
       attr_str(c.get(), "/h5md/creator", "name", "talus");
-      attr_str(c.get(), "/h5md/creator", "version",
-               std::string(talus::version()) + "+" + talus::git_hash());
+      attr_str(c.get(), "/h5md/creator", "version", talus::version_string());
     }
     {
       H5Obj box = create_group("particles/disks/box");

@@ -18,12 +18,6 @@ using h5::Id;
 using h5::Reader;
 using h5::Writer;
 
-std::string version_text() {
-  std::ostringstream os;
-  os << talus::version() << "+" << talus::git_hash();
-  return os.str();
-}
-
 std::vector<double> flat(const std::vector<Vec2>& v) {
   std::vector<double> out(2 * v.size());
   for (std::size_t k = 0; k < v.size(); ++k) {
@@ -54,7 +48,7 @@ void check_format(const Reader& r, const char* format) {
 void write_header(const Writer& w, const char* format, const std::string& source) {
   w.attr_str(w.file, "format", format);
   w.attr_i64(w.file, "format_version", kVersion);
-  w.attr_str(w.file, "talus_version", version_text());
+  w.attr_str(w.file, "talus_version", talus::version_string());
   w.attr_str(w.file, "source", source);
 }
 

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
-#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <limits>
@@ -24,16 +23,10 @@
 
 namespace talus::protocols {
 
-namespace fs = std::filesystem;
-
 using detail::find_law;
 using detail::global_sum;
-using detail::json_number;
-using detail::json_string;
 using detail::segment_wall;
 using detail::step_cap;
-using detail::version_string;
-using detail::write_text_file;
 
 namespace {
 
@@ -348,87 +341,84 @@ class BiaxialTest final : public Protocol {
                              {"peak_status", analysis::peak_status_name(s.peak.status)}});
   }
 
-  std::string write_files(const RunFiles& files, int rank) override {
-    if (rank != 0) return "";
-    const std::string name = b_.summary.empty() ? files.output_stem + ".summary.json" : b_.summary;
-    const std::string path = (fs::path(files.output_dir) / name).string();
+  std::optional<Summary> summary() const override {
+    using core::Json;
     const auto& s = summary_;
-    std::ostringstream os;
-    os << "{\n  \"talus_version\": " << json_string(version_string())
-       << ",\n  \"scene\": " << json_string(files.scene_file)
-       << ",\n  \"command_line\": " << json_string(files.command_line)
-       << ",\n  \"sample_file\": " << json_string(sample_spec_.file)
-       << ",\n  \"completed\": " << (completed_ ? "true" : "false");
-    if (!failure_.empty()) os << ",\n  \"failure\": " << json_string(failure_);
-    os << ",\n  \"parameters\": {\"pressure\": " << json_number(b_.pressure)
-       << ", \"friction\": " << json_number(friction_)
-       << ", \"rolling_friction\": " << json_number(rolling_)
-       << ", \"bond_strength\": " << json_number(bond_strength_)
-       << ", \"wall_friction\": " << json_number(wall_friction_)
-       << ", \"v_max\": " << json_number(b_.v_max)
-       << ", \"ramp_time\": " << json_number(b_.ramp_time)
-       << ", \"axial_strain\": " << json_number(b_.axial_strain)
-       << ", \"anchor_membranes\": " << (b_.anchor_membranes ? "true" : "false")
-       << ", \"n_disks\": " << n_disks_ << ", \"mean_diameter\": " << json_number(mean_d_)
-       << ", \"dt\": " << json_number(dt_) << ", \"tolerance\": " << json_number(tolerance_)
-       << ", \"criterion\": " << json_string(criterion_)
-       << "},\n  \"initial\": {\"H0\": " << json_number(h0_) << ", \"L0\": " << json_number(l0_)
-       << ", \"confinement_steps\": " << confine_steps_
-       << "},\n  \"final\": {\"eps1\": " << json_number(eps1_)
-       << ", \"eps_q\": " << json_number(eps1_ - eps2_)
-       << ", \"eps_p\": " << json_number(eps1_ + eps2_) << ", \"shear_steps\": " << rows_.size()
-       << "},\n";
-    if (s.has_peak)
-      os << "  \"peak\": {\"phi_deg\": " << json_number(s.peak_phi_deg)
-         << ", \"eps_q\": " << json_number(s.peak_eps_q)
-         << ", \"sigma1\": " << json_number(s.peak_sigma1)
-         << ", \"sigma2\": " << json_number(s.peak_sigma2) << ", \"eps_q_window\": ["
-         << json_number(s.peak.window_from) << ", " << json_number(s.peak.window_to)
-         << "], \"rows\": " << s.peak.window_rows
-         << ", \"softening_eps_q\": " << json_number(s.peak.softening_eps_q)
-         << ", \"softening_phi_deg\": " << json_number(s.peak.softening_phi_deg) << "},\n";
-    else
-      os << "  \"peak\": null,\n";
+    Json f = Json::object();
+    f.set("sample_file", sample_spec_.file).set("completed", completed_);
+    if (!failure_.empty()) f.set("failure", failure_);
+    f.set("parameters", Json::object()
+                            .set("pressure", b_.pressure)
+                            .set("friction", friction_)
+                            .set("rolling_friction", rolling_)
+                            .set("bond_strength", bond_strength_)
+                            .set("wall_friction", wall_friction_)
+                            .set("v_max", b_.v_max)
+                            .set("ramp_time", b_.ramp_time)
+                            .set("axial_strain", b_.axial_strain)
+                            .set("anchor_membranes", b_.anchor_membranes)
+                            .set("n_disks", n_disks_)
+                            .set("mean_diameter", mean_d_)
+                            .set("dt", dt_)
+                            .set("tolerance", tolerance_)
+                            .set("criterion", criterion_));
+    f.set("initial",
+          Json::object().set("H0", h0_).set("L0", l0_).set("confinement_steps", confine_steps_));
+    f.set("final", Json::object()
+                       .set("eps1", eps1_)
+                       .set("eps_q", eps1_ - eps2_)
+                       .set("eps_p", eps1_ + eps2_)
+                       .set("shear_steps", rows_.size()));
+    f.set("peak", !s.has_peak ? Json()
+                              : Json::object()
+                                    .set("phi_deg", s.peak_phi_deg)
+                                    .set("eps_q", s.peak_eps_q)
+                                    .set("sigma1", s.peak_sigma1)
+                                    .set("sigma2", s.peak_sigma2)
+                                    .set("eps_q_window",
+                                         Json::numbers({s.peak.window_from, s.peak.window_to}))
+                                    .set("rows", s.peak.window_rows)
+                                    .set("softening_eps_q", s.peak.softening_eps_q)
+                                    .set("softening_phi_deg", s.peak.softening_phi_deg));
     // How the peak was looked for, and what the search found when there is no peak.
     const bool any = s.peak.status == analysis::PeakStatus::found ||
                      s.peak.status == analysis::PeakStatus::no_softening ||
                      s.peak.status == analysis::PeakStatus::no_residual;
-    os << "  \"peak_search\": {\"status\": "
-       << json_string(analysis::peak_status_name(s.peak.status))
-       << ", \"smoothing\": " << json_number(b_.peak_smoothing)
-       << ", \"drop_deg\": " << json_number(b_.peak_drop) << ", \"eps_q_range\": ["
-       << json_number(s.peak_from) << ", " << json_number(s.peak_to)
-       << "], \"candidates\": " << s.peak.candidates << ", \"smoothed_max\": ";
-    if (any)
-      os << "{\"phi_deg\": " << json_number(s.peak.phi_deg)
-         << ", \"eps_q\": " << json_number(s.peak.eps_q) << "}";
-    else
-      os << "null";
-    os << ", \"rule\": " << json_string(kPeakRule) << "},\n";
-    if (s.has_max)
-      os << "  \"max_phi\": {\"phi_deg\": " << json_number(s.max_phi_deg)
-         << ", \"eps_q\": " << json_number(s.max_eps_q)
-         << ", \"sigma1\": " << json_number(s.max_sigma1)
-         << ", \"sigma2\": " << json_number(s.max_sigma2) << "},\n";
-    else
-      os << "  \"max_phi\": null,\n";
-    if (s.has_residual)
-      os << "  \"residual\": {\"phi_deg\": " << json_number(s.residual_phi_deg)
-         << ", \"phi_std_deg\": " << json_number(s.residual_phi_std_deg)
-         << ", \"sigma1\": " << json_number(s.residual_sigma1)
-         << ", \"sigma2\": " << json_number(s.residual_sigma2) << ", \"eps_q_window\": ["
-         << json_number(s.residual_from) << ", " << json_number(s.residual_to)
-         << "], \"rows\": " << s.residual_rows << "},\n";
-    else
-      os << "  \"residual\": null,\n";
-    if (s.has_dilatancy)
-      os << "  \"dilatancy\": {\"psi_deg\": " << json_number(s.psi_deg) << ", \"eps_q_window\": ["
-         << json_number(s.dilatancy_from) << ", " << json_number(s.dilatancy_to)
-         << "], \"rows\": " << s.dilatancy_rows << "},\n";
-    else
-      os << "  \"dilatancy\": null,\n";
-    os << "  \"inertial_number_max\": " << json_number(inertial_max_) << "\n}\n";
-    return write_text_file(path, os.str());
+    f.set("peak_search",
+          Json::object()
+              .set("status", analysis::peak_status_name(s.peak.status))
+              .set("smoothing", b_.peak_smoothing)
+              .set("drop_deg", b_.peak_drop)
+              .set("eps_q_range", Json::numbers({s.peak_from, s.peak_to}))
+              .set("candidates", s.peak.candidates)
+              .set("smoothed_max",
+                   any ? Json::object().set("phi_deg", s.peak.phi_deg).set("eps_q", s.peak.eps_q)
+                       : Json())
+              .set("rule", kPeakRule));
+    f.set("max_phi", !s.has_max ? Json()
+                                : Json::object()
+                                      .set("phi_deg", s.max_phi_deg)
+                                      .set("eps_q", s.max_eps_q)
+                                      .set("sigma1", s.max_sigma1)
+                                      .set("sigma2", s.max_sigma2));
+    f.set("residual", !s.has_residual ? Json()
+                                      : Json::object()
+                                            .set("phi_deg", s.residual_phi_deg)
+                                            .set("phi_std_deg", s.residual_phi_std_deg)
+                                            .set("sigma1", s.residual_sigma1)
+                                            .set("sigma2", s.residual_sigma2)
+                                            .set("eps_q_window",
+                                                 Json::numbers({s.residual_from, s.residual_to}))
+                                            .set("rows", s.residual_rows));
+    f.set("dilatancy",
+          !s.has_dilatancy
+              ? Json()
+              : Json::object()
+                    .set("psi_deg", s.psi_deg)
+                    .set("eps_q_window", Json::numbers({s.dilatancy_from, s.dilatancy_to}))
+                    .set("rows", s.dilatancy_rows));
+    f.set("inertial_number_max", inertial_max_);
+    return Summary{b_.summary, std::move(f)};
   }
 
  private:

@@ -27,7 +27,6 @@ using detail::global_sum;
 using detail::rms_speed;
 using detail::SampleDisks;
 using detail::segment_wall;
-using detail::version_string;
 
 namespace {
 
@@ -183,7 +182,7 @@ class Preparation final : public Protocol {
     sample_.relaxation_time = sim.time();
     sample_.deposition_seconds = deposition_seconds_;
     sample_.preparation = preparation_;
-    sample_.talus_version = version_string();
+    sample_.talus_version = talus::version_string();
     // The membranes: every rank finds the same chains from the same gathered sample.
     for (const prep::Side side : {prep::Side::left, prep::Side::right}) {
       if (spec_.periodic) break;  // no lateral walls, no membranes

@@ -12,10 +12,6 @@
 
 namespace talus::protocols::detail {
 
-std::string version_string() {
-  return std::string(talus::version()) + "+" + talus::git_hash();
-}
-
 const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::string& a,
                                     const std::string& b) {
   for (const auto& l : spec.pair_laws)
@@ -39,39 +35,6 @@ SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector
   }
   out.mean_d = sum_d / static_cast<Real>(radii.size());
   return out;
-}
-
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream os;
-  os << std::setprecision(17) << v;
-  return os.str();
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
-std::string write_text_file(const std::string& path, const std::string& text) {
-  try {
-    core::write_text_atomically(path, text);
-  } catch (const RuntimeError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 void global_sum(solver::Simulation& sim, double* v, int n) {

@@ -1,5 +1,4 @@
-// Helpers shared by the protocols (src/protocols only): scene look-ups and the small text
-// files (summary JSON) a protocol writes.
+// Helpers shared by the protocols (src/protocols only): scene look-ups, sample disks, walls.
 #pragma once
 
 #include <string>
@@ -12,15 +11,9 @@
 
 namespace talus::protocols::detail {
 
-/// "<version>+<git hash>" of this talus.
-std::string version_string();
 /// The [[laws]] entry of the pair (a, b) in either order, or nullptr.
 const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::string& a,
                                     const std::string& b);
-/// A JSON number (null when not finite).
-std::string json_number(double v);
-/// A JSON string literal (quotes, backslashes and control characters escaped).
-std::string json_string(const std::string& s);
 /// The disks of a sample (centres and radii indexed by global id), all of one material and
 /// density: this rank's share of them (disk k on rank k mod n_ranks, in id order) and the
 /// sizes of the whole sample.
@@ -32,8 +25,6 @@ struct SampleDisks {
 };
 SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector<Real>& radii,
                              Real density, int material, int rank, int n_ranks);
-/// Writes `text` to `path` through "<path>.tmp"; returns "" or an error message.
-std::string write_text_file(const std::string& path, const std::string& text);
 
 /// Sums `v[0..n)` over the ranks in place (the simulation's coupling; nothing on one rank).
 /// Collective.

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <limits>
@@ -24,13 +23,7 @@
 
 namespace talus::protocols {
 
-namespace fs = std::filesystem;
-
 using detail::find_law;
-using detail::json_number;
-using detail::json_string;
-using detail::version_string;
-using detail::write_text_file;
 
 namespace {
 
@@ -145,35 +138,33 @@ class ShearTest final : public Protocol {
                               "standard errors from block averages"}});
   }
 
-  std::string write_files(const RunFiles& files, int rank) override {
-    if (rank != 0) return "";
-    const std::string name = s_.summary.empty() ? files.output_stem + ".summary.json" : s_.summary;
-    const std::string path = (fs::path(files.output_dir) / name).string();
-    std::ostringstream os;
-    os << "{\n  \"talus_version\": " << json_string(version_string())
-       << ",\n  \"scene\": " << json_string(files.scene_file)
-       << ",\n  \"command_line\": " << json_string(files.command_line)
-       << ",\n  \"sample_file\": " << json_string(sample_file_)
-       << ",\n  \"completed\": " << (completed_ ? "true" : "false")
-       << ",\n  \"parameters\": {\"pressure\": " << json_number(s_.pressure)
-       << ", \"velocity\": " << json_number(s_.velocity)
-       << ", \"friction\": " << json_number(friction_)
-       << ", \"rolling_friction\": " << json_number(rolling_)
-       << ", \"wall_friction\": " << json_number(wall_friction_)
-       << ", \"wall_rolling_friction\": " << json_number(wall_rolling_)
-       << ", \"gamma\": " << json_number(s_.gamma) << ", \"n_disks\": " << n_disks_
-       << ", \"mean_diameter\": " << json_number(mean_d_) << ", \"dt\": " << json_number(dt_)
-       << "},\n  \"final\": {\"gamma\": " << json_number(gamma_) << ", \"steps\": " << steps_
-       << "},\n  \"critical_state\": {\"gamma_window\": [" << json_number(from_) << ", "
-       << json_number(to_) << "], \"rows\": " << mu_.rows
-       << ", \"mu_wall\": " << json_number(mu_.mean)
-       << ", \"mu_wall_error\": " << json_number(mu_.error)
-       << ", \"mu_star\": " << json_number(mu_star_mean_.mean)
-       << ", \"mu_star_error\": " << json_number(mu_star_mean_.error)
-       << ", \"packing_fraction\": " << json_number(nu_mean_.mean)
-       << ", \"packing_fraction_error\": " << json_number(nu_mean_.error)
-       << ", \"inertial_number\": " << json_number(i_mean_.mean) << "}\n}\n";
-    return write_text_file(path, os.str());
+  std::optional<Summary> summary() const override {
+    using core::Json;
+    Json f = Json::object();
+    f.set("sample_file", sample_file_).set("completed", completed_);
+    f.set("parameters", Json::object()
+                            .set("pressure", s_.pressure)
+                            .set("velocity", s_.velocity)
+                            .set("friction", friction_)
+                            .set("rolling_friction", rolling_)
+                            .set("wall_friction", wall_friction_)
+                            .set("wall_rolling_friction", wall_rolling_)
+                            .set("gamma", s_.gamma)
+                            .set("n_disks", n_disks_)
+                            .set("mean_diameter", mean_d_)
+                            .set("dt", dt_));
+    f.set("final", Json::object().set("gamma", gamma_).set("steps", steps_));
+    f.set("critical_state", Json::object()
+                                .set("gamma_window", Json::numbers({from_, to_}))
+                                .set("rows", mu_.rows)
+                                .set("mu_wall", mu_.mean)
+                                .set("mu_wall_error", mu_.error)
+                                .set("mu_star", mu_star_mean_.mean)
+                                .set("mu_star_error", mu_star_mean_.error)
+                                .set("packing_fraction", nu_mean_.mean)
+                                .set("packing_fraction_error", nu_mean_.error)
+                                .set("inertial_number", i_mean_.mean));
+    return Summary{s_.summary, std::move(f)};
   }
 
  private:

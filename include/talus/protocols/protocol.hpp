@@ -10,11 +10,13 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "talus/core/archive.hpp"
+#include "talus/core/json.hpp"
 #include "talus/scenes/build.hpp"
 #include "talus/solver/simulation.hpp"
 
@@ -31,6 +33,14 @@ struct RunFiles {
   std::string scene_file;
   std::string command_line;
   bool overwrite = false;
+};
+
+/// A protocol's run summary: the driver writes it once, on rank 0, as <stem>.summary.json (or
+/// `file`) in the output folder through write-then-rename, after the output file is in place:
+/// the fields talus_version, scene and command_line first, then `fields` in their order.
+struct Summary {
+  std::string file;   ///< file name in the output folder; "" : <output stem>.summary.json
+  core::Json fields;  ///< an object: the protocol's own fields
 };
 
 /// One observable of a protocol: a per-step scalar of the observable rows.
@@ -69,9 +79,13 @@ class Protocol {
   virtual double fraction_done() const = 0;
   /// After the last step, before the output file is closed: summary attributes.
   virtual void finish(solver::Simulation& sim, io::H5mdWriter& writer) = 0;
-  /// After the output file is in place: the protocol's own files. Returns "" or an error
-  /// message; only rank 0 writes, the driver shares the outcome.
-  virtual std::string write_files(const RunFiles& files, int rank) = 0;
+  /// The run's summary (after finish()), or none: written by the driver (Summary). Called on
+  /// every rank; rank 0's is written.
+  virtual std::optional<Summary> summary() const { return std::nullopt; }
+  /// After the output file and the summary are in place: the protocol's other files (the
+  /// preparation's sample). Returns "" or an error message; only rank 0 writes, the driver
+  /// shares the outcome.
+  virtual std::string write_files(const RunFiles&, int /*rank*/) { return ""; }
   /// Non-empty when the protocol ended the run early because its test is no longer valid (the
   /// biaxial sample leaking through its membranes): after_step returned true, the output and
   /// the protocol's files (summary "completed": false) are written, then the run fails with
