@@ -325,15 +325,19 @@ def ensemble(args):
                 for lo, hi in zip(EQ_BINS[:-1], EQ_BINS[1:]):
                     sel = (eq >= lo) & (eq < hi)
                     bins.append(float(phi[sel].mean()) if sel.any() else None)
-                fixed = mc.residual_in_window(talus_h5.summary_path(run_file(c)),
-                                              *RESIDUAL_WINDOW)
+                try:
+                    fixed = mc.residual_in_window(talus_h5.summary_path(run_file(c)),
+                                                  *RESIDUAL_WINDOW)
+                except ValueError as e:  # the test ended before the window: no fixed residual
+                    print(f"{c}: {e}", file=sys.stderr)
+                    fixed = None
                 entry["runs"][p] = {
                     "case": c, "peak_phi_deg": state(s, "peak", "phi_deg"),
                     "peak_eps_q": state(s, "peak", "eps_q"),
                     "residual_phi_deg": state(s, "residual", "phi_deg"),
                     "residual_eps_q_window": state(s, "residual", "eps_q_window"),
-                    "fixed_residual_phi_deg": math.degrees(math.asin(
-                        (fixed[0] - fixed[1]) / (fixed[0] + fixed[1]))),
+                    "fixed_residual_phi_deg": None if fixed is None else math.degrees(
+                        math.asin((fixed[0] - fixed[1]) / (fixed[0] + fixed[1]))),
                     "psi_deg": state(s, "dilatancy", "psi_deg"),
                     "phi_bins_deg": bins, "eps_q_end": float(eq[-1]),
                     "anchor_pull_end_over_sigma1": None if pull is None else

@@ -290,10 +290,10 @@ class PeakRuleTest(unittest.TestCase):
 
 
 # ---- plot_biaxial.py ---------------------------------------------------------------------
-def write_biaxial_run(folder, stem, p=1e6, bond=4e6, with_summary=True):
-    """A fake biaxial run: confinement, then a peak-then-softening shear curve."""
+def write_biaxial_run(folder, stem, p=1e6, bond=4e6, with_summary=True, eq_end=0.2):
+    """A fake biaxial run: confinement, then a peak-then-softening shear curve to eq_end."""
     n0, n1 = 40, 600
-    eps_q = np.concatenate([np.linspace(0.0, 1e-4, n0), np.linspace(1e-4, 0.2, n1)])
+    eps_q = np.concatenate([np.linspace(0.0, 1e-4, n0), np.linspace(1e-4, eq_end, n1)])
     stage = np.concatenate([np.zeros(n0), np.ones(n1)])
     e = np.maximum(eps_q - 1e-4, 0.0)
     level = math.log2(p / 1e6)  # cohesion matters less at a higher pressure
@@ -411,6 +411,52 @@ class ResidualWindowTest(unittest.TestCase):
         proc = run_tool("mohr_coulomb.py", self.runs[0][2], "--residual-window", "0.2", "0.1")
         self.assertEqual(proc.returncode, 2)
         self.assertIn("FROM < TO", proc.stderr)
+
+
+class BiaxialThesisEnsembleTest(unittest.TestCase):
+    """tools/biaxial_thesis.py ensemble on synthetic runs of two samples at 4, 8, 16 MN/m."""
+
+    def test_per_sample_and_pooled_fits(self):
+        with tempfile.TemporaryDirectory(prefix="talus_ens_") as tmp:
+            for suffix in ("_v2.5", "_v2.5_s2"):
+                for p in (4, 8, 16):
+                    folder = os.path.join(tmp, "runs", "ch5_p%d%s" % (p, suffix))
+                    os.makedirs(folder)
+                    write_biaxial_run(folder, "biaxial", p=p * 1e6, bond=1e5, eq_end=0.35)
+            # sample 3 lacks a pressure: left out
+            folder = os.path.join(tmp, "runs", "ch5_p4_v2.5_s3")
+            os.makedirs(folder)
+            write_biaxial_run(folder, "biaxial", p=4e6, bond=1e5, eq_end=0.35)
+            out = os.path.join(tmp, "ens")
+            proc = subprocess.run([PYTHON, os.path.join(TOOLS, "biaxial_thesis.py"), "ensemble",
+                                   "--out", out], cwd=tmp, capture_output=True, text=True,
+                                  timeout=120)
+            self.assertEqual(proc.returncode, 0, proc.stderr)
+            with open(out + ".json") as f:
+                res = json.load(f)
+            m = res["materials"]["cemented"]
+            self.assertEqual([e["seed"] for e in m["samples"]], [1, 2])
+            self.assertEqual(m["pooled"]["peak"]["n"], 6)
+            lo, hi = res["residual_window_fixed"]
+            # The fixed-window residual of each run is the mean of its own rows in the window.
+            for e in m["samples"]:
+                for p, r in e["runs"].items():
+                    h5 = os.path.join(tmp, "runs", r["case"], "biaxial.h5")
+                    with h5py.File(h5, "r") as f:
+                        eq = f["observables/biaxial/eps_q/value"][:]
+                        s1 = f["observables/biaxial/sigma1/value"][:]
+                        st = f["observables/biaxial/stage/value"][:]
+                    sel = (st >= 1) & (eq >= lo) & (eq <= hi)
+                    m1, m2 = s1[sel].mean(), float(p) * 1e6
+                    phi = math.degrees(math.asin((m1 - m2) / (m1 + m2)))
+                    self.assertAlmostEqual(r["fixed_residual_phi_deg"], phi, places=9)
+            # identical samples: no spread, pooled = per-sample
+            sp = m["spread"]["peak_phi_deg"]
+            self.assertAlmostEqual(sp["sd"], 0.0, places=9)
+            self.assertAlmostEqual(m["pooled"]["peak"]["phi_deg"], sp["mean"], places=9)
+            self.assertTrue(os.path.getsize(out + ".png") > 1000)
+            with open(out + ".md") as f:
+                self.assertIn("residual (eps_q 0.15-0.25)", f.read())
 
 
 class PlotBiaxialTest(unittest.TestCase):
