@@ -272,6 +272,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   scenes::RunPlan& plan = run.plan;
   protocols::Protocol* protocol = run.protocol.get();
   solver::Simulation& sim = *plan.simulation;
+  sim.set_force_windows(window_steps, contact_snapshot_every(plan.output));
   std::unique_ptr<domain::Decomposition> decomposition;
   // Outside the try block: on a failure in a parallel run the job is aborted before the
   // writer's destructor could enter a collective close that the other ranks never reach.

@@ -59,6 +59,8 @@ class ShearTest final : public Protocol {
 
   void start(solver::Simulation& sim) override {
     top_ = sim.wall_index("top");
+    // With force windows the network measures exist from the first windowed snapshot on.
+    if (sim.force_window_length() > 1) anisotropy_ = z_ = std::numeric_limits<Real>::quiet_NaN();
     update(sim);
     std::ostringstream os;
     os << "simple shear: sigma = " << s_.pressure << " N/m on the top wall, " << n_disks_
@@ -76,7 +78,10 @@ class ShearTest final : public Protocol {
     gamma_ += sim.step_settings().dt * vx / height_;
     update(sim);
     ++steps_;
-    if (steps_ % s_.analysis_every == 0 || steps_ == 1) analyse(sim);
+    // With force windows, the step of each windowed contact snapshot is analysed too, from
+    // the window's mean forces (the snapshot's own measures).
+    const bool window = sim.force_window_full();
+    if (window || steps_ % s_.analysis_every == 0 || steps_ == 1) analyse(sim, window);
     rows_gamma_.push_back(gamma_);
     rows_mu_.push_back(mu_wall_);
     rows_nu_.push_back(nu_);
@@ -180,11 +185,18 @@ class ShearTest final : public Protocol {
     inertial_ = std::abs(rate_) * mean_d_ / v_ref_;
   }
 
-  /// On-the-fly analysis of the owned contacts, summed over the ranks.
-  void analyse(solver::Simulation& sim) {
+  /// On-the-fly analysis of the owned contacts, summed over the ranks: from this step's
+  /// impulses, or (`window`) from the mean forces of the force window that ends at this step.
+  /// With force windows (output.contacts_average) the measures of the force-carrying network,
+  /// the coordination and the fabric anisotropy, are taken from the windows only (one-step
+  /// counts depend on dt; docs/model.md, "Force windows") and hold between two snapshots; mu*
+  /// and its partial terms, linear in the forces, come from every analysis.
+  void analyse(solver::Simulation& sim, bool window) {
     const auto& info = sim.contacts().info();
     const auto& solve = sim.contacts().solve();
     const Real dt = sim.step_settings().dt;
+    // Impulses over `span` seconds: one step's, or the window's sums.
+    const Real span = window ? dt * static_cast<Real>(sim.force_window_steps()) : dt;
     analysis::StressAccumulator stress(analysis::WallPolicy::include);
     analysis::PopulationAccumulator pops{analysis::PopulationSettings{}};
     double fabric[4] = {0, 0, 0, 0};  // sum n_x n_x, n_x n_y, n_y n_y, force-carrying count
@@ -200,8 +212,9 @@ class ShearTest final : public Protocol {
       rec.gap = ci.gap;
       rec.radius_i = cs.ri;
       rec.radius_j = cs.rj;
-      rec.force = (cs.rn * cs.n + cs.rt * perp_cw(cs.n)) / dt;
-      rec.moment = cs.rs / dt;
+      const Real rn = window ? ci.window_rn : cs.rn, rt = window ? ci.window_rt : cs.rt;
+      rec.force = (rn * cs.n + rt * perp_cw(cs.n)) / span;
+      rec.moment = (window ? ci.window_rs : cs.rs) / span;
       const auto& law = sim.laws().at_index(ci.law);
       rec.mu_s = law.friction;
       rec.mu_r = law.rolling_friction;
@@ -234,7 +247,7 @@ class ShearTest final : public Protocol {
     for (int p = 0; p < 4; ++p)
       partial_[p] = sense * po[static_cast<analysis::Population>(p)].mu_star;
     const double* f = buf.data() + ns + pp.size();
-    if (f[3] > 0) {
+    if (f[3] > 0 && (window || sim.force_window_length() <= 1)) {
       const Real fxx = f[0] / f[3], fxy = f[1] / f[3], fyy = f[2] / f[3];
       const Real half = 0.5 * (fxx - fyy);
       anisotropy_ = 4 * std::sqrt(half * half + fxy * fxy);  // a = 2 (F1 - F2)

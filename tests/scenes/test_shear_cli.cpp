@@ -210,6 +210,46 @@ print("mismatches", bad, "windows", windows)
 sys.exit(1 if bad or windows < 3 else 0)
 PY)PY";
 
+/// With force windows, the on-the-fly analysis of a windowed snapshot's step is the snapshot's
+/// own: mu* equal to the offline one (`talus analyse` of the window's forces) to round-off, and
+/// the coordination observable the snapshot's count of interior contacts with a positive mean
+/// normal force (2 n / N), held until the next snapshot and NaN before the first one. Prints
+/// "windowed frames W mismatches 0".
+const char* kWindowedOnTheFly = R"PY(import sys
+import h5py, numpy as np
+run, ana = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
+obs = run["observables/shear"]
+steps = list(obs["mu_star"]["step"][...])
+mu_fly, z_fly = obs["mu_star"]["value"][...], obs["coordination"]["value"][...]
+n_disks = run["particles/disks/radius"].shape[-1]
+bad = frames = 0
+first = None
+for name in sorted(ana["frames"]):
+    g, c = ana["frames/" + name], run["contacts/frames/" + name]
+    if "force_mean" not in c:
+        continue
+    step = int(g.attrs["step"])
+    row = steps.index(step)
+    first = row if first is None else min(first, row)
+    frames += 1
+    mu_off = -float(g["stress"].attrs["mu_star"])
+    fn = np.einsum("ij,ij->i", c["force_mean"][...], c["normal"][...])
+    z = 2.0 * np.sum((fn > 0) & (c["body_j"][...] >= 0)) / n_disks
+    print(name, step, mu_off, mu_fly[row], z, z_fly[row])
+    bad += abs(mu_off - mu_fly[row]) > 1e-9 * abs(mu_fly[row]) + 1e-15
+    bad += z != z_fly[row]
+    # held until the next snapshot
+    nxt = row + 1
+    while nxt < len(steps) and nxt < len(z_fly) and steps[nxt] % 10 != 0:
+        bad += z_fly[nxt] != z_fly[row]
+        nxt += 1
+if first is None or not np.isnan(z_fly[:first]).all():
+    bad += 1
+    print("before the first windowed snapshot:", steps[:first], z_fly[:first])
+print("windowed frames", frames, "mismatches", bad)
+sys.exit(1 if bad or frames < 3 else 0)
+PY)PY";
+
 TEST(ShearCli, ForceWindowAveragesTheStepsBeforeEachSnapshotAndSurvivesARestart) {
   // Snapshots every 10 steps, each with its contacts' mean force over the last 4 steps
   // (output.contacts_average = 2 ms at dt = 0.5 ms). Checked: exactly the mean of the
@@ -276,6 +316,13 @@ TEST(ShearCli, ForceWindowAveragesTheStepsBeforeEachSnapshotAndSurvivesARestart)
             "')\nprint(sorted(int(g.attrs['force_window_steps']) for g in "
             "f['frames'].values()))\"");
   EXPECT_NE(r.output.find("[4, 4, 4, 4]"), std::string::npos) << r.output;
+  // ... and the on-the-fly analysis of those steps is the snapshot's.
+  std::ofstream(dir / "windowed.py") << kWindowedOnTheFly;
+  r = shell(std::string(TALUS_PYTHON) + " " + (dir / "windowed.py").string() + " " +
+            (dir / "win" / "tiny_shear.h5").string() + " " +
+            (dir / "win" / "tiny_shear.analysis.h5").string());
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("windowed frames 4 mismatches 0"), std::string::npos) << r.output;
 
   // Too long a window: an input error naming the key, no output folder content.
   r = shell(base + "--set output.contacts_every=10 --set output.contacts_average=6e-3 -o " +

@@ -105,6 +105,19 @@ class Simulation {
   void start_force_window();
   /// Steps summed since the last start_force_window() (since step 0 when never called).
   std::int64_t force_window_steps() const { return window_steps_; }
+  /// The run's force windows, set once by the run driver: their length in steps
+  /// (output.contacts_average / dt; 1: the snapshots take one step's impulses) and the steps
+  /// between the contact snapshots they end at. force_window_full(): this step is the step of
+  /// a windowed contact snapshot and its window is complete.
+  void set_force_windows(std::int64_t length, std::int64_t snapshot_every) {
+    window_length_ = length;
+    window_every_ = snapshot_every;
+  }
+  std::int64_t force_window_length() const { return window_length_; }
+  bool force_window_full() const {
+    return window_length_ > 1 && window_every_ > 0 && step_index_ % window_every_ == 0 &&
+           window_steps_ == window_length_;
+  }
   const StepReport& last_report() const { return report_; }
 
   bodies::DiskStore& disks() { return disks_; }
@@ -195,9 +208,11 @@ class Simulation {
   StepReport report_;
   std::int64_t broken_tension_ = 0, broken_sliding_ = 0, broken_rolling_ = 0;
   bool has_links_ = false;
-  Real link_gap_fraction_ = 0;     // links exist up to this gap / (r_i + r_j)
-  std::int64_t window_steps_ = 0;  // steps in the contacts' window sums
-  Real min_detection_ = 0;         // m: a floor on the detection distance (while adding links)
+  Real link_gap_fraction_ = 0;      // links exist up to this gap / (r_i + r_j)
+  std::int64_t window_steps_ = 0;   // steps in the contacts' window sums
+  std::int64_t window_length_ = 1;  // the run's force window, in steps
+  std::int64_t window_every_ = 0;   // steps between the snapshots the windows end at
+  Real min_detection_ = 0;          // m: a floor on the detection distance (while adding links)
 };
 
 }  // namespace talus::solver
