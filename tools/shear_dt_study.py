@@ -17,7 +17,8 @@ Measures over the steady part (gamma >= --from):
                       (force-carrying: fn > 0; wall contacts count; floating = not in the
                       skeleton), means over the snapshots with gamma >= from
   Z_01                Z counting only contacts with fn > 0.01 <fn> (same snapshots)
-  Z_otf               the run's on-the-fly `coordination` (disk-disk, fn > 0), every 10 steps
+  Z_otf               the run's on-the-fly `coordination` (disk-disk, fn > 0): every 10 steps,
+                      or with force windows the windowed snapshots' (held between them)
   mu*, mu*_se         the run's summary (on-the-fly mu*, block averages, 10 blocks)
   dF_rel              rms of the step-to-step change of the top wall's vertical force over
                       its mean, every step (observables_every = 1)
@@ -145,7 +146,8 @@ def main():
     row = dict(case=a.case, dt=a.dt, sets=" ".join(a.sets), gamma_from=a.gfrom,
                gamma_to=float(gamma[-1]), snapshots=len(Z), Z=np.mean(Z), Z_se=block_se(Z),
                floating=np.mean(fl), floating_se=block_se(fl), nu_skel=np.mean(nus),
-               Z_01=np.mean(z01s) if z01s else float("nan"), Z_otf=float(np.mean(z_otf)),
+               Z_01=np.mean(z01s) if z01s else float("nan"),
+               Z_otf=float(np.nanmean(z_otf)) if np.isfinite(z_otf).any() else float("nan"),
                mu_star=cs["mu_star"], mu_star_se=cs["mu_star_error"], mu_wall=cs["mu_wall"],
                mu_wall_se=cs["mu_wall_error"], nu=float(np.mean(nu_obs)),
                I=cs["inertial_number"], F_mean_over_sigmaL=float(np.mean(fy) / sigmaL),
