@@ -82,7 +82,7 @@ add_custom_target(talus_build_info
 # and modules before it. This list is the one place the order is written: talus_module()
 # refuses a link against a later module, and tools/check_layers.py (the layers.* tests) checks
 # every #include "talus/<module>/..." against it.
-set(TALUS_MODULES core parallel h5 geometry bodies detection contacts laws solver domain scenes
+set(TALUS_MODULES core parallel h5 geometry bodies detection laws contacts solver domain scenes
                   analysis prep io protocols problem app)
 # The modules that may call MPI directly (MPI_ names, <mpi.h>), also checked by
 # tools/check_layers.py; the others go through parallel/ or a solver::Coupling.
@@ -147,14 +147,14 @@ talus_module(h5 USES core)
 talus_module(geometry USES core)
 talus_module(bodies USES core geometry)
 talus_module(detection USES core geometry bodies)
-talus_module(contacts USES core)
 talus_module(laws USES core)
+talus_module(contacts USES core laws)
 talus_module(solver USES core geometry bodies detection contacts laws)
 talus_module(domain USES core parallel geometry solver)
-talus_module(scenes USES core solver)
+talus_module(scenes USES core laws solver)
 talus_module(analysis USES core)
 talus_module(prep USES core h5)
-talus_module(io USES core h5 bodies contacts solver scenes analysis)
+talus_module(io USES core h5 bodies laws contacts solver scenes analysis)
 talus_module(protocols USES core bodies solver scenes analysis prep io)
 talus_module(problem USES core parallel h5 contacts solver domain)
 

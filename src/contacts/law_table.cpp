@@ -1,5 +1,7 @@
 #include "talus/contacts/law_table.hpp"
 
+#include <algorithm>
+
 #include "talus/core/error.hpp"
 
 namespace talus::contacts {
@@ -12,25 +14,24 @@ void LawTable::set(int a, int b, const PairLaw& law) {
   laws_[b * n_ + a] = l;
 }
 
-bool LawTable::any_rolling() const {
+unsigned LawTable::features() const {
+  unsigned f = laws::kNoFeature;
   for (const auto& l : laws_)
-    if (l.defined && l.rolling_friction > 0) return true;
-  return false;
+    if (l.defined) f |= laws::features(l);
+  return f;
 }
-bool LawTable::any_restitution() const {
-  for (const auto& l : laws_)
-    if (l.defined && l.restitution_n > 0) return true;
-  return false;
-}
+
 bool LawTable::any_bonds() const {
   for (const auto& l : laws_)
-    if (l.defined && l.bond_strength > 0) return true;
+    if (l.defined && laws::CementBond::bonds(l)) return true;
   return false;
 }
-bool LawTable::any_residual_adhesion() const {
+
+Real LawTable::bond_reach_fraction() const {
+  Real f = 0;
   for (const auto& l : laws_)
-    if (l.defined && l.residual_adhesion > 0) return true;
-  return false;
+    if (l.defined) f = std::max(f, laws::CementBond::reach_fraction(l));
+  return f;
 }
 
 }  // namespace talus::contacts

@@ -25,11 +25,13 @@
 #include "talus/analysis/profile.hpp"
 #include "talus/analysis/skeleton.hpp"
 #include "talus/analysis/stress.hpp"
+#include "talus/contacts/law_table.hpp"
 #include "talus/core/build_info.hpp"
 #include "talus/core/error.hpp"
 #include "talus/core/files.hpp"
 #include "talus/core/log.hpp"
 #include "talus/core/types.hpp"
+#include "talus/laws/registry.hpp"
 
 namespace talus::io {
 
@@ -379,10 +381,9 @@ class Output {
 
 // ---- the run ---------------------------------------------------------------------------------
 
-struct Law {
-  Real friction = 0, rolling_friction = 0;
-  bool defined = false;
-};
+/// A pair law of the run's scene: the law parts' parameters (laws/registry.hpp), read from the
+/// resolved scene text.
+using Law = contacts::PairLaw;
 
 struct Snapshot {
   std::int64_t index = 0;  ///< NNNNNN
@@ -472,8 +473,9 @@ void read_laws(const Input& in, Run& run) {
         continue;
       }
       Law l;
-      l.friction = (*t)["friction"].value_or(0.0);
-      l.rolling_friction = (*t)["rolling_friction"].value_or(0.0);
+      laws::for_each_parameter(l, [&](const auto& p, Real& value) {
+        value = (*t)[p.key].value_or(value);  // the resolved text has every key
+      });
       l.defined = true;
       run.laws[static_cast<std::size_t>(a) * m + static_cast<std::size_t>(b)] = l;
       run.laws[static_cast<std::size_t>(b) * m + static_cast<std::size_t>(a)] = l;

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "talus/laws/registry.hpp"
+
 namespace talus::io::detail {
 
 std::string format_real(Real v) {
@@ -352,17 +354,11 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
        << "\n";
   }
   for (const auto& l : s.pair_laws) {
-    os << "\n[[laws]]\na = " << quote(l.material_a) << "\nb = " << quote(l.material_b)
-       << "\nfriction = " << format_real(l.friction)
-       << "\nrolling_friction = " << format_real(l.rolling_friction)
-       << "\nrestitution_n = " << format_real(l.restitution_n)
-       << "\nrestitution_t = " << format_real(l.restitution_t)
-       << "\nrestitution_r = " << format_real(l.restitution_r)
-       << "\nbond_strength = " << format_real(l.bond_strength)
-       << "\nresidual_adhesion = " << format_real(l.residual_adhesion)
-       << "\nbond_create_gap = " << format_real(l.bond_create_gap)
-       << "\nbond_eps_n = " << format_real(l.bond_eps_n)
-       << "\nbond_eps_t = " << format_real(l.bond_eps_t) << "\n";
+    os << "\n[[laws]]\na = " << quote(l.material_a) << "\nb = " << quote(l.material_b);
+    laws::for_each_parameter(l, [&](const auto& p, const Real& value) {
+      os << "\n" << p.key << " = " << format_real(value);
+    });
+    os << "\n";
   }
   for (const auto& d : s.disks) {
     os << "\n[[disks]]\nx = " << format_real(d.position.x())

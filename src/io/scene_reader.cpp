@@ -24,6 +24,7 @@
 
 #include "scene_checks.hpp"
 #include "talus/core/error.hpp"
+#include "talus/laws/registry.hpp"
 
 namespace talus::io {
 
@@ -35,6 +36,27 @@ using scenes::SceneSpec;
 constexpr std::string_view kSetFile = "--set";
 
 // ---- small utilities ------------------------------------------------------------------------
+
+/// The reader's Range of a law part's parameter range.
+Range range_of(const laws::ParameterRange& r) {
+  Range out;
+  if (std::isfinite(r.lo)) out.lo = r.lo;
+  if (std::isfinite(r.hi)) out.hi = r.hi;
+  out.lo_open = r.lo_open;
+  out.hi_open = r.hi_open;
+  return out;
+}
+
+/// The keys of a [[laws]] entry: its two materials, then every law part's parameters.
+const std::vector<std::string_view>& law_keys() {
+  static const std::vector<std::string_view> keys = [] {
+    std::vector<std::string_view> k{"a", "b"};
+    laws::PairLawParams law;
+    laws::for_each_parameter(law, [&](const auto& p, Real&) { k.push_back(p.key); });
+    return k;
+  }();
+  return keys;
+}
 
 std::string lower(std::string_view s) {
   std::string r(s);
@@ -564,10 +586,7 @@ bool Reader::material_ref(const toml::table& t, const std::string& path, std::st
 void Reader::read_laws(const toml::table& root, SceneSpec& s) {
   std::map<std::pair<std::string, std::string>, int> seen;
   entries(root, "laws", [&](const toml::table& t, const std::string& path) {
-    check_keys(t, path,
-               {"a", "b", "friction", "rolling_friction", "restitution_n", "restitution_t",
-                "restitution_r", "bond_strength", "residual_adhesion", "bond_create_gap",
-                "bond_eps_n", "bond_eps_t"});
+    check_keys(t, path, law_keys());
     scenes::PairLawSpec law;
     law.line = loc_of(t.source()).line;
     bool names_ok = true;
@@ -581,16 +600,9 @@ void Reader::read_laws(const toml::table& root, SceneSpec& s) {
         names_ok = false;
       }
     }
-    real(t, "friction", path, law.friction, ge(0));
-    real(t, "rolling_friction", path, law.rolling_friction, ge(0));
-    real(t, "restitution_n", path, law.restitution_n, closed(0, 1));
-    real(t, "restitution_t", path, law.restitution_t, closed(0, 1));
-    real(t, "restitution_r", path, law.restitution_r, closed(0, 1));
-    real(t, "bond_strength", path, law.bond_strength, ge(0));
-    real(t, "residual_adhesion", path, law.residual_adhesion, ge(0));
-    real(t, "bond_create_gap", path, law.bond_create_gap, ge(0));
-    real(t, "bond_eps_n", path, law.bond_eps_n, gt(0));
-    real(t, "bond_eps_t", path, law.bond_eps_t, gt(0));
+    // Every law part's parameters (laws/registry.hpp), in the registry's order.
+    laws::for_each_parameter(
+        law, [&](const auto& p, Real& value) { real(t, p.key, path, value, range_of(p.range)); });
     if (names_ok) {
       auto key = std::minmax(law.material_a, law.material_b);
       auto [it, fresh] = seen.emplace(std::pair(key.first, key.second), law.line);

@@ -117,16 +117,7 @@ contacts::LawTable law_table(const SceneSpec& spec) {
   contacts::LawTable laws(static_cast<int>(spec.materials.size()));
   for (const auto& l : spec.pair_laws) {
     contacts::PairLaw p;
-    p.friction = l.friction;
-    p.rolling_friction = l.rolling_friction;
-    p.restitution_n = l.restitution_n;
-    p.restitution_t = l.restitution_t;
-    p.restitution_r = l.restitution_r;
-    p.bond_strength = l.bond_strength;
-    p.residual_adhesion = l.residual_adhesion;
-    p.bond_create_gap = l.bond_create_gap;
-    p.bond_eps_n = l.bond_eps_n;
-    p.bond_eps_t = l.bond_eps_t;
+    static_cast<laws::PairLawParams&>(p) = l;  // every part's parameters
     laws.set(material_index(spec, l.material_a, l.line, "laws.a"),
              material_index(spec, l.material_b, l.line, "laws.b"), p);
   }

@@ -8,6 +8,8 @@
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
 #include "talus/detection/cell_list.hpp"
+#include "talus/laws/cement_bond.hpp"
+#include "talus/laws/registry.hpp"
 #include "talus/solver/delassus.hpp"
 
 namespace talus::solver {
@@ -20,10 +22,12 @@ using contacts::ContactSolve;
 namespace {
 
 KernelFeatures features_of(const contacts::LawTable& laws, const std::vector<bodies::Wall>& walls) {
+  // The law parts the scene's pair laws use (laws/registry.hpp) and the walls.
+  const unsigned used = laws.features();
   KernelFeatures f;
-  f.rolling = laws.any_rolling();
-  f.cohesion = laws.any_bonds() || laws.any_residual_adhesion();
-  f.impacts = laws.any_restitution();
+  f.rolling = (used & laws::kRollingRow) != 0;
+  f.cohesion = (used & laws::kAdhesion) != 0;
+  f.impacts = (used & laws::kImpacts) != 0;
   for (const auto& w : walls) {
     const Vec2 im = w.inverse_mass();
     if (im.x() != im.y()) f.coupled = true;
@@ -147,8 +151,7 @@ std::int64_t Simulation::create_bonds(const std::vector<GlobalId>& excluded) {
   for (std::size_t k = 0; k < info.size(); ++k) {
     ContactInfo& c = info[k];
     const contacts::PairLaw& law = laws_.at_index(c.law);
-    if (law.bond_strength <= 0 || c.bond != BondState::none) continue;
-    if (c.gap >= law.bond_create_gap * c.lever) continue;
+    if (c.bond != BondState::none || !laws::CementBond::creates(law, c.gap, c.lever)) continue;
     if (skipped(c.key.a) || (c.wall < 0 && skipped(c.key.b))) continue;
     c.bond = BondState::intact;
     const Index i = solve[k].i;
@@ -174,13 +177,7 @@ Real Simulation::detection_distance_for(Real v_max) const {
 }
 
 Real Simulation::bond_reach(Real r_max) const {
-  Real f = 0;
-  for (int k = 0; k < laws_.n_materials() * laws_.n_materials(); ++k) {
-    const contacts::PairLaw& l = laws_.at_index(k);
-    if (l.defined && l.bond_strength > 0)
-      f = std::max(f, l.bond_create_gap + l.bond_eps_n + l.bond_eps_t);
-  }
-  return 2 * r_max * std::max(f, link_gap_fraction_);
+  return 2 * r_max * std::max(laws_.bond_reach_fraction(), link_gap_fraction_);
 }
 
 void Simulation::update_contacts() {

@@ -5,18 +5,15 @@
 #include <vector>
 
 #include "talus/core/types.hpp"
+#include "talus/laws/cement_bond.hpp"
+#include "talus/laws/registry.hpp"
+#include "talus/laws/restitution.hpp"
 
 namespace talus::contacts {
 
-/// Parameters of the contact law between two materials. Units as in PairLawSpec.
-struct PairLaw {
-  Real friction = 0.0;          ///< mu_s
-  Real rolling_friction = 0.0;  ///< mu_r
-  Real restitution_n = 0.0, restitution_t = 0.0, restitution_r = 0.0;
-  Real bond_strength = 0.0;      ///< sigma_a of bonds (N/m^2): f_a = l sigma_a
-  Real residual_adhesion = 0.0;  ///< sigma_a of touching unbonded contacts (N/m^2)
-  Real bond_create_gap = 0.02;   ///< delta_cre
-  Real bond_eps_n = 0.02, bond_eps_t = 0.02;
+/// Parameters of the contact law between two materials: the parts of laws/registry.hpp (units
+/// in their headers).
+struct PairLaw : laws::PairLawParams {
   bool defined = false;
 };
 
@@ -31,13 +28,15 @@ class LawTable {
   int index(int a, int b) const { return a * n_ + b; }
   const PairLaw& at_index(int k) const { return laws_[k]; }
 
-  /// Features used by any defined pair.
-  bool any_rolling() const;
+  /// The kernel features (laws::Feature bits) some defined pair needs.
+  unsigned features() const;
+  /// Some pair makes cement bonds (sigma_a > 0).
   bool any_bonds() const;
-  bool any_residual_adhesion() const;
   /// Some pair has a normal restitution rho_n > 0 (impacts from an open gap need the impact
   /// law of ContactSolve::open_shift).
-  bool any_restitution() const;
+  bool any_restitution() const { return (features() & laws::kImpacts) != 0; }
+  /// The largest laws::CementBond::reach_fraction over the defined pairs (-).
+  Real bond_reach_fraction() const;
 
  private:
   int n_;

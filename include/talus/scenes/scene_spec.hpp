@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "talus/core/types.hpp"
+#include "talus/laws/registry.hpp"
 
 namespace talus::scenes {
 
@@ -20,20 +21,11 @@ struct MaterialSpec {
   Real density = 2600.0;  ///< kg/m^2 (disk mass m = density * pi r^2)
 };
 
-/// The contact law between two materials (order does not matter).
-struct PairLawSpec {
+/// The contact law between two materials (order does not matter): the parameters of the law
+/// parts (laws/registry.hpp; keys, units and defaults in the parts' headers).
+struct PairLawSpec : laws::PairLawParams {
   std::string material_a, material_b;
-  Real friction = 0.0;           ///< mu_s, Coulomb coefficient (-)
-  Real rolling_friction = 0.0;   ///< mu_r, rolling coefficient (-); S_max = mu_r * l * (N + Na)
-  Real restitution_n = 0.0;      ///< rho_n (-), formal velocity u_n+ + rho_n u_n-
-  Real restitution_t = 0.0;      ///< rho_t (-)
-  Real restitution_r = 0.0;      ///< rho_r (-)
-  Real bond_strength = 0.0;      ///< sigma_a of cement bonds (N/m^2 in 2D: f_a = l sigma_a, N/m)
-  Real residual_adhesion = 0.0;  ///< sigma_a for unbonded touching contacts (same units)
-  Real bond_create_gap = 0.02;   ///< delta_cre (-): bond if gap < delta_cre * l
-  Real bond_eps_n = 0.02;        ///< epsilon_n (-): ellipse half-axis eps_n * l (normal)
-  Real bond_eps_t = 0.02;        ///< epsilon_t (-): ellipse half-axis eps_t * l (tangential)
-  int line = 0;                  ///< source line, for messages
+  int line = 0;  ///< source line, for messages
 };
 
 /// One disk given explicitly.
