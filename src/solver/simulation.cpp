@@ -9,7 +9,9 @@
 #include "talus/core/log.hpp"
 #include "talus/detection/cell_list.hpp"
 #include "talus/laws/cement_bond.hpp"
+#include "talus/laws/membrane_link.hpp"
 #include "talus/laws/registry.hpp"
+#include "talus/laws/restitution.hpp"
 #include "talus/solver/delassus.hpp"
 
 namespace talus::solver {
@@ -43,6 +45,16 @@ inline Vec2 min_image(const geometry::PeriodicBox& box, Vec2 d) {
 }
 
 /// Position of disk j's image nearest to disk i: x_i - branch.
+/// A contact's constants of the step (the law parts' derive, or a link's) into its record.
+inline void set_terms(ContactSolve& c, const laws::StepTerms& terms) {
+  c.shift_n = terms.shift_n;
+  c.shift_t = terms.shift_t;
+  c.shift_r = terms.shift_r;
+  c.mu = terms.mu;
+  c.mu_r_l = terms.mu_r_l;
+  c.na = terms.na;
+}
+
 struct Geometry {
   Vec2 n;       // unit normal from j to i
   Real gap;     // m
@@ -110,7 +122,7 @@ std::int64_t Simulation::add_links(const std::vector<std::pair<GlobalId, GlobalI
     if (c.wall >= 0 || !std::binary_search(keys.begin(), keys.end(), c.key)) continue;
     c.bond = BondState::link;
     c.bond_data = contacts::Bond{};
-    c.bond_data.gap0 = std::max(c.gap, Real(0)) + stretch * c.lever;
+    c.bond_data.gap0 = laws::MembraneLink::length(c.gap, stretch, c.lever);
     ++linked;
   }
   has_links_ = true;
@@ -129,7 +141,7 @@ std::int64_t Simulation::anchor_to_walls(const std::vector<std::pair<GlobalId, i
       if (c.key.a != g || c.wall != w) continue;
       c.bond = BondState::link;
       c.bond_data = contacts::Bond{};
-      c.bond_data.gap0 = std::max(c.gap, Real(0));
+      c.bond_data.gap0 = laws::MembraneLink::length(c.gap);
       ++anchored;
     }
   }
@@ -354,50 +366,35 @@ void Simulation::build_local_blocks() {
     const Vec2 dv = v_minus_[c.i] - v_minus_[c.j];
     const Real un = dv.dot(c.n);
     const Real g_star = ci.gap + (1 - theta) * dt * un;
-    if (ci.bond == BondState::link && g_star > 0.5 * ci.bond_data.gap0) {
-      // A membrane link nearer its length than contact: a rope, the mirror of a contact.
-      // Solved as a frictionless contact whose normal is turned round (its compression is
-      // the rope's tension): while the predicted gap is below the length the gap may open up
-      // to it (end-of-step gap <= gap0), and once it is there the two disks may not separate
-      // (u_n <= 0), so that a rope pulled taut stays taut without rebound, as a contact
-      // pushed shut stays shut. The normal and the impulse are turned back after the solve
-      // (unflip_links).
+    laws::StepInput in;
+    in.dt = dt;
+    in.theta = theta;
+    in.lever = ci.lever;
+    in.un = un;
+    in.g_star = g_star;
+    if (ci.bond == BondState::link && laws::MembraneLink::taut(g_star, ci.bond_data.gap0)) {
+      // A membrane link nearer its length than contact: the rope of laws/membrane_link.hpp,
+      // solved along the turned normal and turned back after the solve (unflip_links).
       c.n = -c.n;
-      c.rn = std::max(Real(0), -c.rn);  // warm start: last step's tension
+      c.rn = laws::MembraneLink::taut_warm_start(c.rn);
       c.rt = 0;
       c.rs = 0;
       set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j], bodies_.inv_inertia[c.i],
                          bodies_.inv_inertia[c.j]);
-      c.shift_n = std::max(Real(0), ci.bond_data.gap0 - g_star) / (theta * dt);
-      c.shift_t = 0;
-      c.shift_r = 0;
-      c.mu = 0;
-      c.mu_r_l = 0;
-      c.na = 0;
+      set_terms(c, laws::MembraneLink::taut_terms(in, ci.bond_data.gap0));
       continue;
     }
     const Vec2 t = perp_cw(c.n);
     set_delassus_block(c, bodies_.inv_mass[c.i], bodies_.inv_mass[c.j], bodies_.inv_inertia[c.i],
                        bodies_.inv_inertia[c.j]);
-    const Real ut = dv.dot(t) + c.ri * w_minus_[c.i] + c.rj * w_minus_[c.j];
-    const Real ur = w_minus_[c.i] - w_minus_[c.j];
-    // A slack membrane link is an ordinary unbonded contact of its law.
-    const bool bonded = ci.bond == BondState::intact;
-    if (ci.bond == BondState::link) c.rn = std::max(Real(0), c.rn);  // no tension when slack
-    c.shift_n = law.restitution_n * un;
-    // The gap prediction holds for bonded contacts too: a cement bridge across an open gap
-    // pulls (N = -Na while the gap stays open) but pushes only once the gap has closed.
-    if (g_star > 0) c.shift_n += g_star / (theta * dt);
-    c.shift_t = law.restitution_t * ut;
-    c.shift_r = law.restitution_r * ur;
-    c.mu = law.friction;
-    c.mu_r_l = law.rolling_friction * ci.lever;
-    if (bonded)
-      c.na = ci.lever * law.bond_strength * dt;
-    else if (g_star <= 0)
-      c.na = ci.lever * law.residual_adhesion * dt;
-    else
-      c.na = 0;
+    in.ut = dv.dot(t) + c.ri * w_minus_[c.i] + c.rj * w_minus_[c.j];
+    in.ur = w_minus_[c.i] - w_minus_[c.j];
+    // A slack membrane link is an ordinary unbonded contact of its law. The gap prediction
+    // holds for bonded contacts too: a cement bridge across an open gap pulls (N = -Na while
+    // the gap stays open) but pushes only once the gap has closed.
+    in.bonded = ci.bond == BondState::intact;
+    if (ci.bond == BondState::link) c.rn = laws::MembraneLink::slack_warm_start(c.rn);
+    set_terms(c, laws::derive(law, in));
     if (!(c.wnn > 0)) {
       std::ostringstream os;
       os << "contact " << ci.key.a << "-" << ci.key.b
@@ -408,16 +405,9 @@ void Simulation::build_local_blocks() {
 }
 
 void Simulation::prepare_impacts() {
-  // Newton's impact law at the moment of contact for a contact that is open at the start of
-  // the step (gap g > 0) with rho_n > 0. The relative normal motion under the external loads
-  // alone, g + u- tau + a tau^2 / 2 (a from the free velocities), gives the instant tau of the
-  // impact and the approach velocity u_imp = u- + a tau; the end-of-step target is the
-  // rebound -rho_n u_imp followed by the free motion over the rest of the step, so that the
-  // velocity after the step is the exact one. Pushed shut by other contacts instead (no
-  // closure under the loads alone), the approach velocity is u-. The contact acts only if
-  // it closes within the step: the end-of-step gap g + dt ((1 - theta) u- + theta u) < 0 for
-  // the velocity u it would have without its own impulse (ContactSolve::open_shift). No
-  // adhesion across an open gap.
+  // Newton's impact law at the moment of contact (laws::Restitution::impact) for a contact
+  // that is open at the start of the step (gap g > 0) with rho_n > 0; a from the free
+  // velocities. No adhesion across an open gap.
   const Real dt = step_settings_.dt, theta = step_settings_.theta;
   auto& solve = contacts_.solve();
   const auto& info = contacts_.info();
@@ -426,22 +416,13 @@ void Simulation::prepare_impacts() {
     const ContactInfo& ci = info[k];
     c.open_shift = -std::numeric_limits<Real>::infinity();
     const contacts::PairLaw& law = laws_.at_index(ci.law);
-    if (!(law.restitution_n > 0) || !(ci.gap > 0) || contacts::is_held(ci.bond)) continue;
-    const Real g0 = ci.gap;
+    if (!laws::Restitution::impacts(law) || !(ci.gap > 0) || contacts::is_held(ci.bond)) continue;
     const Real u0 = (v_minus_[c.i] - v_minus_[c.j]).dot(c.n);
     const Real a = ((bodies_.v[c.i] - bodies_.v[c.j]).dot(c.n) - u0) / dt;
-    // Smallest root in (0, dt] of g0 + u0 tau + a tau^2 / 2 = 0, in the form without
-    // cancellation: tau = 2 g0 / (-u0 + sqrt(u0^2 - 2 a g0)).
-    Real target = -law.restitution_n * std::min(u0, Real(0));
-    const Real disc = u0 * u0 - 2 * a * g0;
-    if (disc >= 0) {
-      const Real den = -u0 + std::sqrt(disc);
-      const Real tau = den > 0 ? 2 * g0 / den : dt + 1;
-      if (tau <= dt) target = -law.restitution_n * (u0 + a * tau) + a * (dt - tau);
-    }
-    const Real g_star = g0 + (1 - theta) * dt * u0;
-    c.shift_n = -target;
-    c.open_shift = target + g_star / (theta * dt);
+    const laws::Restitution::Impact impact =
+        laws::Restitution::impact(law, ci.gap, u0, a, dt, theta);
+    c.shift_n = impact.shift_n;
+    c.open_shift = impact.open_shift;
     c.na = 0;
   }
 }
@@ -661,13 +642,9 @@ void Simulation::rupture_bonds() {
     }
     const Vec2 d = pi - pj;
     const contacts::PairLaw& law = laws_.at_index(ci.law);
-    const Real en = d.dot(c.n) / (law.bond_eps_n * ci.lever);
-    const Real et = d.dot(t) / (law.bond_eps_t * ci.lever);
-    if (en * en + et * et <= 1) continue;
-    // Rupture mode: the largest of the three relative motions since creation: opening of
-    // the centres along the normal, sliding of the contact points, rolling arc l/2 |int w dt|.
-    // (Rolling moves the material points mostly along the normal at first, so the terms of
-    // the ellipse alone would call a bending failure "tension".)
+    if (!laws::CementBond::breaks(law, d.dot(c.n), d.dot(t), ci.lever)) continue;
+    // Rupture mode (laws::CementBond::mode): the largest of the relative motions since
+    // creation.
     Real opening;
     if (ci.wall >= 0) {
       // Walls only translate: centre-to-wall-point distance along n, minus its initial value.
@@ -679,15 +656,19 @@ void Simulation::rupture_bonds() {
     opening = std::max(Real(0), opening);
     const Real sliding = std::abs(ci.bond_data.slide);
     const Real rolling = 0.5 * ci.lever * std::abs(ci.bond_data.roll);
-    if (opening >= sliding && opening >= rolling) {
-      ci.bond = BondState::broken_tension;
-      ++broken_tension_;
-    } else if (sliding >= rolling) {
-      ci.bond = BondState::broken_sliding;
-      ++broken_sliding_;
-    } else {
-      ci.bond = BondState::broken_rolling;
-      ++broken_rolling_;
+    switch (laws::CementBond::mode(opening, sliding, rolling)) {
+      case laws::RuptureMode::tension:
+        ci.bond = BondState::broken_tension;
+        ++broken_tension_;
+        break;
+      case laws::RuptureMode::sliding:
+        ci.bond = BondState::broken_sliding;
+        ++broken_sliding_;
+        break;
+      case laws::RuptureMode::rolling:
+        ci.bond = BondState::broken_rolling;
+        ++broken_rolling_;
+        break;
     }
   }
 }

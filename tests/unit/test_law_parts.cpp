@@ -1,6 +1,7 @@
 // The contact law's parts and their registry (laws/registry.hpp): the [[laws]] keys and
-// defaults against docs/input.md, the reader's use of the parameter tables, the features, the
-// step terms against the formulas of docs/model.md section 4, bond creation and rupture.
+// defaults against docs/input.md, the features, the step terms against the formulas of
+// docs/model.md section 4, the reader's use of the parameter tables, bond creation and
+// rupture, and the membrane link's law.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,6 +14,7 @@
 #include "talus/contacts/law_table.hpp"
 #include "talus/core/error.hpp"
 #include "talus/io/scene_reader.hpp"
+#include "talus/laws/membrane_link.hpp"
 #include "talus/laws/registry.hpp"
 
 namespace fs = std::filesystem;
@@ -171,6 +173,26 @@ TEST(LawParts, BondRuptureAndMode) {
   EXPECT_EQ(laws::CementBond::mode(1, 0.5, 0.5), laws::RuptureMode::tension);
   EXPECT_EQ(laws::CementBond::mode(0.1, 0.5, 0.5), laws::RuptureMode::sliding);
   EXPECT_EQ(laws::CementBond::mode(0.1, 0.2, 0.5), laws::RuptureMode::rolling);
+}
+
+TEST(LawParts, MembraneLinkLaw) {
+  EXPECT_TRUE(laws::MembraneLink::taut(0.6, 1.0));
+  EXPECT_FALSE(laws::MembraneLink::taut(0.5, 1.0));
+  laws::StepInput in;
+  in.dt = 1e-3;
+  in.theta = 0.5;
+  in.g_star = 0.8;
+  const laws::StepTerms t = laws::MembraneLink::taut_terms(in, 1.0);
+  EXPECT_DOUBLE_EQ(t.shift_n, 0.2 / (0.5e-3));  // the gap may open up to the length
+  EXPECT_EQ(t.mu, 0);
+  EXPECT_EQ(t.mu_r_l, 0);
+  EXPECT_EQ(t.na, 0);
+  in.g_star = 1.2;  // beyond its length: may not open further
+  EXPECT_EQ(laws::MembraneLink::taut_terms(in, 1.0).shift_n, 0);
+  EXPECT_EQ(laws::MembraneLink::taut_warm_start(-2.0), 2.0);
+  EXPECT_EQ(laws::MembraneLink::slack_warm_start(-2.0), 0.0);
+  EXPECT_EQ(laws::MembraneLink::length(-0.1), 0.0);
+  EXPECT_DOUBLE_EQ(laws::MembraneLink::length(0.1, 0.05, 2.0), 0.2);
 }
 
 }  // namespace
