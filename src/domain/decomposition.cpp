@@ -16,34 +16,35 @@ using contacts::ContactSolve;
 
 namespace {
 
-constexpr int kContactPacked = 24;
+// A contact's record when it migrates: key, wall, piece, impulses and bond state; the bond's
+// history (the law parts' records, laws::ContactHistory, of their size); law, normal, point, gap
+// and force-window sums.
+constexpr int kContactHead = 8, kContactTail = 9;
+constexpr int kContactPacked = kContactHead + contacts::Bond::kPacked + kContactTail;
 constexpr int kTagUp = 7301, kTagDown = 7302;
 
 void pack_contact(const ContactSolve& s, const ContactInfo& c, std::vector<double>& out) {
-  const double v[kContactPacked] = {static_cast<double>(c.key.a),
-                                    static_cast<double>(c.key.b),
-                                    static_cast<double>(c.wall),
-                                    static_cast<double>(c.piece),
-                                    s.rn,
-                                    s.rt,
-                                    s.rs,
-                                    static_cast<double>(static_cast<int>(c.bond)),
-                                    c.bond_data.point_i.x(),
-                                    c.bond_data.point_i.y(),
-                                    c.bond_data.point_j.x(),
-                                    c.bond_data.point_j.y(),
-                                    c.bond_data.gap0,
-                                    c.bond_data.slide,
-                                    c.bond_data.roll,
-                                    static_cast<double>(c.law),
-                                    s.n.x(),
-                                    s.n.y(),
-                                    c.point.x(),
-                                    c.point.y(),
-                                    c.gap,
-                                    c.window_rn,
-                                    c.window_rt,
-                                    c.window_rs};
+  double v[kContactPacked];
+  const double head[kContactHead] = {static_cast<double>(c.key.a),
+                                     static_cast<double>(c.key.b),
+                                     static_cast<double>(c.wall),
+                                     static_cast<double>(c.piece),
+                                     s.rn,
+                                     s.rt,
+                                     s.rs,
+                                     static_cast<double>(static_cast<int>(c.bond))};
+  const double tail[kContactTail] = {static_cast<double>(c.law),
+                                     s.n.x(),
+                                     s.n.y(),
+                                     c.point.x(),
+                                     c.point.y(),
+                                     c.gap,
+                                     c.window_rn,
+                                     c.window_rt,
+                                     c.window_rs};
+  std::copy(head, head + kContactHead, v);
+  c.bond_data.pack(v + kContactHead);
+  std::copy(tail, tail + kContactTail, v + kContactHead + contacts::Bond::kPacked);
   out.insert(out.end(), v, v + kContactPacked);
 }
 
@@ -58,18 +59,15 @@ void unpack_contact(const double* in, contacts::ContactList& list) {
   s.rt = in[5];
   s.rs = in[6];
   c.bond = static_cast<BondState>(static_cast<int>(in[7]));
-  c.bond_data.point_i = Vec2(in[8], in[9]);
-  c.bond_data.point_j = Vec2(in[10], in[11]);
-  c.bond_data.gap0 = in[12];
-  c.bond_data.slide = in[13];
-  c.bond_data.roll = in[14];
-  c.law = static_cast<int>(in[15]);
-  s.n = Vec2(in[16], in[17]);
-  c.point = Vec2(in[18], in[19]);
-  c.gap = in[20];
-  c.window_rn = in[21];
-  c.window_rt = in[22];
-  c.window_rs = in[23];
+  c.bond_data.unpack(in + kContactHead);
+  const double* tail = in + kContactHead + contacts::Bond::kPacked;
+  c.law = static_cast<int>(tail[0]);
+  s.n = Vec2(tail[1], tail[2]);
+  c.point = Vec2(tail[3], tail[4]);
+  c.gap = tail[5];
+  c.window_rn = tail[6];
+  c.window_rt = tail[7];
+  c.window_rs = tail[8];
   s.i = s.j = -1;  // resolved again from the key at the next contact update
   list.solve().push_back(s);
   list.info().push_back(c);

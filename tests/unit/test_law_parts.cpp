@@ -1,7 +1,7 @@
 // The contact law's parts and their registry (laws/registry.hpp): the [[laws]] keys and
 // defaults against docs/input.md, the features, the step terms against the formulas of
-// docs/model.md section 4, the reader's use of the parameter tables, bond creation and
-// rupture, and the membrane link's law.
+// docs/model.md section 4, the contact history's packing and checkpoint, the reader's use of
+// the parameter tables, and the membrane link's law.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,7 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "talus/contacts/contact_list.hpp"
 #include "talus/contacts/law_table.hpp"
+#include "talus/core/archive.hpp"
 #include "talus/core/error.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/laws/membrane_link.hpp"
@@ -173,6 +175,37 @@ TEST(LawParts, BondRuptureAndMode) {
   EXPECT_EQ(laws::CementBond::mode(1, 0.5, 0.5), laws::RuptureMode::tension);
   EXPECT_EQ(laws::CementBond::mode(0.1, 0.5, 0.5), laws::RuptureMode::sliding);
   EXPECT_EQ(laws::CementBond::mode(0.1, 0.2, 0.5), laws::RuptureMode::rolling);
+}
+
+TEST(LawParts, ContactHistoryPacksAndCheckpoints) {
+  static_assert(laws::ContactHistory::kPacked == laws::BondHistory::kPacked);
+  talus::contacts::Bond b;
+  b.point_i = Vec2(1, 2);
+  b.point_j = Vec2(-3, 4);
+  b.gap0 = 0.25;
+  b.slide = -1e-3;
+  b.roll = 0.5;
+  std::vector<double> packed(laws::ContactHistory::kPacked);
+  b.pack(packed.data());
+  talus::contacts::Bond c;
+  c.unpack(packed.data());
+  EXPECT_EQ(c.point_i, b.point_i);
+  EXPECT_EQ(c.point_j, b.point_j);
+  EXPECT_EQ(c.gap0, b.gap0);
+  EXPECT_EQ(c.slide, b.slide);
+  EXPECT_EQ(c.roll, b.roll);
+  // The checkpoint holds the fields in the order of the contact list's layout "contacts-2".
+  talus::core::Archive out;
+  out(b);
+  talus::core::Archive flat;
+  flat(b.point_i, b.point_j, b.gap0, b.slide, b.roll);
+  EXPECT_EQ(out.bytes(), flat.bytes());
+  talus::core::Archive in(out.bytes());
+  talus::contacts::Bond d;
+  in(d);
+  EXPECT_TRUE(in.at_end());
+  EXPECT_EQ(d.point_j, b.point_j);
+  EXPECT_EQ(d.roll, b.roll);
 }
 
 TEST(LawParts, MembraneLinkLaw) {

@@ -9,6 +9,7 @@
 
 #include "talus/core/archive.hpp"
 #include "talus/core/types.hpp"
+#include "talus/laws/registry.hpp"
 
 namespace talus::contacts {
 
@@ -82,14 +83,10 @@ struct alignas(64) ContactSolve {
 };
 static_assert(sizeof(ContactSolve) == 192, "ContactSolve: three cache lines");
 
-/// Bond data: the initial contact point as a material point of each body.
-struct Bond {
-  Vec2 point_i = Vec2::Zero();  ///< in i's body frame (m)
-  Vec2 point_j = Vec2::Zero();  ///< in j's body frame (m); absolute initial point for a wall
-  Real gap0 = 0;                ///< gap when the bond was created; a link's length (m)
-  Real slide = 0;               ///< accumulated sliding displacement int u_t dt (m)
-  Real roll = 0;                ///< accumulated relative rotation int w dt (rad)
-};
+/// A contact's history: the law parts' records (laws/registry.hpp), today the cement bond's
+/// (laws::BondHistory: the initial contact point as a material point of each body; a membrane
+/// link's length).
+using Bond = laws::ContactHistory;
 
 /// The rest of a contact: identity, geometry, law and bond.
 struct ContactInfo {
@@ -178,8 +175,8 @@ class ContactList {
          c.rs, c.open_shift);
     for (ContactInfo& c : info_) {
       Bond& b = c.bond_data;
-      ar(c.key.a, c.key.b, c.wall, c.piece, c.gap, c.lever, c.branch, c.point, c.law, c.bond,
-         b.point_i, b.point_j, b.gap0, b.slide, b.roll, c.window_rn, c.window_rt, c.window_rs);
+      ar(c.key.a, c.key.b, c.wall, c.piece, c.gap, c.lever, c.branch, c.point, c.law, c.bond, b,
+         c.window_rn, c.window_rt, c.window_rs);
     }
   }
 
