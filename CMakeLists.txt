@@ -156,7 +156,7 @@ talus_module(analysis USES core)
 talus_module(prep USES core h5)
 talus_module(io USES core h5 bodies laws contacts solver scenes analysis)
 talus_module(protocols USES core bodies solver scenes analysis prep io)
-talus_module(problem USES core parallel h5 contacts solver domain)
+talus_module(problem USES core parallel h5 laws contacts solver domain)
 
 # Every library module, for the tests and benchmarks.
 add_library(talus_lib INTERFACE)

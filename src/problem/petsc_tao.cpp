@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "talus/core/error.hpp"
+#include "talus/laws/local_problem.hpp"
 
 namespace talus::problem {
 
@@ -534,14 +535,14 @@ TraceResult trace_tao(const ContactProblem& p, const Solution* reference,
         const Real n_k = settings.tresca_bounds
                              ? settings.tresca_bounds->rn[static_cast<std::size_t>(k)]
                              : xa[o] * sa[o];
-        const Real nn = std::max(0.0, n_k + cs.na);
-        la[o] = -cs.na / sa[o];
+        const laws::ImpulseBox box = laws::impulse_box(cs.mu, cs.mu_r_l, cs.na, n_k);
+        la[o] = box.n_min / sa[o];
         ha[o] = inf;
-        la[o + 1] = -cs.mu * nn / sa[o + 1];
-        ha[o + 1] = cs.mu * nn / sa[o + 1];
+        la[o + 1] = -box.t_max / sa[o + 1];
+        ha[o + 1] = box.t_max / sa[o + 1];
         if (d == 3) {
-          la[o + 2] = -cs.mu_r_l * nn / sa[o + 2];
-          ha[o + 2] = cs.mu_r_l * nn / sa[o + 2];
+          la[o + 2] = -box.s_max / sa[o + 2];
+          ha[o + 2] = box.s_max / sa[o + 2];
         }
       }
       check(VecRestoreArrayRead(x.obj, &xa), "VecRestoreArrayRead");

@@ -1,14 +1,19 @@
 #include "talus/solver/nlgs.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 #include <random>
 #include <sstream>
+#include <utility>
 
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
+#include "talus/laws/coulomb.hpp"
 #include "talus/laws/local_solve.hpp"
+#include "talus/laws/rolling.hpp"
+#include "talus/laws/signorini.hpp"
 
 namespace talus::solver {
 
@@ -51,7 +56,7 @@ inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict
   if constexpr (!Coupled) {
     const Real un = dv.dot(c.n) + c.shift_n;  // current local velocities
     const Real ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] + c.shift_t;
-    r.n = std::max(Cohesion ? -c.na : 0.0, c.rn - un * c.inv_wnn);
+    r.n = laws::SignoriniNormal::increment(c.rn, un, c.inv_wnn, Cohesion ? -c.na : 0.0);
     const Real nn = Cohesion ? r.n + c.na : r.n;
     if constexpr (Rolling) {
       // The 2x2 box QP over (T, S) takes the free velocities (this contact's T, S removed).
@@ -60,8 +65,7 @@ inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict
           c.wtt, c.wtr, c.inv_wtt, c.inv_wrr, c.inv_det_tr, ut - c.wtt * c.rt - c.wtr * c.rs,
           ur - c.wtr * c.rt - c.wrr * c.rs, c.mu * nn, c.mu_r_l * nn, r.t, r.s);
     } else {
-      const Real bound = c.mu * nn;
-      r.t = std::clamp(c.rt - ut * c.inv_wtt, -bound, bound);
+      r.t = laws::CoulombFriction::increment(c.rt, ut, c.inv_wtt, c.mu * nn);
     }
   } else {
     // Current local velocities, then the free part (without this contact's impulse).
@@ -110,14 +114,25 @@ inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict
   }
 }
 
-/// The sweep kernel. Template parameters are the scene's features, so that a frictional,
-/// non-cohesive scene runs the shortest loop (no rolling row, no adhesion loads). Contacts
-/// are taken in the order of `order` (Nlgs::schedule: the list order's Gauss-Seidel sweep,
-/// with independent neighbours swapped so the core can overlap consecutive updates), or in
-/// list order when it is null.
-template <bool Rolling, bool Cohesion, bool Coupled, bool Measure>
+/// The kernel's template code: one bit per feature (KernelFeatures).
+enum KernelBit : unsigned { kRolling = 1u << 0, kCohesion = 1u << 1, kCoupled = 1u << 2 };
+constexpr unsigned kKernelBits = 3;
+
+constexpr unsigned kernel_code(const KernelFeatures& f) {
+  return (f.rolling ? kRolling : 0u) | (f.cohesion ? kCohesion : 0u) | (f.coupled ? kCoupled : 0u);
+}
+
+/// The sweep kernel. The template code is the scene's features (the law parts its pair laws
+/// use, laws/registry.hpp, and the walls), so that a frictional, non-cohesive scene runs the
+/// shortest loop (no rolling row, no adhesion loads). Contacts are taken in the order of
+/// `order` (Nlgs::schedule: the list order's Gauss-Seidel sweep, with independent neighbours
+/// swapped so the core can overlap consecutive updates), or in list order when it is null.
+template <unsigned Code, bool Measure>
 SweepMeasures sweep_kernel(std::vector<ContactSolve>& contacts, SolverBodies& bodies,
                            const std::uint32_t* order, Real relaxation) {
+  constexpr bool Rolling = (Code & kRolling) != 0;
+  constexpr bool Cohesion = (Code & kCohesion) != 0;
+  constexpr bool Coupled = (Code & kCoupled) != 0;
   SweepMeasures m;
   Vec2* __restrict v = bodies.v.data();
   Real* __restrict w = bodies.w.data();
@@ -138,28 +153,20 @@ SweepMeasures sweep_kernel(std::vector<ContactSolve>& contacts, SolverBodies& bo
 using KernelFn = SweepMeasures (*)(std::vector<ContactSolve>&, SolverBodies&, const std::uint32_t*,
                                    Real);
 
+/// Every combination of features, instantiated from the feature bits: entry `code` is the
+/// kernel of kernel_code(f) == code.
+template <bool Measure, unsigned... Code>
+constexpr std::array<KernelFn, sizeof...(Code)> kernel_table(
+    std::integer_sequence<unsigned, Code...>) {
+  return {&sweep_kernel<Code, Measure>...};
+}
+
 template <bool Measure>
 KernelFn pick_kernel(const KernelFeatures& f) {
-  // One dispatch per sweep; every combination is instantiated.
-  const int code = (f.rolling ? 4 : 0) | (f.cohesion ? 2 : 0) | (f.coupled ? 1 : 0);
-  switch (code) {
-    case 0:
-      return &sweep_kernel<false, false, false, Measure>;
-    case 1:
-      return &sweep_kernel<false, false, true, Measure>;
-    case 2:
-      return &sweep_kernel<false, true, false, Measure>;
-    case 3:
-      return &sweep_kernel<false, true, true, Measure>;
-    case 4:
-      return &sweep_kernel<true, false, false, Measure>;
-    case 5:
-      return &sweep_kernel<true, false, true, Measure>;
-    case 6:
-      return &sweep_kernel<true, true, false, Measure>;
-    default:
-      return &sweep_kernel<true, true, true, Measure>;
-  }
+  // One dispatch per sweep.
+  static constexpr auto table =
+      kernel_table<Measure>(std::make_integer_sequence<unsigned, 1u << kKernelBits>{});
+  return table[kernel_code(f)];
 }
 
 KernelFeatures effective(const NlgsSettings& s, const KernelFeatures& f) {

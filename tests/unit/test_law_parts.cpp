@@ -228,4 +228,14 @@ TEST(LawParts, MembraneLinkLaw) {
   EXPECT_DOUBLE_EQ(laws::MembraneLink::length(0.1, 0.05, 2.0), 0.2);
 }
 
+TEST(LawParts, ImpulseBox) {
+  const laws::ImpulseBox b = laws::impulse_box(0.5, 0.1, 2.0, 4.0);
+  EXPECT_EQ(b.n_min, -2.0);
+  EXPECT_EQ(b.t_max, 3.0);
+  EXPECT_DOUBLE_EQ(b.s_max, 0.6);
+  const laws::ImpulseBox z = laws::impulse_box(0.5, 0.1, 2.0, -3.0);  // N below -Na
+  EXPECT_EQ(z.t_max, 0.0);
+  EXPECT_EQ(z.s_max, 0.0);
+}
+
 }  // namespace
