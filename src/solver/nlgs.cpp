@@ -56,7 +56,7 @@ inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict
   if constexpr (!Coupled) {
     const Real un = dv.dot(c.n) + c.shift_n;  // current local velocities
     const Real ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] + c.shift_t;
-    r.n = laws::SignoriniNormal::increment(c.rn, un, c.inv_wnn, Cohesion ? -c.na : 0.0);
+    r.n = laws::SignoriniNormal::increment<Cohesion>(c, un);
     const Real nn = Cohesion ? r.n + c.na : r.n;
     if constexpr (Rolling) {
       // The 2x2 box QP over (T, S) takes the free velocities (this contact's T, S removed).
@@ -65,7 +65,7 @@ inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict
           c.wtt, c.wtr, c.inv_wtt, c.inv_wrr, c.inv_det_tr, ut - c.wtt * c.rt - c.wtr * c.rs,
           ur - c.wtr * c.rt - c.wrr * c.rs, c.mu * nn, c.mu_r_l * nn, r.t, r.s);
     } else {
-      r.t = laws::CoulombFriction::increment(c.rt, ut, c.inv_wtt, c.mu * nn);
+      r.t = laws::CoulombFriction::increment(c, ut, nn);
     }
   } else {
     // Current local velocities, then the free part (without this contact's impulse).

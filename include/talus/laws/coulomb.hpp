@@ -19,11 +19,14 @@ struct CoulombFriction {
   static constexpr unsigned features(const Params&) { return kNoFeature; }
   static void derive(const Params& p, const StepInput&, StepTerms& out) { out.mu = p.friction; }
 
-  /// The sweep kernel's update without the rolling row, from the current relative tangential
-  /// velocity u_t (impulse included, shift added): T' = clamp(T - u_t / W_tt, +-bound), with
-  /// bound = mu (N' + Na) and the stored 1 / W_tt.
-  static Real increment(Real rt, Real ut, Real inv_wtt, Real bound) {
-    return std::clamp(rt - ut * inv_wtt, -bound, bound);
+  /// The sweep kernel's update of contact record `c` (contacts::ContactSolve: rt, mu, inv_wtt)
+  /// without the rolling row, from its current relative tangential velocity u_t (impulse
+  /// included, shift added) and nn = N' + Na: T' = clamp(T - u_t / W_tt, +-mu nn) with the
+  /// stored 1 / W_tt.
+  template <class Contact>
+  static Real increment(const Contact& c, Real ut, Real nn) {
+    const Real bound = c.mu * nn;
+    return std::clamp(c.rt - ut * c.inv_wtt, -bound, bound);
   }
 };
 

@@ -22,11 +22,12 @@ struct SignoriniNormal {
     if (in.g_star > 0) out.shift_n += in.g_star / (in.theta * in.dt);
   }
 
-  /// The sweep kernel's update from the current relative normal velocity u_n (impulse
-  /// included, shift added): N' = max(-Na, N - u_n / W_nn), with floor = -Na (0 without
-  /// adhesion) and the stored 1 / W_nn.
-  static Real increment(Real rn, Real un, Real inv_wnn, Real floor) {
-    return std::max(floor, rn - un * inv_wnn);
+  /// The sweep kernel's update of contact record `c` (contacts::ContactSolve: rn, na, inv_wnn)
+  /// from its current relative normal velocity u_n (impulse included, shift added):
+  /// N' = max(-Na, N - u_n / W_nn) with the stored 1 / W_nn; Na = 0 without adhesion.
+  template <bool Adhesion, class Contact>
+  static Real increment(const Contact& c, Real un) {
+    return std::max(Adhesion ? -c.na : 0.0, c.rn - un * c.inv_wnn);
   }
 };
 
