@@ -296,6 +296,25 @@ def sample_suffix(seed):
     return "_v2.5" if seed == 1 else f"_v2.5_s{seed}"
 
 
+def fit_states(mc, runs_by_window, fields):
+    """Mohr-Coulomb fits of mohr_coulomb.read_run results: the peak (default window) and the
+    residual of each window, keyed "peak", "residual_<window>"; a state with fewer than two
+    distinct pressures is left out."""
+    fits = {}
+    for w, runs in runs_by_window.items():
+        for state_name in ("peak", "residual"):
+            if state_name == "peak" and w != "default":
+                continue
+            used = [r for r in runs if r and state_name in r["states"]]
+            if len({r["pressure"] for r in used}) < 2:
+                continue
+            fit = mc.fit_envelope([r["states"][state_name][0] for r in used],
+                                  [r["states"][state_name][1] for r in used])
+            key = state_name if state_name == "peak" else f"residual_{w}"
+            fits[key] = {k: fit[k] for k in fields}
+    return fits
+
+
 def ensemble(args):
     """Per-sample and pooled Mohr-Coulomb fits of every sample with all three pressures."""
     import numpy as np
@@ -312,7 +331,11 @@ def ensemble(args):
             if not all(s and s.get("completed") for s in sums):
                 continue
             entry = {"seed": seed, "runs": {}}
-            for p, c, s in zip(PRESSURES, cases, sums):
+            # Each run's peak and residual states, the residual over each window (the fixed
+            # window's from the observables; a run that ended before it has none).
+            rr = {w: [mc.read_run(talus_h5.summary_path(run_file(c)), False, "thesis", window)
+                      for c in cases] for w, window in windows.items()}
+            for p, c, s, fixed_run in zip(PRESSURES, cases, sums, rr["fixed"]):
                 eq = phi = None
                 with talus_h5.open_file(run_file(c)) as f:
                     def ob(name):
@@ -325,12 +348,7 @@ def ensemble(args):
                 for lo, hi in zip(EQ_BINS[:-1], EQ_BINS[1:]):
                     sel = (eq >= lo) & (eq < hi)
                     bins.append(float(phi[sel].mean()) if sel.any() else None)
-                try:
-                    fixed = mc.residual_in_window(talus_h5.summary_path(run_file(c)),
-                                                  *RESIDUAL_WINDOW)
-                except ValueError as e:  # the test ended before the window: no fixed residual
-                    print(f"{c}: {e}", file=sys.stderr)
-                    fixed = None
+                fixed = (fixed_run or {"states": {}})["states"].get("residual")
                 entry["runs"][p] = {
                     "case": c, "peak_phi_deg": state(s, "peak", "phi_deg"),
                     "peak_eps_q": state(s, "peak", "eps_q"),
@@ -343,35 +361,13 @@ def ensemble(args):
                     "anchor_pull_end_over_sigma1": None if pull is None else
                     float(pull[-1] / s["residual"]["sigma1"])}
                 curves.append((mat, seed, p, eq, phi))
-            for w, window in windows.items():
-                rr = [mc.read_run(talus_h5.summary_path(run_file(c)), False, "thesis", window)
-                      for c in cases]
-                runs_by_window[w] += rr
-                for state_name in ("peak", "residual"):
-                    if state_name == "peak" and w != "default":
-                        continue
-                    used = [r for r in rr if state_name in r["states"]]
-                    if len(used) < 2:
-                        continue
-                    fit = mc.fit_envelope([r["states"][state_name][0] for r in used],
-                                          [r["states"][state_name][1] for r in used])
-                    key = state_name if state_name == "peak" else f"residual_{w}"
-                    entry[key] = {k: fit[k] for k in ("phi_deg", "c", "n")}
+            for w in windows:
+                runs_by_window[w] += rr[w]
+            entry.update(fit_states(mc, rr, ("phi_deg", "c", "n")))
             per_sample.append(entry)
         if not per_sample:
             continue
-        pooled = {}
-        for w in windows:
-            for state_name in ("peak", "residual"):
-                if state_name == "peak" and w != "default":
-                    continue
-                used = [r for r in runs_by_window[w] if state_name in r["states"]]
-                if len({r["pressure"] for r in used}) < 2:
-                    continue
-                fit = mc.fit_envelope([r["states"][state_name][0] for r in used],
-                                      [r["states"][state_name][1] for r in used])
-                key = state_name if state_name == "peak" else f"residual_{w}"
-                pooled[key] = {k: fit[k] for k in ("phi_deg", "phi_err_deg", "c", "c_err", "n")}
+        pooled = fit_states(mc, runs_by_window, ("phi_deg", "phi_err_deg", "c", "c_err", "n"))
         spread = {}
         for key in ("peak", "residual_default", "residual_fixed"):
             for field in ("phi_deg", "c"):
