@@ -411,11 +411,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         log::info("created " + std::to_string(n) + " cement bonds at step " + std::to_string(s));
       }
       if (protocol) protocol->before_step(sim);
-      // The force window of the next contact snapshot starts window_steps steps before it.
-      if (window_steps > 1 && contacts_every > 0 &&
-          (sim.step_index() + window_steps) % contacts_every == 0)
-        sim.start_force_window();
-      const solver::StepReport& rep = sim.step();
+      const solver::StepReport& rep = sim.step();  // starts the force windows (set above)
       counters.total_sweeps += rep.solve.sweeps;
       if (protocol) protocol_done = protocol->after_step(sim);
       const bool last = s + 1 == plan.n_steps || protocol_done;

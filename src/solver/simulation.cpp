@@ -452,6 +452,11 @@ const StepReport& Simulation::step() {
   const Real dt = step_settings_.dt, theta = step_settings_.theta;
   const Real t_mid = time_ + theta * dt, t_end = time_ + dt;
 
+  // The force window of the next windowed contact snapshot starts window_length_ steps
+  // before it (set_force_windows).
+  if (window_length_ > 1 && window_every_ > 0 &&
+      (step_index_ + window_length_) % window_every_ == 0)
+    start_force_window();
   if (coupling_) coupling_->begin_step(*this);  // refreshes the ghosts: the count changes
   const Index n_disks = disks_.size();
   prepare_bodies();

@@ -114,3 +114,28 @@ TEST(ForceWindow, MeanForceOfAWindowAtRestIsTheWeight) {
   EXPECT_NEAR(c.window_rn / (10 * dt), d.mass * kG, 1e-9 * d.mass * kG);
   EXPECT_NEAR(c.window_rt / (10 * dt), 0.0, 1e-9 * d.mass * kG);
 }
+
+TEST(ForceWindow, StepStartsTheRunsWindowsBeforeEachSnapshot) {
+  // set_force_windows(4, 10): step() itself starts a window 4 steps before every multiple of
+  // 10, so at steps 10, 20, 30 the window is full and holds exactly the last 4 steps'
+  // impulses; at the steps between it is not a full snapshot window.
+  Drop d = drop(0.0, 0.0);
+  solver::Simulation& sim = *d.sim;
+  sim.set_force_windows(4, 10);
+  std::vector<Real> rn;  // the contact's normal impulse of every step
+  for (int k = 1; k <= 30; ++k) {
+    sim.step();
+    ASSERT_EQ(sim.contacts().size(), 1u);
+    rn.push_back(sim.contacts().solve()[0].rn);
+    const bool snapshot = k % 10 == 0;
+    EXPECT_EQ(sim.force_window_full(), snapshot) << "step " << k;
+    if (k % 10 >= 7) {
+      EXPECT_EQ(sim.force_window_steps(), k % 10 - 6) << "step " << k;
+    }
+    if (snapshot) {
+      EXPECT_EQ(sim.force_window_steps(), 4);
+      const Real sum = rn[k - 4] + rn[k - 3] + rn[k - 2] + rn[k - 1];
+      EXPECT_EQ(sim.contacts().info()[0].window_rn, sum) << "step " << k;
+    }
+  }
+}

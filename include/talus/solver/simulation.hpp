@@ -107,8 +107,10 @@ class Simulation {
   std::int64_t force_window_steps() const { return window_steps_; }
   /// The run's force windows, set once by the run driver: their length in steps
   /// (output.contacts_average / dt; 1: the snapshots take one step's impulses) and the steps
-  /// between the contact snapshots they end at. force_window_full(): this step is the step of
-  /// a windowed contact snapshot and its window is complete.
+  /// between the contact snapshots they end at. With length > 1 and snapshot_every > 0, step()
+  /// starts each window itself, `length` steps before every multiple of snapshot_every (the
+  /// one place of that rule). force_window_full(): this step is the step of a windowed contact
+  /// snapshot and its window is complete.
   void set_force_windows(std::int64_t length, std::int64_t snapshot_every) {
     window_length_ = length;
     window_every_ = snapshot_every;
