@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """Time-step study of the simple shear test (issue 14, part 5).
 
-Runs one case of input/shear_small.toml (600 disks) with a given time step and extra
---set overrides, analyses it, prints one CSV row and appends it to the results CSV.
+Runs one case of input/shear_small.toml (600 disks; another shear scene with --scene, e.g.
+input/shear.toml at thesis size) with a given time step and extra --set overrides, analyses
+it, prints one CSV row and appends it to the results CSV.
 
     talus prepare input/shear_small.toml --set sample.file=prepared/shear_small.sample.h5
     tools/shear_dt_study.py CASE DT [--set key=value ...] [--bin talus] [--gamma 1.0]
@@ -31,6 +32,7 @@ import os
 import subprocess
 import sys
 import time
+import tomllib
 
 import numpy as np
 
@@ -87,7 +89,9 @@ def main():
     if r.returncode != 0:
         sys.exit(f"run failed ({r.returncode}):\n{r.stderr[-3000:]}")
     wall = time.time() - t0
-    h5 = os.path.join(out, "shear_small.h5")
+    with open(a.scene, "rb") as sf:
+        scene = tomllib.load(sf)
+    h5 = os.path.join(out, scene["output"]["file"])
     an = talus_h5.analysis_path(h5)
     r = subprocess.run([a.bin, "analyse", h5, "--frames", "all", "--overwrite", "-o", an],
                        env=env, capture_output=True, text=True)
@@ -109,8 +113,7 @@ def main():
         df = np.diff(fy)
         dF_rel = float(np.sqrt(np.mean(df ** 2)) / np.mean(fy))
         F_cv = float(np.std(fy) / np.mean(fy))
-        length = 30.0
-        sigmaL = 1e6 * length
+        sigmaL = float(scene["shear"]["pressure"]) * float(scene["sample"]["width"])
         z_otf = obs("coordination", "shear")[sel]
         sweeps = obs("sweeps")[sel]
         resid = obs("residual")[sel]
