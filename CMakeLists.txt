@@ -30,6 +30,7 @@ if(NOT HDF5_IS_PARALLEL)
 endif()
 
 find_package(tomlplusplus 3 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)  # the cross-section files (GeoJSON)
 
 find_package(PkgConfig REQUIRED)
 set(TALUS_HAVE_PETSC OFF)
@@ -82,8 +83,8 @@ add_custom_target(talus_build_info
 # and modules before it. This list is the one place the order is written: talus_module()
 # refuses a link against a later module, and tools/check_layers.py (the layers.* tests) checks
 # every #include "talus/<module>/..." against it.
-set(TALUS_MODULES core parallel h5 geometry bodies detection laws contacts solver domain scenes
-                  analysis prep io protocols problem app)
+set(TALUS_MODULES core parallel h5 geometry geology bodies detection laws contacts solver domain
+                  scenes analysis prep io protocols problem app)
 # The modules that may call MPI directly (MPI_ names, <mpi.h>), also checked by
 # tools/check_layers.py; the others go through parallel/ or a solver::Coupling.
 set(TALUS_MPI_MODULES parallel domain io app)
@@ -145,6 +146,10 @@ add_dependencies(talus_core talus_build_info)
 talus_module(parallel USES core)
 talus_module(h5 USES core)
 talus_module(geometry USES core)
+talus_module(geology USES core)
+target_link_libraries(talus_geology PRIVATE nlohmann_json::nlohmann_json)  # GeoJSON
+# Boost 1.74 Geometry includes headers Boost itself deprecated (a #pragma message each).
+target_compile_definitions(talus_geology PRIVATE BOOST_ALLOW_DEPRECATED_HEADERS)
 talus_module(bodies USES core geometry)
 talus_module(detection USES core geometry bodies)
 talus_module(laws USES core)
