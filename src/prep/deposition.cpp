@@ -68,18 +68,110 @@ std::string fmt(Real v) {
   return os.str();
 }
 
+/// A vertically convex box: its floor and its lid (y mirrored: -y, so that the lid is a floor
+/// too), each a chain of corners with x strictly increasing, from the left end to the right.
+struct Outline {
+  std::vector<Vec2> floor, lid;
+};
+
+/// The floor and lid of spec.polygon; InputError naming the corner where the ring is not a
+/// vertically convex polygon.
+Outline outline_of(std::vector<Vec2> ring) {
+  auto bad = [](const std::string& msg) {
+    throw InputError(std::vector<Diagnostic>{Diagnostic{"", 0, "deposition.polygon", msg}});
+  };
+  const std::size_t n = ring.size();
+  if (n < 3) bad("the box polygon needs at least three corners, got " + std::to_string(n));
+  Real twice = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!std::isfinite(ring[k].x()) || !std::isfinite(ring[k].y()))
+      bad("corner " + std::to_string(k) + " is not finite");
+    const Vec2& a = ring[k];
+    const Vec2& b = ring[(k + 1) % n];
+    twice += a.x() * b.y() - a.y() * b.x();
+  }
+  if (!(twice != 0)) bad("the box polygon has zero area");
+  if (twice < 0) std::reverse(ring.begin(), ring.end());  // counter-clockwise from here
+  std::size_t ll = 0;  // the lowest of the leftmost corners: the floor starts there
+  for (std::size_t k = 1; k < n; ++k)
+    if (ring[k].x() < ring[ll].x() || (ring[k].x() == ring[ll].x() && ring[k].y() < ring[ll].y()))
+      ll = k;
+  auto at = [&](std::size_t k) -> const Vec2& { return ring[(ll + k) % n]; };
+  auto not_convex = [&](std::size_t k) {
+    const Vec2& c = at(k);
+    bad("the box polygon is not vertically convex at its corner (" + fmt(c.x()) + ", " +
+        fmt(c.y()) + "): the deposition needs every vertical line to cross the box once " +
+        "(a floor and a lid that are graphs of x, vertical edges only at the two ends)");
+  };
+  Outline o;
+  std::size_t k = 0;
+  o.floor.push_back(at(0));
+  while (k + 1 < n && at(k + 1).x() > at(k).x()) o.floor.push_back(at(++k));
+  const Real x_max = o.floor.back().x();
+  while (k + 1 < n && at(k + 1).x() == x_max && at(k + 1).y() > at(k).y()) ++k;  // right wall
+  std::vector<Vec2> lid{at(k)};
+  while (k + 1 < n && at(k + 1).x() < at(k).x()) lid.push_back(at(++k));
+  const Real x_min = at(0).x();
+  if (lid.back().x() != x_min || o.floor.size() < 2) not_convex(k);
+  while (k + 1 < n && at(k + 1).x() == x_min && at(k + 1).y() < at(k).y()) ++k;  // left wall
+  if (k + 1 != n) not_convex(k + 1);
+  for (const Vec2& v : o.floor)
+    if (v.x() == x_max && &v != &o.floor.back()) not_convex(k);
+  for (auto it = lid.rbegin(); it != lid.rend(); ++it) o.lid.push_back(Vec2(it->x(), -it->y()));
+  return o;
+}
+
+/// The lowest centre height of a disk of radius r at abscissa x that stays at least r from
+/// the chain (corners with x increasing) and above it: the maximum over the chain's segments
+/// (offset by r along their upward normal, where the foot lies on the segment) and corners
+/// (circles of radius r) within reach; -inf when none is.
+Real chain_height(const std::vector<Vec2>& c, Real x, Real r) {
+  Real h = -kInf;
+  const std::size_t n = c.size();
+  // The first segment k whose right end reaches x - r.
+  std::size_t k =
+      static_cast<std::size_t>(std::lower_bound(c.begin(), c.end(), x - r,
+                                                [](const Vec2& v, Real v0) { return v.x() < v0; }) -
+                               c.begin());
+  if (k > 0) --k;
+  for (; k < n && c[k].x() <= x + r; ++k) {
+    const Real dx = x - c[k].x();
+    if (std::abs(dx) <= r) h = std::max(h, c[k].y() + std::sqrt(r * r - dx * dx));
+    if (k + 1 < n) {
+      const Vec2 d = c[k + 1] - c[k];
+      const Real len = d.norm();
+      const Vec2 t = d / len, nrm(-t.y(), t.x());
+      const Real lambda = (x - c[k].x() - nrm.x() * r) / t.x();
+      if (lambda >= 0 && lambda <= len) h = std::max(h, c[k].y() + nrm.y() * r + lambda * t.y());
+    }
+  }
+  return h;
+}
+
+Real lowest_floor(const Outline& o) {
+  Real y = kInf;
+  for (const Vec2& v : o.floor) y = std::min(y, v.y());
+  return y;
+}
+
 void validate(const DepositionSpec& s) {
   std::vector<Diagnostic> errors;
   auto add = [&](const std::string& key, const std::string& msg) {
     errors.push_back(Diagnostic{"", 0, "deposition." + key, msg});
   };
-  if (!std::isfinite(s.x_min) || !std::isfinite(s.x_max) || !(s.x_max > s.x_min))
+  Real x_min = s.x_min, x_max = s.x_max;
+  if (!s.polygon.empty()) {
+    if (s.periodic) add("polygon", "a box polygon cannot be periodic");
+    const Outline o = outline_of(s.polygon);  // throws on a bad polygon
+    x_min = o.floor.front().x();
+    x_max = o.floor.back().x();
+  } else if (!std::isfinite(s.x_min) || !std::isfinite(s.x_max) || !(s.x_max > s.x_min))
     add("x_max", "the box needs finite x_min < x_max (got x_min = " + fmt(s.x_min) +
                      " m, x_max = " + fmt(s.x_max) + " m)");
   if (!std::isfinite(s.y_floor)) add("y_floor", "y_floor must be finite, got " + fmt(s.y_floor));
   if (!std::isfinite(s.resolution) || !(s.resolution > 0) || s.resolution > 1)
     add("resolution", "resolution must be in (0, 1], got " + fmt(s.resolution));
-  const Real width = s.x_max - s.x_min;
+  const Real width = x_max - x_min;
   for (std::size_t k = 0; k < s.radii.size(); ++k) {
     const Real r = s.radii[k];
     const std::string key = "radii[" + std::to_string(k) + "]";
@@ -97,10 +189,12 @@ class Depositor {
  public:
   explicit Depositor(const DepositionSpec& spec)
       : s_(spec),
-        x0_(spec.x_min),
-        x1_(spec.x_max),
-        len_(spec.x_max - spec.x_min),
-        yf_(spec.y_floor),
+        poly_(!spec.polygon.empty()),
+        outline_(poly_ ? outline_of(spec.polygon) : Outline{}),
+        x0_(poly_ ? outline_.floor.front().x() : spec.x_min),
+        x1_(poly_ ? outline_.floor.back().x() : spec.x_max),
+        len_(x1_ - x0_),
+        yf_(poly_ ? lowest_floor(outline_) : spec.y_floor),
         periodic_(spec.periodic),
         rng_(spec.seed) {
     const auto [lo, hi] = std::minmax_element(spec.radii.begin(), spec.radii.end());
@@ -114,6 +208,9 @@ class Depositor {
     ncol_ = std::max(1, static_cast<int>(std::ceil(len_ / (spec.resolution * r_min_))));
     cw_ = len_ / ncol_;
     col_h_.assign(ncol_, yf_);
+    if (poly_)  // the floor's own height at each column's centre
+      for (int c = 0; c < ncol_; ++c)
+        col_h_[c] = chain_height(outline_.floor, x0_ + (c + 0.5) * cw_, 0);
     col_top_.assign(ncol_, -1);
     floor_columns_ = ncol_;
     col_cov_.assign(ncol_, -kInf);
@@ -148,6 +245,7 @@ class Depositor {
         ++res.checks;
         if (valid(cand.x, cand.y, r)) group_.push_back(cand);
       }
+      if (group_.empty() && poly_ && s_.until_full) break;  // the box is full
       if (group_.empty())
         throw RuntimeError("deposition: no valid position for disk " + std::to_string(k) +
                            " (radius " + fmt(r) + " m)");
@@ -225,6 +323,13 @@ class Depositor {
 
   // ---- candidates ---------------------------------------------------------------------------
   void push(Real x, Real y, Real r, int a, int b) {
+    if (poly_) {
+      if (!std::isfinite(y) || x < x0_ + r - kEps * r || x > x1_ - r + kEps * r) return;
+      if (y < chain_height(outline_.floor, x, r) - kEps * r) return;  // under the floor
+      if (-y < chain_height(outline_.lid, x, r) - kEps * r) return;   // above the lid
+      heap_.push_back(Candidate{y, x, a, b});
+      return;
+    }
     if (y < yf_ + r - kEps * r) return;
     if (periodic_) {
       x = wrap(x);
@@ -240,7 +345,9 @@ class Depositor {
     // A valid floor position leaves the floor visible from above at its abscissa, so in the
     // column that contains it: no floor column left, no floor candidate.
     floor_ = floor_columns_ > 0;
-    if (floor_ && !periodic_) {
+    if (floor_ && poly_) {
+      floor_valleys(r);
+    } else if (floor_ && !periodic_) {
       push(x0_ + r, yr, r, kLeftWall, kFloor);
       push(x1_ - r, yr, r, kRightWall, kFloor);
     } else if (floor_ && c_.empty()) {
@@ -268,7 +375,9 @@ class Depositor {
   void single(int i, Real r) {
     const Vec2& ci = c_[i];
     const Real ri = r + rad_[i];
-    if (floor_) {
+    if (floor_ && poly_) {
+      floor_and_disk(i, r);
+    } else if (floor_) {
       const Real yr = yf_ + r, dy = yr - ci.y();
       if (ci.y() > yr + kEps * ri) {  // disk i overhangs the floor: positions grazing its side
         push(ci.x() - ri, yr, r, i, kFloor);
@@ -322,6 +431,146 @@ class Depositor {
     }
     for (Real dx : {raw - len_, raw, raw + len_})
       if (std::abs(dx) < rs) one(dx);
+  }
+
+  // ---- a polygon's floor --------------------------------------------------------------------
+  /// push() for a position meant to rest on the floor: only when it is on the floor's offset
+  /// surface (not above it: a crossing of two offset lines beyond their segments) and at rest
+  /// under gravity: the x of its contact points (with the floor's segments and corners it
+  /// touches, and with its supports a and b) lie on both sides of its centre (on a horizontal
+  /// segment the contact is under the centre: neutral, as on the flat floor).
+  void push_on_floor(Real x, Real y, Real r, int a, int b) {
+    if (y > chain_height(outline_.floor, x, r) + kEps * r) return;
+    Real lo = kInf, hi = -kInf;
+    auto contact = [&](Real cx) {
+      lo = std::min(lo, cx);
+      hi = std::max(hi, cx);
+    };
+    floor_contacts(x, y, r, contact);
+    for (int sup : {a, b}) {
+      if (sup >= 0) contact(x + r * (c_[sup].x() - x) / (r + rad_[sup]));
+      if (sup == kLeftWall) contact(x0_);
+      if (sup == kRightWall) contact(x1_);
+    }
+    const Real tol = kEps * r;
+    if (!(lo <= x + tol && hi >= x - tol)) return;  // rolls off: not a resting position
+    push(x, y, r, a, b);
+  }
+
+  /// Calls contact(x of the contact point) for each floor segment and corner that the disk
+  /// (x, y, r) touches (within the contact tolerance).
+  template <class F>
+  void floor_contacts(Real x, Real y, Real r, F&& contact) const {
+    const std::vector<Vec2>& f = outline_.floor;
+    const std::size_t n = f.size();
+    const Real tol = kEps * r;
+    std::size_t k = static_cast<std::size_t>(
+        std::lower_bound(f.begin(), f.end(), x - r,
+                         [](const Vec2& v, Real v0) { return v.x() < v0; }) -
+        f.begin());
+    if (k > 0) --k;
+    for (; k < n && f[k].x() <= x + r; ++k) {
+      if (std::abs((Vec2(x, y) - f[k]).norm() - r) <= tol) contact(f[k].x());
+      if (k + 1 < n) {
+        const Vec2 d = f[k + 1] - f[k];
+        const Real len = d.norm();
+        const Vec2 t = d / len, nrm(-t.y(), t.x()), w = Vec2(x, y) - f[k];
+        const Real along = w.dot(t);
+        if (along >= -tol && along <= len + tol && std::abs(w.dot(nrm) - r) <= tol)
+          contact(x - r * nrm.x());
+      }
+    }
+  }
+
+  /// Floor candidates of a polygon box: the positions touching two of its floor's segments and
+  /// corners (its valleys, and the ends of every offset segment), and touching a wall and the
+  /// floor. push() keeps those that no other part of the floor or lid excludes.
+  void floor_valleys(Real r) {
+    const std::vector<Vec2>& f = outline_.floor;
+    const std::size_t n = f.size();
+    auto on_floor = [&](Real x, int a) { push_on_floor(x, chain_height(f, x, r), r, a, kFloor); };
+    on_floor(x0_ + r, kLeftWall);
+    on_floor(x1_ - r, kRightWall);
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+      const Vec2 t = (f[k + 1] - f[k]).normalized(), nk(-t.y(), t.x());
+      const Vec2 p0 = f[k] + r * nk, p1 = f[k + 1] + r * nk;  // the offset segment's ends
+      push_on_floor(p0.x(), p0.y(), r, kFloor, kFloor);
+      push_on_floor(p1.x(), p1.y(), r, kFloor, kFloor);
+      // Its crossings with the offset segments and corner circles of the floor within reach.
+      for (std::size_t j = k + 1; j < n && f[j].x() <= f[k + 1].x() + 2 * r; ++j) {
+        if (j + 1 < n) {
+          const Vec2 u = (f[j + 1] - f[j]).normalized(), nj(-u.y(), u.x());
+          const Vec2 q0 = f[j] + r * nj;
+          const Real den = t.x() * u.y() - t.y() * u.x();
+          if (den != 0) {
+            const Vec2 w = q0 - p0;
+            const Real lambda = (w.x() * u.y() - w.y() * u.x()) / den;
+            const Vec2 x = p0 + lambda * t;
+            push_on_floor(x.x(), x.y(), r, kFloor, kFloor);
+          }
+        }
+        if (j > k + 1) line_circle(p0, t, f[j], r, kFloor, kFloor, r);
+      }
+    }
+  }
+
+  /// Pushes the crossings of the line p + lambda t (|t| = 1) with the circle (c, R).
+  void line_circle(const Vec2& p, const Vec2& t, const Vec2& c, Real rad, int a, int b, Real r) {
+    const Vec2 d = p - c;
+    const Real bq = d.dot(t), cq = d.squaredNorm() - rad * rad, disc = bq * bq - cq;
+    if (disc < 0) return;
+    const Real sq = std::sqrt(disc);
+    for (Real lambda : {-bq - sq, -bq + sq}) {
+      const Vec2 x = p + lambda * t;
+      push_on_floor(x.x(), x.y(), r, a, b);
+    }
+  }
+
+  /// Polygon floor + disk i: touching disk i and one of the floor's offset segments or corner
+  /// circles, or, when disk i overhangs the floor, grazing its side.
+  void floor_and_disk(int i, Real r) {
+    const std::vector<Vec2>& f = outline_.floor;
+    const std::size_t n = f.size();
+    const Vec2& ci = c_[i];
+    const Real ri = r + rad_[i];
+    for (Real x : {ci.x() - ri, ci.x() + ri}) {
+      const Real y = chain_height(f, x, r);
+      // The side of disk i does not support it: at rest only on a horizontal floor.
+      if (ci.y() > y + kEps * ri) push_on_floor(x, y, r, kFloor, kFloor);
+    }
+    std::size_t k = static_cast<std::size_t>(
+        std::lower_bound(f.begin(), f.end(), ci.x() - ri - r,
+                         [](const Vec2& v, Real v0) { return v.x() < v0; }) -
+        f.begin());
+    if (k > 0) --k;
+    for (; k < n && f[k].x() <= ci.x() + ri + r; ++k) {
+      // Corner k: circle (f[k], r) and circle (c_i, ri), the upper crossing(s).
+      const Vec2 d = f[k] - ci;
+      const Real dist = d.norm();
+      if (dist < ri + r && dist > std::abs(ri - r)) {
+        const Real a = (ri * ri - r * r + dist * dist) / (2 * dist);
+        const Real h = std::sqrt(std::max(Real(0), ri * ri - a * a));
+        const Vec2 u = d / dist, nn(-u.y(), u.x());
+        for (Real sgn : {-1.0, 1.0}) {
+          const Vec2 x = ci + a * u + sgn * h * nn;
+          push_on_floor(x.x(), x.y(), r, i, kFloor);
+        }
+      }
+      if (k + 1 < n) {  // segment k, offset by r: only crossings whose foot is on the segment
+        const Vec2 seg = f[k + 1] - f[k];
+        const Real len = seg.norm();
+        const Vec2 t = seg / len, nk(-t.y(), t.x()), p0 = f[k] + r * nk;
+        const Vec2 dd = p0 - ci;
+        const Real bq = dd.dot(t), cq = dd.squaredNorm() - ri * ri, disc = bq * bq - cq;
+        if (disc < 0) continue;
+        const Real sq = std::sqrt(disc);
+        for (Real lambda : {-bq - sq, -bq + sq})
+          if (lambda >= -kEps * len && lambda <= len * (1 + kEps)) {
+            const Vec2 x = p0 + lambda * t;
+            push_on_floor(x.x(), x.y(), r, i, kFloor);
+          }
+      }
+    }
   }
 
   // ---- validity -----------------------------------------------------------------------------
@@ -399,6 +648,8 @@ class Depositor {
   }
 
   const DepositionSpec& s_;
+  bool poly_;        // a polygon box (spec.polygon)
+  Outline outline_;  // its floor and (mirrored) lid
   Real x0_, x1_, len_, yf_;
   bool periodic_;
   SplitMix64 rng_;

@@ -466,3 +466,264 @@ TEST(Deposition, CoarseSkylineStaysValid) {
 }
 
 }  // namespace
+
+// ---- a polygon box (the landslide's box from a cross-section) --------------------------------
+
+namespace {
+
+/// Distance from p to the segment [a, b].
+Real segment_distance(const Vec2& p, const Vec2& a, const Vec2& b) {
+  const Vec2 d = b - a;
+  const Real t = std::clamp((p - a).dot(d) / d.squaredNorm(), Real(0), Real(1));
+  return (p - (a + t * d)).norm();
+}
+
+/// Whether p is inside the ring (even-odd rule; p is not on an edge here).
+bool inside(const std::vector<Vec2>& ring, const Vec2& p) {
+  bool in = false;
+  for (std::size_t k = 0, j = ring.size() - 1; k < ring.size(); j = k++)
+    if ((ring[k].y() > p.y()) != (ring[j].y() > p.y()) &&
+        p.x() < (ring[j].x() - ring[k].x()) * (p.y() - ring[k].y()) / (ring[j].y() - ring[k].y()) +
+                    ring[k].x())
+      in = !in;
+  return in;
+}
+
+/// Disks whose centre is outside the polygon or closer than their radius to one of its edges.
+int count_outside(const std::vector<Vec2>& ring, const DepositionSpec& s,
+                  const DepositionResult& res) {
+  int bad = 0;
+  for (std::size_t k = 0; k < res.centres.size(); ++k) {
+    const Vec2& c = res.centres[k];
+    bool ok = inside(ring, c);
+    for (std::size_t e = 0; e < ring.size(); ++e)
+      if (segment_distance(c, ring[e], ring[(e + 1) % ring.size()]) < s.radii[k] * (1 - kTol))
+        ok = false;
+    if (!ok) ++bad;
+  }
+  return bad;
+}
+
+// A V-shaped floor (slopes at 45 degrees meeting at the origin), vertical walls at x = -10 and
+// 10, a flat lid at y = 20; counter-clockwise.
+const std::vector<Vec2> kValley{Vec2(-10, 10), Vec2(0, 0), Vec2(10, 10), Vec2(10, 20),
+                                Vec2(-10, 20)};
+
+}  // namespace
+
+TEST(Deposition, PolygonFirstDisksRestInTheValleyExactly) {
+  DepositionSpec s;
+  s.polygon = kValley;
+  s.radii = {1.0, 1.0};
+  const auto res = deposit(s);
+  ASSERT_EQ(res.centres.size(), 2u);
+  // The first at the bottom of the V: touching both slopes, centre sqrt(2) r above the vertex.
+  EXPECT_NEAR(res.centres[0].x(), 0.0, 1e-12);
+  EXPECT_NEAR(res.centres[0].y(), std::sqrt(2.0), 1e-12);
+  // The second on one slope against the first: on the offset line y = |x| + sqrt(2), at
+  // distance 2 from the first: x = +-sqrt(2), y = 2 sqrt(2).
+  EXPECT_NEAR(std::abs(res.centres[1].x()), std::sqrt(2.0), 1e-9);
+  EXPECT_NEAR(res.centres[1].y(), 2 * std::sqrt(2.0), 1e-9);
+}
+
+TEST(Deposition, PolygonSlopeFilledUntilFullStaysInsideWithoutOverlap) {
+  // An inclined strip like a landslide's monocline: a floor at about 21 degrees with a kink
+  // and a step, a lid 12 m above it, vertical ends; filled until no disk fits.
+  const std::vector<Vec2> ring{Vec2(0, 0),   Vec2(30, 11), Vec2(32, 11), Vec2(60, 23),
+                               Vec2(60, 35), Vec2(32, 23), Vec2(30, 23), Vec2(0, 12)};
+  DepositionSpec s;
+  s.polygon = ring;
+  s.radii = radii_uniform_volume(3000, 0.5, 2.0, 7);
+  s.until_full = true;
+  const auto res = deposit(s);
+  const std::size_t n = res.centres.size();
+  ASSERT_GT(n, 100u);
+  ASSERT_LT(n, s.radii.size());  // full before the list ran out
+  DepositionSpec placed = s;
+  placed.radii.resize(n);
+  EXPECT_EQ(count_overlaps(placed, res), 0);
+  EXPECT_EQ(count_outside(ring, placed, res), 0);
+  // Dense: the disks cover most of the box (area 360 + 22 + ... = the ring's area).
+  Real box_area = 0, disks = 0;
+  for (std::size_t k = 0; k < ring.size(); ++k) {
+    const Vec2& a = ring[k];
+    const Vec2& b = ring[(k + 1) % ring.size()];
+    box_area += 0.5 * (a.x() * b.y() - a.y() * b.x());
+  }
+  for (std::size_t k = 0; k < n; ++k) disks += talus::kPi * s.radii[k] * s.radii[k];
+  std::printf("polygon slope: %zu disks, covered fraction %.3f\n", n, disks / box_area);
+  EXPECT_GT(disks / box_area, 0.78);  // measured 0.809
+  // The same ring clockwise gives the same deposit.
+  DepositionSpec cw = s;
+  cw.polygon.assign(ring.rbegin(), ring.rend());
+  const auto again = deposit(cw);
+  ASSERT_EQ(again.centres.size(), n);
+  for (std::size_t k = 0; k < n; ++k) ASSERT_EQ(again.centres[k], res.centres[k]) << k;
+}
+
+TEST(Deposition, PolygonThatIsNotVerticallyConvexIsRefused) {
+  // A C-shape open to the right: the vertical x = 6 crosses it twice.
+  DepositionSpec s;
+  s.polygon = {Vec2(0, 0), Vec2(10, 0), Vec2(10, 4),  Vec2(4, 4),
+               Vec2(4, 6), Vec2(10, 6), Vec2(10, 10), Vec2(0, 10)};
+  s.radii = {0.5};
+  try {
+    deposit(s);
+    FAIL() << "no error";
+  } catch (const talus::InputError& e) {
+    ASSERT_EQ(e.diagnostics().size(), 1u);
+    EXPECT_EQ(e.diagnostics()[0].key, "deposition.polygon");
+    EXPECT_NE(e.diagnostics()[0].message.find("not vertically convex"), std::string::npos)
+        << e.diagnostics()[0].message;
+  }
+  s.polygon = {Vec2(0, 0), Vec2(1, 1), Vec2(2, 2)};
+  EXPECT_THROW(deposit(s), talus::InputError);  // zero area
+  s.polygon = kValley;
+  s.periodic = true;
+  EXPECT_THROW(deposit(s), talus::InputError);
+}
+
+namespace {
+
+/// Reference for a polygon box: the exact lowest resting position, reachable by a vertical
+/// fall, of a disk of radius r among `placed`, by brute force over every position touching two
+/// of: a disk, a corner of the floor, a floor segment, a wall (and the floor positions grazing
+/// a disk's side); valid when inside the polygon at least r from every edge, overlapping no
+/// disk, with no disk above it in the fall's strip, and at rest: the x of its contact points
+/// (with everything it touches: disks, edges of the polygon) on both sides of its centre.
+/// Independent of the depositor's floor height function: distances to the edges,
+/// intersections by their own formulas.
+Real brute_force_polygon(const std::vector<Vec2>& ring, const std::vector<Vec2>& placed,
+                         const std::vector<Real>& radii, Real r) {
+  std::vector<Vec2> floor;  // the lower chain: corners from the leftmost-lowest, x increasing
+  std::size_t ll = 0;
+  for (std::size_t k = 1; k < ring.size(); ++k)
+    if (ring[k].x() < ring[ll].x() || (ring[k].x() == ring[ll].x() && ring[k].y() < ring[ll].y()))
+      ll = k;
+  floor.push_back(ring[ll]);
+  for (std::size_t k = 1; k < ring.size(); ++k) {
+    const Vec2& v = ring[(ll + k) % ring.size()];
+    if (v.x() <= floor.back().x()) break;
+    floor.push_back(v);
+  }
+  const Real x0 = floor.front().x() + r, x1 = floor.back().x() - r;
+  std::vector<Vec2> cand;
+  std::vector<std::pair<Vec2, Real>> circles;  // disks (R = r_i + r) and floor corners (R = r)
+  for (std::size_t i = 0; i < placed.size(); ++i) circles.emplace_back(placed[i], radii[i] + r);
+  for (const Vec2& v : floor) circles.emplace_back(v, r);
+  struct Line {
+    Vec2 p, t;
+    Real len;
+  };
+  std::vector<Line> lines;  // floor segments offset by r, and the walls
+  for (std::size_t k = 0; k + 1 < floor.size(); ++k) {
+    const Vec2 d = floor[k + 1] - floor[k];
+    const Vec2 t = d.normalized();
+    lines.push_back(Line{floor[k] + r * Vec2(-t.y(), t.x()), t, d.norm()});
+  }
+  Real y_lo = ring[0].y(), y_hi = y_lo;  // the walls: vertical lines over the box's height
+  for (const Vec2& v : ring) {
+    y_lo = std::min(y_lo, v.y());
+    y_hi = std::max(y_hi, v.y());
+  }
+  lines.push_back(Line{Vec2(x0, y_lo), Vec2(0, 1), y_hi - y_lo});
+  lines.push_back(Line{Vec2(x1, y_lo), Vec2(0, 1), y_hi - y_lo});
+  for (const Line& l : lines) {
+    cand.push_back(l.p);
+    cand.push_back(l.p + l.len * l.t);
+  }
+  for (std::size_t a = 0; a < circles.size(); ++a) {
+    const auto& [ca, ra] = circles[a];
+    for (Real x : {ca.x() - ra, ca.x() + ra})  // grazing a side: lowest point above the floor
+      for (const Line& l : lines)
+        if (l.t.x() != 0) {
+          const Real lambda = (x - l.p.x()) / l.t.x();
+          if (lambda >= 0 && lambda <= l.len) cand.push_back(l.p + lambda * l.t);
+        }
+    for (std::size_t b = a + 1; b < circles.size(); ++b) {
+      const auto& [cb, rb] = circles[b];
+      const Vec2 d = cb - ca;
+      const Real dd = d.norm();
+      if (dd >= ra + rb || dd <= std::abs(ra - rb)) continue;
+      const Real m = (ra * ra - rb * rb + dd * dd) / (2 * dd);
+      const Real h = std::sqrt(std::max(Real(0), ra * ra - m * m));
+      const Vec2 u = d / dd, nrm(-u.y(), u.x());
+      cand.push_back(ca + m * u + h * nrm);
+      cand.push_back(ca + m * u - h * nrm);
+    }
+    for (const Line& l : lines) {
+      const Vec2 w = l.p - ca;
+      const Real bq = w.dot(l.t), disc = bq * bq - (w.squaredNorm() - ra * ra);
+      if (disc < 0) continue;
+      for (Real lambda : {-bq - std::sqrt(disc), -bq + std::sqrt(disc)})
+        if (lambda >= 0 && lambda <= l.len) cand.push_back(l.p + lambda * l.t);
+    }
+  }
+  for (std::size_t a = 0; a < lines.size(); ++a)
+    for (std::size_t b = a + 1; b < lines.size(); ++b) {
+      const Line& p = lines[a];
+      const Line& q = lines[b];
+      const Real den = p.t.x() * q.t.y() - p.t.y() * q.t.x();
+      if (den == 0) continue;
+      const Vec2 w = q.p - p.p;
+      const Real lambda = (w.x() * q.t.y() - w.y() * q.t.x()) / den;
+      cand.push_back(p.p + lambda * p.t);
+    }
+  std::sort(cand.begin(), cand.end(), [](const Vec2& p, const Vec2& q) { return p.y() < q.y(); });
+  for (const Vec2& p : cand) {
+    if (p.x() < x0 - kTol * r || p.x() > x1 + kTol * r || !inside(ring, p)) continue;
+    bool ok = true;
+    for (std::size_t e = 0; e < ring.size() && ok; ++e)
+      if (segment_distance(p, ring[e], ring[(e + 1) % ring.size()]) < r * (1 - kTol)) ok = false;
+    Real lo = std::numeric_limits<Real>::infinity(), hi = -lo;
+    for (std::size_t k = 0; k < placed.size() && ok; ++k) {
+      const Real rr = (r + radii[k]) * (1 - kTol);
+      const Vec2 d = placed[k] - p;
+      if (d.squaredNorm() < rr * rr) ok = false;                              // overlap
+      if (d.y() > kTol * (r + radii[k]) && std::abs(d.x()) < rr) ok = false;  // blocks the fall
+      if (std::abs(d.norm() - (r + radii[k])) <= 10 * kTol * (r + radii[k])) {
+        const Real cx = p.x() + r * d.x() / d.norm();
+        lo = std::min(lo, cx);
+        hi = std::max(hi, cx);
+      }
+    }
+    for (std::size_t e = 0; e < ring.size() && ok; ++e) {
+      const Vec2& a = ring[e];
+      const Vec2& b = ring[(e + 1) % ring.size()];
+      if (std::abs(segment_distance(p, a, b) - r) > 10 * kTol * r) continue;
+      const Vec2 d = b - a;
+      const Real t = std::clamp((p - a).dot(d) / d.squaredNorm(), Real(0), Real(1));
+      const Real cx = a.x() + t * d.x();
+      lo = std::min(lo, cx);
+      hi = std::max(hi, cx);
+    }
+    if (ok && lo <= p.x() + 10 * kTol * r && hi >= p.x() - 10 * kTol * r) return p.y();
+  }
+  return std::numeric_limits<Real>::quiet_NaN();
+}
+
+}  // namespace
+
+TEST(Deposition, PolygonLowestReachablePositionAgainstBruteForce) {
+  // A floor of inclined segments with a valley, a bump and a flat step, vertical ends, a lid;
+  // every disk checked against the brute force among the disks placed before it.
+  const std::vector<Vec2> ring{Vec2(0, 6),  Vec2(8, 1),  Vec2(11, 0),  Vec2(15, 2), Vec2(17, 1),
+                               Vec2(22, 1), Vec2(30, 7), Vec2(30, 30), Vec2(0, 30)};
+  DepositionSpec s;
+  s.polygon = ring;
+  s.radii = radii_uniform_volume(250, 0.6, 2.4, 29);
+  const auto res = deposit(s);
+  ASSERT_EQ(res.centres.size(), s.radii.size());
+  EXPECT_EQ(count_outside(ring, s, res), 0);
+  int lower = 0, higher = 0;
+  for (std::size_t k = 0; k < res.centres.size(); ++k) {
+    const std::vector<Vec2> before(res.centres.begin(), res.centres.begin() + k);
+    const Real r = s.radii[k];
+    const Real ref = brute_force_polygon(ring, before, s.radii, r);
+    ASSERT_TRUE(std::isfinite(ref)) << "disk " << k;
+    if (res.centres[k].y() < ref - kTol * r) ++lower;
+    if (res.centres[k].y() > ref + kTol * r) ++higher;
+  }
+  EXPECT_EQ(lower, 0);
+  EXPECT_EQ(higher, 0);
+}

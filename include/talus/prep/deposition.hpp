@@ -67,6 +67,17 @@ struct DepositionSpec {
   /// possibly slightly higher position). Smaller is more exact and slower.
   Real resolution = 1.0 / 16;
   std::uint64_t seed = 1;  ///< seeds the choice between equally low positions
+  /// Optional (the landslide's box from a cross-section): deposit into this polygon instead of
+  /// the box [x_min, x_max] above y_floor, which are then taken from it. A ring of at least
+  /// three corners, either orientation, without the repeated closing point, *vertically
+  /// convex* (every vertical line through it meets it in one interval; vertical edges only at
+  /// its left and right ends): its lower boundary is the floor (segments and corners support
+  /// disks), its ends are the walls, its upper boundary is a lid no disk may cross (a disk
+  /// enters through it, so it blocks no fall). Not with `periodic`.
+  std::vector<Vec2> polygon;
+  /// With a polygon: stop at the first disk that finds no valid position (the box is full)
+  /// instead of failing; DepositionResult::centres then holds the disks placed, in order.
+  bool until_full = false;
 };
 
 /// The deposited sample.
@@ -77,10 +88,14 @@ struct DepositionResult {
   std::int64_t checks = 0;      ///< candidates tested for validity (popped), over all disks
 };
 
-/// Deposits spec.radii one by one, each at its lowest reachable position (see above).
-/// Throws InputError for an invalid spec (x_max <= x_min, non-finite bounds, a radius <= 0 or
-/// non-finite, a disk wider than the box, resolution outside (0, 1]), naming the disk; throws
-/// RuntimeError if no valid position exists for a disk (should not happen).
+/// Deposits spec.radii one by one, each at its lowest reachable position (see above; with a
+/// polygon, the floor candidates are also the valleys of its lower boundary and the positions
+/// touching one of its segments or corners and a disk or a wall, and a candidate must stay at
+/// least r from the floor and the lid). Throws InputError for an invalid spec (x_max <= x_min,
+/// non-finite bounds, a radius <= 0 or non-finite, a disk wider than the box, resolution
+/// outside (0, 1], a polygon that is degenerate or not vertically convex, naming the corner),
+/// naming the disk; throws RuntimeError if no valid position exists for a disk (in a box
+/// without a lid this should not happen; with `until_full` it ends the deposition).
 DepositionResult deposit(const DepositionSpec& spec);
 
 }  // namespace talus::prep
