@@ -7,7 +7,7 @@ it, prints one CSV row and appends it to the results CSV.
 
     talus prepare input/shear_small.toml --set sample.file=prepared/shear_small.sample.h5
     tools/shear_dt_study.py CASE DT [--set key=value ...] [--bin talus] [--gamma 1.0]
-                      [--from 0.2] [--csv results.csv] [--keep]
+                      [--from 0.2] [--csv results.csv] [--keep] [--restart]
 
 Run from a scratch folder: the runs go to ./runs/CASE_dtDT, the rows to ./results.csv.
 With TALUS_DIAG set and a binary built with the diagnostic patch of
@@ -70,6 +70,9 @@ def main():
     ap.add_argument("--csv", default=os.path.join(HERE, "results.csv"))
     ap.add_argument("--runs", default=os.path.join(HERE, "runs"))
     ap.add_argument("--keep", action="store_true", help="keep the run's HDF5 files")
+    ap.add_argument("--restart", action="store_true",
+                    help="continue the case's run from its checkpoint (same arguments), then "
+                         "analyse it as usual")
     a = ap.parse_args()
 
     tag = f"{a.case}_dt{a.dt:g}"
@@ -82,6 +85,8 @@ def main():
            "--set", f"output.contacts_every={snap}", "--set", "output.progress_seconds=0"]
     for s in a.sets:
         cmd += ["--set", s]
+    if a.restart:
+        cmd.append("--restart")
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                OMPI_MCA_rmaps_base_oversubscribe="1")
     t0 = time.time()
