@@ -213,6 +213,7 @@ class Reader {
   void read_disks(const toml::table& root, SceneSpec& s);
   void read_generators(const toml::table& root, SceneSpec& s);
   void read_disk_files(const toml::table& root, SceneSpec& s);
+  bool check_small_diameter(const toml::table& t, const std::string& path, const char* key, Real d);
   void read_disk_file(const scenes::DiskFileSpec& f, const std::string& key, SceneSpec& s);
   void read_walls(const toml::table& root, SceneSpec& s);
   void read_drive(const toml::table& wall, const std::string& path, std::string_view axis,
@@ -635,6 +636,21 @@ void Reader::read_disks(const toml::table& root, SceneSpec& s) {
   });
 }
 
+/// The largest disk count a [[generate]] or [sample] may ask for: about 4.7 KiB per disk, so
+/// 10^8 disks are about 470 GB (docs/input.md).
+constexpr double kMaxDisks = 1e8;
+
+/// A diameter below 1e-100 m has an area (d^2) that underflows, so a disk of zero mass: false
+/// (reported) for such a d_min.
+bool Reader::check_small_diameter(const toml::table& t, const std::string& path, const char* key,
+                                  Real d) {
+  if (d >= 1e-100) return true;
+  error_at(*t.get(key), join_path(path, key),
+           "must be >= 1e-100 m (got " + detail::format_real(d) +
+               "): a smaller disk's area underflows to zero mass");
+  return false;
+}
+
 void Reader::read_generators(const toml::table& root, SceneSpec& s) {
   entries(root, "generate", [&](const toml::table& t, const std::string& path) {
     check_keys(
@@ -652,8 +668,21 @@ void Reader::read_generators(const toml::table& root, SceneSpec& s) {
         }
       }
     }
-    if (require(t, "count", path)) integer(t, "count", path, g.count, ge(0));
-    const bool has_min = require(t, "d_min", path) && real(t, "d_min", path, g.d_min, gt(0));
+    const bool has_count =
+        require(t, "count", path) && integer(t, "count", path, g.count, closed(0, kMaxDisks));
+    const bool has_min = require(t, "d_min", path) && real(t, "d_min", path, g.d_min, gt(0)) &&
+                         check_small_diameter(t, path, "d_min", g.d_min);
+    // Before any memory is taken: more disks of d_min than the box's area holds never fit.
+    if (has_count && has_min && g.x_min < g.x_max && g.y_min < g.y_max) {
+      const double capacity =
+          (g.x_max - g.x_min) * (g.y_max - g.y_min) / (kPi * 0.25 * g.d_min * g.d_min);
+      if (static_cast<double>(g.count) > capacity)
+        error_at(*t.get("count"), join_path(path, "count"),
+                 "cannot fit: " + std::to_string(g.count) + " disks of d_min = " +
+                     detail::format_real(g.d_min) + " m cover more than the box's " +
+                     detail::format_real((g.x_max - g.x_min) * (g.y_max - g.y_min)) +
+                     " m² (at most " + std::to_string(static_cast<long long>(capacity)) + ")");
+    }
     if (t.contains("d_max")) {
       if (real(t, "d_max", path, g.d_max, gt(0)) && has_min && g.d_max < g.d_min) {
         error_at(*t.get("d_max"), join_path(path, "d_max"),
@@ -685,8 +714,13 @@ void Reader::read_disk_files(const toml::table& root, SceneSpec& s) {
       fs::path p(f.path);
       if (p.is_relative()) p = base_dir_ / p;
       f.path = p.lexically_normal().string();
+      std::error_code dir_ec;
       std::ifstream probe(f.path);
-      if (!probe) {
+      if (fs::is_directory(f.path, dir_ec)) {  // an ifstream opens a folder and reads nothing
+        error_at(*t.get("path"), join_path(path, "path"),
+                 "'" + f.path + "' is a folder, not a disk file");
+        disk_files_ok_ = false;
+      } else if (!probe) {
         error_at(*t.get("path"), join_path(path, "path"), "cannot open disk file '" + f.path + "'");
         disk_files_ok_ = false;
       } else {
@@ -998,8 +1032,17 @@ void Reader::read_misc(const toml::table& root, SceneSpec& s) {
     check_keys(*t, path,
                {"file", "frame_every", "contacts_every", "contacts_average", "observables_every",
                 "progress_seconds"});
-    if (string(*t, "file", path, s.output.file) && s.output.file.empty()) {
-      error_at(*t->get("file"), "output.file", "must not be empty");
+    if (string(*t, "file", path, s.output.file)) {
+      if (s.output.file.empty()) {
+        error_at(*t->get("file"), "output.file", "must not be empty");
+      } else if (const fs::path f(s.output.file); f.is_absolute() || f.has_parent_path() ||
+                                                  f.filename() != f || f == "." || f == "..") {
+        // The run writes into the -o folder only (its .tmp, lock and checkpoints live there).
+        error_at(*t->get("file"), "output.file",
+                 "must be a file name inside the output folder (talus run -o DIR), without "
+                 "folders, got '" +
+                     s.output.file + "'");
+      }
     }
     integer(*t, "frame_every", path, s.output.frame_every, ge(0));
     integer(*t, "contacts_every", path, s.output.contacts_every, ge(0));
@@ -1029,8 +1072,9 @@ void Reader::read_sample(const toml::table& root, SceneSpec& s) {
                  suggestion(v.wall_material, material_names_));
     v.wall_material.clear();
   }
-  if (require(*t, "count", path)) integer(*t, "count", path, v.count, ge(1));
-  const bool has_min = require(*t, "d_min", path) && real(*t, "d_min", path, v.d_min, gt(0));
+  if (require(*t, "count", path)) integer(*t, "count", path, v.count, closed(1, kMaxDisks));
+  const bool has_min = require(*t, "d_min", path) && real(*t, "d_min", path, v.d_min, gt(0)) &&
+                       check_small_diameter(*t, path, "d_min", v.d_min);
   if (t->contains("d_max")) {
     if (real(*t, "d_max", path, v.d_max, gt(0)) && has_min && v.d_max < v.d_min)
       error_at(*t->get("d_max"), "sample.d_max",

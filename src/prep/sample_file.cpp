@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <utility>
@@ -99,6 +100,31 @@ PreparedSample read_sample(const std::string& path) {
     s.position[k] = Vec2(xy[2 * k], xy[2 * k + 1]);
     if (!s.position[k].allFinite() || !(s.radius[k] > 0))
       r.bad("disk " + std::to_string(k) + " has a non-finite position or a radius <= 0");
+  }
+  // Coincident disks have no contact normal: refuse them here, naming both, instead of a
+  // solver failure ("W_nn = 0") later. A sweep over the centres sorted by x.
+  {
+    std::vector<std::size_t> order(s.radius.size());
+    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return s.position[a].x() < s.position[b].x() ||
+             (s.position[a].x() == s.position[b].x() && a < b);
+    });
+    double r_max = 0;
+    for (double v : s.radius) r_max = std::max(r_max, v);
+    const double reach = 2e-9 * r_max;  // the largest tolerance of a pair
+    for (std::size_t a = 0; a < order.size(); ++a)
+      for (std::size_t b = a + 1; b < order.size(); ++b) {
+        const std::size_t i = order[a], j = order[b];
+        if (s.position[j].x() - s.position[i].x() > reach) break;
+        if ((s.position[j] - s.position[i]).norm() <= 1e-9 * (s.radius[i] + s.radius[j])) {
+          char at[64];
+          std::snprintf(at, sizeof at, "(%.17g, %.17g)", s.position[i].x(), s.position[i].y());
+          r.bad("disks " + std::to_string(std::min(i, j)) + " and " +
+                std::to_string(std::max(i, j)) + " have the same centre " + at +
+                " (coincident disks); prepare the sample again");
+        }
+      }
   }
   s.membrane_left = r.read<std::int64_t>("membrane_left", H5T_NATIVE_INT64, 1);
   s.membrane_right = r.read<std::int64_t>("membrane_right", H5T_NATIVE_INT64, 1);

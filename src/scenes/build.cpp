@@ -42,34 +42,44 @@ void place_generated(const SceneSpec& spec, const DiskGeneratorSpec& gen,
   std::mt19937_64 rng(gen.seed * 0x9E3779B97F4A7C15ull + 1);
   Real d_max = gen.d_max;
   for (const auto& p : placed) d_max = std::max(d_max, 2 * p.second);
-  const Real h = d_max;
+  // Cells at least the largest diameter (the overlap test looks one cell around) and at least
+  // a millionth of the box (a box of 1 m with d = 1e-320 m would ask for 1e320 cells); indices
+  // relative to the box's corner and clamped, so that no value overflows the 64-bit keys (two
+  // far cells sharing a clamped key only cost extra exact distance tests).
+  const Real extent = std::max(gen.x_max - gen.x_min, gen.y_max - gen.y_min);
+  const Real h = std::max(d_max, extent * 1e-6);
+  constexpr Real kCellLimit = 1 << 30;
+  auto cell = [&](Real v, Real origin) {
+    const Real c = std::floor((v - origin) / h);
+    return static_cast<std::int64_t>(std::isnan(c) ? 0 : std::clamp(c, -kCellLimit, kCellLimit));
+  };
+  auto key = [](std::int64_t cx, std::int64_t cy) {
+    return static_cast<std::int64_t>((static_cast<std::uint64_t>(cx) << 32) ^
+                                     (static_cast<std::uint64_t>(cy) & 0xffffffffu));
+  };
   std::unordered_map<std::int64_t, std::vector<int>> grid;
   auto cell_key = [&](const Vec2& x) {
-    const std::int64_t cx = static_cast<std::int64_t>(std::floor(x.x() / h));
-    const std::int64_t cy = static_cast<std::int64_t>(std::floor(x.y() / h));
-    return (cx << 32) ^ (cy & 0xffffffff);
+    return key(cell(x.x(), gen.x_min), cell(x.y(), gen.y_min));
   };
   for (std::size_t k = 0; k < placed.size(); ++k)
     grid[cell_key(placed[k].first)].push_back(static_cast<int>(k));
   const bool periodic = spec.periodic.enabled;
   const Real lx = spec.periodic.x_max - spec.periodic.x_min;
   auto overlaps = [&](const Vec2& x, Real r) {
-    const std::int64_t cx = static_cast<std::int64_t>(std::floor(x.x() / h));
-    const std::int64_t cy = static_cast<std::int64_t>(std::floor(x.y() / h));
+    const std::int64_t cy = cell(x.y(), gen.y_min);
     for (int shift = -1; shift <= 1; ++shift) {
       if (!periodic && shift != 0) continue;
       const Vec2 xs = x + Vec2(shift * lx, 0);
-      const std::int64_t sx = static_cast<std::int64_t>(std::floor(xs.x() / h));
+      const std::int64_t sx = cell(xs.x(), gen.x_min);
       for (std::int64_t a = sx - 1; a <= sx + 1; ++a)
         for (std::int64_t b = cy - 1; b <= cy + 1; ++b) {
-          auto it = grid.find((a << 32) ^ (b & 0xffffffff));
+          auto it = grid.find(key(a, b));
           if (it == grid.end()) continue;
           for (int k : it->second) {
             const Real rr = r + placed[k].second;
             if ((placed[k].first - xs).squaredNorm() < rr * rr) return true;
           }
         }
-      (void)cx;
     }
     return false;
   };

@@ -285,6 +285,16 @@ TEST(SampleFile, BadFilesAreInputErrorsNamingTheFile) {
   prep::write_sample(bad_id, s);
   msg = input_error_text(bad_id);
   EXPECT_NE(msg.find("99"), std::string::npos) << msg;
+
+  // Two coincident disks (issue 20: they gave a "W_nn = 0" solver failure, exit 1).
+  s = example_sample();
+  ASSERT_GE(s.position.size(), 3u);
+  s.position[2] = s.position[0];
+  const std::string twins = (d / "twins.h5").string();
+  prep::write_sample(twins, s);
+  msg = input_error_text(twins);
+  EXPECT_NE(msg.find("disks 0 and 2 have the same centre"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(twins), std::string::npos) << msg;
   fs::remove_all(d);
 }
 

@@ -399,7 +399,10 @@ INSTANTIATE_TEST_SUITE_P(
         RangeCase{"solver.duration=-1", "solver.duration", "must be >= 0"},
         RangeCase{"generate.0.d_min=0", "generate.0.d_min", "must be > 0"},
         RangeCase{"generate.0.d_max=0.005", "generate.0.d_max", "must be >= d_min"},
-        RangeCase{"generate.0.count=-1", "generate.0.count", "must be >= 0"},
+        RangeCase{"generate.0.count=-1", "generate.0.count", "must be in [0, 100000000]"},
+        RangeCase{"generate.0.count=1000000000", "generate.0.count", "must be in [0, 100000000]"},
+        RangeCase{"generate.0.count=90000000", "generate.0.count", "cannot fit: 90000000 disks"},
+        RangeCase{"generate.0.d_min=1e-320", "generate.0.d_min", "must be >= 1e-100"},
         RangeCase{"generate.0.box=[1, 0, 0, 1]", "generate.0.box", "x_min < x_max"},
         RangeCase{"generate.0.box=[0, 1, 1, 1]", "generate.0.box", "y_min < y_max"},
         RangeCase{"generate.0.box=[0, 1, 1]", "generate.0.box", "array of 4 numbers"},
@@ -413,6 +416,12 @@ INSTANTIATE_TEST_SUITE_P(
         RangeCase{"output.frame_every=-1", "output.frame_every", "must be >= 0"},
         RangeCase{"output.observables_every=0", "output.observables_every", "must be >= 1"},
         RangeCase{"output.file=\"\"", "output.file", "must not be empty"},
+        RangeCase{"output.file=\"../x.h5\"", "output.file",
+                  "must be a file name inside the output folder"},
+        RangeCase{"output.file=\"/tmp/x.h5\"", "output.file",
+                  "must be a file name inside the output folder"},
+        RangeCase{"output.file=\"sub/x.h5\"", "output.file", "without folders, got 'sub/x.h5'"},
+        RangeCase{"output.file=\"..\"", "output.file", "must be a file name"},
         RangeCase{"walls.0.points=[[0, 0]]", "walls.0.points",
                   "a 'segment' wall needs exactly 2 points"},
         RangeCase{"walls.2.points=[[0, 0]]", "walls.2.points",
@@ -548,6 +557,22 @@ TEST(SceneReader, MissingDiskFileNamesPathAndKey) {
     EXPECT_EQ(d[0].line, 10);
     EXPECT_NE(d[0].message.find((dir.path() / "nope.txt").string()), std::string::npos)
         << d[0].message;
+  }
+}
+
+TEST(SceneReader, DiskFileThatIsAFolderIsRefused) {
+  // An ifstream opens a folder and reads nothing: its disks were silently dropped (issue 20).
+  TempDir dir;
+  fs::create_directories(dir.path() / "disks.txt");
+  const fs::path scene = dir.write("s.toml", kSmall + "[[disk_file]]\npath = \"disks.txt\"\n");
+  try {
+    read_scene(scene.string());
+    FAIL() << "accepted a folder as a disk file";
+  } catch (const InputError& e) {
+    const auto& d = e.diagnostics();
+    ASSERT_EQ(d.size(), 1u) << dump(d);
+    EXPECT_EQ(d[0].key, "disk_file.0.path");
+    EXPECT_NE(d[0].message.find("is a folder, not a disk file"), std::string::npos) << d[0].message;
   }
 }
 
