@@ -58,3 +58,8 @@ add_test(NAME layers.link_order
          COMMAND /usr/bin/python3 -B ${CMAKE_SOURCE_DIR}/tools/check_layers.py
                  --root ${CMAKE_SOURCE_DIR} ${talus_layer_libs})
 set_tests_properties(layers.link_order PROPERTIES LABELS "unit;layers" TIMEOUT 120)
+# The landslide cross-sections (tools/cross_section.py): the shipped files rebuilt from their
+# arguments, the thesis's geometry, the plot.
+add_test(NAME tools.cross_section
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_cross_section.py)
+set_tests_properties(tools.cross_section PROPERTIES LABELS tools TIMEOUT 300)

@@ -4,11 +4,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
 #include "talus/core/error.hpp"
 #include "talus/geology/cross_section.hpp"
+#include "talus/prep/deposition.hpp"
 
 namespace {
 
@@ -208,4 +212,49 @@ TEST(CrossSection, MissingFileNamesTheFile) {
     EXPECT_EQ(e.diagnostics()[0].file, "/nonexistent/slope.geojson");
     EXPECT_NE(e.diagnostics()[0].message.find("cannot open"), std::string::npos);
   }
+}
+
+TEST(CrossSection, ShippedSectionsAreValidAndFillWithDisks) {
+  // Every cross-section under input/ parses; the monoclines have their five layers on SR,
+  // BF and SS, and the reduced one, filled by the deposition (d in [1, 4] m, the thesis's),
+  // holds about the 2 000 disks of the reduced landslide scene.
+  namespace fs = std::filesystem;
+  int n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(TALUS_SOURCE_DIR) / "input")) {
+    if (e.path().extension() != ".geojson") continue;
+    SCOPED_TRACE(e.path().string());
+    const geology::CrossSection cs = geology::read_cross_section(e.path().string());
+    ++n;
+    if (e.path().filename().string().rfind("monocline", 0) != 0) continue;
+    EXPECT_EQ(cs.layers().size(), 5u);
+    for (const char* name : {"SR", "BF", "SS"}) EXPECT_NE(cs.find(name), nullptr) << name;
+  }
+  EXPECT_GE(n, 2);
+
+  const geology::CrossSection small = geology::read_cross_section(
+      (fs::path(TALUS_SOURCE_DIR) / "input/landslide/monocline_small.geojson").string());
+  // The layers' union: from the first layer's lower corners to the last layer's upper ones.
+  const auto layers = small.layers();
+  const auto& first = layers.front()->points;
+  const auto& last = layers.back()->points;
+  prep::DepositionSpec spec;
+  spec.polygon = {first[0], first[1], last[2], last[3]};
+  std::uint64_t s = 11;
+  for (int k = 0; k < 5000; ++k) {  // d uniform by volume fraction in [1, 4] m
+    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    const Real u = static_cast<Real>(z >> 11) * 0x1.0p-53;
+    spec.radii.push_back(0.5 / (1.0 - u * (1.0 - 0.25)));
+  }
+  spec.until_full = true;
+  const prep::DepositionResult res = prep::deposit(spec);
+  std::printf("monocline_small: %zu disks deposited\n", res.centres.size());
+  EXPECT_GT(res.centres.size(), 1500u);
+  EXPECT_LT(res.centres.size(), 3000u);
+  int outside = 0;
+  for (const Vec2& c : res.centres)
+    if (small.layer_at(c) < 0) ++outside;
+  EXPECT_EQ(outside, 0);
 }
