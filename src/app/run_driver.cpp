@@ -273,6 +273,19 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   protocols::Protocol* protocol = run.protocol.get();
   solver::Simulation& sim = *plan.simulation;
   sim.set_force_windows(window_steps, contact_snapshot_every(plan.output));
+  if (spec.solver.lost_disks == "stop") {
+    // The scene's extent at the start (every rank's disks and the walls), enlarged by its
+    // larger side on every side: a disk beyond it is lost (Simulation::set_lost_region). From
+    // the scene, not from a checkpoint: the same region when a run is continued.
+    const auto [lo, hi] = sim.extent();
+    double b[4] = {-lo.x(), -lo.y(), hi.x(), hi.y()};
+    if (size > 1) MPI_Allreduce(MPI_IN_PLACE, b, 4, MPI_DOUBLE, MPI_MAX, comm);
+    const Vec2 glo(-b[0], -b[1]), ghi(b[2], b[3]);
+    if (glo.x() <= ghi.x() && glo.y() <= ghi.y()) {
+      const double margin = std::max(ghi.x() - glo.x(), ghi.y() - glo.y());
+      sim.set_lost_region(glo - Vec2(margin, margin), ghi + Vec2(margin, margin));
+    }
+  }
   std::unique_ptr<domain::Decomposition> decomposition;
   // Outside the try block: on a failure in a parallel run the job is aborted before the
   // writer's destructor could enter a collective close that the other ranks never reach.

@@ -408,6 +408,9 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
      << "\nrelaxation = " << format_real(v.relaxation)
      << "\nalert_distance = " << format_real(v.alert_distance) << "\nkernel = " << quote(v.kernel)
      << "\n";
+  // Written only when not the default, so that a resolved scene (and the checkpoint hash of
+  // runs started before the key existed) stays the same for the default.
+  if (v.lost_disks != "stop") os << "lost_disks = " << quote(v.lost_disks) << "\n";
   os << "\n[bonds]\ncreate = " << (s.bonds.enabled ? "true" : "false")
      << "\nat_step = " << integer(s.bonds.at_step) << "\n";
   os << "\n[parallel]\nimbalance_threshold = " << format_real(s.parallel.imbalance_threshold)

@@ -960,10 +960,10 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
     return;
   }
   const std::string path = "solver";
-  check_keys(
-      *t, path,
-      {"dt", "theta", "steps", "duration", "tolerance", "criterion", "residual_guard", "max_sweeps",
-       "min_sweeps", "check_every", "order", "seed", "relaxation", "alert_distance", "kernel"});
+  check_keys(*t, path,
+             {"dt", "theta", "steps", "duration", "tolerance", "criterion", "residual_guard",
+              "max_sweeps", "min_sweeps", "check_every", "order", "seed", "relaxation",
+              "alert_distance", "kernel", "lost_disks"});
   auto& v = s.solver;
   real(*t, "dt", path, v.dt, gt(0));
   real(*t, "theta", path, v.theta, closed(0.5, 1));
@@ -992,6 +992,7 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   real(*t, "relaxation", path, v.relaxation, open_interval(0, 2));
   real(*t, "alert_distance", path, v.alert_distance);
   choice(*t, "kernel", path, v.kernel, {"auto", "full"});
+  choice(*t, "lost_disks", path, v.lost_disks, {"stop", "ignore"});
 }
 
 void Reader::read_misc(const toml::table& root, SceneSpec& s) {

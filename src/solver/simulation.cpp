@@ -80,6 +80,22 @@ Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
   for (Index k = 0; k < disks_.n_local(); ++k) box_.wrap(disks_.position()[k]);
 }
 
+std::pair<Vec2, Vec2> Simulation::extent() const {
+  Vec2 lo = Vec2::Constant(std::numeric_limits<Real>::infinity()), hi = -lo;
+  for (Index k = 0; k < disks_.n_local(); ++k) {
+    const Real r = disks_.radius()[k];
+    lo = lo.cwiseMin(disks_.position()[k] - Vec2(r, r));
+    hi = hi.cwiseMax(disks_.position()[k] + Vec2(r, r));
+  }
+  for (const bodies::Wall& w : walls_)
+    for (int s = 0; s < w.n_segments(); ++s) {
+      const bodies::Segment seg = w.segment(s);
+      lo = lo.cwiseMin(seg.a).cwiseMin(seg.b);
+      hi = hi.cwiseMax(seg.a).cwiseMax(seg.b);
+    }
+  return {lo, hi};
+}
+
 void Simulation::start_force_window() {
   for (ContactInfo& c : contacts_.info()) c.window_rn = c.window_rt = c.window_rs = 0;
   window_steps_ = 0;
@@ -684,12 +700,36 @@ Vec2 Simulation::contact_force(std::size_t k) const {
 }
 
 void Simulation::check_finite() const {
+  const bool periodic = box_.periodic();
   for (Index k = 0; k < disks_.n_local(); ++k) {
-    if (!disks_.position()[k].allFinite() || !disks_.velocity()[k].allFinite() ||
-        !std::isfinite(disks_.omega()[k])) {
+    const Vec2& x = disks_.position()[k];
+    const Vec2& v = disks_.velocity()[k];
+    const Real w = disks_.omega()[k];
+    if (!x.allFinite() || !v.allFinite() || !std::isfinite(w)) {
       std::ostringstream os;
       os << "step " << step_index_ << ": disk " << disks_.global_id()[k]
          << " has a non-finite position or velocity (NaN or Inf); the run is stopped";
+      throw RuntimeError(os.str());
+    }
+    const Real energy =
+        0.5 * disks_.mass()[k] * v.squaredNorm() + 0.5 * disks_.inertia()[k] * w * w;
+    if (!std::isfinite(energy)) {
+      std::ostringstream os;
+      os << "step " << step_index_ << ": disk " << disks_.global_id()[k]
+         << " has a non-finite kinetic energy (speed " << v.norm() << " m/s, spin " << w
+         << " rad/s); the run is stopped";
+      throw RuntimeError(os.str());
+    }
+    if (lost_check_ && ((!periodic && (x.x() < lost_lo_.x() || x.x() > lost_hi_.x())) ||
+                        x.y() < lost_lo_.y() || x.y() > lost_hi_.y())) {
+      std::ostringstream os;
+      os << "step " << step_index_ << ": disk " << disks_.global_id()[k] << " is lost: its centre ("
+         << x.x() << ", " << x.y() << ") m left the region [" << lost_lo_.x() << ", "
+         << lost_hi_.x() << "] x [" << lost_lo_.y() << ", " << lost_hi_.y()
+         << "] m (the scene's extent at the start, enlarged by its size on every side), at "
+         << v.norm()
+         << " m/s: a time step too large for the speeds, or a disk through a wall? "
+            "(solver.lost_disks = \"ignore\" lets it go); the run is stopped";
       throw RuntimeError(os.str());
     }
   }

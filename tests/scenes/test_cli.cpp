@@ -173,3 +173,32 @@ TEST(Cli, NonFiniteValueIsRejected) {
   EXPECT_NE(r.output.find("solver.dt"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "out"));
 }
+
+TEST(Cli, LostDiskStopsTheRun) {
+  // Issue 20: with dt = 1 s every disk of input/small.toml ends below the floor after one
+  // step, and the run went on with exit 0. A disk beyond the scene's extent (enlarged by its
+  // size) now stops it (here at step 2): exit 1, the disk and the step named, no output under
+  // the final name.
+  const fs::path dir = scratch("lost");
+  Result r = run("run " + kSmall + " -o " + (dir / "out").string() + " --set solver.dt=1.0");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find(": disk "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("is lost: its centre"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "small.h5"));
+  // solver.lost_disks = "ignore" lets such a run go on (here for three steps).
+  r = run("run " + kSmall + " -o " + (dir / "ignored").string() +
+          " --set solver.dt=1.0 --set solver.steps=3 --set solver.lost_disks=\\\"ignore\\\"");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "ignored" / "small.h5"));
+}
+
+TEST(Cli, InfiniteKineticEnergyStopsTheRun) {
+  // A disk at 1e200 m/s: its position stays finite for a while, its kinetic energy does not.
+  const fs::path dir = scratch("energy");
+  std::string scene = kTwoDisks;
+  scene.replace(scene.find("vx = -1.0"), 9, "vy = 1e200");
+  write(dir / "fast.toml", scene);
+  Result r = run("run " + (dir / "fast.toml").string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("disk 1 has a non-finite kinetic energy"), std::string::npos) << r.output;
+}

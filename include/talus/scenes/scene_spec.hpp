@@ -118,6 +118,7 @@ struct SolverSpec {
   Real relaxation = 1.0;               ///< omega in (0, 2): r <- (1-omega) r_old + omega r_local
   Real alert_distance = -1.0;          ///< m; < 0: default 0.1 * smallest disk radius
   std::string kernel = "auto";         ///< "auto" (specialised to the scene's features) or "full"
+  std::string lost_disks = "stop";     ///< "stop": a disk leaving the scene's region stops the run
 };
 
 /// Domain decomposition settings of a parallel run (ignored on one rank).

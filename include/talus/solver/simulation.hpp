@@ -116,6 +116,20 @@ class Simulation {
     window_every_ = snapshot_every;
   }
   std::int64_t force_window_length() const { return window_length_; }
+
+  /// The region a disk's centre must stay in (along x only when the box is not periodic):
+  /// outside it, or with a non-finite kinetic energy, step() stops the run naming the disk
+  /// (a "lost" disk, like LAMMPS's lost-atoms check: a time step too large for the speeds, a
+  /// disk through a wall, a runaway). Set by the run driver (solver.lost_disks); unset, only
+  /// non-finite states stop a run.
+  void set_lost_region(const Vec2& lo, const Vec2& hi) {
+    lost_lo_ = lo;
+    lost_hi_ = hi;
+    lost_check_ = true;
+  }
+  /// The smallest box holding this rank's disks (with their radii) and the walls' points at
+  /// their current positions; lo > hi when there is nothing.
+  std::pair<Vec2, Vec2> extent() const;
   bool force_window_full() const {
     return window_length_ > 1 && window_every_ > 0 && step_index_ % window_every_ == 0 &&
            window_steps_ == window_length_;
@@ -214,7 +228,9 @@ class Simulation {
   std::int64_t window_steps_ = 0;   // steps in the contacts' window sums
   std::int64_t window_length_ = 1;  // the run's force window, in steps
   std::int64_t window_every_ = 0;   // steps between the snapshots the windows end at
-  Real min_detection_ = 0;          // m: a floor on the detection distance (while adding links)
+  bool lost_check_ = false;         // set_lost_region() was called
+  Vec2 lost_lo_ = Vec2::Zero(), lost_hi_ = Vec2::Zero();
+  Real min_detection_ = 0;  // m: a floor on the detection distance (while adding links)
 };
 
 }  // namespace talus::solver
