@@ -13,6 +13,7 @@
 #include "talus/core/build_info.hpp"
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
+#include "talus/h5/hdf5_file.hpp"
 
 namespace talus::io {
 namespace {
@@ -21,38 +22,7 @@ constexpr hsize_t kUnlimited = H5S_UNLIMITED;
 constexpr std::size_t kObservableFlushRows = 256;
 constexpr hsize_t kSeriesChunk = 256;
 
-/// Owns an HDF5 identifier; closes it with the matching H5?close.
-class H5Obj {
- public:
-  using Closer = herr_t (*)(hid_t);
-  H5Obj() = default;
-  H5Obj(hid_t id, Closer closer) : id_(id), closer_(closer) {}
-  ~H5Obj() { reset(); }
-  H5Obj(H5Obj&& o) noexcept : id_(std::exchange(o.id_, -1)), closer_(o.closer_) {}
-  H5Obj& operator=(H5Obj&& o) noexcept {
-    if (this != &o) {
-      reset();
-      id_ = std::exchange(o.id_, -1);
-      closer_ = o.closer_;
-    }
-    return *this;
-  }
-  H5Obj(const H5Obj&) = delete;
-  H5Obj& operator=(const H5Obj&) = delete;
-  hid_t get() const { return id_; }
-  /// Closes now; returns the status (negative on failure).
-  herr_t close() {
-    herr_t status = 0;
-    if (id_ >= 0 && closer_ != nullptr) status = closer_(id_);
-    id_ = -1;
-    return status;
-  }
-  void reset() { (void)close(); }
-
- private:
-  hid_t id_ = -1;
-  Closer closer_ = nullptr;
-};
+using h5::Id;
 
 herr_t collect_error(unsigned n, const H5E_error2_t* err, void* data) {
   auto* out = static_cast<std::string*>(data);
@@ -107,7 +77,7 @@ struct H5mdWriter::Impl {
   MPI_Comm comm = MPI_COMM_NULL;
   int rank = 0, size = 1;
   std::string tmp_path;
-  H5Obj file, dxpl, lcpl;
+  Id file, dxpl, lcpl;
   bool closed = false;
 
   // particles
@@ -140,18 +110,18 @@ struct H5mdWriter::Impl {
   void check_status(herr_t status, const std::string& what) const {
     if (status < 0) fail(what);
   }
-  H5Obj space(const std::vector<hsize_t>& dims, const std::vector<hsize_t>& max_dims,
-              const std::string& what) const {
-    return H5Obj(check(H5Screate_simple(static_cast<int>(dims.size()), dims.data(),
-                                        max_dims.empty() ? nullptr : max_dims.data()),
-                       "cannot create the dataspace of " + what),
-                 H5Sclose);
+  Id space(const std::vector<hsize_t>& dims, const std::vector<hsize_t>& max_dims,
+           const std::string& what) const {
+    return Id(check(H5Screate_simple(static_cast<int>(dims.size()), dims.data(),
+                                     max_dims.empty() ? nullptr : max_dims.data()),
+                    "cannot create the dataspace of " + what),
+              H5Sclose);
   }
-  H5Obj scalar_space(const std::string& what) const {
-    return H5Obj(check(H5Screate(H5S_SCALAR), "cannot create the dataspace of " + what), H5Sclose);
+  Id scalar_space(const std::string& what) const {
+    return Id(check(H5Screate(H5S_SCALAR), "cannot create the dataspace of " + what), H5Sclose);
   }
-  H5Obj string_type(std::size_t length, const std::string& what) const {
-    H5Obj t(check(H5Tcopy(H5T_C_S1), "cannot create the string type of " + what), H5Tclose);
+  Id string_type(std::size_t length, const std::string& what) const {
+    Id t(check(H5Tcopy(H5T_C_S1), "cannot create the string type of " + what), H5Tclose);
     check_status(H5Tset_size(t.get(), std::max<std::size_t>(length, 1)),
                  "cannot size the string type of " + what);
     check_status(H5Tset_strpad(t.get(), H5T_STR_NULLPAD), "cannot set the padding of " + what);
@@ -160,69 +130,66 @@ struct H5mdWriter::Impl {
   }
 
   // ---- objects --------------------------------------------------------------------------
-  H5Obj create_group(const std::string& path) const {
-    return H5Obj(check(H5Gcreate2(file.get(), path.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT),
-                       "cannot create group " + path),
-                 H5Gclose);
+  Id create_group(const std::string& path) const {
+    return Id(check(H5Gcreate2(file.get(), path.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    "cannot create group " + path),
+              H5Gclose);
   }
-  H5Obj open_group(const std::string& path) const {
-    return H5Obj(
-        check(H5Gopen2(file.get(), path.c_str(), H5P_DEFAULT), "cannot open group " + path),
-        H5Gclose);
+  Id open_group(const std::string& path) const {
+    return Id(check(H5Gopen2(file.get(), path.c_str(), H5P_DEFAULT), "cannot open group " + path),
+              H5Gclose);
   }
-  H5Obj open_dataset(const std::string& path) const {
-    return H5Obj(
-        check(H5Dopen2(file.get(), path.c_str(), H5P_DEFAULT), "cannot open dataset " + path),
-        H5Dclose);
+  Id open_dataset(const std::string& path) const {
+    return Id(check(H5Dopen2(file.get(), path.c_str(), H5P_DEFAULT), "cannot open dataset " + path),
+              H5Dclose);
   }
   /// Creates a dataset; chunked (and extensible along the first axis) when `chunk` is given.
-  H5Obj create_dataset(const std::string& path, hid_t type, const std::vector<hsize_t>& dims,
-                       const std::vector<hsize_t>& max_dims,
-                       const std::vector<hsize_t>& chunk) const {
-    H5Obj sp = space(dims, max_dims, path);
-    H5Obj dcpl(check(H5Pcreate(H5P_DATASET_CREATE), "cannot create the properties of " + path),
-               H5Pclose);
+  Id create_dataset(const std::string& path, hid_t type, const std::vector<hsize_t>& dims,
+                    const std::vector<hsize_t>& max_dims, const std::vector<hsize_t>& chunk) const {
+    Id sp = space(dims, max_dims, path);
+    Id dcpl(check(H5Pcreate(H5P_DATASET_CREATE), "cannot create the properties of " + path),
+            H5Pclose);
     if (!chunk.empty())
       check_status(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()),
                    "cannot set the chunks of " + path);
-    return H5Obj(check(H5Dcreate2(file.get(), path.c_str(), type, sp.get(), lcpl.get(), dcpl.get(),
-                                  H5P_DEFAULT),
-                       "cannot create dataset " + path),
-                 H5Dclose);
+    return Id(check(H5Dcreate2(file.get(), path.c_str(), type, sp.get(), lcpl.get(), dcpl.get(),
+                               H5P_DEFAULT),
+                    "cannot create dataset " + path),
+              H5Dclose);
   }
 
   // ---- attributes (collective: every rank writes the same value) -------------------------
   void attr_raw(hid_t loc, const std::string& where, const std::string& name, hid_t file_type,
                 hid_t mem_type, hid_t sp, const void* data) const {
     const std::string what = "attribute " + name + " of " + where;
-    H5Obj a(check(H5Acreate2(loc, name.c_str(), file_type, sp, H5P_DEFAULT, H5P_DEFAULT),
-                  "cannot create " + what),
-            H5Aclose);
+    Id a(check(H5Acreate2(loc, name.c_str(), file_type, sp, H5P_DEFAULT, H5P_DEFAULT),
+               "cannot create " + what),
+         H5Aclose);
     check_status(H5Awrite(a.get(), mem_type, data), "cannot write " + what);
   }
   void attr_i64(hid_t loc, const std::string& where, const std::string& name,
                 std::int64_t v) const {
-    H5Obj sp = scalar_space(name);
+    Id sp = scalar_space(name);
     attr_raw(loc, where, name, H5T_STD_I64LE, H5T_NATIVE_INT64, sp.get(), &v);
   }
   void attr_f64(hid_t loc, const std::string& where, const std::string& name, double v) const {
-    H5Obj sp = scalar_space(name);
+    Id sp = scalar_space(name);
     attr_raw(loc, where, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, sp.get(), &v);
   }
   void attr_i32_array(hid_t loc, const std::string& where, const std::string& name,
                       const std::vector<int>& v) const {
-    H5Obj sp = space({v.size()}, {}, name);
+    Id sp = space({v.size()}, {}, name);
     attr_raw(loc, where, name, H5T_STD_I32LE, H5T_NATIVE_INT, sp.get(), v.data());
   }
   void attr_f64_array(hid_t loc, const std::string& where, const std::string& name,
                       const std::vector<double>& v) const {
-    H5Obj sp = space({v.size()}, {}, name);
+    Id sp = space({v.size()}, {}, name);
     attr_raw(loc, where, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, sp.get(), v.data());
   }
   void attr_str(hid_t loc, const std::string& where, const std::string& name,
                 const std::string& v) const {
-    H5Obj t = string_type(v.size(), name);
-    H5Obj sp = scalar_space(name);
+    Id t = string_type(v.size(), name);
+    Id sp = scalar_space(name);
     std::string padded = v;
     padded.resize(std::max<std::size_t>(v.size(), 1), '\0');
     attr_raw(loc, where, name, t.get(), t.get(), sp.get(), padded.data());
@@ -231,17 +198,17 @@ struct H5mdWriter::Impl {
                       const std::vector<std::string>& v) const {
     std::size_t len = 1;
     for (const auto& s : v) len = std::max(len, s.size());
-    H5Obj t = string_type(len, name);
+    Id t = string_type(len, name);
     if (v.empty()) {
-      H5Obj sp(check(H5Screate(H5S_NULL), "cannot create the dataspace of " + name), H5Sclose);
-      H5Obj a(check(H5Acreate2(loc, name.c_str(), t.get(), sp.get(), H5P_DEFAULT, H5P_DEFAULT),
-                    "cannot create attribute " + name + " of " + where),
-              H5Aclose);
+      Id sp(check(H5Screate(H5S_NULL), "cannot create the dataspace of " + name), H5Sclose);
+      Id a(check(H5Acreate2(loc, name.c_str(), t.get(), sp.get(), H5P_DEFAULT, H5P_DEFAULT),
+                 "cannot create attribute " + name + " of " + where),
+           H5Aclose);
       return;
     }
     std::string buf(len * v.size(), '\0');
     for (std::size_t k = 0; k < v.size(); ++k) std::copy(v[k].begin(), v[k].end(), &buf[k * len]);
-    H5Obj sp = space({v.size()}, {}, name);
+    Id sp = space({v.size()}, {}, name);
     attr_raw(loc, where, name, t.get(), t.get(), sp.get(), buf.data());
   }
   void set_unit(hid_t loc, const std::string& where, const std::string& unit) const {
@@ -252,7 +219,7 @@ struct H5mdWriter::Impl {
   /// Collective write of `n_mem` elements from `buf`; `file_space` already selected.
   void write(hid_t dset, hid_t mem_type, hid_t file_space, hsize_t n_mem, const void* buf,
              const std::string& path) const {
-    H5Obj mem = space({n_mem}, {}, path);
+    Id mem = space({n_mem}, {}, path);
     if (n_mem == 0) check_status(H5Sselect_none(mem.get()), "cannot select nothing in " + path);
     static const double dummy = 0;
     check_status(H5Dwrite(dset, mem_type, mem.get(), file_space, dxpl.get(),
@@ -262,8 +229,8 @@ struct H5mdWriter::Impl {
   /// A small dataset created by all ranks and written by rank 0 (collectively).
   void small_dataset(const std::string& path, hid_t file_type, hid_t mem_type,
                      const std::vector<hsize_t>& dims, const void* data) const {
-    H5Obj d = create_dataset(path, file_type, dims, {}, {});
-    H5Obj fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+    Id d = create_dataset(path, file_type, dims, {}, {});
+    Id fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
     hsize_t n = 1;
     for (hsize_t x : dims) n *= x;
     if (n == 0) return;
@@ -271,13 +238,13 @@ struct H5mdWriter::Impl {
     write(d.get(), mem_type, fs.get(), rank == 0 ? n : 0, data, path);
   }
   void text_dataset(const std::string& path, const std::string& text) const {
-    H5Obj t = string_type(text.size(), path);
-    H5Obj sp = scalar_space(path);
-    H5Obj d(check(H5Dcreate2(file.get(), path.c_str(), t.get(), sp.get(), lcpl.get(), H5P_DEFAULT,
-                             H5P_DEFAULT),
-                  "cannot create dataset " + path),
-            H5Dclose);
-    H5Obj mem = scalar_space(path);
+    Id t = string_type(text.size(), path);
+    Id sp = scalar_space(path);
+    Id d(check(H5Dcreate2(file.get(), path.c_str(), t.get(), sp.get(), lcpl.get(), H5P_DEFAULT,
+                          H5P_DEFAULT),
+               "cannot create dataset " + path),
+         H5Dclose);
+    Id mem = scalar_space(path);
     if (rank != 0) {
       check_status(H5Sselect_none(sp.get()), "cannot select nothing in " + path);
       check_status(H5Sselect_none(mem.get()), "cannot select nothing in " + path);
@@ -289,8 +256,8 @@ struct H5mdWriter::Impl {
   }
   /// Extends an extensible dataset by `n_new` rows along axis 0 and writes them from rank 0.
   void append_rows(const std::string& path, hid_t mem_type, hsize_t n_new, const void* buf) const {
-    H5Obj d = open_dataset(path);
-    H5Obj fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+    Id d = open_dataset(path);
+    Id fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
     const int nd = H5Sget_simple_extent_ndims(fs.get());
     if (nd < 1) fail("bad rank of " + path);
     std::vector<hsize_t> dims(static_cast<std::size_t>(nd));
@@ -301,7 +268,7 @@ struct H5mdWriter::Impl {
     count[0] = n_new;
     dims[0] += n_new;
     check_status(H5Dset_extent(d.get(), dims.data()), "cannot extend " + path);
-    H5Obj fs2(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+    Id fs2(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
     hsize_t n = 1;
     for (hsize_t x : count) n *= x;
     if (rank == 0 && n > 0) {
@@ -433,8 +400,8 @@ struct H5mdWriter::Impl {
 
   void write_runs(const std::string& path, hid_t mem_type, const std::vector<hsize_t>& lead,
                   const std::vector<Run>& runs, hsize_t n_mem, const void* buf) const {
-    H5Obj d = open_dataset(path);
-    H5Obj fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+    Id d = open_dataset(path);
+    Id fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
     select_runs(fs.get(), lead, runs, path);
     write(d.get(), mem_type, fs.get(), runs.empty() ? 0 : n_mem, buf, path);
   }
@@ -478,18 +445,18 @@ struct H5mdWriter::Impl {
   // ---- layout ----------------------------------------------------------------------------
   void create_metadata() {
     {
-      H5Obj g = create_group("h5md");
+      Id g = create_group("h5md");
       attr_i32_array(g.get(), "/h5md", "version", {1, 1});
-      H5Obj a = create_group("h5md/author");
+      Id a = create_group("h5md/author");
       attr_str(a.get(), "/h5md/author", "name", "talus");
-      H5Obj c = create_group("h5md/creator");
+      Id c = create_group("h5md/creator");
       attr_str(c.get(), "/h5md/creator", "name", "talus");
       attr_str(c.get(), "/h5md/creator", "version", talus::version_string());
     }
     {
-      H5Obj box = create_group("particles/disks/box");
+      Id box = create_group("particles/disks/box");
       const std::string where = "/particles/disks/box";
-      H5Obj sp = scalar_space("dimension");
+      Id sp = scalar_space("dimension");
       const int dim = 2;
       attr_raw(box.get(), where, "dimension", H5T_STD_I32LE, H5T_NATIVE_INT, sp.get(), &dim);
       attr_str_array(box.get(), where, "boundary", {info.periodic_x ? "periodic" : "none", "none"});
@@ -500,7 +467,7 @@ struct H5mdWriter::Impl {
       }
     }
     {
-      H5Obj p = create_group("parameters");
+      Id p = create_group("parameters");
       const std::string where = "/parameters";
       text_dataset("parameters/scene", info.scene_text);
       attr_str(p.get(), where, "scene_file", info.scene_file);
@@ -509,7 +476,7 @@ struct H5mdWriter::Impl {
       attr_f64(p.get(), where, "dt", info.dt);
       attr_str_array(p.get(), where, "materials", info.material_names);
       attr_str_array(p.get(), where, "wall_names", info.wall_names);
-      H5Obj b = create_group("parameters/build");
+      Id b = create_group("parameters/build");
       attr_str(b.get(), "/parameters/build", "version", talus::version());
       attr_str(b.get(), "/parameters/build", "git_hash", talus::git_hash());
       attr_str(b.get(), "/parameters/build", "build_type", talus::build_type());
@@ -517,18 +484,18 @@ struct H5mdWriter::Impl {
       attr_i64(b.get(), "/parameters/build", "have_petsc", talus::have_petsc() ? 1 : 0);
     }
     {
-      H5Obj c = create_group("contacts/frames");
-      H5Obj o = create_group("observables");
+      Id c = create_group("contacts/frames");
+      Id o = create_group("observables");
     }
   }
 
   /// A H5MD time series group: step, time and an extensible value [0, inner...].
   void create_series(const std::string& group, hid_t value_type, const std::vector<hsize_t>& inner,
                      hsize_t chunk_rows, const std::string& unit, const std::string& link_to) {
-    H5Obj g = create_group(group);
+    Id g = create_group(group);
     if (link_to.empty()) {
-      H5Obj s = create_dataset(group + "/step", H5T_STD_I64LE, {0}, {kUnlimited}, {kSeriesChunk});
-      H5Obj t = create_dataset(group + "/time", H5T_IEEE_F64LE, {0}, {kUnlimited}, {kSeriesChunk});
+      Id s = create_dataset(group + "/step", H5T_STD_I64LE, {0}, {kUnlimited}, {kSeriesChunk});
+      Id t = create_dataset(group + "/time", H5T_IEEE_F64LE, {0}, {kUnlimited}, {kSeriesChunk});
       set_unit(t.get(), "/" + group + "/time", "s");
     } else {
       for (const char* name : {"/step", "/time"})
@@ -542,7 +509,7 @@ struct H5mdWriter::Impl {
       max_dims.push_back(x == 0 ? kUnlimited : x);
       chunk.push_back(std::max<hsize_t>(x, 1));
     }
-    H5Obj v = create_dataset(group + "/value", value_type, dims, max_dims, chunk);
+    Id v = create_dataset(group + "/value", value_type, dims, max_dims, chunk);
     set_unit(v.get(), "/" + group + "/value", unit);
   }
 
@@ -661,7 +628,7 @@ struct H5mdWriter::Impl {
     for (std::size_t k = 0; k < walls.size(); ++k) {
       const bodies::Wall& w = walls[k];
       const std::string path = "parameters/walls/" + wall_name(walls, k);
-      H5Obj g = create_group(path);
+      Id g = create_group(path);
       attr_str(g.get(), "/" + path, "shape", shape_name(w.shape()));
       attr_i64(g.get(), "/" + path, "material", w.material());
       std::vector<double> pts;
@@ -822,8 +789,8 @@ void H5mdWriter::open(const OutputInfo& info, MPI_Comm comm, core::Archive* resu
     }
   }
 
-  H5Obj fapl(m.check(H5Pcreate(H5P_FILE_ACCESS), "cannot create the file access properties"),
-             H5Pclose);
+  Id fapl(m.check(H5Pcreate(H5P_FILE_ACCESS), "cannot create the file access properties"),
+          H5Pclose);
   m.check_status(H5Pset_fapl_mpio(fapl.get(), m.comm, MPI_INFO_NULL),
                  "cannot select the MPI-IO driver");
   m.check_status(H5Pset_coll_metadata_write(fapl.get(), true),
@@ -834,7 +801,7 @@ void H5mdWriter::open(const OutputInfo& info, MPI_Comm comm, core::Archive* resu
   // Collective agreement: either every rank has the file or every rank throws.
   int ok = f >= 0 ? 1 : 0, all_ok = 0;
   MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, m.comm);
-  if (f >= 0) m.file = H5Obj(f, H5Fclose);
+  if (f >= 0) m.file = Id(f, H5Fclose);
   if (!all_ok) {
     m.file.reset();
     const std::string detail = hdf5_error_text();
@@ -847,12 +814,11 @@ void H5mdWriter::open(const OutputInfo& info, MPI_Comm comm, core::Archive* resu
         (detail.empty() ? std::string() : ": " + detail));
   }
   try {
-    m.dxpl = H5Obj(m.check(H5Pcreate(H5P_DATASET_XFER), "cannot create the transfer properties"),
-                   H5Pclose);
+    m.dxpl =
+        Id(m.check(H5Pcreate(H5P_DATASET_XFER), "cannot create the transfer properties"), H5Pclose);
     m.check_status(H5Pset_dxpl_mpio(m.dxpl.get(), H5FD_MPIO_COLLECTIVE),
                    "cannot select collective transfers");
-    m.lcpl =
-        H5Obj(m.check(H5Pcreate(H5P_LINK_CREATE), "cannot create the link properties"), H5Pclose);
+    m.lcpl = Id(m.check(H5Pcreate(H5P_LINK_CREATE), "cannot create the link properties"), H5Pclose);
     m.check_status(H5Pset_create_intermediate_group(m.lcpl.get(), 1),
                    "cannot set intermediate group creation");
     if (!resume) m.create_metadata();
@@ -915,7 +881,7 @@ void H5mdWriter::write_static(const bodies::DiskStore& disks) {
   }
   const std::string p = "particles/disks/";
   {
-    H5Obj d = m.create_dataset(p + "radius", H5T_IEEE_F64LE, {n_all}, {}, {});
+    Id d = m.create_dataset(p + "radius", H5T_IEEE_F64LE, {n_all}, {}, {});
     m.set_unit(d.get(), "/" + p + "radius", "m");
   }
   m.create_dataset(p + "material", H5T_STD_I32LE, {n_all}, {}, {});
@@ -960,8 +926,8 @@ void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskSto
                          Item{"angle", &ang, 1}, Item{"omega", &om, 1}}) {
     const std::string path = p + it.name + "/value";
     {
-      H5Obj d = m.open_dataset(path);
-      H5Obj fs(m.check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
+      Id d = m.open_dataset(path);
+      Id fs(m.check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
       std::vector<hsize_t> dims(it.width == 2 ? 3 : 2);
       m.check_status(H5Sget_simple_extent_dims(fs.get(), dims.data(), nullptr),
                      "cannot get the dimensions of " + path);
@@ -1042,7 +1008,7 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
   std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(m.n_contact_frames));
   const std::string g = std::string("contacts/frames/") + name;
   {
-    H5Obj grp = m.create_group(g);
+    Id grp = m.create_group(g);
     m.attr_i64(grp.get(), "/" + g, "step", step);
     m.attr_f64(grp.get(), "/" + g, "time", time);
     if (windowed) {
@@ -1078,7 +1044,7 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
     std::vector<hsize_t> dims{static_cast<hsize_t>(total)};
     if (it.width > 1) dims.push_back(it.width);
     {
-      H5Obj d = m.create_dataset(path, it.file_type, dims, {}, {});
+      Id d = m.create_dataset(path, it.file_type, dims, {}, {});
       m.set_unit(d.get(), "/" + path, it.unit);
     }
     if (total > 0) m.write_runs(path, it.mem_type, {}, runs, n * it.width, it.data);
@@ -1099,8 +1065,8 @@ void H5mdWriter::write_attributes(const std::string& group,
                                   const std::vector<std::pair<std::string, std::string>>& strings) {
   Impl& m = *impl_;
   TALUS_REQUIRE(!m.closed, "write_attributes after close");
-  H5Obj g = H5Lexists(m.file.get(), group.c_str(), H5P_DEFAULT) > 0 ? m.open_group(group)
-                                                                    : m.create_group(group);
+  Id g = H5Lexists(m.file.get(), group.c_str(), H5P_DEFAULT) > 0 ? m.open_group(group)
+                                                                 : m.create_group(group);
   for (const auto& [name, v] : numbers) m.attr_f64(g.get(), "/" + group, name, v);
   for (const auto& [name, v] : strings) m.attr_str(g.get(), "/" + group, name, v);
 }
@@ -1159,8 +1125,7 @@ void H5mdWriter::close() {
   m.flush_observables();
   m.dxpl.reset();
   m.lcpl.reset();
-  const herr_t status = m.file.close();
-  int ok = status >= 0 ? 1 : 0, all_ok = 0;
+  int ok = m.file.close() ? 1 : 0, all_ok = 0;
   MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, m.comm);
   if (!all_ok) {
     m.closed = false;  // the destructor removes the temporary file

@@ -1,7 +1,8 @@
-// Small serial HDF5 helpers shared by talus's self-contained files (prepared samples, saved
-// contact problems and their solutions): owned ids, quiet error stacks, typed attributes and
-// whole datasets, and a write that goes to PATH.tmp and is renamed only when complete, so a
-// failed write never leaves a half-written file under the final name.
+// Small HDF5 helpers: the one owned-id type of talus (`Id`, also used by the parallel H5MD
+// writer and the checkpoints), quiet error stacks, and, for the serial self-contained files
+// (prepared samples, saved contact problems and their solutions), typed attributes and whole
+// datasets and a write that goes to PATH.tmp and is renamed only when complete, so a failed
+// write never leaves a half-written file under the final name.
 #pragma once
 
 #include <hdf5.h>
@@ -10,35 +11,46 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "talus/core/error.hpp"
 
 namespace talus::h5 {
 
-/// Owns an HDF5 id.
+/// Owns an HDF5 id (the one RAII handle of talus's HDF5 code, serial and parallel): closes it
+/// with the matching H5?close when destroyed, reset or moved onto. Default: no id.
 class Id {
  public:
   using Closer = herr_t (*)(hid_t);
+  Id() = default;
   Id(hid_t id, Closer c) : id_(id), close_(c) {}
-  ~Id() {
-    if (id_ >= 0) close_(id_);
-  }
+  ~Id() { reset(); }
   Id(const Id&) = delete;
   Id& operator=(const Id&) = delete;
-  Id(Id&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
+  Id(Id&& o) noexcept : id_(std::exchange(o.id_, -1)), close_(o.close_) {}
+  Id& operator=(Id&& o) noexcept {
+    if (this != &o) {
+      reset();
+      id_ = std::exchange(o.id_, -1);
+      close_ = o.close_;
+    }
+    return *this;
+  }
   hid_t get() const { return id_; }
   bool ok() const { return id_ >= 0; }
   /// Closes now; false when the close failed.
   bool close() {
-    const herr_t s = id_ >= 0 ? close_(id_) : 0;
+    const herr_t s = id_ >= 0 && close_ != nullptr ? close_(id_) : 0;
     id_ = -1;
     return s >= 0;
   }
+  /// Closes now, ignoring the status (error paths).
+  void reset() { (void)close(); }
 
  private:
-  hid_t id_;
-  Closer close_;
+  hid_t id_ = -1;
+  Closer close_ = nullptr;
 };
 
 /// Turns off the HDF5 error printout for the lifetime of the object.
