@@ -76,9 +76,17 @@ std::int64_t Reader::attr_i64(const char* name) const {
   return v;
 }
 
+std::string temporary_path(const std::string& path) {
+  return core::temporary_path(path);
+}
+
+void commit_temporary(const std::string& tmp, const std::string& path) {
+  core::move_into_place(tmp, path);
+}
+
 void write_file_atomically(const std::string& path,
                            const std::function<void(const Writer&)>& fill) {
-  const std::string tmp = core::temporary_path(path);
+  const std::string tmp = temporary_path(path);
   core::create_parent_folder(path);
   try {
     QuietErrors quiet;
@@ -90,7 +98,7 @@ void write_file_atomically(const std::string& path,
     std::remove(tmp.c_str());
     throw;
   }
-  core::move_into_place(tmp, path);
+  commit_temporary(tmp, path);
 }
 
 hid_t open_for_reading(const std::string& path, const std::string& kind,

@@ -1045,18 +1045,8 @@ int analyse(const AnalyseOptions& options) {
                 " of ", path, " (", run.n, " disks, volume: ",
                 run.periodic_walls ? "period x wall gap" : "bounding box of the disks", ")"));
 
-  const std::string tmp = out_path + ".tmp";
-  const fs::path parent = fs::path(out_path).parent_path();
-  if (!parent.empty()) {
-    fs::create_directories(parent, ec);
-    if (ec) {
-      std::string m = "cannot create the folder of ";
-      m += out_path;
-      m += ": ";
-      m += ec.message();
-      throw RuntimeError(m);
-    }
-  }
+  const std::string tmp = h5::temporary_path(out_path);
+  core::create_parent_folder(out_path);
   try {
     Id of(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
     if (!of.ok()) {
@@ -1079,7 +1069,7 @@ int analyse(const AnalyseOptions& options) {
     std::remove(tmp.c_str());
     throw;
   }
-  core::move_into_place(tmp, out_path);
+  h5::commit_temporary(tmp, out_path);
   std::printf("wrote %s\n", out_path.c_str());
   std::fflush(stdout);
   return 0;

@@ -774,7 +774,7 @@ H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm, core::Archive& sta
 void H5mdWriter::open(const OutputInfo& info, MPI_Comm comm, core::Archive* resume) {
   Impl& m = *impl_;
   m.info = info;
-  m.tmp_path = info.path + ".tmp";
+  m.tmp_path = h5::temporary_path(info.path);
   MPI_Comm_dup(comm, &m.comm);
   MPI_Comm_rank(m.comm, &m.rank);
   MPI_Comm_size(m.comm, &m.size);
@@ -1133,17 +1133,14 @@ void H5mdWriter::close() {
   }
   std::string error;
   if (m.rank == 0) {
-    if (std::rename(m.tmp_path.c_str(), m.info.path.c_str()) != 0) {
-      error = "cannot rename " + m.tmp_path + " to " + m.info.path;
-    } else {
-      try {
-        if (m.static_written && !m.frames.empty())
-          m.write_xdmf();
-        else
-          std::remove(m.xdmf_path().c_str());  // no stale companion of an earlier run
-      } catch (const std::exception& e) {
-        error = e.what();
-      }
+    try {
+      h5::commit_temporary(m.tmp_path, m.info.path);  // removes the file when it fails
+      if (m.static_written && !m.frames.empty())
+        m.write_xdmf();
+      else
+        std::remove(m.xdmf_path().c_str());  // no stale companion of an earlier run
+    } catch (const std::exception& e) {
+      error = e.what();
     }
   }
   int len = static_cast<int>(error.size());

@@ -1,7 +1,8 @@
 // Files that appear whole or not at all: written under <path>.tmp, then renamed onto <path>
-// (the same folder, so an atomic replace on POSIX). Every self-contained output of talus (HDF5
-// results and analyses, JSON summaries, CSV traces) ends through move_into_place, so a run
-// stopped half-way never leaves a half-written file under the final name.
+// (the same folder, so an atomic replace on POSIX). Every self-contained output of talus ends
+// through move_into_place (HDF5 files, run outputs included, through h5::commit_temporary; JSON
+// summaries and CSV traces through write_text_atomically), so a run stopped half-way never
+// leaves a half-written file under the final name.
 #pragma once
 
 #include <string>

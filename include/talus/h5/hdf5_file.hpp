@@ -1,8 +1,9 @@
 // Small HDF5 helpers: the one owned-id type of talus (`Id`, also used by the parallel H5MD
-// writer and the checkpoints), quiet error stacks, and, for the serial self-contained files
-// (prepared samples, saved contact problems and their solutions), typed attributes and whole
-// datasets and a write that goes to PATH.tmp and is renamed only when complete, so a failed
-// write never leaves a half-written file under the final name.
+// writer and the checkpoints), quiet error stacks, typed attributes and whole datasets of the
+// serial self-contained files (prepared samples, saved contact problems and their solutions),
+// and the one write-then-rename of HDF5 files (`commit_temporary`): a file is written under
+// PATH.tmp and renamed only when complete, so a failed write never leaves a half-written file
+// under the final name.
 #pragma once
 
 #include <hdf5.h>
@@ -136,8 +137,17 @@ struct Reader {
   }
 };
 
-/// Creates PATH.tmp, lets `fill` write into it, flushes, closes and renames it to PATH
-/// (creating PATH's folder). On any failure the temporary file is removed and the error
+/// The name an HDF5 file is written under until it is complete: PATH.tmp.
+std::string temporary_path(const std::string& path);
+
+/// Renames the finished, closed HDF5 file `tmp` onto `path`, replacing an existing file only
+/// now: the one place a complete HDF5 file of talus is put under its final name (serial files
+/// through write_file_atomically, analyses, and the parallel H5MD writer's close, on rank 0).
+/// On failure removes `tmp` and throws RuntimeError "cannot rename TMP to PATH: REASON".
+void commit_temporary(const std::string& tmp, const std::string& path);
+
+/// Creates temporary_path(PATH), lets `fill` write into it, flushes, closes and commits it to
+/// PATH (creating PATH's folder). On any failure the temporary file is removed and the error
 /// rethrown; an existing PATH is replaced only by a complete file.
 void write_file_atomically(const std::string& path, const std::function<void(const Writer&)>& fill);
 
