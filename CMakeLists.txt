@@ -154,7 +154,7 @@ talus_module(domain USES core parallel geometry solver)
 talus_module(scenes USES core laws solver)
 talus_module(analysis USES core)
 talus_module(prep USES core h5)
-talus_module(io USES core h5 bodies laws contacts solver scenes analysis)
+talus_module(io USES core h5 bodies laws contacts solver scenes)
 talus_module(protocols USES core bodies solver scenes analysis prep io)
 talus_module(problem USES core parallel h5 laws contacts solver domain)
 
@@ -167,7 +167,8 @@ foreach(module IN LISTS TALUS_MODULES)
 endforeach()
 
 # The app module: the talus executable (command line, run loop, talus solve).
-talus_module(app EXECUTABLE talus USES core parallel domain scenes io protocols problem)
+talus_module(app EXECUTABLE talus USES core parallel h5 contacts domain scenes analysis io
+             protocols problem)
 
 # ---- tests and benchmarks -------------------------------------------------------------------
 if(TALUS_BUILD_TESTS)

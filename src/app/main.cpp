@@ -19,7 +19,6 @@
 #include "talus/app/run_driver.hpp"
 #include "talus/core/build_info.hpp"
 #include "talus/core/log.hpp"
-#include "talus/io/analyse.hpp"
 #include "talus/parallel/environment.hpp"
 
 namespace {
@@ -71,49 +70,19 @@ const char* kHelpRest =
     "exit status: 0 success, 2 bad input, 1 run-time failure\n"
     "documentation: docs/input.md (scene keys), docs/output.md (file layout)\n";
 
+}  // namespace
+
+namespace talus::app {
+
 int usage_error(const std::string& message) {
-  talus::log::error(message);
+  log::error(message);
   std::fprintf(stderr, "run 'talus --help' for usage\n");
   return 2;
 }
 
-/// `talus analyse`: serial, on rank 0 only (other ranks of an MPI job return 0 at once).
-int analyse_command(const std::vector<std::string>& args, int rank) {
-  talus::io::AnalyseOptions options;
-  for (std::size_t k = 1; k < args.size(); ++k) {
-    const std::string& a = args[k];
-    const bool has_value = k + 1 < args.size();
-    if (a == "-o" || a == "--output") {
-      if (!has_value) return rank == 0 ? usage_error(a + " needs a file") : 0;
-      options.output = args[++k];
-    } else if (a == "--frames") {
-      if (!has_value) return rank == 0 ? usage_error("--frames needs last, all or K[,K...]") : 0;
-      options.frames = args[++k];
-    } else if (a.rfind("--frames=", 0) == 0) {
-      options.frames = a.substr(9);
-    } else if (a == "--overwrite") {
-      options.overwrite = true;
-    } else if (a == "-q" || a == "--quiet") {
-      talus::log::set_level(talus::log::Level::warning);
-    } else if (!a.empty() && a[0] == '-') {
-      return rank == 0 ? usage_error("unknown option '" + a + "'") : 0;
-    } else if (options.input.empty()) {
-      options.input = a;
-    } else {
-      std::string m = "more than one run file given ('";
-      m += options.input;
-      m += "', '";
-      m += a;
-      m += "')";
-      return rank == 0 ? usage_error(m) : 0;
-    }
-  }
-  if (rank != 0) return 0;
-  if (options.input.empty()) return usage_error("analyse needs a run's output file (RUN.h5)");
-  return talus::io::analyse_file(options);
-}
+}  // namespace talus::app
 
-}  // namespace
+using talus::app::usage_error;
 
 int main(int argc, char** argv) {
   // run and prepare: handlers before MPI starts, so that a scheduler's early SIGTERM is kept
@@ -144,7 +113,8 @@ int main(int argc, char** argv) {
     return 0;
   }
   const std::string command = args[0];
-  if (command == "analyse" || command == "analyze") return analyse_command(args, env.rank());
+  if (command == "analyse" || command == "analyze")
+    return talus::app::analyse_command(args, env.rank());
   if (command == "solve") return talus::app::solve_command(args, env.comm());
   if (command != "run" && command != "check" && command != "prepare")
     return usage_error("unknown command '" + command + "'");

@@ -1,9 +1,9 @@
-// Small HDF5 helpers: the one owned-id type of talus (`Id`, also used by the parallel H5MD
-// writer and the checkpoints), quiet error stacks, typed attributes and whole datasets of the
-// serial self-contained files (prepared samples, saved contact problems and their solutions),
-// and the one write-then-rename of HDF5 files (`commit_temporary`): a file is written under
-// PATH.tmp and renamed only when complete, so a failed write never leaves a half-written file
-// under the final name.
+// The HDF5 layer of talus: the one owned-id type (`Id`, also used by the parallel H5MD writer
+// and the checkpoints), quiet error stacks, serial typed attributes and whole datasets of the
+// self-contained files (prepared samples, saved contact problems and their solutions), the one
+// reader of HDF5 files (`Reader`; run files through io::RunFile), and the one write-then-rename
+// of HDF5 files (`commit_temporary`): a file is written under PATH.tmp and renamed only when
+// complete, so a failed write never leaves a half-written file under the final name.
 #pragma once
 
 #include <hdf5.h>
@@ -98,8 +98,10 @@ struct Writer {
   }
 };
 
-/// Reads attributes and datasets of an open file; a missing or malformed object throws
-/// InputError "PATH: not a valid KIND: ...".
+/// Reads attributes and datasets of an open file: the one reader of talus's HDF5 files
+/// (prepared samples, contact problems and solutions, run files through io::RunFile). A missing
+/// or malformed object throws InputError "PATH: not a valid KIND: ..."; the by-path functions
+/// below throw RuntimeError "cannot read ... in PATH" when an object that exists cannot be read.
 struct Reader {
   hid_t file;
   std::string path;
@@ -107,7 +109,10 @@ struct Reader {
   [[noreturn]] void bad(const std::string& what) const {
     throw InputError(path + ": not a valid " + kind + ": " + what);
   }
-  bool has(const char* name) const { return H5Lexists(file, name, H5P_DEFAULT) > 0; }
+  /// RuntimeError "cannot read WHAT in PATH".
+  [[noreturn]] void io(const std::string& what) const;
+  /// Whether the link `name` exists (every intermediate group too).
+  bool has(const std::string& name) const;
   bool has_attr(const char* name) const { return H5Aexists(file, name) > 0; }
   std::string attr_str(const char* name) const;
   double attr_f64(const char* name) const;
@@ -135,6 +140,48 @@ struct Reader {
   std::vector<std::int64_t> i64(const char* name, hsize_t width) const {
     return read<std::int64_t>(name, H5T_NATIVE_INT64, width);
   }
+
+  // ---- objects named by their path from the root, attributes of any object ------------------
+  /// bad("'/NAME' is missing") unless `has(name)`.
+  void require(const std::string& name) const;
+  bool has_attr(const std::string& obj, const char* attr) const;
+  /// The attribute `attr` of the object `obj`; bad() when missing.
+  Id open_attr(const std::string& obj, const char* attr) const;
+  double attr_f64(const std::string& obj, const char* attr) const;
+  std::int64_t attr_i64(const std::string& obj, const char* attr) const;
+  std::vector<double> attr_f64_array(const std::string& obj, const char* attr) const;
+  /// The strings of a string attribute (fixed or variable length), one per element; none for
+  /// a null dataspace.
+  std::vector<std::string> attr_strings(const std::string& obj, const char* attr) const;
+  /// The first string of attr_strings ("" when there is none).
+  std::string attr_str(const std::string& obj, const char* attr) const;
+  /// A scalar string dataset (e.g. a scene text).
+  std::string text(const std::string& name) const;
+  /// The dimensions of a dataset.
+  std::vector<hsize_t> dims(const std::string& name) const;
+  /// bad() unless the dimensions `d` of `name` are [rows, inner...].
+  void check_shape(const std::string& name, const std::vector<hsize_t>& d,
+                   const std::vector<hsize_t>& inner) const;
+  /// The whole dataset; its shape must be [rows, inner...] with the given inner dimensions.
+  template <class T>
+  std::vector<T> read_rows(const std::string& name, hid_t mem_type,
+                           const std::vector<hsize_t>& inner = {}) const {
+    const std::vector<hsize_t> d = dims(name);
+    check_shape(name, d, inner);
+    hsize_t count = 1;
+    for (hsize_t x : d) count *= x;
+    std::vector<T> out(static_cast<std::size_t>(count));
+    if (count == 0) return out;
+    Id ds(H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose);
+    if (!ds.ok() || H5Dread(ds.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
+      io("dataset /" + name);
+    return out;
+  }
+  /// Row `row` of a dataset [rows, inner...] (doubles).
+  std::vector<double> read_row(const std::string& name, hsize_t row,
+                               const std::vector<hsize_t>& inner) const;
+  /// Names of the links in a group, in name order.
+  std::vector<std::string> children(const std::string& group) const;
 };
 
 /// The name an HDF5 file is written under until it is complete: PATH.tmp.

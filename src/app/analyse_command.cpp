@@ -1,23 +1,90 @@
-#include "talus/io/analyse.hpp"
-
-#include "talus/h5/hdf5_file.hpp"
-
+// `talus analyse RUN.h5 [-o OUT.h5] [--frames last|all|K[,K...]] [--overwrite]`: an offline
+// microstructure analysis of a run's output file (docs/output.md) with the estimators of
+// talus::analysis (include/talus/analysis/). Serial, on one process: the run file is read
+// through io::RunFile (include/talus/io/run_file.hpp), the output written with the HDF5 C API
+// under "<out>.tmp" and renamed into place by h5::commit_temporary.
+//
+// Frames. Each contact snapshot `contacts/frames/NNNNNN` (attributes step, time) is matched
+// to the particle frame with the same step (`particles/disks/position/step`): positions and
+// velocities come from that frame. `--frames last` (default) analyses the last snapshot,
+// `all` every snapshot (snapshots without a particle frame of their step are skipped with a
+// warning), `K[,K...]` the snapshots with these indices NNNNNN (each must exist and have a
+// particle frame).
+//
+// Contact samples (analysis::ContactSample), one per contact row, built by
+// analysis::make_contact_sample (the builder the protocols' on-the-fly analyses use too) from:
+//  - i = body_i, j = body_j; a wall contact when body_j < 0 (wall w = -1 - body_j);
+//  - n = normal (from j to i), gap = gap (the start-of-step geometry the force was computed
+//    on), the radii of the disks, force (the force on i) and moment (N); ut = ur = 0 (the
+//    estimators do not use them); so fn = force . n, ft = force . t (t = (n_y, -n_x));
+//  - branch l (analysis::contact_branch): disk-disk, (r_i + r_j + gap) n = x_i - x_j at the
+//    start of the step (minimum image); disk-wall, (r_i + gap/2) n = x_i - point, from the
+//    stored contact point (the middle of the gap on the line of centres) to the centre of i, as
+//    the Love-Weber sum of the disks inside V wants (stress.hpp);
+//  - lever = r_i + r_j (disk-disk) or r_i (wall);
+//  - mu_s, mu_r = friction, rolling_friction of the law of the pair of materials, read from
+//    the [[laws]] of the resolved scene text `parameters/scene` (toml++; a missing key is 0),
+//    with the material names of the `parameters` attribute `materials`, the disks' ids in
+//    `particles/disks/material` and the walls' in the attribute `material` of
+//    `parameters/walls/<name>` (or, when that group is missing, the material named by the
+//    scene's [[walls]] entry of the same index). A pair without a law gets 0 and a warning.
+//
+// Volume V (m^2) of a frame:
+//  - `periodic_walls`: when the box is periodic along x and walls named "floor" and "top"
+//    exist: period * (y_top - y_floor), y of a wall = the mean y of its initial points
+//    (parameters/walls/<name>/points) plus its displacement
+//    (observables/walls/<name>/position/value) at the observables row of the frame's step (the
+//    nearest step when no row has it; no displacement when there is no row);
+//  - `bounding_box` otherwise: the area of the bounding box of the disks, [min(x - r),
+//    max(x + r)] x [min(y - r), max(y + r)].
+// The method is the root attribute `volume_method`.
+//
+// Estimators per frame (every one with walls included, default settings):
+// StressAccumulator, PopulationAccumulator, compute_skeleton, compute_pdf of fn, |ft| and |M|
+// (PdfBins::hybrid), compute_fabric (default force classes), and ProfileAccumulator over 20
+// bins of y spanning the volume's y range ([y_floor, y_top) or the bounding box's), weighted by
+// the disk area pi r^2, of v_x and of the displacement x - x_0 from the first particle frame
+// (periodic: unwrapped by summing the minimum-image increments between consecutive particle
+// frames, which assumes that no disk moves by more than half the period between two frames).
+// When <x> is not > 0 (no force-carrying contact; |M| with no rolling resistance) the PDF of x
+// has zero counts and density and NaN fits; with no force-carrying contact the fabric's
+// attributes and class values are NaN (class counts 0).
+//
+// Output (default: next to the input, "<input stem>.analysis.h5"; an existing file is refused
+// unless `overwrite`):
+//   /                      attributes source, talus_version, volume_method (strings)
+//   frames/NNNNNN          (NNNNNN = snapshot index) attributes step (int64), time, volume
+//                          (float64), n_disks, n_contacts (int64)
+//     stress               dataset sigma [2,2] (row = force component); attributes p, q,
+//                          mu_star, sigma1, sigma2, angle
+//     populations          datasets names [4] (strings "s-nr", "ns-r", "s-r", "ns-nr"),
+//                          count [4] int64, fraction [4], mu_star [4]; attributes
+//                          mu_star_other, k, force_carrying (int64)
+//     skeleton             attributes z, z_skeleton, floating_fraction, nu, nu_skeleton;
+//                          dataset mask [N] uint8 (1 in the skeleton)
+//     pdf/fn, pdf/ft, pdf/moment
+//                          datasets centers, density [nb] float64, counts [nb] int64;
+//                          attributes mean, alpha, alpha_err, beta, beta_err
+//     fabric               attributes a, theta, xi0, stress_angle, mean_fn; datasets
+//                          class_lower, class_upper (inf for the last), class_xi,
+//                          class_fraction, a_prime, mu_star [13] float64, class_count [13] int64
+//     profile              datasets y (bin centres), vx_mean, dx_mean [20] float64, count [20]
+//                          int64; attributes y_min, y_max
+// Strings are fixed-length UTF-8, null-padded.
 #include <hdf5.h>
 
-#include <toml++/toml.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <functional>
 #include <limits>
-#include <map>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "commands.hpp"
 #include "talus/analysis/contact_sample.hpp"
 #include "talus/analysis/fabric.hpp"
 #include "talus/analysis/pdf.hpp"
@@ -31,11 +98,19 @@
 #include "talus/core/files.hpp"
 #include "talus/core/log.hpp"
 #include "talus/core/types.hpp"
-#include "talus/laws/registry.hpp"
+#include "talus/h5/hdf5_file.hpp"
+#include "talus/io/run_file.hpp"
 
-namespace talus::io {
+namespace talus::app {
 
 namespace {
+
+struct AnalyseOptions {
+  std::string input;            ///< the run's output file (RUN.h5)
+  std::string output;           ///< -o; "" for "<input stem>.analysis.h5" next to the input
+  std::string frames = "last";  ///< "last", "all" or a comma list of snapshot indices
+  bool overwrite = false;       ///< replace an existing output file
+};
 
 namespace fs = std::filesystem;
 using analysis::ContactSample;
@@ -57,242 +132,10 @@ std::string index_name(std::int64_t k) {
   return name;
 }
 
-// ---- HDF5 helpers ----------------------------------------------------------------------------
+// ---- the analysis file -----------------------------------------------------------------------
 
 using h5::Id;
 using h5::QuietErrors;
-
-/// Strings of a string-typed attribute or dataset (fixed or variable length), one per element;
-/// none for a null dataspace. `read(mem_type, buffer)` reads the whole object.
-std::vector<std::string> decode_strings(hid_t type, hid_t space,
-                                        const std::function<herr_t(hid_t, void*)>& read,
-                                        const std::function<void(const std::string&)>& bad) {
-  if (H5Tget_class(type) != H5T_STRING) bad("is not a string");
-  if (H5Sget_simple_extent_type(space) == H5S_NULL) return {};
-  const hssize_t n_points = H5Sget_simple_extent_npoints(space);
-  if (n_points < 0) bad("has a bad dataspace");
-  const auto n = static_cast<std::size_t>(n_points);
-  std::vector<std::string> out(n);
-  if (n == 0) return out;
-  Id mem(H5Tcopy(H5T_C_S1), H5Tclose);
-  H5Tset_cset(mem.get(), H5Tget_cset(type));
-  if (H5Tis_variable_str(type) > 0) {
-    H5Tset_size(mem.get(), H5T_VARIABLE);
-    std::vector<char*> buf(n, nullptr);
-    if (read(mem.get(), buf.data()) < 0) bad("cannot be read");
-    for (std::size_t k = 0; k < n; ++k) {
-      if (buf[k]) out[k] = buf[k];
-      H5free_memory(buf[k]);
-    }
-    return out;
-  }
-  const std::size_t size = H5Tget_size(type);
-  if (size == 0) bad("has a zero string size");
-  H5Tset_size(mem.get(), size);
-  H5Tset_strpad(mem.get(), H5T_STR_NULLPAD);
-  std::string buf(n * size, '\0');
-  if (read(mem.get(), buf.data()) < 0) bad("cannot be read");
-  for (std::size_t k = 0; k < n; ++k) {
-    std::string s = buf.substr(k * size, size);
-    const auto end = s.find('\0');
-    if (end != std::string::npos) s.resize(end);
-    out[k] = s;
-  }
-  return out;
-}
-
-/// Serial read-only access to the run's file. Missing objects are bad input (InputError: "not
-/// a talus output"); failures to read objects that exist are I/O failures (RuntimeError).
-class Input {
- public:
-  Input(hid_t file, std::string path) : file_(file), path_(std::move(path)) {}
-
-  const std::string& path() const { return path_; }
-
-  [[noreturn]] void bad(const std::string& what) const {
-    std::string m = path_;
-    m += ": not a valid talus output file: ";
-    m += what;
-    throw InputError(m);
-  }
-  [[noreturn]] void io(const std::string& what) const {
-    std::string m = "cannot read ";
-    m += what;
-    m += " in ";
-    m += path_;
-    throw RuntimeError(m);
-  }
-
-  /// Whether a link exists (every intermediate group too).
-  bool has(const std::string& name) const {
-    std::size_t pos = 0;
-    while (true) {
-      pos = name.find('/', pos + 1);
-      const std::string head = name.substr(0, pos);
-      if (H5Lexists(file_, head.c_str(), H5P_DEFAULT) <= 0) return false;
-      if (pos == std::string::npos) return true;
-    }
-  }
-  void require(const std::string& name) const {
-    if (!has(name)) bad(cat("'/", name, "' is missing"));
-  }
-  bool has_attr(const std::string& obj, const char* attr) const {
-    return has(obj) && H5Aexists_by_name(file_, obj.c_str(), attr, H5P_DEFAULT) > 0;
-  }
-
-  Id open_attr(const std::string& obj, const char* attr) const {
-    if (!has_attr(obj, attr)) bad(cat("attribute '", attr, "' of '/", obj, "' is missing"));
-    Id a(H5Aopen_by_name(file_, obj.c_str(), attr, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-    if (!a.ok()) io(cat("attribute '", attr, "' of /", obj));
-    return a;
-  }
-  double attr_f64(const std::string& obj, const char* attr) const {
-    Id a = open_attr(obj, attr);
-    double v = 0;
-    if (H5Aread(a.get(), H5T_NATIVE_DOUBLE, &v) < 0) io(cat("attribute '", attr, "' of /", obj));
-    return v;
-  }
-  std::int64_t attr_i64(const std::string& obj, const char* attr) const {
-    Id a = open_attr(obj, attr);
-    std::int64_t v = 0;
-    if (H5Aread(a.get(), H5T_NATIVE_INT64, &v) < 0) io(cat("attribute '", attr, "' of /", obj));
-    return v;
-  }
-  std::vector<double> attr_f64_array(const std::string& obj, const char* attr) const {
-    Id a = open_attr(obj, attr);
-    Id space(H5Aget_space(a.get()), H5Sclose);
-    const hssize_t n = H5Sget_simple_extent_npoints(space.get());
-    if (n < 0) io(cat("attribute '", attr, "' of /", obj));
-    std::vector<double> v(static_cast<std::size_t>(n));
-    if (n > 0 && H5Aread(a.get(), H5T_NATIVE_DOUBLE, v.data()) < 0)
-      io(cat("attribute '", attr, "' of /", obj));
-    return v;
-  }
-  std::vector<std::string> attr_strings(const std::string& obj, const char* attr) const {
-    Id a = open_attr(obj, attr);
-    Id type(H5Aget_type(a.get()), H5Tclose);
-    Id space(H5Aget_space(a.get()), H5Sclose);
-    const hid_t aid = a.get();
-    return decode_strings(
-        type.get(), space.get(), [aid](hid_t mem, void* buf) { return H5Aread(aid, mem, buf); },
-        [&](const std::string& what) {
-          bad(cat("attribute '", attr, "' of '/", obj, "' ", what));
-        });
-  }
-  std::string attr_str(const std::string& obj, const char* attr) const {
-    const auto v = attr_strings(obj, attr);
-    return v.empty() ? std::string() : v.front();
-  }
-  std::string text(const std::string& name) const {
-    require(name);
-    Id d(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
-    if (!d.ok()) io(cat("dataset /", name));
-    Id type(H5Dget_type(d.get()), H5Tclose);
-    Id space(H5Dget_space(d.get()), H5Sclose);
-    const hid_t did = d.get();
-    const auto v = decode_strings(
-        type.get(), space.get(),
-        [did](hid_t mem, void* buf) {
-          return H5Dread(did, mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf);
-        },
-        [&](const std::string& what) { bad(cat("dataset '/", name, "' ", what)); });
-    return v.empty() ? std::string() : v.front();
-  }
-
-  std::vector<hsize_t> dims(const std::string& name) const {
-    require(name);
-    Id d(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
-    if (!d.ok()) io(cat("dataset /", name));
-    Id space(H5Dget_space(d.get()), H5Sclose);
-    const int rank = H5Sget_simple_extent_ndims(space.get());
-    if (rank < 0) io(cat("the dataspace of /", name));
-    std::vector<hsize_t> out(static_cast<std::size_t>(rank));
-    if (rank > 0) H5Sget_simple_extent_dims(space.get(), out.data(), nullptr);
-    return out;
-  }
-
-  /// The whole dataset; its shape must be [rows, inner...] with the given inner dimensions.
-  template <class T>
-  std::vector<T> read(const std::string& name, hid_t mem_type,
-                      const std::vector<hsize_t>& inner = {}) const {
-    const std::vector<hsize_t> d = dims(name);
-    check_shape(name, d, inner);
-    hsize_t count = 1;
-    for (hsize_t x : d) count *= x;
-    std::vector<T> out(static_cast<std::size_t>(count));
-    if (count == 0) return out;
-    Id ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
-    if (!ds.ok() || H5Dread(ds.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
-      io(cat("dataset /", name));
-    return out;
-  }
-
-  /// Row `row` of a dataset [rows, inner...] (doubles).
-  std::vector<double> read_row(const std::string& name, hsize_t row,
-                               const std::vector<hsize_t>& inner) const {
-    const std::vector<hsize_t> d = dims(name);
-    check_shape(name, d, inner);
-    if (row >= d[0]) bad(cat("'/", name, "' has no row ", row));
-    std::vector<hsize_t> start(d.size(), 0), count = d;
-    start[0] = row;
-    count[0] = 1;
-    hsize_t n = 1;
-    for (std::size_t k = 1; k < d.size(); ++k) n *= d[k];
-    std::vector<double> out(static_cast<std::size_t>(n));
-    if (n == 0) return out;
-    Id ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
-    if (!ds.ok()) io(cat("dataset /", name));
-    Id fspace(H5Dget_space(ds.get()), H5Sclose);
-    if (H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
-                            nullptr) < 0)
-      io(cat("row ", row, " of /", name));
-    Id mspace(H5Screate_simple(1, &n, nullptr), H5Sclose);
-    if (H5Dread(ds.get(), H5T_NATIVE_DOUBLE, mspace.get(), fspace.get(), H5P_DEFAULT, out.data()) <
-        0)
-      io(cat("row ", row, " of /", name));
-    return out;
-  }
-
-  /// Names of the links in a group, in name order.
-  std::vector<std::string> children(const std::string& group) const {
-    require(group);
-    Id g(H5Gopen2(file_, group.c_str(), H5P_DEFAULT), H5Gclose);
-    if (!g.ok()) bad(cat("'/", group, "' is not a group"));
-    H5G_info_t info;
-    if (H5Gget_info(g.get(), &info) < 0) io(cat("group /", group));
-    std::vector<std::string> out;
-    for (hsize_t k = 0; k < info.nlinks; ++k) {
-      const ssize_t len =
-          H5Lget_name_by_idx(g.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
-      if (len < 0) io(cat("the links of /", group));
-      std::string name(static_cast<std::size_t>(len) + 1, '\0');
-      H5Lget_name_by_idx(g.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, name.data(), name.size(),
-                         H5P_DEFAULT);
-      name.resize(static_cast<std::size_t>(len));
-      out.push_back(name);
-    }
-    return out;
-  }
-
- private:
-  void check_shape(const std::string& name, const std::vector<hsize_t>& d,
-                   const std::vector<hsize_t>& inner) const {
-    bool ok = d.size() == inner.size() + 1;
-    for (std::size_t k = 0; ok && k < inner.size(); ++k) ok = d[k + 1] == inner[k];
-    if (!ok) {
-      std::ostringstream os;
-      os << "'/" << name << "' has the shape [";
-      for (std::size_t k = 0; k < d.size(); ++k) os << (k ? ", " : "") << d[k];
-      os << "], expected [rows";
-      for (hsize_t x : inner) os << ", " << x;
-      os << "]";
-      bad(os.str());
-    }
-  }
-
-  hid_t file_;
-  std::string path_;
-};
 
 /// Serial writer of the analysis file.
 class Output {
@@ -381,17 +224,7 @@ class Output {
 
 // ---- the run ---------------------------------------------------------------------------------
 
-/// A pair law of the run's scene: the law parts' parameters (laws/registry.hpp), read from the
-/// resolved scene text.
 using Law = contacts::PairLaw;
-
-struct Snapshot {
-  std::int64_t index = 0;  ///< NNNNNN
-  std::string group;       ///< contacts/frames/NNNNNN
-  std::int64_t step = 0;
-  Real time = 0;
-  std::optional<std::size_t> frame;  ///< the particle frame of the same step
-};
 
 /// What the analysis needs from the run's file, besides the per-frame data.
 struct Run {
@@ -399,35 +232,16 @@ struct Run {
   std::vector<Real> radius;
   std::vector<int> material;  ///< per disk
   std::vector<std::int64_t> frame_step;
-  bool periodic = false;
-  Real x_min = 0, period = 0;
-  std::vector<std::string> materials, walls;  ///< names; walls: their group names
-  std::vector<int> wall_material;             ///< per wall, -1 when unknown
-  std::vector<Law> laws;                      ///< materials^2
-  bool any_law = false;
+  io::RunBox box;
+  std::vector<std::string> walls;      ///< their group names
+  io::RunLaws laws;                    ///< with the material names and the walls' materials
   std::vector<std::int64_t> obs_step;  ///< observables rows
-  std::vector<Snapshot> snapshots;
+  std::vector<io::ContactSnapshot> snapshots;
   /// periodic_walls: the floor and top walls' indices and mean initial y.
   bool periodic_walls = false;
   std::size_t floor = 0, top = 0;
   Real floor_y0 = 0, top_y0 = 0;
-
-  const Law* law(int a, int b) const {
-    const int m = static_cast<int>(materials.size());
-    if (a < 0 || b < 0 || a >= m || b >= m) return nullptr;
-    const Law& l = laws[static_cast<std::size_t>(a * m + b)];
-    return l.defined ? &l : nullptr;
-  }
-  Real min_image(Real dx) const {
-    return periodic && period > 0 ? dx - period * std::round(dx / period) : dx;
-  }
 };
-
-std::string sanitized_wall_name(std::string name, std::size_t k) {
-  if (name.empty()) name = cat("wall_", k);
-  std::replace(name.begin(), name.end(), '/', '_');
-  return name;
-}
 
 int find_name(const std::vector<std::string>& names, const std::string& n) {
   for (std::size_t k = 0; k < names.size(); ++k)
@@ -436,132 +250,44 @@ int find_name(const std::vector<std::string>& names, const std::string& n) {
 }
 
 /// Mean y of the wall's initial points, if its geometry group is there.
-std::optional<Real> wall_y0(const Input& in, const std::string& wall) {
+std::optional<Real> wall_y0(const h5::Reader& in, const std::string& wall) {
   const std::string name = cat("parameters/walls/", wall, "/points");
   if (!in.has(name)) return std::nullopt;
-  const auto p = in.read<double>(name, H5T_NATIVE_DOUBLE, {2});
+  const auto p = in.read_rows<double>(name, H5T_NATIVE_DOUBLE, {2});
   if (p.empty()) return std::nullopt;
   Real y = 0;
   for (std::size_t k = 0; k < p.size() / 2; ++k) y += p[2 * k + 1];
   return y / static_cast<Real>(p.size() / 2);
 }
 
-void read_laws(const Input& in, Run& run) {
-  const std::string text = in.text("parameters/scene");
-  toml::table scene;
-  try {
-    scene = toml::parse(std::string_view(text), std::string_view("parameters/scene"));
-  } catch (const toml::parse_error& e) {
-    in.bad(cat("the scene text '/parameters/scene' is not valid TOML: ", e.description()));
-  }
-  if (run.materials.empty()) {
-    if (const auto* ms = scene["materials"].as_array())
-      for (const auto& m : *ms)
-        if (const auto* t = m.as_table())
-          run.materials.push_back((*t)["name"].value_or(std::string()));
-  }
-  const std::size_t m = run.materials.size();
-  run.laws.assign(m * m, Law{});
-  if (const auto* ls = scene["laws"].as_array()) {
-    for (const auto& node : *ls) {
-      const auto* t = node.as_table();
-      if (!t) continue;
-      const int a = find_name(run.materials, (*t)["a"].value_or(std::string()));
-      const int b = find_name(run.materials, (*t)["b"].value_or(std::string()));
-      if (a < 0 || b < 0) {
-        log::warning(cat(in.path(), ": a [[laws]] entry of the scene names an unknown material"));
-        continue;
-      }
-      Law l;
-      laws::for_each_parameter(l, [&](const auto& p, Real& value) {
-        value = (*t)[p.key].value_or(value);  // the resolved text has every key
-      });
-      l.defined = true;
-      run.laws[static_cast<std::size_t>(a) * m + static_cast<std::size_t>(b)] = l;
-      run.laws[static_cast<std::size_t>(b) * m + static_cast<std::size_t>(a)] = l;
-      run.any_law = true;
-    }
-  }
-  // Wall materials: parameters/walls/<name> attribute `material`, else the scene's [[walls]].
-  const auto* scene_walls = scene["walls"].as_array();
-  run.wall_material.assign(run.walls.size(), -1);
-  for (std::size_t w = 0; w < run.walls.size(); ++w) {
-    const std::string g = cat("parameters/walls/", run.walls[w]);
-    if (in.has_attr(g, "material")) {
-      run.wall_material[w] = static_cast<int>(in.attr_i64(g, "material"));
-    } else if (scene_walls && w < scene_walls->size()) {
-      if (const auto* t = (*scene_walls)[w].as_table())
-        run.wall_material[w] = find_name(run.materials, (*t)["material"].value_or(std::string()));
-    }
-  }
-}
-
-Run read_run(const Input& in) {
+Run read_run(const io::RunFile& file) {
+  const h5::Reader& in = file.reader();
   for (const char* name : {"particles/disks/position/value", "particles/disks/position/step",
                            "particles/disks/radius", "contacts/frames", "parameters"})
     in.require(name);
   Run run;
-  run.radius = in.read<double>("particles/disks/radius", H5T_NATIVE_DOUBLE);
+  run.radius = file.radii();
   run.n = static_cast<std::int64_t>(run.radius.size());
   if (run.n == 0) in.bad("it has no disks");
   const auto n = static_cast<hsize_t>(run.n);
-  if (in.has("particles/disks/material")) {
-    run.material = in.read<int>("particles/disks/material", H5T_NATIVE_INT);
-    if (run.material.size() != run.radius.size())
-      in.bad("'/particles/disks/material' and '/particles/disks/radius' differ in length");
-  } else {
-    run.material.assign(run.radius.size(), 0);
-  }
-  run.frame_step = in.read<std::int64_t>("particles/disks/position/step", H5T_NATIVE_INT64);
+  run.material = file.disk_materials(run.radius.size());
+  if (run.material.size() != run.radius.size())
+    in.bad("'/particles/disks/material' and '/particles/disks/radius' differ in length");
+  run.frame_step = file.frame_steps();
   const auto pd = in.dims("particles/disks/position/value");
   if (pd.size() != 3 || pd[1] != n || pd[2] != 2 || pd[0] < run.frame_step.size())
     in.bad("'/particles/disks/position/value' is not [frames, N, 2]");
   if (run.frame_step.empty()) in.bad("it has no particle frame");
-
-  if (in.has_attr("particles/disks/box", "boundary")) {
-    const auto b = in.attr_strings("particles/disks/box", "boundary");
-    run.periodic = !b.empty() && b[0] == "periodic";
-  }
-  if (run.periodic) {
-    const auto r = in.attr_f64_array("particles/disks/box", "x_range");
-    if (r.size() != 2 || !(r[1] > r[0])) in.bad("'/particles/disks/box' has a bad x_range");
-    run.x_min = r[0];
-    run.period = r[1] - r[0];
-  }
-
-  if (in.has_attr("parameters", "materials"))
-    run.materials = in.attr_strings("parameters", "materials");
-  if (in.has_attr("parameters", "wall_names")) {
-    const auto names = in.attr_strings("parameters", "wall_names");
-    for (std::size_t k = 0; k < names.size(); ++k)
-      run.walls.push_back(sanitized_wall_name(names[k], k));
-  }
-  read_laws(in, run);
-  if (in.has("observables/n_contacts/step"))
-    run.obs_step = in.read<std::int64_t>("observables/n_contacts/step", H5T_NATIVE_INT64);
+  run.box = file.box();
+  std::vector<std::string> materials = file.material_names();
+  run.walls = file.wall_names();
+  run.laws = file.laws(std::move(materials), run.walls);
+  run.obs_step = file.observable_steps();
 
   // Contact snapshots, matched to the particle frames by step.
-  std::map<std::int64_t, std::size_t> frame_of_step;
-  for (std::size_t f = 0; f < run.frame_step.size(); ++f)
-    frame_of_step.emplace(run.frame_step[f], f);
-  for (const std::string& name : in.children("contacts/frames")) {
-    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) {
-      log::warning(cat(in.path(), ": ignoring '/contacts/frames/", name, "' (not NNNNNN)"));
-      continue;
-    }
-    Snapshot s;
-    s.index = std::stoll(name);
-    s.group = cat("contacts/frames/", name);
-    s.step = in.attr_i64(s.group, "step");
-    s.time = in.attr_f64(s.group, "time");
-    const auto it = frame_of_step.find(s.step);
-    if (it != frame_of_step.end()) s.frame = it->second;
-    run.snapshots.push_back(s);
-  }
-  std::sort(run.snapshots.begin(), run.snapshots.end(),
-            [](const Snapshot& a, const Snapshot& b) { return a.index < b.index; });
+  run.snapshots = file.contact_snapshots(run.frame_step);
   if (run.snapshots.empty()) {
-    std::string m = in.path();
+    std::string m = in.path;
     m += ": no contact snapshot in '/contacts/frames' (the run wrote none: see output.frame_every "
          "and output.contacts_every)";
     throw InputError(m);
@@ -569,7 +295,7 @@ Run read_run(const Input& in) {
 
   // Volume method.
   const int floor = find_name(run.walls, "floor"), top = find_name(run.walls, "top");
-  if (run.periodic && floor >= 0 && top >= 0) {
+  if (run.box.periodic && floor >= 0 && top >= 0) {
     const auto yf = wall_y0(in, run.walls[static_cast<std::size_t>(floor)]);
     const auto yt = wall_y0(in, run.walls[static_cast<std::size_t>(top)]);
     if (yf && yt) {
@@ -579,8 +305,7 @@ Run read_run(const Input& in) {
       run.floor_y0 = *yf;
       run.top_y0 = *yt;
     } else {
-      log::warning(cat(in.path(),
-                       ": the floor or top wall has no '/parameters/walls/<name>/points'",
+      log::warning(cat(in.path, ": the floor or top wall has no '/parameters/walls/<name>/points'",
                        "; the volume is the disks' bounding box"));
     }
   }
@@ -589,7 +314,7 @@ Run read_run(const Input& in) {
 
 /// Which snapshots to analyse (indices into run.snapshots).
 std::vector<std::size_t> select(const Run& run, const std::string& spec, const std::string& path) {
-  auto no_frame = [&](const Snapshot& s) {
+  auto no_frame = [&](const io::ContactSnapshot& s) {
     std::string m = path;
     m += cat(": contact snapshot ", index_name(s.index), " (step ", s.step,
              ") has no particle frame of the same step");
@@ -597,7 +322,7 @@ std::vector<std::size_t> select(const Run& run, const std::string& spec, const s
   };
   std::vector<std::size_t> out;
   if (spec == "last") {
-    const Snapshot& s = run.snapshots.back();
+    const io::ContactSnapshot& s = run.snapshots.back();
     if (!s.frame) throw no_frame(s);
     out.push_back(run.snapshots.size() - 1);
   } else if (spec == "all") {
@@ -657,13 +382,13 @@ void parse_frames(const std::string& spec) {
 /// x - x_0 per disk at particle frame f; periodic: unwrapped over the consecutive frames.
 class Displacement {
  public:
-  Displacement(const Input& in, const Run& run) : in_(in), run_(run) {}
+  Displacement(const h5::Reader& in, const Run& run) : in_(in), run_(run) {}
 
   std::vector<Real> at(std::size_t f) {
     const std::vector<hsize_t> inner{static_cast<hsize_t>(run_.n), 2};
     const std::string name = "particles/disks/position/value";
     if (x0_.empty()) x0_ = xs(in_.read_row(name, 0, inner));
-    if (!run_.periodic) {
+    if (!run_.box.periodic) {
       std::vector<Real> x = xs(in_.read_row(name, f, inner));
       for (std::size_t k = 0; k < x.size(); ++k) x[k] -= x0_[k];
       return x;
@@ -676,7 +401,7 @@ class Displacement {
     while (frame_ < f) {
       ++frame_;
       const std::vector<Real> x = xs(in_.read_row(name, frame_, inner));
-      for (std::size_t k = 0; k < x.size(); ++k) acc_[k] += run_.min_image(x[k] - prev_[k]);
+      for (std::size_t k = 0; k < x.size(); ++k) acc_[k] += run_.box.min_image(x[k] - prev_[k]);
       prev_ = x;
     }
     return acc_;
@@ -688,14 +413,14 @@ class Displacement {
     for (std::size_t k = 0; k < x.size(); ++k) x[k] = xy[2 * k];
     return x;
   }
-  const Input& in_;
+  const h5::Reader& in_;
   const Run& run_;
   std::vector<Real> x0_, prev_, acc_;
   std::size_t frame_ = 0;
 };
 
 /// y of wall w (mean of its initial points + displacement at the observables row of `step`).
-Real wall_y(const Input& in, const Run& run, std::size_t w, Real y0, std::int64_t step) {
+Real wall_y(const h5::Reader& in, const Run& run, std::size_t w, Real y0, std::int64_t step) {
   if (run.obs_step.empty()) return y0;
   std::size_t best = 0;
   for (std::size_t r = 1; r < run.obs_step.size(); ++r)
@@ -749,8 +474,8 @@ struct Warnings {
 };
 
 /// Analyses one snapshot and writes frames/NNNNNN; prints its line.
-void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Displacement& disp,
-                      const Output& out, hid_t frames, Warnings& warned) {
+void analyse_snapshot(const h5::Reader& in, const Run& run, const io::ContactSnapshot& snap,
+                      Displacement& disp, const Output& out, hid_t frames, Warnings& warned) {
   const std::size_t f = *snap.frame;
   const auto n = static_cast<std::size_t>(run.n);
   const std::vector<hsize_t> inner{n, 2};
@@ -761,18 +486,18 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
 
   // Contacts.
   const std::string& g = snap.group;
-  const auto bi = in.read<std::int64_t>(g + "/body_i", H5T_NATIVE_INT64);
-  const auto bj = in.read<std::int64_t>(g + "/body_j", H5T_NATIVE_INT64);
-  const auto normal = in.read<double>(g + "/normal", H5T_NATIVE_DOUBLE, {2});
+  const auto bi = in.read_rows<std::int64_t>(g + "/body_i", H5T_NATIVE_INT64);
+  const auto bj = in.read_rows<std::int64_t>(g + "/body_j", H5T_NATIVE_INT64);
+  const auto normal = in.read_rows<double>(g + "/normal", H5T_NATIVE_DOUBLE, {2});
   // A snapshot with a force window (output.contacts_average): every measure takes the
   // contacts' mean forces over the window, not the impulses of the snapshot's one step.
   const bool windowed = in.has(g + "/force_mean");
   const std::int64_t window_steps = windowed ? in.attr_i64(g, "window_steps") : 1;
   const auto force =
-      in.read<double>(g + (windowed ? "/force_mean" : "/force"), H5T_NATIVE_DOUBLE, {2});
+      in.read_rows<double>(g + (windowed ? "/force_mean" : "/force"), H5T_NATIVE_DOUBLE, {2});
   const auto moment =
-      in.read<double>(g + (windowed ? "/moment_mean" : "/moment"), H5T_NATIVE_DOUBLE);
-  const auto gap = in.read<double>(g + "/gap", H5T_NATIVE_DOUBLE);
+      in.read_rows<double>(g + (windowed ? "/moment_mean" : "/moment"), H5T_NATIVE_DOUBLE);
+  const auto gap = in.read_rows<double>(g + "/gap", H5T_NATIVE_DOUBLE);
   const std::size_t m = bi.size();
   if (bj.size() != m || normal.size() != 2 * m || force.size() != 2 * m || moment.size() != m ||
       gap.size() != m)
@@ -794,10 +519,10 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
     int mat_j = -1;
     if (rec.wall) {
       const auto w = static_cast<std::size_t>(-1 - bj[c]);
-      if (w < run.wall_material.size()) mat_j = run.wall_material[w];
+      if (w < run.laws.wall_material.size()) mat_j = run.laws.wall_material[w];
       if (mat_j < 0 && !warned.no_wall_material) {
         warned.no_wall_material = true;
-        log::warning(cat(in.path(), ": the material of wall ", w,
+        log::warning(cat(in.path, ": the material of wall ", w,
                          " is unknown; its contacts get mu_s = mu_r = 0"));
       }
     } else {
@@ -806,12 +531,12 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
       rec.radius_j = run.radius[j];
       mat_j = run.material[j];
     }
-    if (const Law* law = run.law(run.material[i], mat_j)) {
+    if (const Law* law = run.laws.law(run.material[i], mat_j)) {
       rec.mu_s = law->friction;
       rec.mu_r = law->rolling_friction;
-    } else if (mat_j >= 0 && run.any_law && !warned.no_law) {
+    } else if (mat_j >= 0 && run.laws.any && !warned.no_law) {
       warned.no_law = true;
-      log::warning(cat(in.path(), ": no law for the materials ", run.material[i], " and ", mat_j,
+      log::warning(cat(in.path, ": no law for the materials ", run.material[i], " and ", mat_j,
                        " in the scene; their contacts get mu_s = mu_r = 0"));
     }
     contacts[c] = analysis::make_contact_sample(rec);
@@ -822,7 +547,7 @@ void analyse_snapshot(const Input& in, const Run& run, const Snapshot& snap, Dis
   if (run.periodic_walls) {
     y_lo = wall_y(in, run, run.floor, run.floor_y0, snap.step);
     y_hi = wall_y(in, run, run.top, run.top_y0, snap.step);
-    volume = run.period * (y_hi - y_lo);
+    volume = run.box.period * (y_hi - y_lo);
     if (!(volume > 0))
       in.bad(cat("the top wall is not above the floor at step ", snap.step, " (y ", y_hi,
                  " <= ", y_lo, ")"));
@@ -1006,19 +731,10 @@ int analyse(const AnalyseOptions& options) {
   parse_frames(options.frames);
   const std::string& path = options.input;
   if (path.empty()) throw InputError("analyse needs a run's output file (RUN.h5)");
-  std::error_code ec;
-  if (!fs::exists(path, ec)) {
-    std::string m = path;
-    m += ": not found (expected the HDF5 output file of a talus run)";
-    throw InputError(m);
-  }
   QuietErrors quiet;
-  if (H5Fis_hdf5(path.c_str()) <= 0) {
-    std::string m = path;
-    m += ": not an HDF5 file (expected the output file of a talus run)";
-    throw InputError(m);
-  }
+  const io::RunFile file(path);
   const std::string out_path = options.output.empty() ? default_output(path) : options.output;
+  std::error_code ec;
   if (fs::exists(out_path, ec)) {
     if (fs::equivalent(out_path, path, ec)) {
       std::string m = out_path;
@@ -1032,14 +748,8 @@ int analyse(const AnalyseOptions& options) {
     }
   }
 
-  Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
-  if (!file.ok()) {
-    std::string m = "cannot open ";
-    m += path;
-    throw RuntimeError(m);
-  }
-  const Input in(file.get(), path);
-  const Run run = read_run(in);
+  const h5::Reader& in = file.reader();
+  const Run run = read_run(file);
   const std::vector<std::size_t> chosen = select(run, options.frames, path);
   log::info(cat("analysing ", chosen.size(), " contact snapshot", chosen.size() == 1 ? "" : "s",
                 " of ", path, " (", run.n, " disks, volume: ",
@@ -1075,8 +785,10 @@ int analyse(const AnalyseOptions& options) {
   return 0;
 }
 
-}  // namespace
-
+/// Analyses the file and writes the results; prints one line per frame and the output path
+/// to stdout. Returns the exit status: 0 ok, 2 bad input (missing file, not a talus output,
+/// no contact snapshot, bad --frames, existing output without `overwrite`), 1 I/O failure.
+/// Messages (naming the file) go to the log. Serial: call on one process.
 int analyse_file(const AnalyseOptions& options) {
   try {
     return analyse(options);
@@ -1089,4 +801,42 @@ int analyse_file(const AnalyseOptions& options) {
   }
 }
 
-}  // namespace talus::io
+}  // namespace
+
+/// `talus analyse`: serial, on rank 0 only (other ranks of an MPI job return 0 at once).
+int analyse_command(const std::vector<std::string>& args, int rank) {
+  AnalyseOptions options;
+  for (std::size_t k = 1; k < args.size(); ++k) {
+    const std::string& a = args[k];
+    const bool has_value = k + 1 < args.size();
+    if (a == "-o" || a == "--output") {
+      if (!has_value) return rank == 0 ? usage_error(a + " needs a file") : 0;
+      options.output = args[++k];
+    } else if (a == "--frames") {
+      if (!has_value) return rank == 0 ? usage_error("--frames needs last, all or K[,K...]") : 0;
+      options.frames = args[++k];
+    } else if (a.rfind("--frames=", 0) == 0) {
+      options.frames = a.substr(9);
+    } else if (a == "--overwrite") {
+      options.overwrite = true;
+    } else if (a == "-q" || a == "--quiet") {
+      log::set_level(log::Level::warning);
+    } else if (!a.empty() && a[0] == '-') {
+      return rank == 0 ? usage_error("unknown option '" + a + "'") : 0;
+    } else if (options.input.empty()) {
+      options.input = a;
+    } else {
+      std::string m = "more than one run file given ('";
+      m += options.input;
+      m += "', '";
+      m += a;
+      m += "')";
+      return rank == 0 ? usage_error(m) : 0;
+    }
+  }
+  if (rank != 0) return 0;
+  if (options.input.empty()) return usage_error("analyse needs a run's output file (RUN.h5)");
+  return analyse_file(options);
+}
+
+}  // namespace talus::app
