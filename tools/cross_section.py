@@ -2,7 +2,7 @@
 """Cross-sections of the landslide scenes (GeoJSON, docs/input.md "Cross-section files").
 
     tools/cross_section.py monocline OUT.geojson [--length 1500] [--dip 21] [--layers 5]
-                           [--thickness 13.5] [--buttress 30] [--runout 1000]
+                           [--thickness 10] [--buttress 30] [--runout 1000]
                            [--runout-dip 5] [--headroom 50] [--scale 1] [--name NAME]
     tools/cross_section.py plot IN.geojson [OUT.png]
 
@@ -15,7 +15,10 @@ the top of the pile; beyond BF's top the separation surface SS descends at `runo
 degrees over `runout` m (where the mass runs out); the head of the slope and the end of SS are
 vertical boundary walls; the box is closed by a flat lid `headroom` m above the highest point
 of the free surface. Choices of this script, not of the thesis: the buttress angle, the
-run-out surface, the headroom. `--scale` multiplies every length (the reduced scene:
+run-out surface, the headroom, and the layers' thickness: the text gives both a monocline of
+"≃ 50 m" and "5 couches d'environ 13.5 m" (67.5 m); its ≃ 20 000 disks of d in [1, 4] m (mean
+disk area pi m², packing about 0.83) fill 1.5 km x 50 m, not 67.5 m (27 000 disks), so the
+default is five layers of 10 m. `--scale` multiplies every length (the reduced scene:
 --scale 0.316 for about a tenth of the area). Units: metres, x along the section, y up.
 
 `plot` draws a cross-section (the box, the layers coloured, the lines with their roles and
@@ -145,7 +148,7 @@ def main():
     m.add_argument("--length", type=float, default=1500.0)
     m.add_argument("--dip", type=float, default=21.0)
     m.add_argument("--layers", type=int, default=5)
-    m.add_argument("--thickness", type=float, default=13.5)
+    m.add_argument("--thickness", type=float, default=10.0)
     m.add_argument("--buttress", type=float, default=30.0)
     m.add_argument("--runout", type=float, default=1000.0)
     m.add_argument("--runout-dip", type=float, default=5.0)

@@ -61,7 +61,7 @@ class CrossSectionTool(unittest.TestCase):
         ring0 = layers[0]["geometry"]["coordinates"][0]
         ring1 = layers[1]["geometry"]["coordinates"][0]
         dy = ring1[0][1] - ring0[0][1]  # vertical offset at x = 0
-        self.assertAlmostEqual(dy * math.cos(math.radians(21.0)), 13.5, places=4)
+        self.assertAlmostEqual(dy * math.cos(math.radians(21.0)), 10.0, places=4)
         for layer in layers:
             ring = layer["geometry"]["coordinates"][0]
             self.assertEqual(ring[0], ring[-1])  # closed GeoJSON rings
