@@ -150,11 +150,16 @@ std::optional<Vec2> first_crossing(const std::vector<Vec2>& pts, bool closed) {
   return std::nullopt;
 }
 
-void check_line(Feature& f, const std::string& key, Problems& p) {
-  // Consecutive repeated points are dropped (a drawing tool's double click), not an error.
+/// The points without consecutive repeats (a drawing tool's double click is not an error).
+std::vector<Vec2> without_repeats(const std::vector<Vec2>& points) {
   std::vector<Vec2> pts;
-  for (const Vec2& v : f.points)
+  for (const Vec2& v : points)
     if (pts.empty() || v != pts.back()) pts.push_back(v);
+  return pts;
+}
+
+void check_line(Feature& f, const std::string& key, Problems& p) {
+  std::vector<Vec2> pts = without_repeats(f.points);
   if (pts.size() < 2) {
     p.add(key, "a line needs at least two distinct points");
     return;
@@ -185,9 +190,7 @@ void check_polygon(Feature& f, const json& rings, const std::string& key, Proble
     return;
   }
   ring.pop_back();
-  std::vector<Vec2> pts;
-  for (const Vec2& v : ring)
-    if (pts.empty() || v != pts.back()) pts.push_back(v);
+  std::vector<Vec2> pts = without_repeats(ring);
   while (pts.size() > 1 && pts.back() == pts.front()) pts.pop_back();
   if (pts.size() < 3) {
     p.add(key, "the polygon has fewer than three distinct corners");
@@ -197,12 +200,7 @@ void check_polygon(Feature& f, const json& rings, const std::string& key, Proble
     p.add(key, "the polygon's boundary crosses itself at " + point_text(*x));
     return;
   }
-  double twice_area = 0;
-  for (std::size_t k = 0; k < pts.size(); ++k) {
-    const Vec2& a = pts[k];
-    const Vec2& b = pts[(k + 1) % pts.size()];
-    twice_area += a.x() * b.y() - a.y() * b.x();
-  }
+  const double twice_area = 2 * polygon_area(pts);
   if (twice_area == 0) {
     p.add(key, "the polygon has zero area");
     return;
