@@ -279,7 +279,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     // the scene, not from a checkpoint: the same region when a run is continued.
     const auto [lo, hi] = sim.extent();
     double b[4] = {-lo.x(), -lo.y(), hi.x(), hi.y()};
-    if (size > 1) MPI_Allreduce(MPI_IN_PLACE, b, 4, MPI_DOUBLE, MPI_MAX, comm);
+    if (size > 1) parallel::max_in_place(b, 4, comm);
     const Vec2 glo(-b[0], -b[1]), ghi(b[2], b[3]);
     if (glo.x() <= ghi.x() && glo.y() <= ghi.y()) {
       const double margin = std::max(ghi.x() - glo.x(), ghi.y() - glo.y());

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -121,6 +122,15 @@ Outline outline_of(std::vector<Vec2> ring) {
   return o;
 }
 
+/// The first corner k of a chain (x increasing) whose segment [k, k + 1] can reach x_lo: the
+/// corners and segments within reach of [x_lo, x_hi] are k, k + 1, ... while c[k].x <= x_hi.
+std::size_t first_in_reach(const std::vector<Vec2>& c, Real x_lo) {
+  const auto it =
+      std::lower_bound(c.begin(), c.end(), x_lo, [](const Vec2& v, Real v0) { return v.x() < v0; });
+  const auto k = static_cast<std::size_t>(it - c.begin());
+  return k > 0 ? k - 1 : 0;
+}
+
 /// The lowest centre height of a disk of radius r at abscissa x that stays at least r from
 /// the chain (corners with x increasing) and above it: the maximum over the chain's segments
 /// (offset by r along their upward normal, where the foot lies on the segment) and corners
@@ -128,13 +138,7 @@ Outline outline_of(std::vector<Vec2> ring) {
 Real chain_height(const std::vector<Vec2>& c, Real x, Real r) {
   Real h = -kInf;
   const std::size_t n = c.size();
-  // The first segment k whose right end reaches x - r.
-  std::size_t k =
-      static_cast<std::size_t>(std::lower_bound(c.begin(), c.end(), x - r,
-                                                [](const Vec2& v, Real v0) { return v.x() < v0; }) -
-                               c.begin());
-  if (k > 0) --k;
-  for (; k < n && c[k].x() <= x + r; ++k) {
+  for (std::size_t k = first_in_reach(c, x - r); k < n && c[k].x() <= x + r; ++k) {
     const Real dx = x - c[k].x();
     if (std::abs(dx) <= r) h = std::max(h, c[k].y() + std::sqrt(r * r - dx * dx));
     if (k + 1 < n) {
@@ -154,17 +158,17 @@ Real lowest_floor(const Outline& o) {
   return y;
 }
 
-void validate(const DepositionSpec& s) {
+/// `outline`: spec.polygon's, when it has one (outline_of, which refuses a bad polygon).
+void validate(const DepositionSpec& s, const std::optional<Outline>& outline) {
   std::vector<Diagnostic> errors;
   auto add = [&](const std::string& key, const std::string& msg) {
     errors.push_back(Diagnostic{"", 0, "deposition." + key, msg});
   };
   Real x_min = s.x_min, x_max = s.x_max;
-  if (!s.polygon.empty()) {
+  if (outline) {
     if (s.periodic) add("polygon", "a box polygon cannot be periodic");
-    const Outline o = outline_of(s.polygon);  // throws on a bad polygon
-    x_min = o.floor.front().x();
-    x_max = o.floor.back().x();
+    x_min = outline->floor.front().x();
+    x_max = outline->floor.back().x();
   } else if (!std::isfinite(s.x_min) || !std::isfinite(s.x_max) || !(s.x_max > s.x_min))
     add("x_max", "the box needs finite x_min < x_max (got x_min = " + fmt(s.x_min) +
                      " m, x_max = " + fmt(s.x_max) + " m)");
@@ -187,10 +191,10 @@ void validate(const DepositionSpec& s) {
 
 class Depositor {
  public:
-  explicit Depositor(const DepositionSpec& spec)
+  Depositor(const DepositionSpec& spec, std::optional<Outline> outline)
       : s_(spec),
-        poly_(!spec.polygon.empty()),
-        outline_(poly_ ? outline_of(spec.polygon) : Outline{}),
+        poly_(outline.has_value()),
+        outline_(poly_ ? std::move(*outline) : Outline{}),
         x0_(poly_ ? outline_.floor.front().x() : spec.x_min),
         x1_(poly_ ? outline_.floor.back().x() : spec.x_max),
         len_(x1_ - x0_),
@@ -464,12 +468,7 @@ class Depositor {
     const std::vector<Vec2>& f = outline_.floor;
     const std::size_t n = f.size();
     const Real tol = kEps * r;
-    std::size_t k = static_cast<std::size_t>(
-        std::lower_bound(f.begin(), f.end(), x - r,
-                         [](const Vec2& v, Real v0) { return v.x() < v0; }) -
-        f.begin());
-    if (k > 0) --k;
-    for (; k < n && f[k].x() <= x + r; ++k) {
+    for (std::size_t k = first_in_reach(f, x - r); k < n && f[k].x() <= x + r; ++k) {
       if (std::abs((Vec2(x, y) - f[k]).norm() - r) <= tol) contact(f[k].x());
       if (k + 1 < n) {
         const Vec2 d = f[k + 1] - f[k];
@@ -514,16 +513,19 @@ class Depositor {
     }
   }
 
-  /// Pushes the crossings of the line p + lambda t (|t| = 1) with the circle (c, R).
-  void line_circle(const Vec2& p, const Vec2& t, const Vec2& c, Real rad, int a, int b, Real r) {
+  /// push_on_floor() for the crossings p + lambda t (|t| = 1, lambda in [lo, hi]) of a line
+  /// with the circle (c, rad).
+  void line_circle(const Vec2& p, const Vec2& t, const Vec2& c, Real rad, int a, int b, Real r,
+                   Real lo = -kInf, Real hi = kInf) {
     const Vec2 d = p - c;
     const Real bq = d.dot(t), cq = d.squaredNorm() - rad * rad, disc = bq * bq - cq;
     if (disc < 0) return;
     const Real sq = std::sqrt(disc);
-    for (Real lambda : {-bq - sq, -bq + sq}) {
-      const Vec2 x = p + lambda * t;
-      push_on_floor(x.x(), x.y(), r, a, b);
-    }
+    for (Real lambda : {-bq - sq, -bq + sq})
+      if (lambda >= lo && lambda <= hi) {
+        const Vec2 x = p + lambda * t;
+        push_on_floor(x.x(), x.y(), r, a, b);
+      }
   }
 
   /// Polygon floor + disk i: touching disk i and one of the floor's offset segments or corner
@@ -538,12 +540,8 @@ class Depositor {
       // The side of disk i does not support it: at rest only on a horizontal floor.
       if (ci.y() > y + kEps * ri) push_on_floor(x, y, r, kFloor, kFloor);
     }
-    std::size_t k = static_cast<std::size_t>(
-        std::lower_bound(f.begin(), f.end(), ci.x() - ri - r,
-                         [](const Vec2& v, Real v0) { return v.x() < v0; }) -
-        f.begin());
-    if (k > 0) --k;
-    for (; k < n && f[k].x() <= ci.x() + ri + r; ++k) {
+    for (std::size_t k = first_in_reach(f, ci.x() - ri - r); k < n && f[k].x() <= ci.x() + ri + r;
+         ++k) {
       // Corner k: circle (f[k], r) and circle (c_i, ri), the upper crossing(s).
       const Vec2 d = f[k] - ci;
       const Real dist = d.norm();
@@ -559,16 +557,8 @@ class Depositor {
       if (k + 1 < n) {  // segment k, offset by r: only crossings whose foot is on the segment
         const Vec2 seg = f[k + 1] - f[k];
         const Real len = seg.norm();
-        const Vec2 t = seg / len, nk(-t.y(), t.x()), p0 = f[k] + r * nk;
-        const Vec2 dd = p0 - ci;
-        const Real bq = dd.dot(t), cq = dd.squaredNorm() - ri * ri, disc = bq * bq - cq;
-        if (disc < 0) continue;
-        const Real sq = std::sqrt(disc);
-        for (Real lambda : {-bq - sq, -bq + sq})
-          if (lambda >= -kEps * len && lambda <= len * (1 + kEps)) {
-            const Vec2 x = p0 + lambda * t;
-            push_on_floor(x.x(), x.y(), r, i, kFloor);
-          }
+        const Vec2 t = seg / len, nk(-t.y(), t.x());
+        line_circle(f[k] + r * nk, t, ci, ri, i, kFloor, r, -kEps * len, len * (1 + kEps));
       }
     }
   }
@@ -681,13 +671,15 @@ class Depositor {
 }  // namespace
 
 DepositionResult deposit(const DepositionSpec& spec) {
-  validate(spec);
+  std::optional<Outline> outline;
+  if (!spec.polygon.empty()) outline = outline_of(spec.polygon);
+  validate(spec, outline);
   if (spec.radii.empty()) {
     DepositionResult res;
     res.top = spec.y_floor;
     return res;
   }
-  return Depositor(spec).run();
+  return Depositor(spec, std::move(outline)).run();
 }
 
 }  // namespace talus::prep
