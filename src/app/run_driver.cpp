@@ -137,7 +137,10 @@ int check_scene(const RunOptions& options, MPI_Comm comm) {
   (void)comm;
   try {
     const scenes::SceneSpec spec = read_scene(options.scene_path, options.overrides);
-    const protocols::ProtocolRun run = protocols::make_protocol_run(spec, options.prepare, 0, 1);
+    // A scene without a test is checked as `talus prepare` would run it.
+    const bool prepare = options.prepare || (!protocols::has_test(spec) &&
+                                             !protocols::preparation_product(spec).empty());
+    const protocols::ProtocolRun run = protocols::make_protocol_run(spec, prepare, 0, 1);
     const scenes::RunPlan& plan = run.plan;
     const auto& sim = *plan.simulation;
     std::ostringstream os;
@@ -221,11 +224,11 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   std::int64_t window_steps = 1;  // steps a contact snapshot averages its forces over
   try {
     spec = read_scene(options.scene_path, options.overrides);
-    if (options.prepare && spec.sample.enabled && fs::exists(spec.sample.file) &&
-        !options.overwrite)
-      throw InputError("prepared sample " + spec.sample.file +
-                       " exists; talus does not replace it: pass --overwrite or change "
-                       "sample.file");
+    if (const std::string product = protocols::preparation_product(spec);
+        options.prepare && !product.empty() && fs::exists(product) && !options.overwrite)
+      throw InputError("prepared file " + product +
+                       " exists; talus does not replace it: pass --overwrite or change " +
+                       (spec.sample.enabled ? "sample.file" : "the preparation's file"));
     run = protocols::make_protocol_run(spec, options.prepare, rank, size);
     window_steps = force_window_steps(run.plan);
     // The disk list of the scene is not needed any more: free it before the run.
@@ -516,7 +519,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         return 1;
       }
       if (options.prepare && protocol_done)
-        log::info("wrote the prepared sample " + spec.sample.file);
+        log::info("wrote the prepared file " + protocols::preparation_product(spec));
     }
     if (stopped) return 1;
     checkpoints.remove_all();  // the run is complete: nothing to resume

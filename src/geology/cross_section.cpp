@@ -389,6 +389,44 @@ int CrossSection::layer_at(const Vec2& p) const {
   return -1;
 }
 
+std::vector<Vec2> CrossSection::layers_outline() const {
+  MultiPolygon all;
+  for (const Feature* f : layers()) {
+    MultiPolygon next;
+    bg::union_(all, to_polygon(f->points), next);
+    all = std::move(next);
+  }
+  if (all.size() != 1 || !all.front().inners().empty())
+    throw InputError(
+        {Diagnostic{path_, 0, "layers",
+                    "the layers form " + std::to_string(all.size()) + " region(s)" +
+                        (all.size() == 1 ? " with holes" : "") +
+                        ": the slope is deposited into their union, which must be one "
+                        "region without holes (adjacent layers share their interface)"}});
+  // Boost's ring: clockwise and closed; ours: counter-clockwise, open, no collinear corners.
+  std::vector<Vec2> ring;
+  const auto& outer = all.front().outer();
+  for (auto it = outer.rbegin(); it + 1 != outer.rend(); ++it) ring.emplace_back(it->x(), it->y());
+  Real size = 0;
+  for (const Vec2& v : ring) size = std::max(size, v.cwiseAbs().maxCoeff());
+  for (bool removed = true; removed && ring.size() > 3;) {
+    removed = false;
+    for (std::size_t k = 0; k < ring.size() && ring.size() > 3; ++k) {
+      const Vec2& a = ring[(k + ring.size() - 1) % ring.size()];
+      const Vec2& b = ring[k];
+      const Vec2& c = ring[(k + 1) % ring.size()];
+      // b within 1e-8 of the section's size of the line a-c (coordinates written with six
+      // decimals put an interface's end on a wall line only to a micrometre).
+      const Vec2 u = b - a, w = c - b, ac = c - a;
+      if (std::abs(u.x() * ac.y() - u.y() * ac.x()) <= 1e-8 * size * ac.norm() && u.dot(w) > 0) {
+        ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(k));
+        removed = true;
+      }
+    }
+  }
+  return ring;
+}
+
 CrossSection parse_cross_section(const std::string& text, const std::string& path) {
   Problems p{path, {}};
   json doc;

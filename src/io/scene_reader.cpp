@@ -590,30 +590,67 @@ void Reader::read_laws(const toml::table& root, SceneSpec& s) {
     check_keys(t, path, law_keys());
     scenes::PairLawSpec law;
     law.line = loc_of(t.source()).line;
+    // `a` and `b`: a material, or an array of them (the law of every pair of one from each).
     bool names_ok = true;
-    for (std::string_view side : {"a", "b"}) {
-      std::string& name = side == "a" ? law.material_a : law.material_b;
-      if (!require(t, side, path) || !string(t, side, path, name)) {
+    std::vector<std::string> sides[2];
+    for (int side = 0; side < 2; ++side) {
+      const char* key = side == 0 ? "a" : "b";
+      if (!require(t, key, path)) {
         names_ok = false;
-      } else if (!material_names_.count(name)) {
-        error_at(*t.get(side), join_path(path, side),
-                 "unknown material '" + name + "'" + suggestion(name, material_names_));
+        continue;
+      }
+      const toml::node& node = *t.get(key);
+      const std::string where = join_path(path, key);
+      if (const toml::array* arr = node.as_array()) {
+        if (arr->empty()) {
+          error_at(node, where, "must be a material name or a non-empty array of them");
+          names_ok = false;
+        }
+        for (const toml::node& e : *arr) {
+          if (!e.is_string()) {
+            error_at(e, where, "must be a material name or a non-empty array of them");
+            names_ok = false;
+            continue;
+          }
+          sides[side].push_back(e.as_string()->get());
+        }
+      } else if (std::string name; string(t, key, path, name)) {
+        sides[side].push_back(name);
+      } else {
         names_ok = false;
       }
+      for (const std::string& name : sides[side])
+        if (!material_names_.count(name)) {
+          error_at(node, where,
+                   "unknown material '" + name + "'" + suggestion(name, material_names_));
+          names_ok = false;
+        }
     }
     // Every law part's parameters (laws/registry.hpp), in the registry's order.
     laws::for_each_parameter(
         law, [&](const auto& p, Real& value) { real(t, p.key, path, value, range_of(p.range)); });
-    if (names_ok) {
-      auto key = std::minmax(law.material_a, law.material_b);
-      auto [it, fresh] = seen.emplace(std::pair(key.first, key.second), law.line);
+    if (!names_ok) {
+      s.pair_laws.push_back(std::move(law));
+      return;
+    }
+    // This entry's pairs, each once (a-b and b-a are one pair), in the order written.
+    std::vector<std::pair<std::string, std::string>> pairs;
+    std::set<std::pair<std::string, std::string>> unordered;
+    for (const std::string& a : sides[0])
+      for (const std::string& b : sides[1])
+        if (unordered.insert(std::minmax(a, b)).second) pairs.emplace_back(a, b);
+    for (const auto& [a, b] : pairs) {
+      scenes::PairLawSpec one = law;
+      one.material_a = a;
+      one.material_b = b;
+      auto [it, fresh] = seen.emplace(std::minmax(a, b), law.line);
       if (!fresh) {
         error(loc_of(t.source()), path,
-              "duplicate law for the materials '" + law.material_a + "' and '" + law.material_b +
-                  "' (first given at line " + std::to_string(it->second) + ")");
+              "duplicate law for the materials '" + a + "' and '" + b + "' (first given at line " +
+                  std::to_string(it->second) + ")");
       }
+      s.pair_laws.push_back(std::move(one));
     }
-    s.pair_laws.push_back(std::move(law));
   });
 }
 
@@ -971,8 +1008,8 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   const bool duration_ok =
       real(*t, "duration", path, v.duration, ge(0)) || !t->contains("duration");
   // A test protocol ends by itself (e.g. at a strain): steps and duration are then a cap.
-  const bool protocol =
-      root.contains("biaxial") || root.contains("shear") || root.contains("sample");
+  bool protocol = root.contains("sample");
+  for (const SceneSection& section : sections_) protocol = protocol || root.contains(section.name);
   if (steps_ok && duration_ok && v.steps == 0 && !(v.duration > 0) && !protocol) {
     error(loc_of(t->source()), path, "set steps > 0 or duration > 0 (the run has no length)");
   }
@@ -1168,6 +1205,20 @@ class TableSectionReader final : public SectionReader {
     else
       r_.error_at(t_, join_path(path_, key), std::move(message));
   }
+  std::unique_ptr<SectionReader> table(std::string_view key) override {
+    const toml::node* n = t_.get(key);
+    if (!n) return nullptr;
+    if (!n->is_table()) {
+      r_.error_at(*n, join_path(path_, key), "must be a table");
+      return nullptr;
+    }
+    return std::make_unique<TableSectionReader>(r_, root_, *n->as_table(), join_path(path_, key));
+  }
+  std::vector<std::string> keys() const override {
+    std::vector<std::string> out;
+    for (const auto& [k, v] : t_) out.emplace_back(k.str());
+    return out;
+  }
   void error_here(std::string message) override { r_.error_at(t_, path_, std::move(message)); }
   bool root_has(std::string_view key) const override { return root_.contains(key); }
   bool root_is_table(std::string_view key) const override {
@@ -1189,22 +1240,31 @@ class TableSectionReader final : public SectionReader {
 };
 
 void Reader::read_protocol_sections(const toml::table& root, SceneSpec& s) {
-  // "[biaxial] or [shear]": the sections a scene chooses its one test from.
-  std::string names;
-  for (std::size_t k = 0; k < sections_.size(); ++k)
-    names += (k == 0                      ? ""
-              : k + 1 == sections_.size() ? " or "
-                                          : ", ") +
-             ("[" + sections_[k].name + "]");
-  bool have_test = false;
+  // "[biaxial] or [shear]": the sections a scene chooses its one test (or its one
+  // preparation, [sample] included) from.
+  const auto names = [&](bool preparation) {
+    std::vector<std::string> all;
+    if (preparation) all.push_back("sample");
+    for (const SceneSection& section : sections_)
+      if (section.preparation == preparation) all.push_back(section.name);
+    std::string out;
+    for (std::size_t k = 0; k < all.size(); ++k)
+      out += (k == 0 ? "" : k + 1 == all.size() ? " or " : ", ") + ("[" + all[k] + "]");
+    return std::pair(out, all.size());
+  };
+  bool have[2] = {false, s.sample.enabled};  // a test, a preparation
   for (const SceneSection& section : sections_) {
     const toml::table* t = table(root, section.name, "");
     if (!t) continue;
-    if (have_test)
+    bool& seen = have[section.preparation ? 1 : 0];
+    if (seen) {
+      const auto [list, count] = names(section.preparation);
       error_at(*t, section.name,
-               "a scene has one test: " + names +
-                   (sections_.size() == 2 ? ", not both" : ", only one of them"));
-    have_test = true;
+               std::string(section.preparation ? "a scene makes one preparation: "
+                                               : "a scene has one test: ") +
+                   list + (count == 2 ? ", not both" : ", only one of them"));
+    }
+    seen = true;
     TableSectionReader reader(*this, root, *t, section.name);
     std::shared_ptr<scenes::ProtocolSection> spec = section.parse(reader, s);
     if (!spec) continue;

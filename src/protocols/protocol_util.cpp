@@ -22,6 +22,13 @@ const scenes::PairLawSpec* find_law(const scenes::SceneSpec& spec, const std::st
 
 SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector<Real>& radii,
                              Real density, int material, int rank, int n_ranks) {
+  return distribute_disks(centres, radii, std::vector<Real>(radii.size(), density),
+                          std::vector<int>(radii.size(), material), rank, n_ranks);
+}
+
+SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector<Real>& radii,
+                             const std::vector<Real>& density, const std::vector<int>& material,
+                             int rank, int n_ranks) {
   SampleDisks out;
   Real sum_d = 0;
   if (!radii.empty()) out.r_min = radii[0];
@@ -31,7 +38,7 @@ SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector
     sum_d += 2 * r;
     out.r_min = std::min(out.r_min, r);
     if (static_cast<int>(k % static_cast<std::size_t>(n_ranks)) != rank) continue;
-    out.disks.add(static_cast<GlobalId>(k), centres[k], r, density, material);
+    out.disks.add(static_cast<GlobalId>(k), centres[k], r, density[k], material[k]);
   }
   out.mean_d = sum_d / static_cast<Real>(radii.size());
   return out;

@@ -25,6 +25,10 @@ struct SampleDisks {
 };
 SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector<Real>& radii,
                              Real density, int material, int rank, int n_ranks);
+/// The same with a density and a material per disk (the slope's layers).
+SampleDisks distribute_disks(const std::vector<Vec2>& centres, const std::vector<Real>& radii,
+                             const std::vector<Real>& density, const std::vector<int>& material,
+                             int rank, int n_ranks);
 
 /// Sums `v[0..n)` over the ranks in place (the simulation's coupling; nothing on one rank).
 /// Collective.

@@ -5,6 +5,7 @@
 #include "talus/protocols/biaxial.hpp"
 #include "talus/protocols/preparation.hpp"
 #include "talus/protocols/shear.hpp"
+#include "talus/protocols/slope.hpp"
 
 namespace talus::protocols {
 
@@ -13,13 +14,14 @@ const std::vector<ProtocolEntry>& protocol_table() {
   static const std::vector<ProtocolEntry> table = {
       {"biaxial", read_biaxial_section, make_biaxial},
       {"shear", read_shear_section, make_shear},
+      {"slope", read_slope_section, make_slope, true, slope_product},
   };
   return table;
 }
 
 std::vector<io::SceneSection> scene_sections() {
   std::vector<io::SceneSection> out;
-  for (const ProtocolEntry& e : protocol_table()) out.push_back({e.section, e.read});
+  for (const ProtocolEntry& e : protocol_table()) out.push_back({e.section, e.preparation, e.read});
   return out;
 }
 
@@ -32,28 +34,61 @@ scenes::SceneSpec read_scene_string(const std::string& text, const std::string& 
   return io::read_scene_string(text, name, overrides, scene_sections());
 }
 
+namespace {
+
+/// The registered entry whose section the scene has, of one kind, or nullptr.
+const ProtocolEntry* entry_of(const scenes::SceneSpec& scene, bool preparation) {
+  for (const ProtocolEntry& e : protocol_table())
+    if (e.preparation == preparation)
+      for (const auto& section : scene.protocol_sections)
+        if (section->name == e.section) return &e;
+  return nullptr;
+}
+
+/// "[biaxial], [shear] or [slope]": the sections of one kind (with [sample] for preparations).
+std::string section_list(bool preparation) {
+  std::vector<std::string> names;
+  if (preparation) names.push_back("sample");
+  for (const ProtocolEntry& e : protocol_table())
+    if (e.preparation == preparation) names.push_back(e.section);
+  std::string out;
+  for (std::size_t k = 0; k < names.size(); ++k)
+    out += std::string(k == 0 ? "" : k + 1 == names.size() ? " or " : ", ") + "[" + names[k] + "]";
+  return out;
+}
+
+}  // namespace
+
+std::string preparation_product(const scenes::SceneSpec& scene) {
+  if (const ProtocolEntry* e = entry_of(scene, true)) return e->product ? e->product(scene) : "";
+  return scene.sample.enabled ? scene.sample.file : "";
+}
+
+bool has_test(const scenes::SceneSpec& scene) {
+  return entry_of(scene, false) != nullptr;
+}
+
 ProtocolRun make_protocol_run(const scenes::SceneSpec& scene, bool prepare, int rank, int n_ranks) {
+  const ProtocolEntry* preparation = entry_of(scene, true);
   if (prepare) {
+    if (preparation) return preparation->make(scene, rank, n_ranks);
     if (!scene.sample.enabled)
-      throw InputError({Diagnostic{scene.source_file, 0, "sample",
-                                   "no [sample] section: `talus prepare` has nothing to make"}});
+      throw InputError({Diagnostic{scene.source_file, 0, "",
+                                   "no preparation section (" + section_list(true) +
+                                       "): `talus prepare` has nothing to make"}});
     return make_preparation(scene, rank, n_ranks);
   }
-  for (const ProtocolEntry& e : protocol_table())
+  if (const ProtocolEntry* test = entry_of(scene, false)) return test->make(scene, rank, n_ranks);
+  if (scene.sample.enabled || preparation) {
+    const std::string name = preparation ? preparation->section : "sample";
+    int line = scene.sample.line;
     for (const auto& section : scene.protocol_sections)
-      if (section->name == e.section) return e.make(scene, rank, n_ranks);
-  if (scene.sample.enabled) {
-    std::string names;
-    const auto& table = protocol_table();
-    for (std::size_t k = 0; k < table.size(); ++k)
-      names += std::string(k == 0                  ? ""
-                           : k + 1 == table.size() ? " or "
-                                                   : ", ") +
-               "[" + table[k].section + "]";
-    throw InputError({Diagnostic{scene.source_file, scene.sample.line, "sample",
-                                 "a [sample] alone is made with `talus prepare`; `talus run` "
-                                 "needs a test section (" +
-                                     names + ")"}});
+      if (section->name == name) line = section->line;
+    throw InputError({Diagnostic{scene.source_file, line, name,
+                                 "a [" + name +
+                                     "] alone is made with `talus prepare`; `talus run` "
+                                     "needs a test section (" +
+                                     section_list(false) + ")"}});
   }
   ProtocolRun run;
   run.plan = scenes::build_run(scene, rank, n_ranks);

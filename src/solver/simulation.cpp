@@ -105,6 +105,14 @@ void Simulation::refresh_kernel() {
   nlgs_.set_features(features_of(laws_, walls_));
 }
 
+void Simulation::set_laws(contacts::LawTable laws) {
+  TALUS_REQUIRE(
+      laws.n_materials() == laws_.n_materials(),
+      "set_laws: " << laws.n_materials() << " materials, the run has " << laws_.n_materials());
+  laws_ = std::move(laws);
+  refresh_kernel();
+}
+
 int Simulation::wall_index(std::string_view name) const {
   for (std::size_t k = 0; k < walls_.size(); ++k)
     if (walls_[k].name() == name) return static_cast<int>(k);

@@ -258,3 +258,38 @@ TEST(CrossSection, ShippedSectionsAreValidAndFillWithDisks) {
     if (small.layer_at(c) < 0) ++outside;
   EXPECT_EQ(outside, 0);
 }
+
+TEST(CrossSection, LayersOutlineIsTheUnionWithoutCollinearCorners) {
+  const auto cs = talus::geology::read_cross_section(std::string(TALUS_SOURCE_DIR) +
+                                                     "/input/landslide/monocline_small.geojson");
+  const std::vector<talus::Vec2> ring = cs.layers_outline();
+  // Five layers stacked on SR and BF under the free surface: the head's top and bottom, the
+  // SR-BF kink, the BF-surface tip. The interfaces' ends on the head and on BF are not corners.
+  ASSERT_EQ(ring.size(), 4u);
+  double layers = 0;
+  for (const auto* f : cs.layers()) layers += talus::geology::polygon_area(f->points);
+  EXPECT_GT(talus::geology::polygon_area(ring), 0);  // counter-clockwise
+  EXPECT_NEAR(talus::geology::polygon_area(ring), layers, 1e-7 * layers);
+  // Every layer corner in the outline, or on it to the written coordinates' micrometre.
+  for (const auto* f : cs.layers())
+    for (const auto& p : f->points)
+      EXPECT_TRUE(talus::geology::polygon_covers(ring, p) ||
+                  talus::geology::distance_to_ring(ring, p) < 1e-5)
+          << p.transpose();
+  // Two layers that do not touch are two regions: refused, naming the file.
+  const std::string apart = R"({"type": "FeatureCollection", "features": [
+    {"type": "Feature", "properties": {"name": "box", "role": "box"}, "geometry": {"type": "Polygon",
+     "coordinates": [[[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]]]}},
+    {"type": "Feature", "properties": {"name": "A", "role": "layer"}, "geometry": {"type": "Polygon",
+     "coordinates": [[[0, 0], [4, 0], [4, 2], [0, 2], [0, 0]]]}},
+    {"type": "Feature", "properties": {"name": "B", "role": "layer"}, "geometry": {"type": "Polygon",
+     "coordinates": [[[6, 0], [10, 0], [10, 2], [6, 2], [6, 0]]]}}]})";
+  const auto two = talus::geology::parse_cross_section(apart, "apart.geojson");
+  try {
+    (void)two.layers_outline();
+    FAIL() << "two separate layers accepted";
+  } catch (const talus::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("apart.geojson"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("2 region(s)"), std::string::npos) << e.what();
+  }
+}

@@ -2,6 +2,7 @@
 // data files and the resolved text.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -527,6 +528,37 @@ TEST(SceneReader, MissingLawForDiskDiskPair) {
   const auto d = errors_of(text);
   ASSERT_EQ(d.size(), 1u) << dump(d);
   EXPECT_NE(d[0].message.find("'grain' and 'sand'"), std::string::npos) << dump(d);
+}
+
+TEST(SceneReader, LawOverArraysOfMaterialsGivesEveryPairOnce) {
+  // a = [sand, clay], b = [sand, clay, steel]: five distinct pairs from one entry (clay-sand
+  // once, not twice), each with the entry's parameters.
+  const std::string text = kFull +
+                           "[[materials]]\nname = \"sand\"\n[[materials]]\nname = \"clay\"\n"
+                           "[[laws]]\na = [\"sand\", \"clay\"]\nb = [\"sand\", \"clay\", "
+                           "\"steel\"]\nfriction = 0.7\n";
+  const auto spec = read_scene_string(text, "t.toml");
+  std::vector<std::string> pairs;
+  for (const auto& l : spec.pair_laws) {
+    if (l.friction != 0.7) continue;
+    pairs.push_back(std::min(l.material_a, l.material_b) + "-" +
+                    std::max(l.material_a, l.material_b));
+  }
+  std::sort(pairs.begin(), pairs.end());
+  EXPECT_EQ(pairs, (std::vector<std::string>{"clay-clay", "clay-sand", "clay-steel", "sand-sand",
+                                             "sand-steel"}));
+  // A pair given by an array and by another entry is a duplicate, named.
+  const auto d = errors_of(kFull + "[[laws]]\na = [\"grain\", \"steel\"]\nb = \"steel\"\n");
+  EXPECT_TRUE(find(d, "laws.2", "duplicate law for the materials 'grain' and 'steel'")) << dump(d);
+  // Not names: an empty array, a number in it, an unknown material in it.
+  const auto e = errors_of(kFull + "[[laws]]\na = []\nb = \"steel\"\n");
+  EXPECT_TRUE(find(e, "laws.2.a", "must be a material name or a non-empty array of them"))
+      << dump(e);
+  const auto f = errors_of(kFull + "[[laws]]\na = [\"grain\", 3]\nb = \"steel\"\n");
+  EXPECT_TRUE(find(f, "laws.2.a", "must be a material name or a non-empty array of them"))
+      << dump(f);
+  const auto g = errors_of(kFull + "[[laws]]\na = \"steel\"\nb = [\"steel\", \"sant\"]\n");
+  EXPECT_TRUE(find(g, "laws.2.b", "unknown material 'sant'")) << dump(g);
 }
 
 // ---- files ----------------------------------------------------------------------------------

@@ -65,6 +65,12 @@ class CrossSection {
   std::vector<const Feature*> walls() const;
   /// The index into layers() of the layer containing `p` (on its boundary counts), or -1.
   int layer_at(const Vec2& p) const;
+  /// The outline of the union of the layers (the domain the slope's disks fill): one ring,
+  /// counter-clockwise, without the repeated closing point and without collinear corners (a
+  /// layer interface ending on a wall line leaves none; collinear: within 1e-8 of the
+  /// section's size). Throws InputError naming the file when
+  /// the layers do not form one region without holes.
+  std::vector<Vec2> layers_outline() const;
 
  private:
   std::string path_, title_;

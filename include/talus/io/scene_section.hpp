@@ -75,6 +75,12 @@ class SectionReader {
   virtual bool numbers(std::string_view key, std::size_t count, std::vector<Real>& out,
                        const char* what) = 0;
 
+  /// The sub-table `key` ("[slope.layers]") as a reader of its own (messages "slope.layers.x"),
+  /// or nullptr when it is absent (nothing reported) or not a table (reported).
+  virtual std::unique_ptr<SectionReader> table(std::string_view key) = 0;
+  /// The section's keys, in key order.
+  virtual std::vector<std::string> keys() const = 0;
+
   /// A problem with a key of the section, at its line (at the section's when it is absent).
   virtual void error(std::string_view key, std::string message) = 0;
   /// A problem with the section as a whole, at its header (key: the section's name).
@@ -88,13 +94,15 @@ class SectionReader {
   virtual void error_at_root(std::string_view root_key, std::string key, std::string message) = 0;
 };
 
-/// A section that a protocol reads: its top-level name and its parser. The parser validates
-/// the section through the reader (the scene read so far, [sample] included, is `scene`) and
-/// returns what it resolved; the reader stores it in SceneSpec::protocol_sections and writes
-/// its resolved_toml() into the resolved scene. A scene has at most one of these sections (a
-/// scene runs one test); a second is reported.
+/// A section that a protocol reads: its top-level name, its kind and its parser. The parser
+/// validates the section through the reader (the scene read so far, [sample] included, is
+/// `scene`) and returns what it resolved; the reader stores it in SceneSpec::protocol_sections
+/// and writes its resolved_toml() into the resolved scene. A scene has at most one test section
+/// (it runs one test) and at most one preparation section ([sample] counts as one); a second
+/// of either kind is reported.
 struct SceneSection {
   std::string name;
+  bool preparation = false;  ///< made by `talus prepare` (a prepared slope), not a test
   std::function<std::shared_ptr<scenes::ProtocolSection>(SectionReader& reader,
                                                          const scenes::SceneSpec& scene)>
       parse;

@@ -27,6 +27,12 @@ struct ProtocolEntry {
   /// Builds the run: the simulation and the protocol, this rank's share of the disks. Throws
   /// InputError for a problem found only now (a missing or mismatched prepared sample).
   ProtocolRun (*make)(const scenes::SceneSpec& scene, int rank, int n_ranks);
+  /// A preparation (made by `talus prepare`, like [sample]: the landslide's [slope]), not a
+  /// test (`talus run`).
+  bool preparation = false;
+  /// A preparation's product: the file it writes ("" for a test), which `talus prepare` does
+  /// not replace without --overwrite.
+  std::string (*product)(const scenes::SceneSpec& scene) = nullptr;
 };
 
 /// The table, in the order the sections are read and written in the resolved scene.
@@ -41,9 +47,16 @@ scenes::SceneSpec read_scene(const std::string& path,
 scenes::SceneSpec read_scene_string(const std::string& text, const std::string& name,
                                     const std::vector<std::string>& overrides = {});
 
-/// The run of a scene: `talus prepare` (`prepare`) makes its [sample] (make_preparation); else
-/// the protocol of its section, or a plain scene (no protocol). InputError for a scene that
-/// has nothing to prepare, or a [sample] without a test. Every rank calls it alike.
+/// The run of a scene: `talus prepare` (`prepare`) makes its preparation (the protocol of its
+/// preparation section, or its [sample] with make_preparation); else the protocol of its test
+/// section, or a plain scene (no protocol). InputError for a scene that has nothing to
+/// prepare, or a preparation without a test. Every rank calls it alike.
+/// The file `talus prepare` of the scene writes (its preparation section's product, or its
+/// [sample] file), "" when the scene has no preparation.
+std::string preparation_product(const scenes::SceneSpec& scene);
+/// Whether the scene has a test section (else `talus check` checks its preparation).
+bool has_test(const scenes::SceneSpec& scene);
+
 ProtocolRun make_protocol_run(const scenes::SceneSpec& scene, bool prepare, int rank, int n_ranks);
 
 }  // namespace talus::protocols

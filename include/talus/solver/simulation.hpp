@@ -142,6 +142,11 @@ class Simulation {
   const std::vector<bodies::Wall>& walls() const { return walls_; }
   const contacts::ContactList& contacts() const { return contacts_; }
   const contacts::LawTable& laws() const { return laws_; }
+  /// Replaces the contact laws by a table over the same materials (the slope's preparation
+  /// settles with its own laws, then bonds with the scene's): the next step's contacts take the
+  /// new laws, the bonds keep their state, the kernel features are re-derived. Local; call on
+  /// every rank at the same step.
+  void set_laws(contacts::LawTable laws);
   const geometry::PeriodicBox& box() const { return box_; }
   const StepSettings& step_settings() const { return step_settings_; }
   const NlgsSettings& nlgs_settings() const { return nlgs_.settings(); }
