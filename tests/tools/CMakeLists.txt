@@ -63,3 +63,7 @@ set_tests_properties(layers.link_order PROPERTIES LABELS "unit;layers" TIMEOUT 1
 add_test(NAME tools.cross_section
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_cross_section.py)
 set_tests_properties(tools.cross_section PROPERTIES LABELS tools TIMEOUT 300)
+# Pictures of a prepared slope (tools/plot_slope.py): every layer drawn, bad files refused.
+add_test(NAME tools.plot_slope
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_plot_slope.py)
+set_tests_properties(tools.plot_slope PROPERTIES LABELS tools TIMEOUT 300)
