@@ -99,7 +99,7 @@ std::shared_ptr<scenes::ProtocolSection> read_slope_section(io::SectionReader& r
   r.unsigned64("seed", v.seed);
   if (auto t = r.table("settling")) {
     t->check_keys({"dt", "max_steps", "min_steps", "static_velocity", "static_steps", "damping",
-                   "wall_friction"});
+                   "wall_friction", "hold_steps", "hold_displacement"});
     t->real("dt", v.settle_dt, ge(0));
     t->integer("max_steps", v.max_steps, ge(1));
     t->integer("min_steps", v.min_steps, ge(0));
@@ -107,6 +107,8 @@ std::shared_ptr<scenes::ProtocolSection> read_slope_section(io::SectionReader& r
     t->integer("static_steps", v.static_steps, ge(1));
     t->real("damping", v.damping, io::Range{0.0, 1.0, false, true});
     t->real("wall_friction", v.wall_friction, ge(0));
+    t->integer("hold_steps", v.hold_steps, ge(0));
+    t->real("hold_displacement", v.hold_displacement, gt(0));
   }
   // The cross-section: read and checked now, so that `talus check` reports its problems.
   if (!r.require("cross_section") || !r.string("cross_section", v.cross_section)) return spec;
@@ -167,7 +169,9 @@ std::string SlopeSpec::resolved_toml() const {
      << "\nmax_steps = " << toml_integer(max_steps) << "\nmin_steps = " << toml_integer(min_steps)
      << "\nstatic_velocity = " << toml_real(static_velocity)
      << "\nstatic_steps = " << toml_integer(static_steps) << "\ndamping = " << toml_real(damping)
-     << "\nwall_friction = " << toml_real(wall_friction) << "\n";
+     << "\nwall_friction = " << toml_real(wall_friction)
+     << "\nhold_steps = " << toml_integer(hold_steps)
+     << "\nhold_displacement = " << toml_real(hold_displacement) << "\n";
   return os.str();
 }
 
@@ -272,11 +276,18 @@ class SlopePreparation final : public Protocol {
     log::info(os.str());
   }
 
-  void before_step(solver::Simulation& sim) override { damp_velocities(sim, spec_.damping); }
+  void before_step(solver::Simulation& sim) override {
+    if (sim_laws_pending_) {  // a restart during the hold: the cemented slope's laws
+      sim.set_laws(final_laws_);
+      sim_laws_pending_ = false;
+    }
+    if (!holding_) damp_velocities(sim, spec_.damping);
+  }
 
   bool after_step(solver::Simulation& sim) override {
     ++steps_;
     v_rms_ = rms_speed(sim);
+    if (holding_) return hold_step(sim);
     // Wall reactions against the weight: at rest the walls carry it all.
     Vec2 reactions = Vec2::Zero();
     for (const bodies::Wall& w : sim.walls()) reactions += w.reaction();
@@ -286,7 +297,15 @@ class SlopePreparation final : public Protocol {
     const bool still = quiet_.observe(v_rms_ < spec_.static_velocity * v_ref_);
     if (steps_ >= spec_.min_steps && still) {
       finalize(sim);
-      return true;
+      if (spec_.hold_steps == 0) return true;
+      holding_ = true;  // the cemented slope, held with the scene's laws
+      hold_start_ = steps_;
+      std::ostringstream os;
+      os << "holding the cemented slope with the scene's laws for " << spec_.hold_steps
+         << " steps (stable: 99 % of the disks moving less than " << spec_.hold_displacement
+         << " <d> = " << spec_.hold_displacement * mean_d_ << " m, at rest at the end)";
+      log::info(os.str());
+      return false;
     }
     if (steps_ >= spec_.max_steps) {
       std::ostringstream os;
@@ -306,6 +325,13 @@ class SlopePreparation final : public Protocol {
 
   std::string progress() const override {
     std::ostringstream os;
+    if (holding_) {
+      os << "hold  step " << steps_ - hold_start_ << "/" << spec_.hold_steps
+         << "  largest displacement/<d> " << std::scientific << std::setprecision(2)
+         << hold_max_ / mean_d_ << " (limit " << spec_.hold_displacement << ")  speed/sqrt(g<d>) "
+         << v_rms_ / v_ref_;
+      return os.str();
+    }
     os << "settling  speed/sqrt(g<d>) " << std::scientific << std::setprecision(2)
        << v_rms_ / v_ref_ << " (limit " << spec_.static_velocity << ", quiet " << quiet_.count
        << "/" << quiet_.needed << ")  walls/weight-1 " << balance_;
@@ -322,7 +348,9 @@ class SlopePreparation final : public Protocol {
                              {"settling_steps", static_cast<double>(slope_.settling_steps)},
                              {"interlayer_bonds", static_cast<double>(slope_.interlayer_bonds)},
                              {"wall_bonds", static_cast<double>(slope_.wall_bonds)},
-                             {"weight_balance", balance_}},
+                             {"weight_balance", balance_},
+                             {"hold_max_displacement", hold_max_},
+                             {"hold_p99_displacement", hold_p99_}},
                             {{"slope_file", spec_.file}});
   }
 
@@ -342,6 +370,12 @@ class SlopePreparation final : public Protocol {
     f.set("coordination_nonrattler", slope_.coordination_nonrattler);
     f.set("weight_balance", balance_);
     f.set("kinetic_energy_ratio", kinetic_);
+    f.set("hold_steps", spec_.hold_steps);
+    f.set("hold_max_displacement", hold_max_);
+    f.set("hold_median_displacement", hold_median_);
+    f.set("hold_p99_displacement", hold_p99_);
+    f.set("hold_rms_speed", hold_steps_done_ > 0 ? core::Json(v_rms_) : core::Json());
+    f.set("stable", hold_steps_done_ > 0 ? core::Json(stable_) : core::Json());
     core::Json layers = core::Json::array();
     for (std::size_t l = 0; l < slope_.layer_names.size(); ++l) {
       core::Json o = core::Json::object();
@@ -370,10 +404,85 @@ class SlopePreparation final : public Protocol {
 
   void checkpoint(core::Archive& ar) override {
     ar.tag("slope");
-    ar(steps_, quiet_.count, v_rms_, balance_, kinetic_, done_);
+    ar(steps_, quiet_.count, v_rms_, balance_, kinetic_, done_, holding_, hold_start_, hold_max_);
+    if (!holding_) return;
+    // Held: what the bonding measured, and the scene's laws back in place on a restart.
+    prep::PreparedSlope& s = slope_;
+    ar(s.position, s.layer_bonds, s.interlayer_bonds, s.interlayer_contacts, s.wall_bonds,
+       s.packing_fraction, s.coordination, s.coordination_nonrattler, s.settling_steps,
+       s.settling_time, domain_packing_);
+    if (ar.loading()) {
+      fill_layout();
+      sim_laws_pending_ = true;
+    }
   }
 
  private:
+  /// One step of the hold: the largest displacement of a disk from where it was bonded.
+  bool hold_step(solver::Simulation& sim) {
+    const auto& d = sim.disks();
+    double moved = 0;
+    for (Index k = 0; k < d.n_local(); ++k)
+      moved = std::max(
+          moved,
+          (d.position()[k] - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm());
+    if (sim.coupling()) sim.coupling()->max(&moved, 1);
+    hold_max_ = std::max(hold_max_, moved);
+    hold_steps_done_ = steps_ - hold_start_;
+    if (hold_steps_done_ < spec_.hold_steps) return false;
+    // The displacements since the bonds, gathered once: a loose disk on the free surface may
+    // roll away without the slope moving, so the criterion is on the 99th percentile, with
+    // the settling's speed limit at the end.
+    std::vector<double> u(slope_.position.size(), 0.0);
+    for (Index k = 0; k < d.n_local(); ++k) {
+      const auto g = static_cast<std::size_t>(d.global_id()[k]);
+      u[g] = (d.position()[k] - slope_.position[g]).norm();
+    }
+    global_sum(sim, u.data(), static_cast<int>(u.size()));
+    std::sort(u.begin(), u.end());
+    const auto at = [&](double q) {
+      return u.empty() ? 0.0 : u[std::min(u.size() - 1, static_cast<std::size_t>(q * u.size()))];
+    };
+    hold_median_ = at(0.5);
+    hold_p99_ = at(0.99);
+    stable_ =
+        hold_p99_ < spec_.hold_displacement * mean_d_ && v_rms_ < spec_.static_velocity * v_ref_;
+    std::ostringstream os;
+    os << "held " << hold_steps_done_ << " steps with the scene's laws: displacements since the "
+       << "bonds median " << std::setprecision(3) << hold_median_ << " m, 99th percentile "
+       << hold_p99_ << " m (" << hold_p99_ / mean_d_ << " <d>, limit " << spec_.hold_displacement
+       << "), largest " << hold_max_ << " m; rms speed " << v_rms_ / v_ref_
+       << " sqrt(g <d>) (limit " << spec_.static_velocity
+       << "): " << (stable_ ? "stable" : "NOT stable");
+    if (stable_)
+      log::info(os.str());
+    else
+      log::global_warning(os.str() +
+                          ": the cemented slope moves under its own weight with the "
+                          "scene's laws (it would fail before any trigger)");
+    done_ = true;
+    return true;
+  }
+
+  /// What the slope file takes from the layout and the spec (not measured).
+  void fill_layout() {
+    prep::PreparedSlope& s = slope_;
+    s.radius = layout_.radii;
+    s.layer = layout_.layer;
+    s.layer_names = layout_.layer_names;
+    s.layer_materials = layout_.layer_materials;
+    s.layer_density = layout_.layer_density;
+    s.walls = layout_.walls;
+    s.gravity = gravity_;
+    s.cross_section = spec_.cross_section;
+    s.cross_section_text = layout_.cross_section_text;
+    s.layer_disks.assign(layout_.layer_names.size(), 0);
+    for (std::int64_t l : layout_.layer) ++s.layer_disks[static_cast<std::size_t>(l)];
+    s.deposition_seconds = layout_.deposition_seconds;
+    s.preparation = preparation_;
+    s.talus_version = talus::version_string();
+  }
+
   void finalize(solver::Simulation& sim) {
     // The cement: the scene's laws in place of the settling's, then the bonds.
     sim.set_laws(final_laws_);
@@ -422,17 +531,9 @@ class SlopePreparation final : public Protocol {
       }
       area += kPi * layout_.radii[g] * layout_.radii[g];
     }
+    fill_layout();
     prep::PreparedSlope& s = slope_;
     s.position = x;
-    s.radius = layout_.radii;
-    s.layer = layout_.layer;
-    s.layer_names = layout_.layer_names;
-    s.layer_materials = layout_.layer_materials;
-    s.layer_density = layout_.layer_density;
-    s.walls = layout_.walls;
-    s.gravity = gravity_;
-    s.cross_section = spec_.cross_section;
-    s.cross_section_text = layout_.cross_section_text;
     Real d_max = 0, d_min = std::numeric_limits<Real>::infinity();
     for (Real r : layout_.radii) {
       d_max = std::max(d_max, 2 * r);
@@ -443,8 +544,6 @@ class SlopePreparation final : public Protocol {
     domain_packing_ = area / geology::polygon_area(layout_.outline);
     s.coordination = contacts2 / static_cast<double>(n);
     s.coordination_nonrattler = n_nr > 0 ? contacts2_nr / n_nr : 0.0;
-    s.layer_disks.assign(n_layers, 0);
-    for (std::int64_t l : layout_.layer) ++s.layer_disks[static_cast<std::size_t>(l)];
     s.layer_bonds.assign(n_layers, 0);
     for (std::size_t l = 0; l < n_layers; ++l)
       s.layer_bonds[l] = static_cast<std::int64_t>(buf[base + l]);
@@ -453,10 +552,7 @@ class SlopePreparation final : public Protocol {
     s.wall_bonds = static_cast<std::int64_t>(buf[base + n_layers + 2]);
     s.settling_steps = steps_;
     s.settling_time = sim.time();
-    s.deposition_seconds = layout_.deposition_seconds;
-    s.preparation = preparation_;
-    s.talus_version = talus::version_string();
-    done_ = true;
+    done_ = spec_.hold_steps == 0;
     std::ostringstream os;
     os << "settled in " << steps_ << " steps (" << sim.time() << " s): packing fraction "
        << std::setprecision(4) << s.packing_fraction << " in the bulk (" << domain_packing_
@@ -481,6 +577,12 @@ class SlopePreparation final : public Protocol {
   QuietSteps quiet_;
   Real v_rms_ = 0, balance_ = 0, kinetic_ = 0, domain_packing_ = 0;
   bool done_ = false;
+  bool holding_ = false;           ///< the bonds exist: the hold with the scene's laws
+  bool sim_laws_pending_ = false;  ///< restarted during the hold: set the scene's laws
+  bool stable_ = false;
+  std::int64_t hold_start_ = 0, hold_steps_done_ = 0;
+  Real hold_max_ = 0;                    ///< m: largest displacement of a disk since the bonds
+  Real hold_median_ = 0, hold_p99_ = 0;  ///< m: at the end of the hold
   prep::PreparedSlope slope_;
 };
 

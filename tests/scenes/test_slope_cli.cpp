@@ -107,7 +107,9 @@ TEST(SlopeCli, SmallSlopeSettlesToRestCementedByLayerAtOneAndTwoRanks) {
     const Result p = prepare(dir, ranks);
     ASSERT_EQ(p.status, 0) << p.output;
     EXPECT_NE(p.output.find("settled in"), std::string::npos) << p.output;
-    EXPECT_NE(p.output.find("settling  speed"), std::string::npos) << "no progress\n" << p.output;
+    EXPECT_NE(p.output.find("  hold  step 500/500"), std::string::npos) << "no progress\n"
+                                                                        << p.output;
+    EXPECT_NE(p.output.find(": stable"), std::string::npos) << p.output;
     const fs::path file = dir / "prepared" / "landslide_small.slope.h5";
     ASSERT_TRUE(fs::exists(file)) << p.output;
     EXPECT_TRUE(fs::exists(dir / "prepared" / "landslide_small.slope.settle.h5"));
@@ -119,6 +121,9 @@ TEST(SlopeCli, SmallSlopeSettlesToRestCementedByLayerAtOneAndTwoRanks) {
     const std::string& j = summary[ranks - 1];
     EXPECT_LT(json_number(j, "weight_balance"), 1e-3) << j;
     EXPECT_LT(json_number(j, "kinetic_energy_ratio"), 1e-6) << j;
+    // Cemented, with the scene's laws, the slope stays where it was bonded.
+    EXPECT_NE(j.find("\"stable\": true"), std::string::npos) << j;
+    EXPECT_LT(json_number(j, "hold_p99_displacement"), 0.01) << j;
     fs::remove_all(dir);
   }
   // One and two ranks: the same deposit, the same statistics (the settling's NLGS differs at
@@ -196,4 +201,34 @@ TEST(SlopeCli, SlopeProblemsAreClearInputErrorsAndWriteNothing) {
   EXPECT_NE(r.output.find("exists"), std::string::npos) << r.output;
   EXPECT_EQ(read_file(dir / "prepared" / "landslide_small.slope.h5"), "mine");
   fs::remove_all(dir);
+}
+
+TEST(SlopeCli, RestartDuringTheHoldGivesTheSameSlope) {
+  // Checkpoints every 50 steps, a failure at step 300 (settled at 100, held from then on): the
+  // restart loads the hold (the bonds' measures, the scene's laws back in place) and ends as the
+  // uninterrupted preparation does.
+  const fs::path full = talus_test::scratch("slope", "full"),
+                 part = talus_test::scratch("slope", "part");
+  ASSERT_EQ(prepare(full, 1).status, 0);
+  Result r = shell("cd " + part.string() + " && TALUS_TEST_FAIL_RANK=0 TALUS_TEST_FAIL_STEP=300 " +
+                   kTalus + " prepare " + kScene + " --checkpoint-steps 50");
+  EXPECT_NE(r.status, 0) << r.output;
+  EXPECT_FALSE(fs::exists(part / "prepared" / "landslide_small.slope.h5")) << r.output;
+  r = shell("cd " + part.string() + " && " + kTalus + " prepare " + kScene + " --restart");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed from the checkpoint of step 250"), std::string::npos)
+      << r.output;
+  const auto a = talus::prep::read_slope((full / "prepared" / "landslide_small.slope.h5").string());
+  const auto b = talus::prep::read_slope((part / "prepared" / "landslide_small.slope.h5").string());
+  EXPECT_EQ(a.position, b.position);
+  EXPECT_EQ(a.layer_bonds, b.layer_bonds);
+  EXPECT_EQ(a.wall_bonds, b.wall_bonds);
+  EXPECT_EQ(a.packing_fraction, b.packing_fraction);
+  const std::string sa = read_file(full / "prepared" / "landslide_small.slope.settle.summary.json");
+  const std::string sb = read_file(part / "prepared" / "landslide_small.slope.settle.summary.json");
+  for (const char* key : {"hold_max_displacement", "hold_p99_displacement", "hold_rms_speed",
+                          "weight_balance", "coordination"})
+    EXPECT_EQ(json_number(sa, key), json_number(sb, key)) << key;
+  fs::remove_all(full);
+  fs::remove_all(part);
 }

@@ -14,10 +14,15 @@
 // 4. the scene's laws are put in place and the cement bonds created (every pair whose law has
 //    a bond strength and whose gap is below delta_cre l: within a layer and with the lines;
 //    none between layers when their laws have none);
-// 5. the slope is written (prep/slope_file.hpp) with its packing fraction (in the bulk: points
+// 5. the cemented slope is held for hold_steps steps with the scene's laws: it is reported
+//    stable when 99 % of the disks moved less than hold_displacement <d> and the rms speed is
+//    below the static limit at the end (a warning otherwise: such a slope fails by itself,
+//    before any trigger);
+// 6. the slope is written (prep/slope_file.hpp) with its packing fraction (in the bulk: points
 //    farther than d_max from the domain's outline), coordination, disks and bonds per layer,
-//    the bonds between layers and with the walls, and the balance of the wall reactions
-//    against the weight.
+//    the bonds between layers and with the walls, the balance of the wall reactions against
+//    the weight, and the hold's largest displacement. The positions are those at the bonds'
+//    creation, so that a run on the slope creates the same bonds again.
 #pragma once
 
 #include <map>
@@ -49,7 +54,12 @@ struct SlopeSpec final : scenes::ProtocolSection {
   std::int64_t static_steps = 50;  ///< ... over this many consecutive steps
   Real damping = 0;                ///< fraction of every velocity removed before each step
   Real wall_friction = -1;         ///< disk–wall friction while settling; < 0: the laws'
-  std::string summary;             ///< summary JSON name ("": <stem>.summary.json)
+  /// After the bonds: steps run with the scene's laws, over which the cemented slope must stay
+  /// in place to be reported stable (99th percentile of the disks' displacements below
+  /// hold_displacement <d>, rms speed below the static limit at the end).
+  std::int64_t hold_steps = 200;
+  Real hold_displacement = 0.01;
+  std::string summary;  ///< summary JSON name ("": <stem>.summary.json)
 
   std::string resolved_toml() const override;
 };
