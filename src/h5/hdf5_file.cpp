@@ -147,6 +147,20 @@ void Reader::require(const std::string& name) const {
   if (!has(name)) bad("'/" + name + "' is missing");
 }
 
+void Reader::check_format(const char* format, std::int64_t version) const {
+  if (!has_attr("format") || attr_str("format") != format)
+    bad(std::string("attribute 'format' is not '") + format + "'");
+  const std::int64_t v = attr_i64("format_version");
+  if (v != version)
+    bad("format_version " + std::to_string(v) + " (this talus reads version " +
+        std::to_string(version) + ")");
+}
+
+void Writer::format(const char* format, std::int64_t version) const {
+  attr_str(file, "format", format);
+  attr_i64(file, "format_version", version);
+}
+
 bool Reader::has_attr(const std::string& obj, const char* attr) const {
   return has(obj) && H5Aexists_by_name(file, obj.c_str(), attr, H5P_DEFAULT) > 0;
 }

@@ -27,8 +27,7 @@ void write_sample(const std::string& path, const PreparedSample& s) {
   TALUS_REQUIRE(s.position.size() == s.radius.size(), "write_sample: positions and radii differ");
   h5::write_file_atomically(path, [&](const Writer& w) {
     const hid_t root = w.file;
-    w.attr_str(root, "format", kFormat);
-    w.attr_i64(root, "format_version", kFormatVersion);
+    w.format(kFormat, kFormatVersion);
     w.attr_str(root, "talus_version", s.talus_version);
     w.attr_str(root, "preparation", s.preparation);
     w.attr_str(root, "material", s.material);
@@ -70,12 +69,7 @@ PreparedSample read_sample(const std::string& path) {
                                "[sample] section says how)"),
           H5Fclose);
   Reader r{file.get(), path, kFormat};
-  if (H5Aexists(file.get(), "format") <= 0 || r.attr_str("format") != kFormat)
-    r.bad("attribute 'format' is not '" + std::string(kFormat) + "'");
-  const std::int64_t version = r.attr_i64("format_version");
-  if (version != kFormatVersion)
-    r.bad("format_version " + std::to_string(version) + " (this talus reads version " +
-          std::to_string(kFormatVersion) + ")");
+  r.check_format(kFormat, kFormatVersion);
   PreparedSample s;
   s.talus_version = r.attr_str("talus_version");
   s.preparation = r.attr_str("preparation");

@@ -33,21 +33,9 @@ std::vector<Vec2> pairs(const std::vector<double>& v) {
   return out;
 }
 
-void check_format(const Reader& r, const char* format) {
-  if (!r.has_attr("format") || r.attr_str("format") != format)
-    r.bad(std::string("attribute 'format' is not '") + format + "'");
-  const std::int64_t version = r.attr_i64("format_version");
-  if (version != kVersion) {
-    std::ostringstream os;
-    os << "format_version " << version << " (this talus reads version " << kVersion << ")";
-    r.bad(os.str());
-  }
-}
-
 /// The attributes every problem and solution file starts with (what check_format reads).
 void write_header(const Writer& w, const char* format, const std::string& source) {
-  w.attr_str(w.file, "format", format);
-  w.attr_i64(w.file, "format_version", kVersion);
+  w.format(format, kVersion);
   w.attr_str(w.file, "talus_version", talus::version_string());
   w.attr_str(w.file, "source", source);
 }
@@ -116,7 +104,7 @@ ContactProblem read_problem(const std::string& path) {
                                " (save one with `talus run SCENE --save-problem STEP`)"),
           H5Fclose);
   Reader r{file.get(), path, kProblemFormat};
-  check_format(r, kProblemFormat);
+  r.check_format(kProblemFormat, kVersion);
   ContactProblem p;
   p.source = r.attr_str("source");
   p.step = r.attr_i64("step");
@@ -209,7 +197,7 @@ Solution read_solution(const std::string& path, const ContactProblem& p) {
                                " (make one with `talus solve PROBLEM --save-solution FILE`)"),
           H5Fclose);
   Reader r{file.get(), path, kSolutionFormat};
-  check_format(r, kSolutionFormat);
+  r.check_format(kSolutionFormat, kVersion);
   Solution s;
   s.method = r.attr_str("method");
   s.residual = r.attr_f64("residual");

@@ -81,6 +81,9 @@ struct Writer {
   void attr_str(hid_t obj, const char* name, const std::string& value) const;
   void attr_f64(hid_t obj, const char* name, double value) const;
   void attr_i64(hid_t obj, const char* name, std::int64_t value) const;
+  /// The root attributes `format` and `format_version` every talus file of one kind starts
+  /// with (what Reader::check_format reads).
+  void format(const char* format, std::int64_t version) const;
   /// A dataset of shape `dims` (rows first) from contiguous memory, with an optional unit.
   void dataset(const char* name, hid_t file_type, hid_t mem_type, std::vector<hsize_t> dims,
                const void* data, const char* unit) const;
@@ -144,6 +147,8 @@ struct Reader {
   // ---- objects named by their path from the root, attributes of any object ------------------
   /// bad("'/NAME' is missing") unless `has(name)`.
   void require(const std::string& name) const;
+  /// bad() unless the root attribute `format` is `format` and `format_version` is `version`.
+  void check_format(const char* format, std::int64_t version) const;
   bool has_attr(const std::string& obj, const char* attr) const;
   /// The attribute `attr` of the object `obj`; bad() when missing.
   Id open_attr(const std::string& obj, const char* attr) const;
