@@ -16,6 +16,7 @@
 #include "talus/core/log.hpp"
 #include "talus/geology/cross_section.hpp"
 #include "talus/io/h5md_writer.hpp"
+#include "talus/laws/line_strength.hpp"
 #include "talus/prep/deposition.hpp"
 #include "talus/prep/slope_file.hpp"
 #include "talus/protocols/operations.hpp"
@@ -255,6 +256,8 @@ class SlopePreparation final : public Protocol {
     mean_d_ = sum_d / static_cast<double>(std::max<std::size_t>(layout_.radii.size(), 1));
     v_ref_ = std::sqrt(gravity_.norm() * mean_d_);
     quiet_.needed = spec_.static_steps;
+    for (const std::string& m : layout_.layer_materials)
+      layer_material_ids_.push_back(scenes::material_index(scene, m, spec.line, "slope.layers"));
   }
 
   std::string name() const override { return "slope"; }
@@ -279,6 +282,7 @@ class SlopePreparation final : public Protocol {
   void before_step(solver::Simulation& sim) override {
     if (sim_laws_pending_) {  // a restart during the hold: the cemented slope's laws
       sim.set_laws(final_laws_);
+      line_strengths(sim, wall_sums_.data());
       sim_laws_pending_ = false;
     }
     if (!holding_) damp_velocities(sim, spec_.damping);
@@ -389,6 +393,7 @@ class SlopePreparation final : public Protocol {
     f.set("interlayer_contacts", slope_.interlayer_contacts);
     f.set("interlayer_bonds", slope_.interlayer_bonds);
     f.set("wall_bonds", slope_.wall_bonds);
+    f.set("lines", lines_);
     return Summary{spec_.summary, std::move(f)};
   }
 
@@ -410,7 +415,7 @@ class SlopePreparation final : public Protocol {
     prep::PreparedSlope& s = slope_;
     ar(s.position, s.layer_bonds, s.interlayer_bonds, s.interlayer_contacts, s.wall_bonds,
        s.packing_fraction, s.coordination, s.coordination_nonrattler, s.settling_steps,
-       s.settling_time, domain_packing_);
+       s.settling_time, domain_packing_, wall_sums_);
     if (ar.loading()) {
       fill_layout();
       sim_laws_pending_ = true;
@@ -483,13 +488,64 @@ class SlopePreparation final : public Protocol {
     s.talus_version = talus::version_string();
   }
 
+  /// Each wall line's strength from its bonds (thesis eq. 5.1-5.4, laws/line_strength.hpp):
+  /// the measured sum of the bonded contacts' levers per unit length of line, with the law of
+  /// the layers' disks with the line (when every layer has the same law with it).
+  void line_strengths(const solver::Simulation& sim, const double* per_wall) {
+    lines_ = core::Json::array();
+    const auto& laws = sim.laws();
+    for (std::size_t w = 0; w < layout_.walls.size(); ++w) {
+      const prep::SlopeWall& wall = layout_.walls[w];
+      Real length = 0;
+      for (std::size_t k = 1; k < wall.points.size(); ++k)
+        length += (wall.points[k] - wall.points[k - 1]).norm();
+      const int wm = sim.walls()[w].material();
+      const contacts::PairLaw* law = nullptr;
+      bool uniform = true;
+      for (int m : layer_material_ids_) {
+        const contacts::PairLaw& l = laws.get(m, wm);
+        if (law && (l.friction != law->friction || l.bond_strength != law->bond_strength))
+          uniform = false;
+        law = &l;
+      }
+      const double bonds = per_wall[2 * w], lever = per_wall[2 * w + 1] / length;
+      core::Json o = core::Json::object();
+      o.set("name", wall.name);
+      o.set("role", wall.role);
+      o.set("length", length);
+      o.set("bonds", static_cast<std::int64_t>(bonds));
+      o.set("lever_per_length", lever);
+      std::ostringstream os;
+      os << "line " << wall.name << " (" << wall.role << ", " << std::setprecision(4) << length
+         << " m): " << static_cast<std::int64_t>(bonds) << " bonds, sum l / L = " << lever;
+      if (law && uniform && law->friction > 0) {
+        const laws::LineStrength st =
+            laws::line_strength({law->friction, law->bond_strength},
+                                lever > 0 ? lever : laws::kDenseLineLeverPerLength);
+        if (lever > 0) {
+          o.set("friction_angle_deg", st.friction_angle_deg);
+          o.set("adhesion", st.adhesion);
+          o.set("cohesion", st.cohesion);
+          os << ": phi* " << st.friction_angle_deg << " deg, A* " << st.adhesion << " N/m^2, c "
+             << st.cohesion << " N/m^2 (eq. 5.1-5.4)";
+        } else {
+          o.set("friction_angle_deg", st.friction_angle_deg);
+          os << ": phi* " << st.friction_angle_deg << " deg, no cohesion";
+        }
+      }
+      log::info(os.str());
+      lines_.push(std::move(o));
+    }
+  }
+
   void finalize(solver::Simulation& sim) {
     // The cement: the scene's laws in place of the settling's, then the bonds.
     sim.set_laws(final_laws_);
     sim.create_bonds();
     const std::size_t n = layout_.radii.size(), n_layers = layout_.layer_names.size();
     // Gathered once: positions, force-carrying contacts per disk, bonds by layer pair.
-    const std::size_t base = 3 * n, nb = n_layers + 4;
+    const std::size_t n_walls = layout_.walls.size();
+    const std::size_t base = 3 * n, walls_at = base + n_layers + 4, nb = n_layers + 4 + 2 * n_walls;
     std::vector<double> buf(base + nb, 0.0);
     const auto& d = sim.disks();
     for (Index k = 0; k < d.n_local(); ++k) {
@@ -504,6 +560,10 @@ class SlopePreparation final : public Protocol {
       const bool bonded = c.bond == contacts::BondState::intact;
       if (c.wall >= 0) {
         buf[base + n_layers + 2] += bonded ? 1 : 0;
+        if (bonded) {  // the line's bonds and their levers (eq. 5.2's sum)
+          buf[walls_at + 2 * static_cast<std::size_t>(c.wall)] += 1;
+          buf[walls_at + 2 * static_cast<std::size_t>(c.wall) + 1] += c.lever;
+        }
         continue;
       }
       const auto a = static_cast<std::size_t>(c.key.a), b = static_cast<std::size_t>(c.key.b);
@@ -552,6 +612,8 @@ class SlopePreparation final : public Protocol {
     s.wall_bonds = static_cast<std::int64_t>(buf[base + n_layers + 2]);
     s.settling_steps = steps_;
     s.settling_time = sim.time();
+    wall_sums_.assign(buf.begin() + static_cast<std::ptrdiff_t>(walls_at), buf.end());
+    line_strengths(sim, wall_sums_.data());
     done_ = spec_.hold_steps == 0;
     std::ostringstream os;
     os << "settled in " << steps_ << " steps (" << sim.time() << " s): packing fraction "
@@ -584,6 +646,9 @@ class SlopePreparation final : public Protocol {
   Real hold_max_ = 0;                    ///< m: largest displacement of a disk since the bonds
   Real hold_median_ = 0, hold_p99_ = 0;  ///< m: at the end of the hold
   prep::PreparedSlope slope_;
+  std::vector<int> layer_material_ids_;     ///< the layers' materials (material ids)
+  std::vector<double> wall_sums_;           ///< per wall: bonds, sum of their levers (m)
+  core::Json lines_ = core::Json::array();  ///< the lines' strengths (summary)
 };
 
 }  // namespace

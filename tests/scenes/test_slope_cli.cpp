@@ -10,6 +10,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <tuple>
 
 #include "shell.hpp"
 #include "talus/geology/cross_section.hpp"
@@ -121,6 +122,21 @@ TEST(SlopeCli, SmallSlopeSettlesToRestCementedByLayerAtOneAndTwoRanks) {
     const std::string& j = summary[ranks - 1];
     EXPECT_LT(json_number(j, "weight_balance"), 1e-3) << j;
     EXPECT_LT(json_number(j, "kinetic_energy_ratio"), 1e-6) << j;
+    // The lines' strength from their bonds (eq. 5.1-5.4 with the measured sum l / L): Table
+    // 5.2's SR 16.7 deg, 30 kPa and BF 35 deg, 70 kPa, within 10 % (sum l / L of a deposit is
+    // not exactly the dense row's 1/2).
+    for (const auto& [line, phi, c] :
+         {std::tuple{"SR", 16.7, 30e3}, std::tuple{"BF", 35.0, 70e3}}) {
+      std::smatch m;
+      ASSERT_TRUE(std::regex_search(
+          j, m,
+          std::regex(std::string("\"name\": \"") + line +
+                     "\"[^}]*\"friction_angle_deg\": ([-0-9.eE+]+), \"adhesion\": [-0-9.eE+]+, "
+                     "\"cohesion\": ([-0-9.eE+]+)")))
+          << j;
+      EXPECT_NEAR(std::stod(m[1]), phi, 0.05) << line;
+      EXPECT_NEAR(std::stod(m[2]), c, 0.1 * c) << line;
+    }
     // Cemented, with the scene's laws, the slope stays where it was bonded.
     EXPECT_NE(j.find("\"stable\": true"), std::string::npos) << j;
     EXPECT_LT(json_number(j, "hold_p99_displacement"), 0.01) << j;
