@@ -331,7 +331,10 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     info.command_line = options.command_line;
     info.kernel = sim.kernel_name();
     for (const auto& w : sim.walls()) info.wall_names.push_back(w.name());
-    for (const auto& m : spec.materials) info.material_names.push_back(m.name);
+    if (!run.material_names.empty())
+      info.material_names = run.material_names;
+    else
+      for (const auto& m : spec.materials) info.material_names.push_back(m.name);
     info.dt = sim.step_settings().dt;
     info.periodic_x = sim.box().periodic();
     info.x_min = sim.box().x_min();

@@ -464,7 +464,7 @@ bool Reader::choice(const toml::table& t, std::string_view key, const std::strin
 bool Reader::numbers(const toml::node& n, const std::string& key, std::size_t count,
                      std::vector<Real>& out, const char* what) {
   const auto* a = n.as_array();
-  bool ok = a && a->size() == count;
+  bool ok = a && (count == 0 ? !a->empty() : a->size() == count);  // 0: any non-empty length
   out.clear();
   if (ok) {
     for (const toml::node& e : *a) {
@@ -482,7 +482,8 @@ bool Reader::numbers(const toml::node& n, const std::string& key, std::size_t co
   if (!ok) {
     std::string got = type_name(n);
     if (a) got = "an array of " + std::to_string(a->size()) + " elements";
-    if (a && a->size() == count) got = "an array with a non-number or non-finite element";
+    if (a && (count == 0 ? !a->empty() : a->size() == count))
+      got = "an array with a non-number or non-finite element";
     error_at(n, key, std::string("expected ") + what + ", got " + got);
   }
   return ok;

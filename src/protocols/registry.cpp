@@ -3,6 +3,7 @@
 #include "talus/core/error.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/protocols/biaxial.hpp"
+#include "talus/protocols/landslide.hpp"
 #include "talus/protocols/preparation.hpp"
 #include "talus/protocols/shear.hpp"
 #include "talus/protocols/slope.hpp"
@@ -15,6 +16,7 @@ const std::vector<ProtocolEntry>& protocol_table() {
       {"biaxial", read_biaxial_section, make_biaxial},
       {"shear", read_shear_section, make_shear},
       {"slope", read_slope_section, make_slope, true, slope_product},
+      {"landslide", read_landslide_section, make_landslide},
   };
   return table;
 }

@@ -60,6 +60,9 @@ class DiskStore {
   const std::vector<Real>& mass() const { return mass_; }
   const std::vector<Real>& inertia() const { return inertia_; }
   const std::vector<int>& material() const { return material_; }
+  /// A disk's material may change during a run (the landslide's weakened disks): set it on
+  /// owned disks; the ghosts get it with their records.
+  std::vector<int>& material() { return material_; }
   const std::vector<GlobalId>& global_id() const { return global_id_; }
   /// Imposed external force (N/m) and torque (N), constant over the run unless changed.
   std::vector<Vec2>& external_force() { return external_force_; }

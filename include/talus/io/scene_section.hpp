@@ -70,8 +70,8 @@ class SectionReader {
   virtual bool string(std::string_view key, std::string& out) = 0;
   virtual bool choice(std::string_view key, std::string& out,
                       std::initializer_list<std::string_view> options) = 0;
-  /// An array of exactly `count` finite numbers; `what` describes it in the message
-  /// ("an array of 2 numbers [from, to]").
+  /// An array of exactly `count` finite numbers (count 0: of any non-empty length); `what`
+  /// describes it in the message ("an array of 2 numbers [from, to]").
   virtual bool numbers(std::string_view key, std::size_t count, std::vector<Real>& out,
                        const char* what) = 0;
 

@@ -108,6 +108,9 @@ struct ProtocolRun {
   scenes::RunPlan plan;  ///< n_steps is a cap (INT64_MAX when the scene sets none)
   std::unique_ptr<Protocol> protocol;
   std::string output_path;  ///< where the run's H5MD file goes ("" : the usual -o folder)
+  /// The materials' names when the protocol adds materials to the scene's (the landslide's
+  /// weakened disks); empty: the scene's.
+  std::vector<std::string> material_names;
 };
 
 }  // namespace talus::protocols

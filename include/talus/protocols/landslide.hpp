@@ -1,0 +1,56 @@
+// The landslide of thesis chapter 5 (§5.2.3, §5.3.4-5.3.5) on a prepared slope ([slope],
+// protocols/slope.hpp; scene keys in docs/input.md, the model in docs/model.md "Landslide"):
+//
+// - the slope file is loaded (it must have been made from the scene's [slope]), its disks
+//   with their layers' materials and its wall lines, fixed; the cement bonds are created again
+//   from the positions they were made at (their count is checked against the file's);
+// - a water table rises parallel to the bedding (the rupture surface SR): its height h_w(t)
+//   above SR, normal to it, is interpolated in the table (water_time, water_level); every
+//   disk below it gets the buoyancy F_p = A_sub gamma_w cos(theta) along SR's normal (eq. 5.8-
+//   5.9; A_sub the disk's area below the table, theta SR's dip);
+// - a disk that has moved more than D_c (weakening_distance) from where it started is
+//   weakened for good: its buoyancy is switched off and its contacts with SR take the
+//   weakened friction (§5.3.3-5.3.4, the thesis's step law). Implemented as a change of the
+//   disk's material to its layer material's weakened twin, which migrates with the disk and is
+//   written in the frames (species);
+// - observables every step: h_w, for SR, BF and SS the contact forces in the line's frame
+//   (N' normal, T tangential), U_SR the pore-pressure resultant (the sum of the buoyancies,
+//   consistent with the field), N_SR = N' + U, T_SR / N'_SR; the mass's largest, mean and front
+//   speeds, its front and centre of mass, the weakened and submerged disk counts.
+// - the summary: the water level at failure (the first step with an rms speed above
+//   failure_velocity sqrt(g <d>)), the peak speeds, the run-out of the front.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "talus/io/scene_section.hpp"
+#include "talus/protocols/protocol.hpp"
+#include "talus/scenes/scene_spec.hpp"
+
+namespace talus::protocols {
+
+/// The [landslide] section.
+struct LandslideSpec final : scenes::ProtocolSection {
+  std::vector<Real> water_time{0.0};  ///< s
+  std::vector<Real> water_level{
+      0.0};                       ///< m above SR, normal to it (linear in between, constant after)
+  Real unit_weight = 9810;        ///< gamma_w (N/m^3)
+  Real weakening_distance = 5.0;  ///< D_c (m)
+  Real weakened_friction = 0.0;   ///< mu of a weakened disk with SR
+  Real failure_velocity = 1e-2;   ///< failure: rms speed above this sqrt(g <d>)
+  std::string summary;            ///< summary JSON name ("": <stem>.summary.json)
+
+  /// h_w at time t (m).
+  Real level_at(Real t) const;
+  std::string resolved_toml() const override;
+};
+
+std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReader& reader,
+                                                                const scenes::SceneSpec& scene);
+
+/// `talus run` of a [landslide] on the scene's prepared slope.
+ProtocolRun make_landslide(const scenes::SceneSpec& scene, int rank, int n_ranks);
+
+}  // namespace talus::protocols

@@ -1,0 +1,423 @@
+#include "talus/protocols/landslide.hpp"
+
+#include "protocol_util.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+
+#include "talus/core/error.hpp"
+#include "talus/core/log.hpp"
+#include "talus/geometry/disk_segment.hpp"
+#include "talus/io/h5md_writer.hpp"
+#include "talus/prep/slope_file.hpp"
+#include "talus/protocols/slope.hpp"
+
+namespace talus::protocols {
+
+using detail::global_sum;
+
+// ---- the [landslide] section ----------------------------------------------------------------
+
+Real LandslideSpec::level_at(Real t) const {
+  if (t <= water_time.front()) return water_level.front();
+  for (std::size_t k = 1; k < water_time.size(); ++k)
+    if (t < water_time[k])
+      return water_level[k - 1] + (water_level[k] - water_level[k - 1]) * (t - water_time[k - 1]) /
+                                      (water_time[k] - water_time[k - 1]);
+  return water_level.back();
+}
+
+std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReader& r,
+                                                                const scenes::SceneSpec& scene) {
+  using io::ge;
+  using io::gt;
+  auto spec = std::make_shared<LandslideSpec>();
+  LandslideSpec& v = *spec;
+  r.check_keys({"water_time", "water_level", "unit_weight", "weakening_distance",
+                "weakened_friction", "failure_velocity", "summary"});
+  if (!r.root_has("slope"))
+    r.error_here(
+        "needs the [slope] section that made the prepared slope (the run starts from "
+        "its file)");
+  if (scene.solver.steps == 0 && !(scene.solver.duration > 0))
+    r.error_here("needs solver.duration (or solver.steps): the landslide runs for a set time");
+  const bool has_t = r.has("water_time"), has_h = r.has("water_level");
+  if (has_t != has_h) r.error_here("give both water_time and water_level, or neither");
+  if (has_t && has_h) {
+    std::vector<Real> t, h;
+    const bool ok_t = r.numbers("water_time", 0, t, "an array of times (s)");
+    const bool ok_h = r.numbers("water_level", 0, h, "an array of water levels (m)");
+    if (ok_t && ok_h) {
+      bool fine = true;
+      if (t.size() != h.size()) {
+        r.error("water_level", "has " + std::to_string(h.size()) + " levels for " +
+                                   std::to_string(t.size()) + " times");
+        fine = false;
+      }
+      for (std::size_t k = 1; k < t.size(); ++k)
+        if (!(t[k] > t[k - 1])) {
+          r.error("water_time", "must increase strictly (element " + std::to_string(k) + ")");
+          fine = false;
+          break;
+        }
+      if (fine) {
+        v.water_time = t;
+        v.water_level = h;
+      }
+    }
+  }
+  r.real("unit_weight", v.unit_weight, ge(0));
+  r.real("weakening_distance", v.weakening_distance, gt(0));
+  r.real("weakened_friction", v.weakened_friction, ge(0));
+  r.real("failure_velocity", v.failure_velocity, gt(0));
+  r.string("summary", v.summary);
+  return spec;
+}
+
+std::string LandslideSpec::resolved_toml() const {
+  using io::toml_real;
+  std::ostringstream os;
+  const auto list = [&](const std::vector<Real>& xs) {
+    std::string s = "[";
+    for (std::size_t k = 0; k < xs.size(); ++k) s += (k ? ", " : "") + toml_real(xs[k]);
+    return s + "]";
+  };
+  os << "[landslide]\nwater_time = " << list(water_time) << "\nwater_level = " << list(water_level)
+     << "\nunit_weight = " << toml_real(unit_weight)
+     << "\nweakening_distance = " << toml_real(weakening_distance)
+     << "\nweakened_friction = " << toml_real(weakened_friction)
+     << "\nfailure_velocity = " << toml_real(failure_velocity)
+     << "\nsummary = " << io::toml_string(summary) << "\n";
+  return os.str();
+}
+
+// ---- the run ---------------------------------------------------------------------------------
+
+namespace {
+
+/// A wall line's frame: t from its first point to its last, n its normal on the mass's side.
+struct LineFrame {
+  int wall = -1;
+  Vec2 a = Vec2::Zero(), t = Vec2::UnitX(), n = Vec2::UnitY();
+};
+
+LineFrame line_frame(const prep::SlopeWall& w, int index, const Vec2& mass_centre) {
+  LineFrame f;
+  f.wall = index;
+  f.a = w.points.front();
+  f.t = (w.points.back() - w.points.front()).normalized();
+  f.n = Vec2(-f.t.y(), f.t.x());
+  if ((mass_centre - f.a).dot(f.n) < 0) f.n = -f.n;
+  return f;
+}
+
+class Landslide final : public Protocol {
+ public:
+  Landslide(const LandslideSpec& spec, prep::PreparedSlope slope, std::vector<int> weak_of,
+            std::vector<LineFrame> lines, const Vec2& gravity)
+      : spec_(spec),
+        slope_(std::move(slope)),
+        weak_of_(std::move(weak_of)),
+        lines_(std::move(lines)),
+        gravity_(gravity) {
+    double sum_d = 0;
+    for (Real r : slope_.radius) sum_d += 2 * r;
+    mean_d_ = sum_d / static_cast<double>(std::max<std::size_t>(slope_.radius.size(), 1));
+    v_ref_ = std::sqrt(gravity_.norm() * mean_d_);
+    const LineFrame& sr = lines_[0];
+    cos_dip_ = std::abs(sr.t.x());
+  }
+
+  std::string name() const override { return "landslide"; }
+
+  void start(solver::Simulation& sim) override {
+    double bonds = static_cast<double>(sim.create_bonds());
+    global_sum(sim, &bonds, 1);
+    std::int64_t in_file = slope_.interlayer_bonds + slope_.wall_bonds;
+    for (std::int64_t b : slope_.layer_bonds) in_file += b;
+    std::ostringstream os;
+    os << "landslide on " << slope_.radius.size() << " disks: " << static_cast<std::int64_t>(bonds)
+       << " cement bonds (the slope file's " << in_file << "); water table parallel to "
+       << slope_.walls[static_cast<std::size_t>(lines_[0].wall)].name << " from "
+       << spec_.water_level.front() << " to " << spec_.water_level.back()
+       << " m; weakening beyond D_c = " << spec_.weakening_distance << " m";
+    log::info(os.str());
+    if (static_cast<std::int64_t>(bonds) != in_file)
+      log::global_warning("landslide: the bonds made again (" +
+                          std::to_string(static_cast<std::int64_t>(bonds)) +
+                          ") differ from the slope file's (" + std::to_string(in_file) + ")");
+    measure(sim);
+    front0_ = front_;
+  }
+
+  void before_step(solver::Simulation& sim) override {
+    // The coming step's water table and the buoyancies; the disks beyond D_c weakened.
+    const Real t = sim.time() + sim.step_settings().dt;
+    level_ = spec_.level_at(t);
+    const LineFrame& sr = lines_[0];
+    auto& d = sim.disks();
+    auto& mat = d.material();
+    local_u_ = 0;
+    local_submerged_ = 0;
+    for (Index k = 0; k < d.n_local(); ++k) {
+      const auto g = static_cast<std::size_t>(d.global_id()[k]);
+      const int m = mat[k];
+      if (m < static_cast<int>(weak_of_.size()) && weak_of_[m] >= 0 &&
+          (d.position()[k] - slope_.position[g]).norm() > spec_.weakening_distance)
+        mat[k] = weak_of_[m];  // for good: the twin has no twin
+      const bool weak = mat[k] >= static_cast<int>(weak_of_.size()) || weak_of_[mat[k]] < 0;
+      Vec2 f = Vec2::Zero();
+      if (!weak && spec_.unit_weight > 0) {
+        const Real below = level_ - (d.position()[k] - sr.a).dot(sr.n);
+        const Real area = geometry::disk_area_below(d.radius()[k], below);
+        if (area > 0) {
+          f = area * spec_.unit_weight * cos_dip_ * sr.n;
+          local_u_ += f.norm();
+          local_submerged_ += 1;
+        }
+      }
+      d.external_force()[k] = f;
+    }
+  }
+
+  bool after_step(solver::Simulation& sim) override {
+    measure(sim);
+    if (fail_time_ < 0 && v_rms_ > spec_.failure_velocity * v_ref_) {
+      fail_time_ = sim.time();
+      fail_level_ = level_;
+      std::ostringstream os;
+      os << "the slope fails at t = " << sim.time() << " s, water level " << level_
+         << " m (rms speed " << v_rms_ << " m/s)";
+      log::info(os.str());
+    }
+    peak_max_ = std::max(peak_max_, v_max_);
+    peak_mean_ = std::max(peak_mean_, v_mean_);
+    return false;  // runs for solver.duration
+  }
+
+  std::vector<Observable> observables() const override {
+    return {{"water_level", "m", [this] { return level_; }},
+            {"U_SR", "N m-1", [this] { return u_sr_; }},
+            {"N_eff_SR", "N m-1", [this] { return forces_[0][0]; }},
+            {"T_SR", "N m-1", [this] { return forces_[0][1]; }},
+            {"N_SR", "N m-1", [this] { return forces_[0][0] + u_sr_; }},
+            {"mobilised_SR", "",
+             [this] { return forces_[0][0] > 0 ? forces_[0][1] / forces_[0][0] : 0.0; }},
+            {"N_eff_BF", "N m-1", [this] { return forces_[1][0]; }},
+            {"T_BF", "N m-1", [this] { return forces_[1][1]; }},
+            {"N_eff_SS", "N m-1", [this] { return forces_[2][0]; }},
+            {"T_SS", "N m-1", [this] { return forces_[2][1]; }},
+            {"v_max", "m s-1", [this] { return v_max_; }},
+            {"v_mean", "m s-1", [this] { return v_mean_; }},
+            {"v_front", "m s-1", [this] { return v_front_; }},
+            {"front_x", "m", [this] { return front_; }},
+            {"centre_x", "m", [this] { return centre_.x(); }},
+            {"centre_y", "m", [this] { return centre_.y(); }},
+            {"weakened_disks", "", [this] { return weakened_; }},
+            {"submerged_disks", "", [this] { return submerged_; }}};
+  }
+
+  std::string progress() const override {
+    std::ostringstream os;
+    os << std::setprecision(3) << "h_w " << level_ << " m  U_SR " << u_sr_ << "  T/N'_SR "
+       << (forces_[0][0] > 0 ? forces_[0][1] / forces_[0][0] : 0.0) << "  v_max " << v_max_
+       << " m/s  front " << front_ << " m  weakened " << weakened_;
+    return os.str();
+  }
+  double fraction_done() const override { return -1; }
+
+  void finish(solver::Simulation&, io::H5mdWriter& writer) override {
+    writer.write_attributes("summary/landslide",
+                            {{"failure_time", fail_time_},
+                             {"failure_water_level", fail_level_},
+                             {"peak_max_speed", peak_max_},
+                             {"peak_mean_speed", peak_mean_},
+                             {"run_out", front_ - front0_}},
+                            {});
+  }
+
+  std::optional<Summary> summary() const override {
+    core::Json f = core::Json::object();
+    f.set("completed", true);
+    f.set("disks", static_cast<std::int64_t>(slope_.radius.size()));
+    f.set("failed", fail_time_ >= 0);
+    f.set("failure_time", fail_time_ >= 0 ? core::Json(fail_time_) : core::Json());
+    f.set("failure_water_level", fail_time_ >= 0 ? core::Json(fail_level_) : core::Json());
+    f.set("peak_max_speed", peak_max_);
+    f.set("peak_mean_speed", peak_mean_);
+    f.set("front_start", front0_);
+    f.set("front_end", front_);
+    f.set("run_out", front_ - front0_);
+    f.set("weakened_disks", weakened_);
+    return Summary{spec_.summary, std::move(f)};
+  }
+
+  void checkpoint(core::Archive& ar) override {
+    ar.tag("landslide");
+    ar(level_, front0_, front_, fail_time_, fail_level_, peak_max_, peak_mean_, prev_front_,
+       prev_time_);
+  }
+
+ private:
+  /// The observables after a step (collective).
+  void measure(solver::Simulation& sim) {
+    const auto& d = sim.disks();
+    // Sums: mass, m v^2, m |v|, m x, m y, weakened, submerged, U; maxima: |v|, front.
+    double s[8] = {0, 0, 0, 0, 0, 0, local_submerged_, local_u_};
+    double mx[2] = {0, -std::numeric_limits<double>::infinity()};
+    for (Index k = 0; k < d.n_local(); ++k) {
+      const Real m = d.mass()[k], v = d.velocity()[k].norm();
+      s[0] += m;
+      s[1] += m * v * v;
+      s[2] += m * v;
+      s[3] += m * d.position()[k].x();
+      s[4] += m * d.position()[k].y();
+      const int mat = d.material()[k];
+      s[5] += (mat >= static_cast<int>(weak_of_.size()) || weak_of_[mat] < 0) ? 1 : 0;
+      mx[0] = std::max(mx[0], v);
+      mx[1] = std::max(mx[1], d.position()[k].x() + d.radius()[k]);
+    }
+    global_sum(sim, s, 8);
+    if (sim.coupling()) sim.coupling()->max(mx, 2);
+    v_rms_ = s[0] > 0 ? std::sqrt(s[1] / s[0]) : 0;
+    v_mean_ = s[0] > 0 ? s[2] / s[0] : 0;
+    centre_ = s[0] > 0 ? Vec2(s[3] / s[0], s[4] / s[0]) : Vec2::Zero();
+    weakened_ = s[5];
+    submerged_ = s[6];
+    u_sr_ = s[7];
+    v_max_ = mx[0];
+    const Real dt = sim.time() - prev_time_;
+    v_front_ = dt > 0 ? (mx[1] - prev_front_) / dt : 0;
+    prev_front_ = front_ = mx[1];
+    prev_time_ = sim.time();
+    // Contact forces on the lines in their frames: the disks push the line along -n.
+    for (std::size_t l = 0; l < 3; ++l) {
+      forces_[l][0] = forces_[l][1] = 0;
+      if (lines_[l].wall < 0) continue;
+      const Vec2 r = sim.walls()[static_cast<std::size_t>(lines_[l].wall)].reaction();
+      forces_[l][0] = -r.dot(lines_[l].n);
+      forces_[l][1] = r.dot(lines_[l].t);
+    }
+  }
+
+  LandslideSpec spec_;
+  prep::PreparedSlope slope_;
+  std::vector<int> weak_of_;      ///< material id -> its weakened twin (-1: none)
+  std::vector<LineFrame> lines_;  ///< SR, BF, SS (wall -1 when the section has none)
+  Vec2 gravity_;
+  Real mean_d_ = 1, v_ref_ = 1, cos_dip_ = 1;
+  Real level_ = 0;
+  double local_u_ = 0, local_submerged_ = 0;
+  Real u_sr_ = 0, forces_[3][2] = {{0, 0}, {0, 0}, {0, 0}};
+  Real v_rms_ = 0, v_mean_ = 0, v_max_ = 0, v_front_ = 0, front_ = 0, front0_ = 0;
+  Real prev_front_ = 0, prev_time_ = 0;
+  Vec2 centre_ = Vec2::Zero();
+  Real weakened_ = 0, submerged_ = 0;
+  Real fail_time_ = -1, fail_level_ = 0, peak_max_ = 0, peak_mean_ = 0;
+};
+
+}  // namespace
+
+ProtocolRun make_landslide(const scenes::SceneSpec& scene, int rank, int n_ranks) {
+  const LandslideSpec* spec = scene.find_section<LandslideSpec>();
+  const SlopeSpec* slope_spec = scene.find_section<SlopeSpec>();
+  TALUS_REQUIRE(spec && slope_spec, "make_landslide without [landslide] and [slope]");
+  prep::PreparedSlope slope = prep::read_slope(slope_spec->file);
+  if (slope.preparation != slope_spec->resolved_toml()) {
+    std::istringstream a(slope.preparation), b(slope_spec->resolved_toml());
+    std::string la, lb, diff;
+    while (std::getline(a, la) && std::getline(b, lb))
+      if (la != lb) diff += "\n  slope file: " + la + "   scene: " + lb;
+    throw InputError({Diagnostic{scene.source_file, slope_spec->line, "slope",
+                                 "the prepared slope " + slope_spec->file +
+                                     " was made from other [slope] settings:" +
+                                     (diff.empty() ? std::string(" (format differs)") : diff) +
+                                     "\n  run `talus prepare` again, or point slope.file at "
+                                     "another file"}});
+  }
+  // Materials: the scene's, then a weakened twin of each layer material.
+  const int n_base = static_cast<int>(scene.materials.size());
+  std::vector<int> layer_mat;
+  for (const std::string& m : slope.layer_materials)
+    layer_mat.push_back(scenes::material_index(scene, m, slope_spec->line, "slope.layers"));
+  std::vector<int> weak_of(static_cast<std::size_t>(n_base), -1);
+  std::vector<std::string> names;
+  for (const auto& m : scene.materials) names.push_back(m.name);
+  int next = n_base;
+  for (int m : layer_mat)
+    if (weak_of[static_cast<std::size_t>(m)] < 0) {
+      weak_of[static_cast<std::size_t>(m)] = next++;
+      names.push_back(scene.materials[static_cast<std::size_t>(m)].name + "~weakened");
+    }
+  const auto base_of = [&](int m) {
+    for (int b = 0; b < n_base; ++b)
+      if (weak_of[static_cast<std::size_t>(b)] == m) return b;
+    return m;
+  };
+  // The wall lines and the materials of the rupture surface(s).
+  std::vector<bodies::Wall> walls;
+  std::vector<int> sr_mats;
+  LineFrame frames[3];
+  Vec2 centre = Vec2::Zero();
+  for (const Vec2& p : slope.position) centre += p;
+  centre /= static_cast<Real>(std::max<std::size_t>(slope.position.size(), 1));
+  for (std::size_t w = 0; w < slope.walls.size(); ++w) {
+    const prep::SlopeWall& sw = slope.walls[w];
+    const int m = scenes::material_index(scene, sw.material, slope_spec->line, "slope.walls");
+    walls.emplace_back(
+        sw.name,
+        sw.points.size() == 2 ? bodies::Wall::Shape::segment : bodies::Wall::Shape::polyline,
+        sw.points, Vec2(0, 1), m, bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+    const int slot = sw.role == "rupture_surface"      ? 0
+                     : sw.role == "frontal_buttress"   ? 1
+                     : sw.role == "separation_surface" ? 2
+                                                       : -1;
+    if (slot == 0) sr_mats.push_back(m);
+    if (slot >= 0 && frames[slot].wall < 0)
+      frames[slot] = line_frame(sw, static_cast<int>(w), centre);
+  }
+  if (frames[0].wall < 0)
+    throw InputError({Diagnostic{scene.source_file, spec->line, "landslide",
+                                 "the slope has no rupture_surface line: the water table is "
+                                 "parallel to it"}});
+  contacts::LawTable base = scenes::law_table(scene);
+  contacts::LawTable laws(next);
+  for (int a = 0; a < next; ++a)
+    for (int b = a; b < next; ++b) {
+      contacts::PairLaw l = base.get(base_of(a), base_of(b));
+      if (!l.defined) continue;
+      const bool weak = a >= n_base || b >= n_base;
+      const int other = a >= n_base ? base_of(b) : base_of(a);
+      if (weak && std::find(sr_mats.begin(), sr_mats.end(), other) != sr_mats.end())
+        l.friction = spec->weakened_friction;
+      laws.set(a, b, l);
+    }
+  // This rank's share of the disks, in their layers' materials.
+  const std::size_t n = slope.radius.size();
+  std::vector<Real> density(n);
+  std::vector<int> material(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto l = static_cast<std::size_t>(slope.layer[k]);
+    density[k] = slope.layer_density[l];
+    material[k] = layer_mat[l];
+  }
+  detail::SampleDisks sd =
+      detail::distribute_disks(slope.position, slope.radius, density, material, rank, n_ranks);
+  ProtocolRun run;
+  run.plan.simulation = std::make_unique<solver::Simulation>(
+      std::move(sd.disks), std::move(walls), std::move(laws), geometry::PeriodicBox{},
+      scenes::step_settings(scene, sd.r_min), scenes::nlgs_settings(scene.solver));
+  run.plan.n_steps = detail::step_cap(scene.solver);
+  run.plan.output = scene.output;
+  run.plan.parallel = scene.parallel;
+  run.material_names = std::move(names);
+  run.protocol = std::make_unique<Landslide>(
+      *spec, std::move(slope), std::move(weak_of),
+      std::vector<LineFrame>{frames[0], frames[1], frames[2]}, scene.gravity);
+  return run;
+}
+
+}  // namespace talus::protocols
