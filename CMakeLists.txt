@@ -160,7 +160,7 @@ talus_module(scenes USES core laws solver)
 talus_module(analysis USES core)
 talus_module(prep USES core h5)
 talus_module(io USES core h5 bodies laws contacts solver scenes)
-talus_module(protocols USES core geometry bodies solver scenes analysis prep io geology)
+talus_module(protocols USES core geometry bodies laws solver scenes analysis prep io geology)
 talus_module(problem USES core parallel h5 laws contacts solver domain)
 
 # Every library module, for the tests and benchmarks.
