@@ -2,6 +2,9 @@
 # Installs talus's build and run dependencies from Debian 12's archive.
 # Usage: tools/setup.sh        (as root, or with sudo available)
 # Idempotent: a machine that already has everything is left as it is.
+# ParaView (pvpython, in python3-paraview) with Xvfb, xauth (for xvfb-run) and Mesa's software
+# GL: the test tools.paraview opens the XDMF files in ParaView's readers and renders a PNG
+# without a display (Debian's ParaView renders through GLX only, hence Xvfb).
 set -euo pipefail
 
 packages=(
@@ -15,6 +18,7 @@ packages=(
   clang-format
   python3-h5py python3-numpy python3-scipy python3-matplotlib
   slurm-wlm munge shellcheck
+  paraview python3-paraview xvfb xauth libgl1-mesa-dri
 )
 
 missing=()
