@@ -5,7 +5,8 @@ sys.path set from __file__, so it is a plain module next to them). The files, an
 layout, are described in docs/output.md:
 
   run file           <name>.h5 (H5MD 1.1): DISKS, CONTACT_FRAMES, OBSERVABLES (and
-                     protocol_path(p)), SUMMARY, PARAMETERS; Run reads it
+                     protocol_path(p)), SUMMARY, PARAMETERS, XDMF (views for the .xdmf
+                     companion); Run reads it
   summary            <name>.summary.json next to it: summary_path(run), find_summaries(dir),
                      read_summary(path)
   analysis file      <name>.analysis.h5 (talus analyse): analysis_path(run), ANALYSIS_FRAMES,
@@ -120,6 +121,14 @@ PARAMETER_ATTRS = ("scene_file", "command_line", "kernel", "dt", "materials", "w
 BUILD = PARAMETERS + "/build"
 BUILD_ATTRS = ("version", "git_hash", "build_type", "compiler", "have_petsc")
 WALL_GEOMETRY = PARAMETERS + "/walls"   # <wall>/points, attributes shape, material (normal)
+# The XDMF companion's per-frame arrays (<name>.xdmf, for ParaView): XDMF_FRAMES/<6-digit
+# frame>/<view>, HDF5 virtual datasets onto frame k's row of a disk series (no copy of the
+# data): view -> (series, column or None for the whole row, unit).
+XDMF = "xdmf"
+XDMF_FRAMES = XDMF + "/frames"
+XDMF_VIEWS = {"position": ("position", None, "m"), "vx": ("velocity", 0, "m s-1"),
+              "vy": ("velocity", 1, "m s-1"), "angle": ("angle", None, "rad"),
+              "omega": ("omega", None, "rad s-1")}
 
 
 def disk_path(name, part=None):
@@ -149,6 +158,16 @@ def summary_group_path(protocol):
 
 def contact_frame_path(name):
     return CONTACT_FRAMES + "/" + name
+
+
+def xdmf_frame_path(frame):
+    """XDMF_FRAMES/<6-digit frame>: the views of frame `frame` (0, 1, ...)."""
+    return "%s/%06d" % (XDMF_FRAMES, frame)
+
+
+def xdmf_view_path(frame, view):
+    """XDMF_FRAMES/<6-digit frame>/<view>: frame `frame`'s array `view` (XDMF_VIEWS)."""
+    return xdmf_frame_path(frame) + "/" + view
 
 
 # ---- summary <name>.summary.json ------------------------------------------------------

@@ -58,6 +58,34 @@ struct Series {
   std::vector<double> dvalues;
 };
 
+/// One array of the XDMF companion that changes from frame to frame, read by ParaView from
+/// xdmf/frames/<frame>/<name>: an HDF5 virtual dataset that maps onto the frame's row of the
+/// H5MD series particles/disks/<series>/value (no copy of the data). ParaView 5.11's Xdmf3
+/// readers cannot read a HyperSlab DataItem (vtkXdmf3DataSet takes the array's type before
+/// reading it, and a HyperSlab has none: the geometry crashes the reader, an attribute is
+/// dropped), so every DataItem of the companion names a whole dataset.
+struct FrameView {
+  const char* name;    ///< the view's name and the XDMF array's
+  const char* series;  ///< particles/disks/<series>/value, [F, N, width]
+  hsize_t width;       ///< 1: the series is [F, N]; 2: [F, N, 2]
+  int column;          ///< the view is column `column` ([N]), or -1: the whole row
+  const char* unit;
+};
+constexpr FrameView kFrameViews[] = {
+    {"position", "position", 2, -1, "m"}, {"vx", "velocity", 2, 0, "m s-1"},
+    {"vy", "velocity", 2, 1, "m s-1"},    {"angle", "angle", 1, -1, "rad"},
+    {"omega", "omega", 1, -1, "rad s-1"},
+};
+
+std::string frame_view_group(std::int64_t frame) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(frame));
+  return std::string("xdmf/frames/") + name;
+}
+std::string frame_view_path(std::int64_t frame, const std::string& name) {
+  return frame_view_group(frame) + "/" + name;
+}
+
 const char* shape_name(bodies::Wall::Shape s) {
   switch (s) {
     case bodies::Wall::Shape::line:
@@ -513,6 +541,39 @@ struct H5mdWriter::Impl {
     set_unit(v.get(), "/" + group + "/value", unit);
   }
 
+  /// The XDMF views of frame `f` (kFrameViews), once its rows are written. Collective.
+  void create_frame_views(hsize_t f) const {
+    const hsize_t n = static_cast<hsize_t>(n_total);
+    const auto frame = static_cast<std::int64_t>(f);
+    Id g = create_group(frame_view_group(frame));
+    for (const FrameView& v : kFrameViews) {
+      const std::string path = frame_view_path(frame, v.name);
+      const std::string source = std::string("/particles/disks/") + v.series + "/value";
+      const bool whole_row = v.column < 0;
+      Id view_space = v.width == 2 && whole_row ? space({n, 2}, {}, path) : space({n}, {}, path);
+      std::vector<hsize_t> source_dims{f + 1, n}, start{f, 0}, count{1, n};
+      if (v.width == 2) {
+        source_dims.push_back(2);
+        start.push_back(whole_row ? 0 : static_cast<hsize_t>(v.column));
+        count.push_back(whole_row ? 2 : 1);
+      }
+      Id source_space = space(source_dims, {}, source);
+      check_status(H5Sselect_hyperslab(source_space.get(), H5S_SELECT_SET, start.data(), nullptr,
+                                       count.data(), nullptr),
+                   "cannot select frame " + std::to_string(f) + " of " + source);
+      Id dcpl(check(H5Pcreate(H5P_DATASET_CREATE), "cannot create the properties of " + path),
+              H5Pclose);
+      check_status(
+          H5Pset_virtual(dcpl.get(), view_space.get(), ".", source.c_str(), source_space.get()),
+          "cannot map " + path + " onto " + source);
+      Id d(check(H5Dcreate2(file.get(), path.c_str(), H5T_IEEE_F64LE, view_space.get(), lcpl.get(),
+                            dcpl.get(), H5P_DEFAULT),
+                 "cannot create dataset " + path),
+           H5Dclose);
+      set_unit(d.get(), "/" + path, v.unit);
+    }
+  }
+
   void create_particles() {
     const hsize_t n = static_cast<hsize_t>(n_total);
     const std::string p = "particles/disks/";
@@ -700,28 +761,6 @@ struct H5mdWriter::Impl {
         << "</DataItem>";
       return s.str();
     };
-    const auto slab = [&](std::int64_t f, int component, int n_components,
-                          const std::string& dataset, bool vector_dataset) {
-      std::ostringstream s;
-      const std::string ind = "          ";
-      if (vector_dataset) {
-        s << ind << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"1 " << n << " " << n_components
-          << "\" Type=\"HyperSlab\">\n"
-          << ind << "  <DataItem Dimensions=\"3 3\" Format=\"XML\">" << f << " 0 " << component
-          << " 1 1 1 1 " << n << " " << n_components << "</DataItem>\n"
-          << ind << "  "
-          << hdf(std::to_string(nf) + " " + std::to_string(n) + " 2", "Float", 8, dataset) << "\n";
-      } else {
-        s << ind << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"1 " << n
-          << "\" Type=\"HyperSlab\">\n"
-          << ind << "  <DataItem Dimensions=\"3 2\" Format=\"XML\">" << f << " 0 1 1 1 " << n
-          << "</DataItem>\n"
-          << ind << "  " << hdf(std::to_string(nf) + " " + std::to_string(n), "Float", 8, dataset)
-          << "\n";
-      }
-      s << ind << "</DataItem>\n";
-      return s.str();
-    };
     const std::string p = "/particles/disks/";
     const std::string ns = std::to_string(n);
     for (std::int64_t f = 0; f < nf; ++f) {
@@ -734,22 +773,22 @@ struct H5mdWriter::Impl {
         << "          " << hdf(ns, "Int", 8, p + "id") << "\n"
         << "        </Topology>\n"
         << "        <Geometry GeometryType=\"XY\">\n"
-        << slab(f, 0, 2, p + "position/value", true) << "        </Geometry>\n"
+        << "          " << hdf(ns + " 2", "Float", 8, "/" + frame_view_path(f, "position")) << "\n"
+        << "        </Geometry>\n"
         << "        <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n"
         << "          " << hdf(ns, "Float", 8, p + "radius") << "\n"
         << "        </Attribute>\n"
         << "        <Attribute Name=\"material\" AttributeType=\"Scalar\" Center=\"Node\">\n"
         << "          " << hdf(ns, "Int", 4, p + "material") << "\n"
-        << "        </Attribute>\n"
-        << "        <Attribute Name=\"vx\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-        << slab(f, 0, 1, p + "velocity/value", true) << "        </Attribute>\n"
-        << "        <Attribute Name=\"vy\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-        << slab(f, 1, 1, p + "velocity/value", true) << "        </Attribute>\n"
-        << "        <Attribute Name=\"angle\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-        << slab(f, 0, 1, p + "angle/value", false) << "        </Attribute>\n"
-        << "        <Attribute Name=\"omega\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-        << slab(f, 0, 1, p + "omega/value", false) << "        </Attribute>\n"
-        << "      </Grid>\n";
+        << "        </Attribute>\n";
+      for (const FrameView& v : kFrameViews) {
+        if (std::string(v.name) == "position") continue;
+        x << "        <Attribute Name=\"" << v.name
+          << "\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+          << "          " << hdf(ns, "Float", 8, "/" + frame_view_path(f, v.name)) << "\n"
+          << "        </Attribute>\n";
+      }
+      x << "      </Grid>\n";
     }
     x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
     const std::string out = xdmf_path();
@@ -937,6 +976,7 @@ void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskSto
     if (m.n_total > 0)
       m.write_runs(path, H5T_NATIVE_DOUBLE, {f}, runs, n * it.width, it.data->data());
   }
+  if (m.n_total > 0) m.create_frame_views(f);
   m.frames.emplace_back(step, time);
 }
 
@@ -1135,7 +1175,7 @@ void H5mdWriter::close() {
   if (m.rank == 0) {
     try {
       h5::commit_temporary(m.tmp_path, m.info.path);  // removes the file when it fails
-      if (m.static_written && !m.frames.empty())
+      if (m.static_written && !m.frames.empty() && m.n_total > 0)
         m.write_xdmf();
       else
         std::remove(m.xdmf_path().c_str());  // no stale companion of an earlier run

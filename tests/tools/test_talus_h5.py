@@ -288,8 +288,22 @@ class Layout(unittest.TestCase):
             self.assertIsInstance(f[T.SCENE], h5py.Dataset)
             self.assertNames(f[T.BUILD].attrs, T.BUILD_ATTRS, T.BUILD)
             self.assertNames(f[T.WALL_GEOMETRY], walls, T.WALL_GEOMETRY)
+            # the XDMF companion's views: one group per frame, each view frame k's row
+            n_frames = f[T.disk_path("position", "step")].shape[0]
+            self.assertNames(f[T.XDMF], [T.XDMF_FRAMES.split("/")[-1]], T.XDMF)
+            self.assertNames(["%s/%s" % (T.XDMF_FRAMES, k) for k in f[T.XDMF_FRAMES]],
+                             [T.xdmf_frame_path(k) for k in range(n_frames)], T.XDMF_FRAMES)
+            for k in (0, n_frames - 1):
+                for view, (series, column, u) in T.XDMF_VIEWS.items():
+                    d = f[T.xdmf_view_path(k, view)]
+                    self.assertTrue(d.is_virtual, d.name)
+                    self.assertEqual(unit(d), u, d.name)
+                    row = f[T.disk_path(series, "value")][k]
+                    np.testing.assert_array_equal(d[...], row if column is None else
+                                                  row[:, column], d.name)
+                self.assertNames(f[T.xdmf_frame_path(k)], T.XDMF_VIEWS, T.xdmf_frame_path(k))
             self.assertNames(f, [T.H5MD, T.PARTICLES, T.CONTACTS, T.OBSERVABLES, T.SUMMARY,
-                                 T.PARAMETERS], path)
+                                 T.PARAMETERS, T.XDMF], path)
         # the summary next to it
         s = T.read_summary(T.summary_path(path))
         missing = [k for k in T.SUMMARY_KEYS[protocol] if k not in s]

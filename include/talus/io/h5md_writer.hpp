@@ -48,7 +48,8 @@ class H5mdWriter {
   /// Radii, materials and global ids of the owned disks, once (fixed in time).
   void write_static(const bodies::DiskStore& disks);
   /// A frame: positions, angles, velocities, angular velocities of the owned disks, in
-  /// global-id order, at (step, time).
+  /// global-id order, at (step, time); and the frame's views for the XDMF companion
+  /// (xdmf/frames/<frame>/: virtual datasets onto the frame's rows, docs/output.md).
   void write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks);
   /// The contacts owned by this rank: body global ids (wall: -1 - wall index), contact point,
   /// normal, impulses N T S, forces, gap, bond state, at (step, time). With
