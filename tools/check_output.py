@@ -3,6 +3,12 @@
 and prints a summary. Exit status 0 when valid, 1 when not, 2 on bad usage.
 
     /usr/bin/python3 tools/check_output.py RUN.h5 [--no-xdmf]
+
+The XDMF check is what ParaView's three XDMF readers need to load every grid: plain DataItems
+(no HyperSlab: the Xdmf3 readers crash on one), each naming a whole dataset of the run file
+with its shape and type, geometry, topology and attributes of consistent sizes, increasing
+times equal to the frames'; and the per-frame views they read equal to the frames' rows.
+tests/tools/test_paraview.py opens the files in ParaView itself.
 """
 import argparse
 import os
@@ -140,6 +146,16 @@ class Checker:
         return not self.errors
 
     # ---- XDMF ------------------------------------------------------------------------
+    # What the three XDMF readers of ParaView (5.11: Xdmf3ReaderS, Xdmf3ReaderT and the legacy
+    # XDMFReader) need to load every grid with its arrays. The Xdmf3 readers take an array's
+    # type from its DataItem before reading it: a HyperSlab (or Function) DataItem has none,
+    # so they crash on such a geometry and drop such an attribute. Every DataItem must
+    # therefore name a whole dataset (Format HDF) or hold its values (Format XML), with a
+    # NumberType and Precision that match the data.
+    NUMBER_TYPES = {("Float", 4): "f4", ("Float", 8): "f8", ("Int", 1): "i1", ("Int", 2): "i2",
+                    ("Int", 4): "i4", ("Int", 8): "i8", ("UInt", 1): "u1", ("UInt", 2): "u2",
+                    ("UInt", 4): "u4", ("Char", 1): "i1", ("UChar", 1): "u1"}
+
     def check_xdmf(self, xdmf_path):
         try:
             root = ET.parse(xdmf_path).getroot()
@@ -148,64 +164,186 @@ class Checker:
             return 0
         base = os.path.dirname(os.path.abspath(xdmf_path))
         h5_name = os.path.abspath(self.run.path)
+        if root.tag != "Xdmf" or root.find("Domain") is None:
+            self.err("XDMF: the root is not <Xdmf> with a <Domain>")
+            return 0
 
         def dims_of(item):
-            return tuple(int(x) for x in item.get("Dimensions", "").split())
+            try:
+                return tuple(int(x) for x in item.get("Dimensions", "").split())
+            except ValueError:
+                return ()
 
-        def hdf_dataset(item):
+        def check_item(item, where):
+            """One DataItem: the whole data of an array. Returns its dimensions or None."""
+            kind = item.get("ItemType", "Uniform")
+            if kind != "Uniform" or item.findall("DataItem"):
+                self.err("XDMF %s: a %s DataItem (the Xdmf3 readers of ParaView need a plain "
+                         "one naming a whole dataset: they crash on a HyperSlab geometry and drop "
+                         "a HyperSlab attribute)" % (where, kind))
+                return None
+            dims = dims_of(item)
+            if not dims:
+                self.err("XDMF %s: DataItem without Dimensions" % where)
+                return None
+            key = (item.get("NumberType", item.get("DataType")), int(item.get("Precision", 0)))
+            if key not in self.NUMBER_TYPES:
+                self.err("XDMF %s: DataItem needs a NumberType and Precision, has %s %s" %
+                         (where, key[0], key[1] or "no Precision"))
+                return None
+            fmt = item.get("Format", "XML")
+            if fmt == "XML":
+                values = (item.text or "").split()
+                if len(values) != int(np.prod(dims)):
+                    self.err("XDMF %s: %d XML values for Dimensions %s" %
+                             (where, len(values), dims))
+                return dims
+            if fmt != "HDF":
+                self.err("XDMF %s: Format %s (HDF or XML expected)" % (where, fmt))
+                return None
             fname, _, dpath = (item.text or "").strip().partition(":")
             if os.path.abspath(os.path.join(base, fname)) != h5_name:
-                self.err("XDMF refers to %s, not to %s" % (fname, self.run.path))
+                self.err("XDMF %s refers to %s, not to %s" % (where, fname, self.run.path))
                 return None
-            if dpath not in self.f:
-                self.err("XDMF refers to missing dataset " + dpath)
+            d = self.f.get(dpath)
+            if not isinstance(d, talus_h5.h5py.Dataset):
+                self.err("XDMF %s refers to missing dataset %s" % (where, dpath))
                 return None
-            d = self.f[dpath]
-            if tuple(d.shape) != dims_of(item):
-                self.err("XDMF declares %s as %s, the file has %s" %
-                         (dpath, dims_of(item), d.shape))
-            return d
+            if tuple(d.shape) != dims:
+                self.err("XDMF %s declares %s as %s, the file has %s" %
+                         (where, dpath, dims, d.shape))
+            if np.dtype(self.NUMBER_TYPES[key]) != d.dtype.newbyteorder("="):
+                self.err("XDMF %s declares %s as %s %d, the file has %s" %
+                         (where, dpath, key[0], key[1], d.dtype))
+            if d.is_virtual and d.size > 0:
+                try:
+                    d[(0,) * d.ndim]  # a virtual dataset whose source is gone reads as fill
+                    for src in d.virtual_sources():
+                        if src.file_name != "." or src.dset_name not in self.f:
+                            self.err("XDMF %s: %s maps onto %s:%s, not in the file" %
+                                     (where, dpath, src.file_name, src.dset_name))
+                except OSError as e:
+                    self.err("XDMF %s: cannot read %s: %s" % (where, dpath, e))
+            return dims
 
-        def check_item(item):
-            if item.get("ItemType") == "HyperSlab":
-                kids = item.findall("DataItem")
-                if len(kids) != 2:
-                    self.err("HyperSlab DataItem needs 2 children")
-                    return
-                sel = np.array(kids[0].text.split(), dtype=np.int64).reshape(dims_of(kids[0]))
-                d = hdf_dataset(kids[1])
-                if d is None:
-                    return
-                start, stride, count = sel
-                if len(start) != d.ndim:
-                    self.err("HyperSlab rank differs from the dataset's")
-                    return
-                if np.any(start + (count - 1) * stride >= np.array(d.shape)):
-                    self.err("HyperSlab out of bounds of " + kids[1].text.strip())
-                if tuple(count) != dims_of(item):
-                    self.err("HyperSlab Dimensions %s differ from its count %s" %
-                             (dims_of(item), tuple(count)))
-            elif item.get("Format") == "HDF":
-                hdf_dataset(item)
+        def the_item(part, where):
+            items = part.findall("DataItem")
+            if len(items) != 1:
+                self.err("XDMF %s: needs one DataItem, has %d" % (where, len(items)))
+                return None
+            return check_item(items[0], where)
 
-        grids = root.findall(".//Grid[@GridType='Uniform']")
+        def check_grid(g, where):
+            """A Uniform grid: topology, geometry, attributes sized to them. Its point count."""
+            geo, topo = g.find("Geometry"), g.find("Topology")
+            if geo is None or topo is None:
+                self.err("XDMF %s: needs a Topology and a Geometry" % where)
+                return None
+            width = {"XY": 2, "XYZ": 3}.get(geo.get("GeometryType", geo.get("Type", "XYZ")))
+            dims = the_item(geo, where + " Geometry")
+            n_points = None  # unknown when the geometry is bad: the attributes' rows unchecked
+            if width is None:
+                self.err("XDMF %s: Geometry must be XY or XYZ" % where)
+            elif dims is not None and (len(dims) != 2 or dims[1] != width):
+                self.err("XDMF %s: Geometry %s of %d components has Dimensions %s" %
+                         (where, geo.get("GeometryType"), width, dims))
+            elif dims is not None:
+                n_points = dims[0]
+            ttype = topo.get("TopologyType", topo.get("Type"))
+            n_cells = int(topo.get("NumberOfElements", -1))
+            per_cell = {"Polyvertex": int(topo.get("NodesPerElement", 1)), "Polyline":
+                        int(topo.get("NodesPerElement", 2)), "Triangle": 3,
+                        "Quadrilateral": 4}.get(ttype)
+            if per_cell is None:
+                self.err("XDMF %s: Topology %s is not checked here" % (where, ttype))
+            else:
+                tdims = the_item(topo, where + " Topology")
+                if tdims is not None and int(np.prod(tdims)) != n_cells * per_cell:
+                    self.err("XDMF %s: Topology of %d %s cells has Dimensions %s" %
+                             (where, n_cells, ttype, tdims))
+            names = set()
+            for a in g.findall("Attribute"):
+                name = a.get("Name", "")
+                at = "%s attribute %s" % (where, name)
+                if not name or name in names:
+                    self.err("XDMF %s: an attribute without a name, or twice" % where)
+                names.add(name)
+                adims = the_item(a, at)
+                if adims is None:
+                    continue
+                centre = a.get("Center", "Node")
+                if centre not in ("Node", "Cell"):
+                    self.err("XDMF %s: Center %s (Node or Cell expected)" % (at, centre))
+                    continue
+                rows = n_points if centre == "Node" else n_cells
+                if rows is None:
+                    continue
+                ncomp = {"Scalar": 1, "Vector": 3, "Tensor6": 6, "Tensor": 9}.get(
+                    a.get("AttributeType", "Scalar"))
+                if adims[0] != rows or (ncomp is not None and int(np.prod(adims)) != rows * ncomp):
+                    self.err("XDMF %s: Dimensions %s for %d %s values of %s" %
+                             (at, adims, rows, centre.lower(), a.get("AttributeType", "Scalar")))
+            return n_points, sorted(names)
+
         n = self.run.n_disks
         times = self.f[disk_path("position", "time")][...] if self.n_frames else []
-        if len(grids) != self.n_frames:
-            self.err("XDMF has %d grids for %d frames" % (len(grids), self.n_frames))
-        for k, g in enumerate(grids):
-            t = g.find("Time")
-            if t is None or (k < len(times) and not np.isclose(float(t.get("Value")), times[k])):
-                self.err("XDMF grid %d: bad Time" % k)
-            topo = g.find("Topology")
-            if topo is None or int(topo.get("NumberOfElements", -1)) != n:
-                self.err("XDMF grid %d: bad Topology" % k)
-            if g.find("Geometry") is None or g.find("Geometry").get("GeometryType") != "XY":
-                self.err("XDMF grid %d: needs an XY Geometry" % k)
-            for part in g:
-                for item in part.findall("DataItem"):
-                    check_item(item)
-        return len(grids)
+        n_grids = 0
+        disks = None
+        for c in root.iter("Grid"):
+            if c.get("GridType") != "Collection":
+                continue
+            kids = c.findall("Grid")
+            ctimes = []
+            for k, g in enumerate(kids):
+                where = "%s/%s" % (c.get("Name", "?"), g.get("Name", k))
+                if c.get("CollectionType") == "Temporal":
+                    t = g.find("Time")
+                    try:
+                        ctimes.append(float(t.get("Value")))
+                    except (AttributeError, TypeError, ValueError):
+                        self.err("XDMF %s: a temporal grid without a Time Value" % where)
+                if g.get("GridType", "Uniform") == "Uniform":
+                    n_grids += 1
+                    got = check_grid(g, where)
+                    if c.get("Name") == "disks" and got and got[0] not in (None, n):
+                        self.err("XDMF %s: %d points for %d disks" % (where, got[0], n))
+            if len(ctimes) > 1 and np.any(np.diff(ctimes) <= 0):
+                self.err("XDMF %s: times are not increasing" % c.get("Name", "?"))
+            if c.get("Name") == "disks":
+                disks = (len(kids), ctimes)
+        if disks is None:
+            self.err("XDMF: no temporal collection named disks")
+        else:
+            if disks[0] != self.n_frames:
+                self.err("XDMF has %d disk grids for %d frames" % (disks[0], self.n_frames))
+            elif len(disks[1]) != len(times) or not np.allclose(disks[1], times, rtol=1e-12,
+                                                                atol=0):
+                self.err("XDMF: the disk grids' times differ from %s" %
+                         disk_path("position", "time"))
+        self.check_xdmf_views()
+        return n_grids
+
+    def check_xdmf_views(self):
+        """The per-frame views the disk grids read (talus_h5.XDMF_VIEWS): one group per frame,
+        the first and last frames' views equal to their rows of the disk series."""
+        if not self.n_frames or not self.run.n_disks:
+            return
+        if self.need(talus_h5.XDMF_FRAMES, "group") is None:
+            return
+        if len(self.f[talus_h5.XDMF_FRAMES]) != self.n_frames:
+            self.err("%s has %d frames, the disks %d" %
+                     (talus_h5.XDMF_FRAMES, len(self.f[talus_h5.XDMF_FRAMES]), self.n_frames))
+        for k in sorted({0, self.n_frames - 1}):
+            for view, (series, column, _) in talus_h5.XDMF_VIEWS.items():
+                path = talus_h5.xdmf_view_path(k, view)
+                d = self.need(path, "dataset")
+                if not isinstance(d, talus_h5.h5py.Dataset):
+                    continue
+                row = self.f[disk_path(series, "value")][k]
+                want = row if column is None else row[:, column]
+                if d.shape != want.shape or not np.array_equal(d[...], want):
+                    self.err("%s differs from frame %d of %s" %
+                             (path, k, disk_path(series, "value")))
 
 
 def main():
