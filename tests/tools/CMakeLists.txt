@@ -63,3 +63,13 @@ set_tests_properties(layers.link_order PROPERTIES LABELS "unit;layers" TIMEOUT 1
 add_test(NAME tools.cross_section
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_cross_section.py)
 set_tests_properties(tools.cross_section PROPERTIES LABELS tools TIMEOUT 300)
+# ParaView opens the XDMF companions (tests/tools/test_paraview.py): a tiny preparation and a
+# biaxial run on 2 ranks, each .xdmf read with ParaView's three XDMF readers (Xdmf3ReaderS,
+# Xdmf3ReaderT, XDMFReader), each in its own pvpython process with a timeout (a reader's crash
+# fails this test, not the suite); times, point counts and arrays against the HDF5 file at the
+# first and last frame; a PNG rendered under Xvfb. Skipped (77) without pvpython.
+add_test(NAME tools.paraview
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_paraview.py
+                 --talus $<TARGET_FILE:talus> --mpiexec ${MPIEXEC_EXECUTABLE})
+set_tests_properties(tools.paraview PROPERTIES LABELS tools TIMEOUT 300 SKIP_RETURN_CODE 77
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
