@@ -13,6 +13,7 @@
 #include "talus/geometry/disk_segment.hpp"
 #include "talus/io/h5md_writer.hpp"
 #include "talus/prep/slope_file.hpp"
+#include "talus/protocols/operations.hpp"
 #include "talus/protocols/slope.hpp"
 
 namespace talus::protocols {
@@ -185,13 +186,24 @@ class Landslide final : public Protocol {
 
   bool after_step(solver::Simulation& sim) override {
     measure(sim);
-    if (fail_time_ < 0 && v_rms_ > spec_.failure_velocity * v_ref_) {
-      fail_time_ = sim.time();
-      fail_level_ = level_;
-      std::ostringstream os;
-      os << "the slope fails at t = " << sim.time() << " s, water level " << level_
-         << " m (rms speed " << v_rms_ << " m/s)";
-      log::info(os.str());
+    // Failure: the mass's mean speed above the limit for kFailureSteps steps in a row (a few
+    // loose disks, or the first step's settling of the contacts, are not a failure); dated at
+    // the first of them.
+    if (fail_time_ < 0) {
+      const bool moving = v_mean_ > spec_.failure_velocity * v_ref_;
+      if (moving && moving_.count == 0) {
+        streak_time_ = sim.time();
+        streak_level_ = level_;
+      }
+      if (moving_.observe(moving)) {
+        fail_time_ = streak_time_;
+        fail_level_ = streak_level_;
+        std::ostringstream os;
+        os << "the slope fails at t = " << fail_time_ << " s, water level " << fail_level_
+           << " m (mean speed above " << spec_.failure_velocity * v_ref_ << " m/s for "
+           << moving_.needed << " steps)";
+        log::info(os.str());
+      }
     }
     peak_max_ = std::max(peak_max_, v_max_);
     peak_mean_ = std::max(peak_mean_, v_mean_);
@@ -258,7 +270,7 @@ class Landslide final : public Protocol {
   void checkpoint(core::Archive& ar) override {
     ar.tag("landslide");
     ar(level_, front0_, front_, fail_time_, fail_level_, peak_max_, peak_mean_, prev_front_,
-       prev_time_);
+       prev_time_, moving_.count, streak_time_, streak_level_);
   }
 
  private:
@@ -317,6 +329,9 @@ class Landslide final : public Protocol {
   Vec2 centre_ = Vec2::Zero();
   Real weakened_ = 0, submerged_ = 0;
   Real fail_time_ = -1, fail_level_ = 0, peak_max_ = 0, peak_mean_ = 0;
+  static constexpr std::int64_t kFailureSteps = 10;
+  QuietSteps moving_{kFailureSteps, 0};  ///< consecutive steps with the mass moving
+  Real streak_time_ = 0, streak_level_ = 0;
 };
 
 }  // namespace

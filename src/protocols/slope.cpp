@@ -100,7 +100,7 @@ std::shared_ptr<scenes::ProtocolSection> read_slope_section(io::SectionReader& r
   r.unsigned64("seed", v.seed);
   if (auto t = r.table("settling")) {
     t->check_keys({"dt", "max_steps", "min_steps", "static_velocity", "static_steps", "damping",
-                   "wall_friction", "hold_steps", "hold_displacement"});
+                   "wall_friction", "wall_rolling_friction", "hold_steps", "hold_displacement"});
     t->real("dt", v.settle_dt, ge(0));
     t->integer("max_steps", v.max_steps, ge(1));
     t->integer("min_steps", v.min_steps, ge(0));
@@ -108,6 +108,7 @@ std::shared_ptr<scenes::ProtocolSection> read_slope_section(io::SectionReader& r
     t->integer("static_steps", v.static_steps, ge(1));
     t->real("damping", v.damping, io::Range{0.0, 1.0, false, true});
     t->real("wall_friction", v.wall_friction, ge(0));
+    t->real("wall_rolling_friction", v.wall_rolling_friction, ge(0));
     t->integer("hold_steps", v.hold_steps, ge(0));
     t->real("hold_displacement", v.hold_displacement, gt(0));
   }
@@ -171,6 +172,7 @@ std::string SlopeSpec::resolved_toml() const {
      << "\nstatic_velocity = " << toml_real(static_velocity)
      << "\nstatic_steps = " << toml_integer(static_steps) << "\ndamping = " << toml_real(damping)
      << "\nwall_friction = " << toml_real(wall_friction)
+     << "\nwall_rolling_friction = " << toml_real(wall_rolling_friction)
      << "\nhold_steps = " << toml_integer(hold_steps)
      << "\nhold_displacement = " << toml_real(hold_displacement) << "\n";
   return os.str();
@@ -753,7 +755,7 @@ ProtocolRun make_slope(const scenes::SceneSpec& scene, int rank, int n_ranks) {
   }
 
   // Settling laws: the scene's without adhesion (no cement yet), the disk–wall friction
-  // replaced when settling.wall_friction is given.
+  // and rolling friction replaced when settling.wall_friction, wall_rolling_friction are given.
   contacts::LawTable final_laws = scenes::law_table(scene);
   contacts::LawTable settle = final_laws;
   std::set<int> wall_mats;
@@ -764,8 +766,10 @@ ProtocolRun make_slope(const scenes::SceneSpec& scene, int rank, int n_ranks) {
       if (!law.defined) continue;
       law.bond_strength = 0;
       law.residual_adhesion = 0;
-      if (spec->wall_friction >= 0 && (wall_mats.count(a) != 0) != (wall_mats.count(b) != 0))
-        law.friction = spec->wall_friction;
+      const bool disk_wall = (wall_mats.count(a) != 0) != (wall_mats.count(b) != 0);
+      if (disk_wall && spec->wall_friction >= 0) law.friction = spec->wall_friction;
+      if (disk_wall && spec->wall_rolling_friction >= 0)
+        law.rolling_friction = spec->wall_rolling_friction;
       settle.set(a, b, law);
     }
 

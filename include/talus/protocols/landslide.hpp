@@ -17,8 +17,9 @@
 //   (N' normal, T tangential), U_SR the pore-pressure resultant (the sum of the buoyancies,
 //   consistent with the field), N_SR = N' + U, T_SR / N'_SR; the mass's largest, mean and front
 //   speeds, its front and centre of mass, the weakened and submerged disk counts.
-// - the summary: the water level at failure (the first step with an rms speed above
-//   failure_velocity sqrt(g <d>)), the peak speeds, the run-out of the front.
+// - the summary: the water level at failure (the first of 10 consecutive steps with a
+//   mass-weighted mean speed above failure_velocity sqrt(g <d>)), the peak speeds, the run-out
+//   of the front.
 #pragma once
 
 #include <memory>

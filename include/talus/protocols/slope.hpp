@@ -50,10 +50,11 @@ struct SlopeSpec final : scenes::ProtocolSection {
   Real settle_dt = 0;  ///< s; 0: solver.dt
   std::int64_t max_steps = 100000;
   std::int64_t min_steps = 100;
-  Real static_velocity = 1e-4;     ///< static: rms disk speed < this sqrt(|g| <d>) ...
-  std::int64_t static_steps = 50;  ///< ... over this many consecutive steps
-  Real damping = 0;                ///< fraction of every velocity removed before each step
-  Real wall_friction = -1;         ///< disk–wall friction while settling; < 0: the laws'
+  Real static_velocity = 1e-4;      ///< static: rms disk speed < this sqrt(|g| <d>) ...
+  std::int64_t static_steps = 50;   ///< ... over this many consecutive steps
+  Real damping = 0;                 ///< fraction of every velocity removed before each step
+  Real wall_friction = -1;          ///< disk–wall friction while settling; < 0: the laws'
+  Real wall_rolling_friction = -1;  ///< disk–wall rolling friction while settling; < 0: the laws'
   /// After the bonds: steps run with the scene's laws, over which the cemented slope must stay
   /// in place to be reported stable (99th percentile of the disks' displacements below
   /// hold_displacement <d>, rms speed below the static limit at the end).
