@@ -4,8 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -246,5 +248,132 @@ TEST(LandslideCli, ADiskOnTheRuptureSurfaceIsWeakenedAtTheCriticalDistance) {
                     e = std::min(v.size() - 1, first_weak + 300);
   EXPECT_NEAR((v[b] - v[a]) / ((b - a) * dt), g * (s - 0.3 * std::cos(talus::kPi / 6)), 1e-3 * g);
   EXPECT_NEAR((v[e] - v[c]) / ((e - c) * dt), g * s, 1e-3 * g);
+  fs::remove_all(dir);
+}
+
+namespace {
+
+/// A slab 4 m thick on a planar SR dipping 15 degrees, resting against the head wall, its toe
+/// free (no buttress): a frictional-cohesive block whose limit water level follows from
+/// statics.
+const char* kSlab =
+    R"({"type": "FeatureCollection", "name": "slab", "units": "m", "features": [{"type": "Feature", "properties": {"name": "box", "role": "box"}, "geometry": {"type": "Polygon", "coordinates": [[[0, -10], [80, -10], [80, 30], [0, 30], [0, -10]]]}}, {"type": "Feature", "properties": {"name": "L", "role": "layer"}, "geometry": {"type": "Polygon", "coordinates": [[[0, 15.0], [60, -1.076951545867363], [60, -0.17695154586736306], [30, 11.10262894870665], [0, 19.141104721640332], [0, 15.0]]]}}, {"type": "Feature", "properties": {"name": "SR", "role": "rupture_surface"}, "geometry": {"type": "LineString", "coordinates": [[0, 15], [80, -6.435935394489817]]}}, {"type": "Feature", "properties": {"name": "head", "role": "boundary"}, "geometry": {"type": "LineString", "coordinates": [[0, -10], [0, 30]]}}, {"type": "Feature", "properties": {"name": "end", "role": "boundary"}, "geometry": {"type": "LineString", "coordinates": [[80, -10], [80, 30]]}}]}
+)";
+
+const char* kSlabScene = R"(title = "slab on a planar SR"
+gravity = [0.0, -9.81]
+[[materials]]
+name = "L"
+density = 2600.0
+[[materials]]
+name = "sr"
+[[materials]]
+name = "side"
+[[laws]]
+a = "L"
+b = "L"
+friction = 0.3
+rolling_friction = 0.1
+bond_strength = 1.0e5
+[[laws]]
+a = "L"
+b = "sr"
+friction = 0.3
+bond_strength = 2.0e4
+[[laws]]
+a = "L"
+b = "side"
+[solver]
+dt = 2e-3
+duration = 50.0
+criterion = "residual"
+tolerance = 1e-4
+[output]
+frame_every = 0
+[slope]
+cross_section = "slab.geojson"
+file = "slab.slope.h5"
+d_min = 0.5
+d_max = 0.8
+[slope.layers]
+L = "L"
+[slope.walls]
+SR = "sr"
+head = "side"
+end = "side"
+[slope.settling]
+wall_friction = 1.0
+wall_rolling_friction = 1.0
+hold_steps = 200
+[landslide]
+water_time = [0.0, 80.0]
+water_level = [0.0, 4.0]
+unit_weight = 9810.0
+)";
+
+}  // namespace
+
+TEST(LandslideCli, SlabOnAPlanarRuptureSurfaceFailsAtTheLimitEquilibriumWaterLevel) {
+  // Limit equilibrium (docs/model.md "Landslide"): the slab slides when
+  //   mu_SR (W cos(theta) - U(h)) + c_SR L_SR = W sin(theta),
+  // U(h) = sum_k A_k(h) gamma_w cos(theta) from the disks' submerged segments, c_SR L_SR =
+  // mu_SR sigma_a sum l of the bonds with SR (the preparation's measured line cohesion).
+  const fs::path dir = talus_test::scratch("landslide", "slab");
+  std::ofstream(dir / "slab.geojson") << kSlab;
+  std::ofstream(dir / "slab.toml") << kSlabScene;
+  Result r = shell("cd " + dir.string() + " && " + kTalus + " prepare slab.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  ASSERT_NE(r.output.find(": stable"), std::string::npos) << r.output;
+  const auto s = talus::prep::read_slope((dir / "slab.slope.h5").string());
+  std::string prep;
+  {
+    std::ifstream in(dir / "slab.slope.settle.summary.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    prep = ss.str();
+  }
+  std::smatch m;
+  ASSERT_TRUE(
+      std::regex_search(prep, m,
+                        std::regex("\"name\": \"SR\", \"role\": \"rupture_surface\", \"length\": "
+                                   "([-0-9.eE+]+),[^}]*\"cohesion\": ([-0-9.eE+]+)")))
+      << prep;
+  const double length = std::stod(m[1]), c = std::stod(m[2]);
+  const double th = 15.0 * talus::kPi / 180, mu = 0.3;
+  const talus::Vec2 n(std::sin(th), std::cos(th)), a(0.0, 15.0);
+  double w = 0;
+  for (std::size_t k = 0; k < s.radius.size(); ++k)
+    w += 2600.0 * talus::kPi * s.radius[k] * s.radius[k] * 9.81;
+  const auto resistance = [&](double h) {
+    double u = 0;
+    for (std::size_t k = 0; k < s.radius.size(); ++k)
+      u += talus::geometry::disk_area_below(s.radius[k], h - (s.position[k] - a).dot(n)) * 9810.0 *
+           std::cos(th);
+    return mu * (w * std::cos(th) - u) + c * length - w * std::sin(th);
+  };
+  double lo = 0, hi = 4;
+  ASSERT_GT(resistance(lo), 0);  // stands dry
+  ASSERT_LT(resistance(hi), 0);  // slides submerged
+  for (int it = 0; it < 60; ++it) (resistance(0.5 * (lo + hi)) > 0 ? lo : hi) = 0.5 * (lo + hi);
+  const double h_le = lo;
+  r = shell("cd " + dir.string() + " && " + kTalus + " run slab.toml -o run");
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::string sum;
+  {
+    std::ifstream in(dir / "run" / "talus.summary.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    sum = ss.str();
+  }
+  ASSERT_TRUE(std::regex_search(sum, m, std::regex("\"failure_water_level\": ([-0-9.eE+]+)")))
+      << sum;
+  const double h = std::stod(m[1]);
+  std::printf("slab: failure at h_w = %.3f m, limit equilibrium %.3f m (ratio %.3f)\n", h, h_le,
+              h / h_le);
+  // Measured 2.403-2.405 m against 2.350 m (+2.3 %); converged: 2.420 at dt 1e-3, 2.421 at dt 4e-3
+  // with tolerance 1e-6 (+3.0 %). At dt 4e-3 with tolerance 1e-4 the bonds with SR break early
+  // and the slab fails at 2.11 m (-10 %): this scene's numerics are checked, not assumed. The
+  // frictional estimate without the bonds is 1.1 m.
+  EXPECT_NEAR(h / h_le, 1.0, 0.10);
   fs::remove_all(dir);
 }
