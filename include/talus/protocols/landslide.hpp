@@ -11,8 +11,9 @@
 // - a disk that has moved more than D_c (weakening_distance) from where it started is
 //   weakened for good: its buoyancy is switched off and its contacts with SR take the
 //   weakened friction (§5.3.3-5.3.4, the thesis's step law). Implemented as a change of the
-//   disk's material to its layer material's weakened twin, which migrates with the disk and is
-//   written in the frames (species);
+//   disk's material to its layer material's weakened twin, which migrates with the disk (the
+//   output's material dataset is written once, at the start: the frames do not show it yet;
+//   the weakened_disks observable counts them);
 // - observables every step: h_w, for SR, BF and SS the contact forces in the line's frame
 //   (N' normal, T tangential), U_SR the pore-pressure resultant (the sum of the buoyancies,
 //   consistent with the field), N_SR = N' + U, T_SR / N'_SR; the mass's largest, mean and front
