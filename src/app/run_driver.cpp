@@ -137,9 +137,15 @@ int check_scene(const RunOptions& options, MPI_Comm comm) {
   (void)comm;
   try {
     const scenes::SceneSpec spec = read_scene(options.scene_path, options.overrides);
-    // A scene without a test is checked as `talus prepare` would run it.
-    const bool prepare = options.prepare || (!protocols::has_test(spec) &&
-                                             !protocols::preparation_product(spec).empty());
+    // A scene without a test, or whose test's prepared file is not made yet, is checked as
+    // `talus prepare` would run it.
+    const std::string product = protocols::preparation_product(spec);
+    const bool unprepared = protocols::has_test(spec) && !product.empty() && !fs::exists(product);
+    if (unprepared && !options.prepare)
+      log::info("the test needs " + product +
+                ", not made yet: checking the preparation (`talus prepare` makes it)");
+    const bool prepare =
+        options.prepare || unprepared || (!protocols::has_test(spec) && !product.empty());
     const protocols::ProtocolRun run = protocols::make_protocol_run(spec, prepare, 0, 1);
     const scenes::RunPlan& plan = run.plan;
     const auto& sim = *plan.simulation;

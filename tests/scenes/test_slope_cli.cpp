@@ -200,15 +200,22 @@ TEST(SlopeCli, SlopeProblemsAreClearInputErrorsAndWriteNothing) {
     std::ofstream(dir / "bad" / "section.geojson") << geo;
     expect_error(copy, "--set slope.cross_section=bad/section.geojson", "unknown role 'bx'");
   }
-  // A slope alone is prepared, not run.
+  // The landslide before its slope is made: says how to make it.
   Result r = shell("cd " + dir.string() + " && " + kTalus + " run " + copy + " -o out");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("make it first with `talus prepare"), std::string::npos) << r.output;
+  // A slope alone is prepared, not run.
+  const std::string alone = variant(
+      "alone.toml", scene_text.substr(scene_text.find("\n# `talus run` of this scene")), "\n");
+  r = shell("cd " + dir.string() + " && " + kTalus + " run " + alone + " -o out");
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("a [slope] alone is made with `talus prepare`"), std::string::npos)
       << r.output;
-  // `talus check` checks the preparation (and builds the deposit).
+  // `talus check` checks the preparation (and builds the deposit) while the slope is not made.
   r = shell("cd " + dir.string() + " && " + kTalus + " check " + copy);
   EXPECT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("protocol 'slope'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("not made yet: checking the preparation"), std::string::npos) << r.output;
   // An existing slope is not replaced without --overwrite.
   fs::create_directories(dir / "prepared");
   std::ofstream(dir / "prepared" / "landslide_small.slope.h5") << "mine";
