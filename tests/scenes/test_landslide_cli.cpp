@@ -115,6 +115,14 @@ TEST(LandslideCli, BuoyancyOfAColumnIsExactFullyAndPartlySubmerged) {
   // the side walls' normal forces), within Coulomb's bound.
   EXPECT_LE(std::abs(last(full, "T_SR")), 0.3 * last(full, "N_eff_SR"));
   EXPECT_EQ(last(full, "submerged_disks"), static_cast<double>(slope.radius.size()));
+  // The same on 2 ranks (sums over the ranks; the disks distributed by the decomposition).
+  r = shell("cd " + dir.string() + " && " + talus_test::kMpi + "-n 2 " + kTalus +
+            " run column.toml -o full2");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const fs::path full2 = dir / "full2" / "talus.h5";
+  EXPECT_NEAR(last(full2, "U_SR"), buoyancy, 1e-12 * buoyancy);
+  EXPECT_NEAR(last(full2, "N_eff_SR"), weight - buoyancy, 1e-6 * (weight - buoyancy));
+  EXPECT_EQ(last(full2, "submerged_disks"), static_cast<double>(slope.radius.size()));
   // Water at 2 m: each disk gets the buoyancy of its area below the table (partly submerged
   // disks: the circular segment), the floor carries the rest.
   r = shell("cd " + dir.string() + " && " + kTalus +
