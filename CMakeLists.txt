@@ -31,6 +31,7 @@ endif()
 
 find_package(tomlplusplus 3 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)  # the cross-section files (GeoJSON)
+find_package(CLI11 2 CONFIG REQUIRED)   # the command line (header-only)
 
 find_package(PkgConfig REQUIRED)
 set(TALUS_HAVE_PETSC OFF)
@@ -174,6 +175,16 @@ endforeach()
 # The app module: the talus executable (command line, run loop, talus solve).
 talus_module(app EXECUTABLE talus USES core parallel h5 contacts domain scenes analysis io
              protocols problem)
+target_link_libraries(talus PRIVATE CLI11::CLI11)
+
+# The manual page and the bash completion, written by talus from its command-line definitions
+# into the build folder (installed nowhere yet); docs/talus.1 is the committed copy, which the
+# test Cli.ManPageIsCurrent compares with `talus man`.
+add_custom_target(talus_docs
+                  COMMAND sh -c "$<TARGET_FILE:talus> man > ${CMAKE_BINARY_DIR}/talus.1"
+                  COMMAND sh -c "$<TARGET_FILE:talus> completion bash > ${CMAKE_BINARY_DIR}/talus.bash"
+                  BYPRODUCTS ${CMAKE_BINARY_DIR}/talus.1 ${CMAKE_BINARY_DIR}/talus.bash
+                  COMMENT "talus manual page and bash completion" VERBATIM)
 
 # ---- tests and benchmarks -------------------------------------------------------------------
 if(TALUS_BUILD_TESTS)

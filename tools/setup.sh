@@ -10,7 +10,7 @@ packages=(
   libeigen3-dev
   libhdf5-openmpi-dev hdf5-tools
   petsc-dev
-  libtomlplusplus-dev nlohmann-json3-dev libboost-dev
+  libtomlplusplus-dev nlohmann-json3-dev libboost-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format
   python3-h5py python3-numpy python3-scipy python3-matplotlib

@@ -79,6 +79,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -804,39 +805,34 @@ int analyse_file(const AnalyseOptions& options) {
 }  // namespace
 
 /// `talus analyse`: serial, on rank 0 only (other ranks of an MPI job return 0 at once).
-int analyse_command(const std::vector<std::string>& args, int rank) {
-  AnalyseOptions options;
-  for (std::size_t k = 1; k < args.size(); ++k) {
-    const std::string& a = args[k];
-    const bool has_value = k + 1 < args.size();
-    if (a == "-o" || a == "--output") {
-      if (!has_value) return rank == 0 ? usage_error(a + " needs a file") : 0;
-      options.output = args[++k];
-    } else if (a == "--frames") {
-      if (!has_value) return rank == 0 ? usage_error("--frames needs last, all or K[,K...]") : 0;
-      options.frames = args[++k];
-    } else if (a.rfind("--frames=", 0) == 0) {
-      options.frames = a.substr(9);
-    } else if (a == "--overwrite") {
-      options.overwrite = true;
-    } else if (a == "-q" || a == "--quiet") {
-      log::set_level(log::Level::warning);
-    } else if (!a.empty() && a[0] == '-') {
-      return rank == 0 ? usage_error("unknown option '" + a + "'") : 0;
-    } else if (options.input.empty()) {
-      options.input = a;
-    } else {
-      std::string m = "more than one run file given ('";
-      m += options.input;
-      m += "', '";
-      m += a;
-      m += "')";
-      return rank == 0 ? usage_error(m) : 0;
-    }
-  }
-  if (rank != 0) return 0;
-  if (options.input.empty()) return usage_error("analyse needs a run's output file (RUN.h5)");
-  return analyse_file(options);
+void add_analyse_command(CLI::App& talus, Command& chosen) {
+  auto options = std::make_shared<AnalyseOptions>();
+  CLI::App* c = talus.add_subcommand(
+      "analyse",
+      "Microstructure analysis of a run's contact snapshots (stress, populations, skeleton, "
+      "force PDFs, fabric, profiles; docs/output.md). Serial: under mpiexec, rank 0 works.");
+  c->alias("analyze");
+  c->add_option("RUN.h5", options->input, "a run's output file")->required()->type_name("");
+  c->add_option("-o,--output", options->output,
+                "the analysis file (default: <RUN stem>.analysis.h5 next to RUN.h5)")
+      ->type_name("OUT.h5")
+      ->default_str("");
+  c->add_option("--frames", options->frames,
+                "last, all, or a comma list of contact snapshot indices (the NNNNNN of "
+                "contacts/frames/NNNNNN)")
+      ->type_name("last|all|K[,K...]");
+  c->add_flag("--overwrite", options->overwrite,
+              "replace an existing output file (default: refuse)");
+  add_quiet_flag(*c);
+  c->callback([&chosen, options] {
+    chosen.needs_mpi = true;
+    chosen.handles_signals = false;
+    chosen.run = [options](MPI_Comm comm) {
+      int rank = 0;
+      MPI_Comm_rank(comm, &rank);
+      return rank == 0 ? analyse_file(*options) : 0;
+    };
+  });
 }
 
 }  // namespace talus::app

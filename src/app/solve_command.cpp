@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iomanip>
+#include <memory>
 #include <sstream>
 
 #include "commands.hpp"
@@ -17,38 +18,6 @@
 
 namespace talus::app {
 
-const char* kSolveHelp =
-    "  talus solve PROBLEM.h5 [--method nlgs|shuffled|relaxed|tao] [--tolerance T]\n"
-    "              [--max-iterations N] [--max-seconds S] [--omega W] [--seed S]\n"
-    "              [--reference REF.h5] [--trace OUT.csv] [--label NAME]\n"
-    "              [--save-solution OUT.h5] [--overwrite] [--tao-type TYPE]\n"
-    "              [--tao-scaling jacobi|none] [--petsc-options 'OPTS']\n"
-    "              [--start warm|cold|SOL.h5]\n"
-    "              [--frictionless] [--tresca-bounds SOL.h5] [--sample-growth G]\n"
-    "              [--tao-box F] [--rebuild-every K]\n"
-    "      solve a contact problem saved by `talus run --save-problem`, from its warm\n"
-    "      start (cold: from zero impulses; SOL.h5: from the impulses of a solution of\n"
-    "      this problem saved by --save-solution, to continue a solve), until the\n"
-    "      contact-law residual is below T (default 1e-10), recording the error against\n"
-    "      solver time (errors against REF.h5 when given) in OUT.csv. --frictionless:\n"
-    "      with mu_s = mu_r = 0.\n"
-    "      nlgs: fixed order (on several ranks: the parallel DDM-NLGS); shuffled: one\n"
-    "      random order; relaxed: over-relaxation W (default 1.3); tao: PETSc/Tao global\n"
-    "      solver (bound-constrained QP, Tresca fixed point for friction; with\n"
-    "      --tresca-bounds, one Tresca QP with its bounds from SOL.h5's normal impulses,\n"
-    "      solved until its own natural-map residual is below T). --tao-scaling: the\n"
-    "      QP's variables scaled by diag(W)^-1/2 (jacobi) or not (none).\n"
-    "      --tao-type bqpip: interior point, Newton systems by MUMPS's Cholesky\n"
-    "      factorisation (-ksp_type/-pc_type/-pc_factor_mat_solver_type override it),\n"
-    "      fixed variables removed, each infinite bound replaced by F times the largest\n"
-    "      magnitude of the scaled QP's data (an error if the solution uses half of it),\n"
-    "      stopped on the QP's natural-map residual or after 50 iterations without gain.\n"
-    "      Defaults: --max-iterations 100000, --max-seconds 600, --tao-type tron,\n"
-    "      --tao-scaling jacobi, --tao-box 1000, --sample-growth 1.05 (trace rows at\n"
-    "      iterations 1..10, then every 5 %), --rebuild-every 1000 (NLGS: the velocities\n"
-    "      rebuilt from the impulses every K sweeps and at every trace row, so that the\n"
-    "      round-off of the incremental updates does not build up; 0: at the rows only)\n";
-
 namespace {
 
 struct SolveOptions {
@@ -57,7 +26,7 @@ struct SolveOptions {
   problem::TraceSettings trace_settings;
   Real omega = 1.3;
   Real tao_box = 1e3;
-  bool tao_scaling = true;
+  std::string tao_scaling = "jacobi";
   std::uint64_t seed = 1;
   bool overwrite = false;
   /// warm: the saved warm start; cold: zero impulses; else a solution file's impulses
@@ -66,104 +35,117 @@ struct SolveOptions {
 };
 
 int usage(const std::string& m, int rank) {
-  if (rank == 0) {
-    log::error(m);
-    std::fprintf(stderr, "run 'talus --help' for usage\n");
-  }
-  return 2;
+  return rank == 0 ? usage_error(m, "solve") : 2;
 }
 
-bool parse_real(const std::string& s, double& out) {
-  char* end = nullptr;
-  out = std::strtod(s.c_str(), &end);
-  return !s.empty() && *end == '\0' && std::isfinite(out);
-}
+int solve(SolveOptions o, MPI_Comm comm);
 
 }  // namespace
 
-int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
+void add_solve_command(CLI::App& talus, Command& chosen) {
+  auto o = std::make_shared<SolveOptions>();
+  CLI::App* c = talus.add_subcommand(
+      "solve",
+      "Solve a contact problem saved by `talus run --save-problem` and record the error "
+      "against solver time. From the problem's warm start until the contact-law residual is "
+      "below --tolerance (on several ranks: the parallel DDM-NLGS, as in the run); the "
+      "errors against --reference when given; the trace in the --trace CSV.");
+  c->add_option("PROBLEM.h5", o->problem, "the contact problem file")->required()->type_name("");
+  choices(c->add_option("--method", o->method,
+                        "nlgs: fixed order (on several ranks: the parallel DDM-NLGS); shuffled: "
+                        "one random order; relaxed: over-relaxation --omega; tao: PETSc/Tao "
+                        "global solver (bound-constrained QP, Tresca fixed point for friction)"),
+          {"nlgs", "shuffled", "relaxed", "tao"});
+  c->add_option("--tolerance", o->trace_settings.tolerance,
+                "stop when the contact-law residual is below T (> 0)")
+      ->type_name("T")
+      ->check(number("a number > 0", [](double x) { return x > 0; }));
+  c->add_option("--max-iterations", o->trace_settings.max_iterations,
+                "stop after N iterations (>= 1)")
+      ->type_name("N")
+      ->transform(integer("a number >= 1", [](double x) { return x >= 1 && x < 9e18; }));
+  c->add_option("--max-seconds", o->trace_settings.max_seconds,
+                "stop after S seconds of solver time (> 0)")
+      ->type_name("S")
+      ->check(number("a number > 0", [](double x) { return x > 0; }));
+  c->add_option("--omega", o->omega, "relaxed: the over-relaxation factor W, in (0, 2)")
+      ->type_name("W")
+      ->check(number("a number in (0, 2)", [](double x) { return x > 0 && x < 2; }));
+  c->add_option("--seed", o->seed, "shuffled: the seed of the random order (>= 0)")
+      ->type_name("S")
+      ->transform(integer("a number >= 0", [](double x) { return x >= 0 && x < 1.8e19; }));
+  c->add_option("--reference", o->reference,
+                "a solution of this problem (--save-solution); the trace has the impulse and "
+                "velocity errors against it")
+      ->type_name("REF.h5");
+  c->add_option("--trace", o->trace, "write the error against solver time to this CSV file")
+      ->type_name("OUT.csv");
+  c->add_option("--label", o->label,
+                "the solve's name in the trace (default: the method, e.g. relaxed-1.3, "
+                "tao-tron)")
+      ->type_name("NAME")
+      ->default_str("");
+  c->add_option("--save-solution", o->solution,
+                "write the solution (impulses, velocities) to this file, for --reference, "
+                "--start or --tresca-bounds")
+      ->type_name("OUT.h5");
+  c->add_flag("--overwrite", o->overwrite,
+              "replace an existing trace or solution file (default: refuse)");
+  c->add_option("--start", o->start,
+                "the initial impulses: warm (the problem's warm start), cold (zero), or those "
+                "of a solution of this problem saved by --save-solution, to continue a solve")
+      ->type_name("warm|cold|SOL.h5")
+      ->check(
+          needs("warm, cold or a solution file", [](const std::string& s) { return !s.empty(); }));
+  c->add_flag("--frictionless", o->frictionless, "solve the problem with mu_s = mu_r = 0");
+  c->add_option("--tao-type", o->tao_type,
+                "tao: the Tao solver; bqpip: interior point, Newton systems by MUMPS's "
+                "Cholesky factorisation (-ksp_type/-pc_type/-pc_factor_mat_solver_type "
+                "override it), fixed variables removed, each infinite bound replaced by "
+                "--tao-box F times the largest magnitude of the scaled QP's data (an error if "
+                "the solution uses half of it), stopped on the QP's natural-map residual or "
+                "after 50 iterations without gain")
+      ->type_name("TYPE");
+  choices(c->add_option("--tao-scaling", o->tao_scaling,
+                        "tao: the QP's variables scaled by diag(W)^-1/2 (jacobi) or not (none)"),
+          {"jacobi", "none"});
+  c->add_option("--tao-box", o->tao_box,
+                "tao bqpip: the factor F of the bounds that replace infinite ones (> 1)")
+      ->type_name("F")
+      ->check(number("a number > 1", [](double x) { return x > 1; }));
+  c->add_option("--petsc-options", o->petsc_options,
+                "tao: PETSc options, e.g. --petsc-options '-ksp_type cg -pc_type jacobi'")
+      ->type_name("'OPTS'");
+  c->add_option("--tresca-bounds", o->tresca,
+                "tao: one Tresca QP with its bounds from SOL.h5's normal impulses, solved until "
+                "its own natural-map residual is below T")
+      ->type_name("SOL.h5");
+  c->add_option("--sample-growth", o->trace_settings.sample_growth,
+                "trace rows at iterations 1..10, then each time the count has grown by the "
+                "factor G (> 1)")
+      ->type_name("G")
+      ->check(number("a number > 1", [](double x) { return x > 1; }));
+  c->add_option("--rebuild-every", o->trace_settings.rebuild_every,
+                "NLGS: the velocities rebuilt from the impulses every K sweeps and at every "
+                "trace row, so that the round-off of the incremental updates does not build "
+                "up (0: at the rows only)")
+      ->type_name("K")
+      ->transform(integer("a whole number >= 0",
+                          [](double x) { return x >= 0 && x == std::floor(x) && x < 9e18; }));
+  add_quiet_flag(*c);
+  c->callback([&chosen, o] {
+    chosen.needs_mpi = true;
+    chosen.handles_signals = false;
+    chosen.run = [o](MPI_Comm comm) { return solve(*o, comm); };
+  });
+}
+
+namespace {
+
+int solve(SolveOptions o, MPI_Comm comm) {
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
-  SolveOptions o;
-  for (std::size_t k = 1; k < args.size(); ++k) {
-    const std::string& a = args[k];
-    auto value = [&]() -> const std::string* { return k + 1 < args.size() ? &args[++k] : nullptr; };
-    auto number = [&](double& out) -> bool {
-      const std::string* v = value();
-      return v && parse_real(*v, out);
-    };
-    double x = 0;
-    if (a == "--help" || a == "-h") {
-      if (rank == 0) std::fputs(kSolveHelp, stdout);
-      return 0;
-    }
-    if (a == "--method") {
-      const std::string* v = value();
-      if (!v) return usage("--method needs nlgs, shuffled, relaxed or tao", rank);
-      o.method = *v;
-    } else if (a == "--tolerance") {
-      if (!number(x) || !(x > 0)) return usage("--tolerance needs a number > 0", rank);
-      o.trace_settings.tolerance = x;
-    } else if (a == "--max-iterations") {
-      if (!number(x) || x < 1) return usage("--max-iterations needs a number >= 1", rank);
-      o.trace_settings.max_iterations = static_cast<std::int64_t>(x);
-    } else if (a == "--max-seconds") {
-      if (!number(x) || !(x > 0)) return usage("--max-seconds needs a number > 0", rank);
-      o.trace_settings.max_seconds = x;
-    } else if (a == "--sample-growth") {
-      if (!number(x) || !(x > 1)) return usage("--sample-growth needs a number > 1", rank);
-      o.trace_settings.sample_growth = x;
-    } else if (a == "--rebuild-every") {
-      if (!number(x) || x < 0 || x != std::floor(x))
-        return usage("--rebuild-every needs a whole number >= 0", rank);
-      o.trace_settings.rebuild_every = static_cast<std::int64_t>(x);
-    } else if (a == "--omega") {
-      if (!number(x) || !(x > 0 && x < 2)) return usage("--omega needs a number in (0, 2)", rank);
-      o.omega = x;
-    } else if (a == "--tao-box") {
-      if (!number(x) || !(x > 1)) return usage("--tao-box needs a number > 1", rank);
-      o.tao_box = x;
-    } else if (a == "--tao-scaling") {
-      const std::string* v = value();
-      if (!v || (*v != "jacobi" && *v != "none"))
-        return usage("--tao-scaling needs jacobi or none", rank);
-      o.tao_scaling = *v == "jacobi";
-    } else if (a == "--seed") {
-      if (!number(x) || x < 0) return usage("--seed needs a number >= 0", rank);
-      o.seed = static_cast<std::uint64_t>(x);
-    } else if (a == "--reference" || a == "--trace" || a == "--label" || a == "--save-solution" ||
-               a == "--tao-type" || a == "--petsc-options" || a == "--tresca-bounds") {
-      const std::string* v = value();
-      if (!v) return usage(a + " needs a value", rank);
-      if (a == "--reference") o.reference = *v;
-      if (a == "--trace") o.trace = *v;
-      if (a == "--label") o.label = *v;
-      if (a == "--save-solution") o.solution = *v;
-      if (a == "--tao-type") o.tao_type = *v;
-      if (a == "--petsc-options") o.petsc_options = *v;
-      if (a == "--tresca-bounds") o.tresca = *v;
-    } else if (a == "--start") {
-      const std::string* v = value();
-      if (!v || v->empty()) return usage("--start needs warm, cold or a solution file", rank);
-      o.start = *v;
-    } else if (a == "--frictionless") {
-      o.frictionless = true;
-    } else if (a == "--overwrite") {
-      o.overwrite = true;
-    } else if (a == "-q" || a == "--quiet") {
-      log::set_level(log::Level::warning);
-    } else if (!a.empty() && a[0] == '-') {
-      return usage("unknown option '" + a + "'", rank);
-    } else if (o.problem.empty()) {
-      o.problem = a;
-    } else {
-      return usage("more than one problem file given", rank);
-    }
-  }
-  if (o.problem.empty()) return usage("solve needs a problem file (PROBLEM.h5)", rank);
-  if (o.method != "nlgs" && o.method != "shuffled" && o.method != "relaxed" && o.method != "tao")
-    return usage("--method '" + o.method + "': expected nlgs, shuffled, relaxed or tao", rank);
 #ifndef TALUS_HAVE_PETSC
   if (o.method == "tao")
     return usage("--method tao: this talus was built without PETSc (see tools/setup.sh)", rank);
@@ -227,7 +209,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
       ts.max_inner =
           static_cast<int>(std::min<std::int64_t>(o.trace_settings.max_iterations, 1 << 30));
       ts.petsc_options = o.petsc_options;
-      ts.scale = o.tao_scaling;
+      ts.scale = o.tao_scaling == "jacobi";
       ts.box_factor = o.tao_box;
       problem::Solution bounds;
       if (!o.tresca.empty()) {
@@ -277,5 +259,7 @@ int solve_command(const std::vector<std::string>& args, MPI_Comm comm) {
     return 1;
   }
 }
+
+}  // namespace
 
 }  // namespace talus::app

@@ -334,7 +334,7 @@ TEST_F(SolveCli, BadInputIsRefusedWithClearMessages) {
   EXPECT_EQ(shell(kTalus + " solve " + *problem_ + " --omega 2.5").status, 2);
   r = shell(kTalus + " solve " + *problem_ + " --method tao --tao-scaling diag");
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.output.find("--tao-scaling needs jacobi or none"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--tao-scaling: needs jacobi or none"), std::string::npos) << r.output;
   // --save-problem needs a serial run, and a step the run reaches.
   const fs::path out = *dir_ / "par";
   r = shell(mpi(2) + " run " TALUS_SOURCE_DIR "/tests/data/problem_column.toml -o " + out.string() +
