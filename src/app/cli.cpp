@@ -140,9 +140,11 @@ void add_scene_commands(CLI::App& talus, Command& chosen, const std::string& com
        "ParaView. A test scene ([biaxial]) also writes OUTDIR/<name>.summary.json. Under "
        "mpiexec the scene is run by a domain decomposition over the ranks."},
       {"prepare",
-       "Make the prepared sample of the scene's [sample] section (deposition, relaxation, "
-       "membranes) and write it to sample.file, with the relaxation run next to it "
-       "(<sample>.relax.h5)."},
+       "Make the scene's preparation and write its file: the prepared sample of [sample] "
+       "(deposition, relaxation, membranes; sample.file, the relaxation run next to it as "
+       "<sample>.relax.h5), or the prepared slope of [slope] (deposition into a "
+       "cross-section's layers, settling under gravity, bonds, hold; slope.file, the settling "
+       "run next to it as <slope>.settle.h5)."},
       {"check",
        "Validate a scene (every problem listed with file, line and key); runs nothing, writes "
        "nothing."},
