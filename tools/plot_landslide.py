@@ -58,7 +58,13 @@ def main(argv=None):
     for name, label in [("N_eff_SR", "N'_SR"), ("T_SR", "T_SR"), ("U_SR", "U_SR"),
                         ("N_eff_BF", "N'_BF")]:
         ax[1].plot(t, col(name) / 1e6, label=label)
-    ax[1].set_ylabel("force (MN/m)")
+    # Rigid contacts: a step's force is impulsive in the avalanche; the axis shows the bulk of
+    # the values (up to 1.5 x their 99th percentile), not the single-step spikes.
+    allf = np.concatenate([np.abs(col(k)) for k in ("N_eff_SR", "T_SR", "U_SR", "N_eff_BF")])
+    top = 1.5 * np.percentile(allf, 99) / 1e6
+    if top > 0:
+        ax[1].set_ylim(-0.05 * top, top)
+    ax[1].set_ylabel("force (MN/m; spikes above clipped)")
     ax[1].legend(loc="best", fontsize=8)
     n_eff = col("N_eff_SR")
     ratio = np.where(n_eff > 0, col("T_SR") / np.where(n_eff > 0, n_eff, 1), np.nan)
