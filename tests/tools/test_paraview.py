@@ -40,49 +40,7 @@ ARRAYS = ("radius", "material", "vx", "vy", "angle", "omega")
 SKIP = 77
 PV_TIMEOUT = 60  # s, per reader: a hung reader fails too
 
-SCENE = """
-[[materials]]
-name = "grain"
-[[materials]]
-name = "wall"
-[[laws]]
-a = "grain"
-b = "grain"
-friction = 0.4
-rolling_friction = 0.1
-bond_strength = 1e6
-[[laws]]
-a = "grain"
-b = "wall"
-friction = 1.0
-[sample]
-file = "%(dir)s/prepared/tiny.sample.h5"
-material = "grain"
-wall_material = "wall"
-count = 60
-d_min = 1.0
-d_max = 2.0
-width = 8.0
-seed = 5
-[sample.relaxation]
-dt = 1e-3
-[biaxial]
-pressure = 1e6
-v_max = 2.0
-ramp_time = 0.1
-axial_strain = 0.01
-average_steps = 50
-confine_max_steps = 1000
-[solver]
-dt = 2e-4
-tolerance = 1e-3
-[output]
-file = "tiny.h5"
-frame_every = 200
-contacts_every = 200
-observables_every = 5
-progress_seconds = 0
-"""
+from tiny_scenes import BIAXIAL as SCENE  # noqa: E402  (shared with test_talus_h5.py)
 
 
 # ---- inside pvpython: open one file with one reader, report what it read ----------------
