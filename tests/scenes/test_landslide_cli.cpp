@@ -7,11 +7,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "json_field.hpp"
 #include "shell.hpp"
 #include "talus/geometry/disk_segment.hpp"
 #include "talus/prep/slope_file.hpp"
@@ -340,13 +340,9 @@ TEST(LandslideCli, SlabOnAPlanarRuptureSurfaceFailsAtTheLimitEquilibriumWaterLev
     ss << in.rdbuf();
     prep = ss.str();
   }
-  std::smatch m;
-  ASSERT_TRUE(
-      std::regex_search(prep, m,
-                        std::regex("\"name\": \"SR\", \"role\": \"rupture_surface\", \"length\": "
-                                   "([-0-9.eE+]+),[^}]*\"cohesion\": ([-0-9.eE+]+)")))
-      << prep;
-  const double length = std::stod(m[1]), c = std::stod(m[2]);
+  const double length = talus_test::json_number(prep, "length", "\"name\": \"SR\""),
+               c = talus_test::json_number(prep, "cohesion", "\"name\": \"SR\"");
+  ASSERT_TRUE(std::isfinite(length) && std::isfinite(c)) << prep;
   const double th = 15.0 * talus::kPi / 180, mu = 0.3;
   const talus::Vec2 n(std::sin(th), std::cos(th)), a(0.0, 15.0);
   double w = 0;
@@ -373,9 +369,8 @@ TEST(LandslideCli, SlabOnAPlanarRuptureSurfaceFailsAtTheLimitEquilibriumWaterLev
     ss << in.rdbuf();
     sum = ss.str();
   }
-  ASSERT_TRUE(std::regex_search(sum, m, std::regex("\"failure_water_level\": ([-0-9.eE+]+)")))
-      << sum;
-  const double h = std::stod(m[1]);
+  const double h = talus_test::json_number(sum, "failure_water_level");
+  ASSERT_TRUE(std::isfinite(h)) << sum;
   std::printf("slab: failure at h_w = %.3f m, limit equilibrium %.3f m (ratio %.3f)\n", h, h_le,
               h / h_le);
   // Measured 2.403-2.405 m against 2.350 m (+2.3 %); converged: 2.420 at dt 1e-3, 2.421 at dt 4e-3

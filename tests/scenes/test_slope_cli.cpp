@@ -7,11 +7,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <tuple>
 
+#include "json_field.hpp"
 #include "shell.hpp"
 #include "talus/geology/cross_section.hpp"
 #include "talus/prep/slope_file.hpp"
@@ -36,12 +36,7 @@ std::string read_file(const fs::path& p) {
   return ss.str();
 }
 
-/// The number after "key": in a summary JSON.
-double json_number(const std::string& json, const std::string& key) {
-  std::smatch m;
-  if (!std::regex_search(json, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)"))) return NAN;
-  return std::stod(m[1]);
-}
+using talus_test::json_number;
 
 Result prepare(const fs::path& dir, int ranks, const std::string& extra = "") {
   return shell("cd " + dir.string() + " && " + kMpi + "-n " + std::to_string(ranks) + " " + kTalus +
@@ -127,15 +122,9 @@ TEST(SlopeCli, SmallSlopeSettlesToRestCementedByLayerAtOneAndTwoRanks) {
     // not exactly the dense row's 1/2).
     for (const auto& [line, phi, c] :
          {std::tuple{"SR", 16.7, 30e3}, std::tuple{"BF", 35.0, 70e3}}) {
-      std::smatch m;
-      ASSERT_TRUE(std::regex_search(
-          j, m,
-          std::regex(std::string("\"name\": \"") + line +
-                     "\"[^}]*\"friction_angle_deg\": ([-0-9.eE+]+), \"adhesion\": [-0-9.eE+]+, "
-                     "\"cohesion\": ([-0-9.eE+]+)")))
-          << j;
-      EXPECT_NEAR(std::stod(m[1]), phi, 0.05) << line;
-      EXPECT_NEAR(std::stod(m[2]), c, 0.1 * c) << line;
+      const std::string anchor = std::string("\"name\": \"") + line + "\"";
+      EXPECT_NEAR(json_number(j, "friction_angle_deg", anchor), phi, 0.05) << line << "\n" << j;
+      EXPECT_NEAR(json_number(j, "cohesion", anchor), c, 0.1 * c) << line << "\n" << j;
     }
     // Cemented, with the scene's laws, the slope stays where it was bonded.
     EXPECT_NE(j.find("\"stable\": true"), std::string::npos) << j;
