@@ -38,7 +38,7 @@ std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReade
   auto spec = std::make_shared<LandslideSpec>();
   LandslideSpec& v = *spec;
   r.check_keys({"water_time", "water_level", "unit_weight", "weakening_distance",
-                "weakened_friction", "failure_velocity", "summary"});
+                "weakened_friction", "failure_velocity", "rest_steps", "summary"});
   if (!r.root_has("slope"))
     r.error_here(
         "needs the [slope] section that made the prepared slope (the run starts from "
@@ -74,6 +74,7 @@ std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReade
   r.real("weakening_distance", v.weakening_distance, gt(0));
   r.real("weakened_friction", v.weakened_friction, ge(0));
   r.real("failure_velocity", v.failure_velocity, gt(0));
+  r.integer("rest_steps", v.rest_steps, ge(0));
   r.string("summary", v.summary);
   return spec;
 }
@@ -91,6 +92,7 @@ std::string LandslideSpec::resolved_toml() const {
      << "\nweakening_distance = " << toml_real(weakening_distance)
      << "\nweakened_friction = " << toml_real(weakened_friction)
      << "\nfailure_velocity = " << toml_real(failure_velocity)
+     << "\nrest_steps = " << io::toml_integer(rest_steps)
      << "\nsummary = " << io::toml_string(summary) << "\n";
   return os.str();
 }
@@ -207,7 +209,22 @@ class Landslide final : public Protocol {
     }
     peak_max_ = std::max(peak_max_, v_max_);
     peak_mean_ = std::max(peak_mean_, v_mean_);
-    return false;  // runs for solver.duration
+    // After the failure, the deposit: the mean speed back below the limit for rest_steps
+    // steps in a row ends the run (rest_steps 0: it runs for solver.duration).
+    if (fail_time_ >= 0 && deposit_time_ < 0 && spec_.rest_steps > 0 && sim.time() > fail_time_) {
+      resting_.needed = spec_.rest_steps;
+      if (resting_.observe(v_mean_ < spec_.failure_velocity * v_ref_)) {
+        deposit_time_ = sim.time();
+        std::ostringstream os;
+        os << "the mass is at rest at t = " << deposit_time_ << " s (mean speed below "
+           << spec_.failure_velocity * v_ref_ << " m/s for " << spec_.rest_steps
+           << " steps): the deposit; front at " << front_ << " m (run-out " << front_ - front0_
+           << " m)";
+        log::info(os.str());
+        return true;
+      }
+    }
+    return false;
   }
 
   std::vector<Observable> observables() const override {
@@ -264,13 +281,14 @@ class Landslide final : public Protocol {
     f.set("front_end", front_);
     f.set("run_out", front_ - front0_);
     f.set("weakened_disks", weakened_);
+    f.set("deposit_time", deposit_time_ >= 0 ? core::Json(deposit_time_) : core::Json());
     return Summary{spec_.summary, std::move(f)};
   }
 
   void checkpoint(core::Archive& ar) override {
     ar.tag("landslide");
     ar(level_, front0_, front_, fail_time_, fail_level_, peak_max_, peak_mean_, prev_front_,
-       prev_time_, moving_.count, streak_time_, streak_level_);
+       prev_time_, moving_.count, streak_time_, streak_level_, resting_.count, deposit_time_);
   }
 
  private:
@@ -332,6 +350,8 @@ class Landslide final : public Protocol {
   static constexpr std::int64_t kFailureSteps = 10;
   QuietSteps moving_{kFailureSteps, 0};  ///< consecutive steps with the mass moving
   Real streak_time_ = 0, streak_level_ = 0;
+  QuietSteps resting_{1, 0};  ///< after the failure: consecutive steps with the mass at rest
+  Real deposit_time_ = -1;
 };
 
 }  // namespace

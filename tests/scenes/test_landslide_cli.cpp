@@ -380,3 +380,35 @@ TEST(LandslideCli, SlabOnAPlanarRuptureSurfaceFailsAtTheLimitEquilibriumWaterLev
   EXPECT_NEAR(h / h_le, 1.0, 0.10);
   fs::remove_all(dir);
 }
+
+TEST(LandslideCli, TheRunEndsAtTheDepositAfterTheFailure) {
+  // The disk of the incline, not weakened (D_c 100 m), slides at g (sin 30 - 0.3 cos 30) down
+  // to the end wall, stops there (no restitution) and the run ends rest_steps = 200 steps
+  // later, not at solver.duration.
+  const fs::path dir = talus_test::scratch("landslide", "deposit");
+  std::ofstream(dir / "incline.geojson") << kIncline;
+  std::ofstream(dir / "incline.toml") << kInclineScene;
+  Result r = shell("cd " + dir.string() + " && " + kTalus + " prepare incline.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto slope = talus::prep::read_slope((dir / "incline.slope.h5").string());
+  ASSERT_EQ(slope.radius.size(), 1u);
+  r = shell("cd " + dir.string() + " && " + kTalus +
+            " run incline.toml --set solver.duration=10.0 --set landslide.weakening_distance=100.0"
+            " -o run");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("the mass is at rest at t = "), std::string::npos) << r.output;
+  std::string sum;
+  {
+    std::ifstream in(dir / "run" / "talus.summary.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    sum = ss.str();
+  }
+  const double g = 9.81, th = talus::kPi / 6, a = g * (std::sin(th) - 0.3 * std::cos(th));
+  const double travel = (20.0 - slope.radius[0] - slope.position[0].x()) / std::cos(th);
+  const double t_hit = std::sqrt(2 * travel / a),
+               deposit = talus_test::json_number(sum, "deposit_time");
+  EXPECT_NEAR(deposit, t_hit + 0.2, 0.05) << sum;
+  EXPECT_LT(rows(dir / "run" / "talus.h5", "v_max").size(), 6000u);  // ended before 10 s
+  fs::remove_all(dir);
+}

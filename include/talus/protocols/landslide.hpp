@@ -20,7 +20,8 @@
 //   speeds, its front and centre of mass, the weakened and submerged disk counts.
 // - the summary: the water level at failure (the first of 10 consecutive steps with a
 //   mass-weighted mean speed above failure_velocity sqrt(g <d>)), the peak speeds, the run-out
-//   of the front.
+//   of the front; the run ends at the deposit (the mass at rest again for rest_steps steps)
+//   or at solver.duration.
 #pragma once
 
 #include <memory>
@@ -41,8 +42,11 @@ struct LandslideSpec final : scenes::ProtocolSection {
   Real unit_weight = 9810;        ///< gamma_w (N/m^3)
   Real weakening_distance = 5.0;  ///< D_c (m)
   Real weakened_friction = 0.0;   ///< mu of a weakened disk with SR
-  Real failure_velocity = 1e-2;   ///< failure: rms speed above this sqrt(g <d>)
-  std::string summary;            ///< summary JSON name ("": <stem>.summary.json)
+  Real failure_velocity = 1e-2;   ///< failure: mean speed above this sqrt(g <d>)
+  /// After the failure, the run ends at the deposit: the mean speed below the same limit for
+  /// this many steps in a row (0: the run lasts solver.duration).
+  std::int64_t rest_steps = 200;
+  std::string summary;  ///< summary JSON name ("": <stem>.summary.json)
 
   /// h_w at time t (m).
   Real level_at(Real t) const;
