@@ -2,9 +2,12 @@
 #include "talus/io/h5md_writer.hpp"
 
 #include <hdf5.h>
+#include <pwd.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <numeric>
 #include <sstream>
@@ -471,12 +474,43 @@ struct H5mdWriter::Impl {
   }
 
   // ---- layout ----------------------------------------------------------------------------
+  /// The author: TALUS_AUTHOR, else the account's full name (the passwd GECOS field up to its
+  /// first comma), else its login name, else USER or LOGNAME, else "unknown"; the email from
+  /// TALUS_AUTHOR_EMAIL (none when unset). Rank 0's, on every rank: the attributes are written
+  /// collectively, with one value.
+  std::pair<std::string, std::string> run_author() const {
+    std::string name, email;
+    if (rank == 0) {
+      if (const char* e = std::getenv("TALUS_AUTHOR"); e && *e) name = e;
+      if (name.empty())
+        if (const passwd* pw = getpwuid(getuid())) {
+          if (pw->pw_gecos)
+            name = std::string(pw->pw_gecos).substr(0, std::string(pw->pw_gecos).find(','));
+          if (name.empty() && pw->pw_name) name = pw->pw_name;
+        }
+      for (const char* v : {"USER", "LOGNAME"})
+        if (const char* e = std::getenv(v); name.empty() && e && *e) name = e;
+      if (name.empty()) name = "unknown";
+      if (const char* e = std::getenv("TALUS_AUTHOR_EMAIL"); e && *e) email = e;
+    }
+    for (std::string* s : {&name, &email}) {
+      unsigned long n = s->size();
+      MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG, 0, comm);
+      s->resize(n);
+      if (n > 0) MPI_Bcast(s->data(), static_cast<int>(n), MPI_CHAR, 0, comm);
+    }
+    return {name, email};
+  }
+
   void create_metadata() {
     {
       Id g = create_group("h5md");
       attr_i32_array(g.get(), "/h5md", "version", {1, 1});
+      // H5MD's author is the person who ran it (creator: the program).
       Id a = create_group("h5md/author");
-      attr_str(a.get(), "/h5md/author", "name", "talus");
+      const auto [author, email] = run_author();
+      attr_str(a.get(), "/h5md/author", "name", author);
+      if (!email.empty()) attr_str(a.get(), "/h5md/author", "email", email);
       Id c = create_group("h5md/creator");
       attr_str(c.get(), "/h5md/creator", "name", "talus");
       attr_str(c.get(), "/h5md/creator", "version", talus::version_string());

@@ -135,6 +135,34 @@ TEST(Cli, OutputIsReadableByH5py) {
   EXPECT_EQ(std::system(sweeps.c_str()), 0);
 }
 
+TEST(Cli, OutputNamesThePersonWhoRanItAsItsAuthor) {
+  // H5MD's author: TALUS_AUTHOR (and TALUS_AUTHOR_EMAIL) when set, else the account's name;
+  // never the program's ("talus" is the creator). The same on 2 ranks.
+  const fs::path dir = scratch("author");
+  write(dir / "two.toml", kTwoDisks);
+  const auto author_of = [&](const std::string& env, const std::string& out, int ranks) {
+    const std::string launch =
+        ranks > 1 ? talus_test::kMpi + "-n " + std::to_string(ranks) + " " : "";
+    const Result r = talus_test::shell(env + " " + launch + std::string(TALUS_BINARY) + " run " +
+                                       (dir / "two.toml").string() + " -o " + (dir / out).string());
+    EXPECT_EQ(r.status, 0) << r.output;
+    const Result h =
+        talus_test::shell(std::string(TALUS_PYTHON) + " -c \"import h5py; a = h5py.File('" +
+                          (dir / out / "talus.h5").string() +
+                          "')['h5md/author'].attrs; n = a['name']; e = a.get('email', b'-'); "
+                          "print((n.decode() if isinstance(n, bytes) else n) + '|' + "
+                          "(e.decode() if isinstance(e, bytes) else e))\"");
+    EXPECT_EQ(h.status, 0) << h.output;
+    return h.output.substr(0, h.output.find('\n'));
+  };
+  EXPECT_EQ(author_of("TALUS_AUTHOR='Ada Lovelace' TALUS_AUTHOR_EMAIL=ada@example.org", "a", 1),
+            "Ada Lovelace|ada@example.org");
+  EXPECT_EQ(author_of("TALUS_AUTHOR='Ada Lovelace'", "b", 2), "Ada Lovelace|-");
+  const std::string plain = author_of("env -u TALUS_AUTHOR", "c", 1);
+  EXPECT_NE(plain.substr(0, plain.find('|')), "talus") << plain;
+  EXPECT_FALSE(plain.substr(0, plain.find('|')).empty()) << plain;
+}
+
 TEST(Cli, BadInputWritesNothing) {
   const fs::path dir = scratch("bad");
   std::string bad = kTwoDisks;
