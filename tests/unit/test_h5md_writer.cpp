@@ -291,7 +291,13 @@ TEST(H5mdWriter, WritesTheH5mdLayoutAndValues) {
       const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
       ASSERT_GE(f, 0);
       EXPECT_EQ(read_int_attribute(f, "/h5md", "version"), (std::vector<long long>{1, 1}));
-      EXPECT_EQ(read_string_attribute(f, "/h5md/author", "name"), "talus");
+      // The author is the person who ran it (the creator is the program): never empty, and
+      // TALUS_AUTHOR when set (Cli.OutputNamesThePersonWhoRanItAsItsAuthor checks that).
+      const std::string author = read_string_attribute(f, "/h5md/author", "name");
+      EXPECT_FALSE(author.empty());
+      if (const char* e = std::getenv("TALUS_AUTHOR"); e && *e) {
+        EXPECT_EQ(author, e);
+      }
       EXPECT_EQ(read_string_attribute(f, "/h5md/creator", "name"), "talus");
       EXPECT_EQ(read_int_attribute(f, "/particles/disks/box", "dimension"),
                 (std::vector<long long>{2}));
