@@ -361,18 +361,8 @@ ProtocolRun make_landslide(const scenes::SceneSpec& scene, int rank, int n_ranks
   const SlopeSpec* slope_spec = scene.find_section<SlopeSpec>();
   TALUS_REQUIRE(spec && slope_spec, "make_landslide without [landslide] and [slope]");
   prep::PreparedSlope slope = prep::read_slope(slope_spec->file);
-  if (slope.preparation != slope_spec->resolved_toml()) {
-    std::istringstream a(slope.preparation), b(slope_spec->resolved_toml());
-    std::string la, lb, diff;
-    while (std::getline(a, la) && std::getline(b, lb))
-      if (la != lb) diff += "\n  slope file: " + la + "   scene: " + lb;
-    throw InputError({Diagnostic{scene.source_file, slope_spec->line, "slope",
-                                 "the prepared slope " + slope_spec->file +
-                                     " was made from other [slope] settings:" +
-                                     (diff.empty() ? std::string(" (format differs)") : diff) +
-                                     "\n  run `talus prepare` again, or point slope.file at "
-                                     "another file"}});
-  }
+  detail::require_same_preparation(slope.preparation, slope_spec->resolved_toml(),
+                                   scene.source_file, slope_spec->line, "slope", slope_spec->file);
   // Materials: the scene's, then a weakened twin of each layer material.
   const int n_base = static_cast<int>(scene.materials.size());
   std::vector<int> layer_mat;
@@ -402,10 +392,7 @@ ProtocolRun make_landslide(const scenes::SceneSpec& scene, int rank, int n_ranks
   for (std::size_t w = 0; w < slope.walls.size(); ++w) {
     const prep::SlopeWall& sw = slope.walls[w];
     const int m = scenes::material_index(scene, sw.material, slope_spec->line, "slope.walls");
-    walls.emplace_back(
-        sw.name,
-        sw.points.size() == 2 ? bodies::Wall::Shape::segment : bodies::Wall::Shape::polyline,
-        sw.points, Vec2(0, 1), m, bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+    walls.push_back(detail::fixed_line_wall(sw.name, sw.points, m));
     const int slot = sw.role == "rupture_surface"      ? 0
                      : sw.role == "frontal_buttress"   ? 1
                      : sw.role == "separation_surface" ? 2

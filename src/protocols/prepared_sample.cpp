@@ -2,8 +2,6 @@
 
 #include "protocol_util.hpp"
 
-#include <sstream>
-
 #include "talus/core/error.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/scenes/build.hpp"
@@ -16,19 +14,8 @@ LoadedSample load_prepared_sample(const scenes::SceneSpec& spec, bool periodic,
   out.sample = prep::read_sample(spec.sample.file);
   const prep::PreparedSample& sample = out.sample;
   const std::string wanted = io::sample_section_toml(spec.sample);
-  if (sample.preparation != wanted) {
-    // Name the differing lines, so the user sees which setting changed.
-    std::istringstream a(sample.preparation), b(wanted);
-    std::string la, lb, diff;
-    while (std::getline(a, la) && std::getline(b, lb))
-      if (la != lb) diff += "\n  sample file: " + la + "   scene: " + lb;
-    throw InputError({Diagnostic{spec.source_file, spec.sample.line, "sample",
-                                 "the prepared sample " + spec.sample.file +
-                                     " was made from other [sample] settings:" +
-                                     (diff.empty() ? std::string(" (format differs)") : diff) +
-                                     "\n  run `talus prepare` again, or point sample.file "
-                                     "at another file"}});
-  }
+  detail::require_same_preparation(sample.preparation, wanted, spec.source_file, spec.sample.line,
+                                   "sample", spec.sample.file);
   if (sample.periodic != periodic)
     throw InputError(
         {Diagnostic{spec.source_file, spec.sample.line, "sample.periodic", wrong_kind}});

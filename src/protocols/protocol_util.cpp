@@ -7,6 +7,8 @@
 #include <limits>
 #include <sstream>
 
+#include "talus/core/error.hpp"
+
 #include "talus/core/build_info.hpp"
 #include "talus/core/files.hpp"
 
@@ -69,6 +71,29 @@ bodies::Wall segment_wall(const std::string& name, Real x0, Real x1, Real y, int
                           bodies::AxisDrive dx, bodies::AxisDrive dy, Real mass) {
   return bodies::Wall(name, bodies::Wall::Shape::segment, {Vec2(x0, y), Vec2(x1, y)}, Vec2(0, 1),
                       material, dx, dy, mass);
+}
+
+bodies::Wall fixed_line_wall(const std::string& name, const std::vector<Vec2>& points,
+                             int material) {
+  return bodies::Wall(
+      name, points.size() == 2 ? bodies::Wall::Shape::segment : bodies::Wall::Shape::polyline,
+      points, Vec2(0, 1), material, bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+}
+
+void require_same_preparation(const std::string& made, const std::string& wanted,
+                              const std::string& scene_file, int line, const std::string& section,
+                              const std::string& file) {
+  if (made == wanted) return;
+  // Name the differing lines, so the user sees which setting changed.
+  std::istringstream a(made), b(wanted);
+  std::string la, lb, diff;
+  while (std::getline(a, la) && std::getline(b, lb))
+    if (la != lb) diff += "\n  " + section + " file: " + la + "   scene: " + lb;
+  throw InputError({Diagnostic{
+      scene_file, line, section,
+      "the prepared " + section + " " + file + " was made from other [" + section +
+          "] settings:" + (diff.empty() ? std::string(" (format differs)") : diff) +
+          "\n  run `talus prepare` again, or point " + section + ".file at another file"}});
 }
 
 }  // namespace talus::protocols::detail

@@ -38,6 +38,16 @@ Real rms_speed(solver::Simulation& sim);
 /// The step cap of a protocol's run: solver.steps, else ceil(duration / dt), else none
 /// (INT64_MAX).
 std::int64_t step_cap(const scenes::SolverSpec& s);
+/// A fixed wall along the points (m): a segment for two, a polyline for more (the wall lines
+/// of a cross-section or of a prepared slope).
+bodies::Wall fixed_line_wall(const std::string& name, const std::vector<Vec2>& points,
+                             int material);
+/// Throws the InputError of a prepared file (`file`) made from other settings of the scene's
+/// [section] (at `line`) than `wanted`, naming the differing lines; nothing when `made` is
+/// `wanted`.
+void require_same_preparation(const std::string& made, const std::string& wanted,
+                              const std::string& scene_file, int line, const std::string& section,
+                              const std::string& file);
 /// A horizontal segment wall from x0 to x1 at height y (m), normal +y; mass in kg/m.
 bodies::Wall segment_wall(const std::string& name, Real x0, Real x1, Real y, int material,
                           bodies::AxisDrive dx = {}, bodies::AxisDrive dy = {}, Real mass = 0);

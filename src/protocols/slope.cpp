@@ -746,10 +746,7 @@ ProtocolRun make_slope(const scenes::SceneSpec& scene, int rank, int n_ranks) {
   for (const geology::Feature* f : L.section.walls()) {
     const std::string& m = s.wall_materials.at(f->name);
     const int mi = scenes::material_index(scene, m, s.line, "slope.walls");
-    walls.emplace_back(
-        f->name,
-        f->points.size() == 2 ? bodies::Wall::Shape::segment : bodies::Wall::Shape::polyline,
-        f->points, Vec2(0, 1), mi, bodies::AxisDrive{}, bodies::AxisDrive{}, 0.0);
+    walls.push_back(detail::fixed_line_wall(f->name, f->points, mi));
     L.walls.push_back(
         prep::SlopeWall{f->name, std::string(geology::role_name(f->role)), m, f->points});
   }
