@@ -341,10 +341,16 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       info.material_names = run.material_names;
     else
       for (const auto& m : spec.materials) info.material_names.push_back(m.name);
+    if (protocol)
+      for (const protocols::DiskField& df : protocol->disk_fields())
+        info.disk_fields.emplace_back(df.name, df.unit);
     info.dt = sim.step_settings().dt;
     info.periodic_x = sim.box().periodic();
     info.x_min = sim.box().x_min();
     info.x_max = sim.box().x_min() + sim.box().length();
+    const auto disk_fields = [&] {
+      return protocol ? protocol->disk_field_values(sim) : std::vector<std::vector<double>>{};
+    };
     Checkpoints checkpoints(checkpoint_folder(out_file).string(), comm);
     const std::uint64_t scene_hash =
         core::fnv1a(spec.resolved_text.data(), spec.resolved_text.size());
@@ -377,7 +383,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       writer_holder = std::make_unique<H5mdWriter>(info, comm);
       if (protocol) writer_holder->declare_extra_observables(protocol->name(), protocol->columns());
       writer_holder->write_static(sim.disks());
-      writer_holder->write_frame(0, 0.0, sim.disks());
+      writer_holder->write_frame(0, 0.0, sim.disks(), disk_fields());
     }
     H5mdWriter& writer = *writer_holder;
 
@@ -446,7 +452,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
                                   protocol ? protocol->values() : std::vector<double>{},
                                   counters.wall_seconds + clock.seconds());
       if ((frame_every > 0 && k % frame_every == 0) || last)
-        writer.write_frame(k, sim.time(), sim.disks());
+        writer.write_frame(k, sim.time(), sim.disks(), disk_fields());
       if ((contacts_every > 0 && k % contacts_every == 0) || last)
         writer.write_contacts(k, sim.time(), sim.contacts(), sim.disks(),
                               window_steps > 1 ? sim.force_window_steps() : 0);
@@ -494,7 +500,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
                      "; the output file holds the run up to this step, and `talus run ... "
                      "--restart` continues it from the checkpoint");
         if (!((frame_every > 0 && k % frame_every == 0) || last))
-          writer.write_frame(k, sim.time(), sim.disks());
+          writer.write_frame(k, sim.time(), sim.disks(), disk_fields());
         stopped = true;
         break;
       }

@@ -68,17 +68,21 @@ struct Series {
 /// reading it, and a HyperSlab has none: the geometry crashes the reader, an attribute is
 /// dropped), so every DataItem of the companion names a whole dataset.
 struct FrameView {
-  const char* name;    ///< the view's name and the XDMF array's
-  const char* series;  ///< particles/disks/<series>/value, [F, N, width]
+  std::string name;    ///< the view's name and the XDMF array's
+  std::string series;  ///< particles/disks/<series>/value, [F, N, width]
   hsize_t width;       ///< 1: the series is [F, N]; 2: [F, N, 2]
   int column;          ///< the view is column `column` ([N]), or -1: the whole row
-  const char* unit;
+  std::string unit;
 };
-constexpr FrameView kFrameViews[] = {
-    {"position", "position", 2, -1, "m"}, {"vx", "velocity", 2, 0, "m s-1"},
-    {"vy", "velocity", 2, 1, "m s-1"},    {"angle", "angle", 1, -1, "rad"},
-    {"omega", "omega", 1, -1, "rad s-1"},
-};
+/// The views of the disks' own series; a protocol's per-disk fields (OutputInfo::disk_fields)
+/// follow them, each a [F, N] series of its name.
+std::vector<FrameView> built_in_frame_views() {
+  return {{"position", "position", 2, -1, "m"},
+          {"vx", "velocity", 2, 0, "m s-1"},
+          {"vy", "velocity", 2, 1, "m s-1"},
+          {"angle", "angle", 1, -1, "rad"},
+          {"omega", "omega", 1, -1, "rad s-1"}};
+}
 
 std::string frame_view_group(std::int64_t frame) {
   char name[32];
@@ -115,6 +119,7 @@ struct H5mdWriter::Impl {
   std::int64_t n_total = -1;  ///< N, once known
   bool particles_created = false, static_written = false;
   std::vector<std::pair<std::int64_t, Real>> frames;  ///< (step, time) of each frame
+  std::vector<FrameView> views;  ///< the frames' XDMF views: built-in, then info.disk_fields
 
   // contacts
   std::int64_t n_contact_frames = 0;
@@ -575,12 +580,12 @@ struct H5mdWriter::Impl {
     set_unit(v.get(), "/" + group + "/value", unit);
   }
 
-  /// The XDMF views of frame `f` (kFrameViews), once its rows are written. Collective.
+  /// The XDMF views of frame `f` (`views`), once its rows are written. Collective.
   void create_frame_views(hsize_t f) const {
     const hsize_t n = static_cast<hsize_t>(n_total);
     const auto frame = static_cast<std::int64_t>(f);
     Id g = create_group(frame_view_group(frame));
-    for (const FrameView& v : kFrameViews) {
+    for (const FrameView& v : views) {
       const std::string path = frame_view_path(frame, v.name);
       const std::string source = std::string("/particles/disks/") + v.series + "/value";
       const bool whole_row = v.column < 0;
@@ -615,6 +620,8 @@ struct H5mdWriter::Impl {
     create_series(p + "velocity", H5T_IEEE_F64LE, {n, 2}, 1, "m s-1", p + "position");
     create_series(p + "angle", H5T_IEEE_F64LE, {n}, 1, "rad", p + "position");
     create_series(p + "omega", H5T_IEEE_F64LE, {n}, 1, "rad s-1", p + "position");
+    for (const auto& [name, unit] : info.disk_fields)
+      create_series(p + name, H5T_IEEE_F64LE, {n}, 1, unit, p + "position");
     particles_created = true;
   }
 
@@ -815,11 +822,13 @@ struct H5mdWriter::Impl {
         << "        <Attribute Name=\"material\" AttributeType=\"Scalar\" Center=\"Node\">\n"
         << "          " << hdf(ns, "Int", 4, p + "material") << "\n"
         << "        </Attribute>\n";
-      for (const FrameView& v : kFrameViews) {
-        if (std::string(v.name) == "position") continue;
+      for (const FrameView& v : views) {
+        if (v.name == "position") continue;
+        std::string view = "/";
+        view += frame_view_path(f, v.name);
         x << "        <Attribute Name=\"" << v.name
           << "\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-          << "          " << hdf(ns, "Float", 8, "/" + frame_view_path(f, v.name)) << "\n"
+          << "          " << hdf(ns, "Float", 8, view) << "\n"
           << "        </Attribute>\n";
       }
       x << "      </Grid>\n";
@@ -847,6 +856,19 @@ H5mdWriter::H5mdWriter(const OutputInfo& info, MPI_Comm comm, core::Archive& sta
 void H5mdWriter::open(const OutputInfo& info, MPI_Comm comm, core::Archive* resume) {
   Impl& m = *impl_;
   m.info = info;
+  m.views = built_in_frame_views();
+  for (const auto& [name, unit] : info.disk_fields) {
+    bool ok = !name.empty() &&
+              name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") == std::string::npos;
+    for (const char* taken : {"position", "velocity", "angle", "omega", "radius", "material", "id",
+                              "box", "vx", "vy", "species", "image"})
+      ok = ok && name != taken;
+    for (const FrameView& v : m.views) ok = ok && v.name != name;
+    TALUS_REQUIRE(ok, "per-disk field '" + name +
+                          "': needs a new lower-case name (letters, digits, _) for "
+                          "particles/disks/<name>");
+    m.views.push_back({name, name, 1, -1, unit});
+  }
   m.tmp_path = h5::temporary_path(info.path);
   MPI_Comm_dup(comm, &m.comm);
   MPI_Comm_rank(m.comm, &m.rank);
@@ -968,9 +990,17 @@ void H5mdWriter::write_static(const bodies::DiskStore& disks) {
   m.static_written = true;
 }
 
-void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks) {
+void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks,
+                             const std::vector<std::vector<double>>& fields) {
   Impl& m = *impl_;
   TALUS_REQUIRE(!m.closed, "write_frame after close");
+  TALUS_REQUIRE(fields.size() == m.info.disk_fields.size(),
+                "write_frame: " + std::to_string(fields.size()) + " per-disk fields for the " +
+                    std::to_string(m.info.disk_fields.size()) + " declared");
+  for (const auto& field : fields)
+    TALUS_REQUIRE(field.size() == static_cast<std::size_t>(disks.n_local()),
+                  "write_frame: a per-disk field has " + std::to_string(field.size()) +
+                      " values for " + std::to_string(disks.n_local()) + " owned disks");
   std::vector<Run> runs;
   const std::vector<Index> order = m.sorted_owned(disks, runs, "write_frame");
   if (!m.particles_created) m.create_particles();
@@ -986,17 +1016,25 @@ void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskSto
     ang.push_back(disks.angle()[k]);
     om.push_back(disks.omega()[k]);
   }
+  std::vector<std::vector<double>> sorted(fields.size());
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    sorted[i].reserve(n);
+    for (Index k : order) sorted[i].push_back(fields[i][static_cast<std::size_t>(k)]);
+  }
   const std::string p = "particles/disks/";
   const hsize_t f = m.frames.size();
   m.append_rows(p + "position/step", H5T_NATIVE_INT64, 1, &step);
   m.append_rows(p + "position/time", H5T_NATIVE_DOUBLE, 1, &time);
   struct Item {
-    const char* name;
+    std::string name;
     const std::vector<double>* data;
     hsize_t width;
   };
-  for (const Item& it : {Item{"position", &pos, 2}, Item{"velocity", &vel, 2},
-                         Item{"angle", &ang, 1}, Item{"omega", &om, 1}}) {
+  std::vector<Item> items{
+      {"position", &pos, 2}, {"velocity", &vel, 2}, {"angle", &ang, 1}, {"omega", &om, 1}};
+  for (std::size_t i = 0; i < fields.size(); ++i)
+    items.push_back({m.info.disk_fields[i].first, &sorted[i], 1});
+  for (const Item& it : items) {
     const std::string path = p + it.name + "/value";
     {
       Id d = m.open_dataset(path);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iomanip>
 #include <limits>
 #include <sstream>
@@ -12,12 +13,14 @@
 #include "talus/core/log.hpp"
 #include "talus/geometry/disk_segment.hpp"
 #include "talus/io/h5md_writer.hpp"
+#include "talus/io/number_table.hpp"
 #include "talus/prep/slope_file.hpp"
 #include "talus/protocols/operations.hpp"
 #include "talus/protocols/slope.hpp"
 
 namespace talus::protocols {
 
+namespace fs = std::filesystem;
 using detail::global_sum;
 
 // ---- the [landslide] section ----------------------------------------------------------------
@@ -31,6 +34,81 @@ Real LandslideSpec::level_at(Real t) const {
   return water_level.back();
 }
 
+Vec2 LandslideSpec::base_acceleration(Real t) const {
+  const Earthquake& q = earthquake;
+  if (!q.on || q.time.empty()) return Vec2::Zero();
+  const Real u = t - q.start;
+  if (u < q.time.front() || u > q.time.back()) return Vec2::Zero();
+  std::size_t k = 1;
+  while (k + 1 < q.time.size() && u > q.time[k]) ++k;
+  const Real w = q.time[k] > q.time[k - 1] ? (u - q.time[k - 1]) / (q.time[k] - q.time[k - 1]) : 0;
+  return q.scale *
+         Vec2(q.ax[k - 1] + w * (q.ax[k] - q.ax[k - 1]), q.ay[k - 1] + w * (q.ay[k] - q.ay[k - 1]));
+}
+
+namespace {
+
+/// [landslide.earthquake]: a record from a file (t, a_x, a_y per line) or inline arrays.
+void read_earthquake(io::SectionReader& t, const scenes::SceneSpec& scene,
+                     LandslideSpec::Earthquake& q) {
+  t.check_keys({"file", "time", "acceleration_x", "acceleration_y", "scale", "start"});
+  q.on = true;
+  t.real("scale", q.scale);
+  t.real("start", q.start);
+  const bool inline_record = t.has("time") || t.has("acceleration_x") || t.has("acceleration_y");
+  if (t.has("file") == inline_record) {
+    t.error_here(
+        "give the record either as file = \"<t, a_x, a_y per line>\" or as the arrays time, "
+        "acceleration_x, acceleration_y");
+    return;
+  }
+  std::vector<Real> time, ax, ay;
+  if (t.has("file")) {
+    if (!t.string("file", q.file)) return;
+    fs::path path(q.file);
+    if (path.is_relative()) path = fs::path(scene.source_file).parent_path() / path;
+    try {
+      io::NumberTable table = io::read_number_table(path.lexically_normal().string(), 3, q.file);
+      time = table.columns[0];
+      ax = table.columns[1];
+      ay = table.columns[2];
+    } catch (const InputError& e) {
+      for (const Diagnostic& d : e.diagnostics()) t.error("file", d.format());
+      return;
+    }
+  } else {
+    bool ok = t.require("time") && t.numbers("time", 0, time, "an array of times (s)");
+    ok = t.require("acceleration_x") &&
+         t.numbers("acceleration_x", 0, ax, "an array of accelerations (m/s^2)") && ok;
+    ok = t.require("acceleration_y") &&
+         t.numbers("acceleration_y", 0, ay, "an array of accelerations (m/s^2)") && ok;
+    if (!ok) return;
+    if (ax.size() != time.size() || ay.size() != time.size()) {
+      t.error("time", "has " + std::to_string(time.size()) + " times for " +
+                          std::to_string(ax.size()) + " and " + std::to_string(ay.size()) +
+                          " accelerations");
+      return;
+    }
+  }
+  const std::string key = q.file.empty() ? "time" : "file";
+  if (time.size() < 2) {
+    t.error(key, "the record needs at least two samples");
+    return;
+  }
+  for (std::size_t k = 1; k < time.size(); ++k)
+    if (!(time[k] > time[k - 1])) {
+      t.error(key, "the record's times must increase strictly (sample " + std::to_string(k + 1) +
+                       ": " + io::toml_real(time[k]) + " s after " + io::toml_real(time[k - 1]) +
+                       " s)");
+      return;
+    }
+  q.time = std::move(time);
+  q.ax = std::move(ax);
+  q.ay = std::move(ay);
+}
+
+}  // namespace
+
 std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReader& r,
                                                                 const scenes::SceneSpec& scene) {
   using io::ge;
@@ -38,7 +116,8 @@ std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReade
   auto spec = std::make_shared<LandslideSpec>();
   LandslideSpec& v = *spec;
   r.check_keys({"water_time", "water_level", "unit_weight", "weakening_distance",
-                "weakened_friction", "failure_velocity", "rest_steps", "summary"});
+                "weakened_friction", "weakening", "weakening_start", "weakening_levels",
+                "failure_velocity", "rest_steps", "summary", "earthquake"});
   if (!r.root_has("slope"))
     r.error_here(
         "needs the [slope] section that made the prepared slope (the run starts from "
@@ -73,6 +152,18 @@ std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReade
   r.real("unit_weight", v.unit_weight, ge(0));
   r.real("weakening_distance", v.weakening_distance, gt(0));
   r.real("weakened_friction", v.weakened_friction, ge(0));
+  r.choice("weakening", v.weakening, {"step", "linear"});
+  if (v.weakening == "step") {
+    for (const char* k : {"weakening_start", "weakening_levels"})
+      if (r.has(k)) r.error(k, "only with weakening = \"linear\"");
+  } else {
+    r.real("weakening_start", v.weakening_start, ge(0));
+    r.integer("weakening_levels", v.weakening_levels, io::closed(2, 1000));
+    if (!(v.weakening_start < v.weakening_distance))
+      r.error("weakening_start", "must be below weakening_distance (D_c = " +
+                                     io::toml_real(v.weakening_distance) + " m)");
+  }
+  if (auto t = r.table("earthquake")) read_earthquake(*t, scene, v.earthquake);
   r.real("failure_velocity", v.failure_velocity, gt(0));
   r.integer("rest_steps", v.rest_steps, ge(0));
   r.string("summary", v.summary);
@@ -91,9 +182,21 @@ std::string LandslideSpec::resolved_toml() const {
      << "\nunit_weight = " << toml_real(unit_weight)
      << "\nweakening_distance = " << toml_real(weakening_distance)
      << "\nweakened_friction = " << toml_real(weakened_friction)
-     << "\nfailure_velocity = " << toml_real(failure_velocity)
+     << "\nweakening = " << io::toml_string(weakening);
+  if (weakening == "linear")
+    os << "\nweakening_start = " << toml_real(weakening_start)
+       << "\nweakening_levels = " << io::toml_integer(weakening_levels);
+  os << "\nfailure_velocity = " << toml_real(failure_velocity)
      << "\nrest_steps = " << io::toml_integer(rest_steps)
      << "\nsummary = " << io::toml_string(summary) << "\n";
+  if (earthquake.on) {
+    const Earthquake& q = earthquake;
+    os << "\n[landslide.earthquake]\n";
+    if (!q.file.empty()) os << "# the record of " << io::toml_string(q.file) << "\n";
+    os << "time = " << list(q.time) << "\nacceleration_x = " << list(q.ax)
+       << "\nacceleration_y = " << list(q.ay) << "\nscale = " << toml_real(q.scale)
+       << "\nstart = " << toml_real(q.start) << "\n";
+  }
   return os.str();
 }
 
@@ -117,13 +220,24 @@ LineFrame line_frame(const prep::SlopeWall& w, int index, const Vec2& mass_centr
   return f;
 }
 
+/// The weakening's materials: each layer material has `levels` twins, twin j (1..levels) with
+/// the friction with SR lowered by j / levels of the drop; `levels` is 1 for the step law.
+struct WeakeningTable {
+  int levels = 1;
+  std::vector<int> base;               ///< material -> its layer material (itself if not a twin)
+  std::vector<int> level;              ///< material -> its level (0: not weakened)
+  std::vector<std::vector<int>> twin;  ///< twin[base][j]: the material (twin[base][0] = base)
+  bool weakens(int m) const { return m < static_cast<int>(twin.size()) && !twin[m].empty(); }
+  bool full(int m) const { return level[static_cast<std::size_t>(m)] == levels; }
+};
+
 class Landslide final : public Protocol {
  public:
-  Landslide(const LandslideSpec& spec, prep::PreparedSlope slope, std::vector<int> weak_of,
+  Landslide(const LandslideSpec& spec, prep::PreparedSlope slope, WeakeningTable weak,
             std::vector<LineFrame> lines, const Vec2& gravity)
       : spec_(spec),
         slope_(std::move(slope)),
-        weak_of_(std::move(weak_of)),
+        weak_(std::move(weak)),
         lines_(std::move(lines)),
         gravity_(gravity) {
     double sum_d = 0;
@@ -157,33 +271,67 @@ class Landslide final : public Protocol {
   }
 
   void before_step(solver::Simulation& sim) override {
-    // The coming step's water table and the buoyancies; the disks beyond D_c weakened.
+    // The coming step's water table, base acceleration and buoyancies; the disks' weakening
+    // levels from their displacements (never back).
     const Real t = sim.time() + sim.step_settings().dt;
     level_ = spec_.level_at(t);
+    base_acc_ = spec_.base_acceleration(t);
     const LineFrame& sr = lines_[0];
     auto& d = sim.disks();
     auto& mat = d.material();
     local_u_ = 0;
     local_submerged_ = 0;
+    const Real dc = spec_.weakening_distance, d1 = spec_.weakening_start;
+    const bool linear = spec_.weakening == "linear";
     for (Index k = 0; k < d.n_local(); ++k) {
-      const auto g = static_cast<std::size_t>(d.global_id()[k]);
       const int m = mat[k];
-      if (m < static_cast<int>(weak_of_.size()) && weak_of_[m] >= 0 &&
-          (d.position()[k] - slope_.position[g]).norm() > spec_.weakening_distance)
-        mat[k] = weak_of_[m];  // for good: the twin has no twin
-      const bool weak = mat[k] >= static_cast<int>(weak_of_.size()) || weak_of_[mat[k]] < 0;
-      Vec2 f = Vec2::Zero();
-      if (!weak && spec_.unit_weight > 0) {
+      const int b = weak_.base[static_cast<std::size_t>(m)];
+      if (weak_.weakens(b)) {
+        const Real slip =
+            (d.position()[k] - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm();
+        int target = 0;
+        if (slip > dc)
+          target = weak_.levels;
+        else if (linear && slip > d1)
+          target =
+              std::min(weak_.levels - 1,
+                       static_cast<int>(std::floor((slip - d1) / (dc - d1) * weak_.levels + 0.5)));
+        const int now = weak_.level[static_cast<std::size_t>(m)];
+        if (target > now) mat[k] = weak_.twin[static_cast<std::size_t>(b)][target];
+      }
+      Vec2 f = -d.mass()[k] * base_acc_;
+      if (!weak_.full(mat[k]) && spec_.unit_weight > 0) {
         const Real below = level_ - (d.position()[k] - sr.a).dot(sr.n);
         const Real area = geometry::disk_area_below(d.radius()[k], below);
         if (area > 0) {
-          f = area * spec_.unit_weight * cos_dip_ * sr.n;
-          local_u_ += f.norm();
+          const Vec2 fp = area * spec_.unit_weight * cos_dip_ * sr.n;
+          f += fp;
+          local_u_ += fp.norm();
           local_submerged_ += 1;
         }
       }
       d.external_force()[k] = f;
     }
+  }
+
+  std::vector<DiskField> disk_fields() const override {
+    return {{"slip", "m"}, {"submerged", ""}, {"weakened", ""}};
+  }
+
+  std::vector<std::vector<double>> disk_field_values(const solver::Simulation& sim) const override {
+    const auto& d = sim.disks();
+    const auto n = static_cast<std::size_t>(d.n_local());
+    std::vector<std::vector<double>> v(3, std::vector<double>(n, 0.0));
+    const LineFrame& sr = lines_[0];
+    for (std::size_t k = 0; k < n; ++k) {
+      const Vec2& x = d.position()[k];
+      const Real r = d.radius()[k];
+      v[0][k] = (x - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm();
+      v[1][k] = geometry::disk_area_below(r, level_ - (x - sr.a).dot(sr.n)) / (kPi * r * r);
+      v[2][k] = static_cast<double>(weak_.level[static_cast<std::size_t>(d.material()[k])]) /
+                weak_.levels;
+    }
+    return v;
   }
 
   bool after_step(solver::Simulation& sim) override {
@@ -228,25 +376,31 @@ class Landslide final : public Protocol {
   }
 
   std::vector<Observable> observables() const override {
-    return {{"water_level", "m", [this] { return level_; }},
-            {"U_SR", "N m-1", [this] { return u_sr_; }},
-            {"N_eff_SR", "N m-1", [this] { return forces_[0][0]; }},
-            {"T_SR", "N m-1", [this] { return forces_[0][1]; }},
-            {"N_SR", "N m-1", [this] { return forces_[0][0] + u_sr_; }},
-            {"mobilised_SR", "",
-             [this] { return forces_[0][0] > 0 ? forces_[0][1] / forces_[0][0] : 0.0; }},
-            {"N_eff_BF", "N m-1", [this] { return forces_[1][0]; }},
-            {"T_BF", "N m-1", [this] { return forces_[1][1]; }},
-            {"N_eff_SS", "N m-1", [this] { return forces_[2][0]; }},
-            {"T_SS", "N m-1", [this] { return forces_[2][1]; }},
-            {"v_max", "m s-1", [this] { return v_max_; }},
-            {"v_mean", "m s-1", [this] { return v_mean_; }},
-            {"v_front", "m s-1", [this] { return v_front_; }},
-            {"front_x", "m", [this] { return front_; }},
-            {"centre_x", "m", [this] { return centre_.x(); }},
-            {"centre_y", "m", [this] { return centre_.y(); }},
-            {"weakened_disks", "", [this] { return weakened_; }},
-            {"submerged_disks", "", [this] { return submerged_; }}};
+    std::vector<Observable> obs{
+        {"water_level", "m", [this] { return level_; }},
+        {"U_SR", "N m-1", [this] { return u_sr_; }},
+        {"N_eff_SR", "N m-1", [this] { return forces_[0][0]; }},
+        {"T_SR", "N m-1", [this] { return forces_[0][1]; }},
+        {"N_SR", "N m-1", [this] { return forces_[0][0] + u_sr_; }},
+        {"mobilised_SR", "",
+         [this] { return forces_[0][0] > 0 ? forces_[0][1] / forces_[0][0] : 0.0; }},
+        {"N_eff_BF", "N m-1", [this] { return forces_[1][0]; }},
+        {"T_BF", "N m-1", [this] { return forces_[1][1]; }},
+        {"N_eff_SS", "N m-1", [this] { return forces_[2][0]; }},
+        {"T_SS", "N m-1", [this] { return forces_[2][1]; }},
+        {"v_max", "m s-1", [this] { return v_max_; }},
+        {"v_mean", "m s-1", [this] { return v_mean_; }},
+        {"v_front", "m s-1", [this] { return v_front_; }},
+        {"front_x", "m", [this] { return front_; }},
+        {"centre_x", "m", [this] { return centre_.x(); }},
+        {"centre_y", "m", [this] { return centre_.y(); }},
+        {"weakened_disks", "", [this] { return weakened_; }},
+        {"submerged_disks", "", [this] { return submerged_; }}};
+    if (spec_.earthquake.on) {
+      obs.push_back({"base_ax", "m s-2", [this] { return base_acc_.x(); }});
+      obs.push_back({"base_ay", "m s-2", [this] { return base_acc_.y(); }});
+    }
+    return obs;
   }
 
   std::string progress() const override {
@@ -305,8 +459,7 @@ class Landslide final : public Protocol {
       s[2] += m * v;
       s[3] += m * d.position()[k].x();
       s[4] += m * d.position()[k].y();
-      const int mat = d.material()[k];
-      s[5] += (mat >= static_cast<int>(weak_of_.size()) || weak_of_[mat] < 0) ? 1 : 0;
+      s[5] += weak_.full(d.material()[k]) ? 1 : 0;
       mx[0] = std::max(mx[0], v);
       mx[1] = std::max(mx[1], d.position()[k].x() + d.radius()[k]);
     }
@@ -335,11 +488,12 @@ class Landslide final : public Protocol {
 
   LandslideSpec spec_;
   prep::PreparedSlope slope_;
-  std::vector<int> weak_of_;      ///< material id -> its weakened twin (-1: none)
+  WeakeningTable weak_;
   std::vector<LineFrame> lines_;  ///< SR, BF, SS (wall -1 when the section has none)
   Vec2 gravity_;
   Real mean_d_ = 1, v_ref_ = 1, cos_dip_ = 1;
   Real level_ = 0;
+  Vec2 base_acc_ = Vec2::Zero();
   double local_u_ = 0, local_submerged_ = 0;
   Real u_sr_ = 0, forces_[3][2] = {{0, 0}, {0, 0}, {0, 0}};
   Real v_rms_ = 0, v_mean_ = 0, v_max_ = 0, v_front_ = 0, front_ = 0, front0_ = 0;
@@ -363,25 +517,36 @@ ProtocolRun make_landslide(const scenes::SceneSpec& scene, int rank, int n_ranks
   prep::PreparedSlope slope = prep::read_slope(slope_spec->file);
   detail::require_same_preparation(slope.preparation, slope_spec->resolved_toml(),
                                    scene.source_file, slope_spec->line, "slope", slope_spec->file);
-  // Materials: the scene's, then a weakened twin of each layer material.
+  // Materials: the scene's, then the weakened twins of each layer material (one for the step
+  // law, weakening_levels for the linear one).
   const int n_base = static_cast<int>(scene.materials.size());
   std::vector<int> layer_mat;
   for (const std::string& m : slope.layer_materials)
     layer_mat.push_back(scenes::material_index(scene, m, slope_spec->line, "slope.layers"));
-  std::vector<int> weak_of(static_cast<std::size_t>(n_base), -1);
+  WeakeningTable weak;
+  weak.levels = spec->weakening == "linear" ? static_cast<int>(spec->weakening_levels) : 1;
+  weak.twin.assign(static_cast<std::size_t>(n_base), {});
   std::vector<std::string> names;
-  for (const auto& m : scene.materials) names.push_back(m.name);
-  int next = n_base;
-  for (int m : layer_mat)
-    if (weak_of[static_cast<std::size_t>(m)] < 0) {
-      weak_of[static_cast<std::size_t>(m)] = next++;
-      names.push_back(scene.materials[static_cast<std::size_t>(m)].name + "~weakened");
+  for (int m = 0; m < n_base; ++m) {
+    names.push_back(scene.materials[static_cast<std::size_t>(m)].name);
+    weak.base.push_back(m);
+    weak.level.push_back(0);
+  }
+  for (int m : layer_mat) {
+    auto& twins = weak.twin[static_cast<std::size_t>(m)];
+    if (!twins.empty()) continue;
+    twins.push_back(m);
+    for (int j = 1; j <= weak.levels; ++j) {
+      twins.push_back(static_cast<int>(names.size()));
+      weak.base.push_back(m);
+      weak.level.push_back(j);
+      names.push_back(scene.materials[static_cast<std::size_t>(m)].name + "~weakened" +
+                      (weak.levels > 1 ? std::to_string(j) + "/" + std::to_string(weak.levels)
+                                       : std::string()));
     }
-  const auto base_of = [&](int m) {
-    for (int b = 0; b < n_base; ++b)
-      if (weak_of[static_cast<std::size_t>(b)] == m) return b;
-    return m;
-  };
+  }
+  const int next = static_cast<int>(names.size());
+  const auto base_of = [&](int m) { return weak.base[static_cast<std::size_t>(m)]; };
   // The wall lines and the materials of the rupture surface(s).
   std::vector<bodies::Wall> walls;
   std::vector<int> sr_mats;
@@ -411,10 +576,12 @@ ProtocolRun make_landslide(const scenes::SceneSpec& scene, int rank, int n_ranks
     for (int b = a; b < next; ++b) {
       contacts::PairLaw l = base.get(base_of(a), base_of(b));
       if (!l.defined) continue;
-      const bool weak = a >= n_base || b >= n_base;
-      const int other = a >= n_base ? base_of(b) : base_of(a);
-      if (weak && std::find(sr_mats.begin(), sr_mats.end(), other) != sr_mats.end())
-        l.friction = spec->weakened_friction;
+      // A twin of level j with SR: its layer's friction lowered by j / levels of the drop.
+      const int j = std::max(weak.level[static_cast<std::size_t>(a)],
+                             weak.level[static_cast<std::size_t>(b)]);
+      const int other = weak.level[static_cast<std::size_t>(a)] > 0 ? base_of(b) : base_of(a);
+      if (j > 0 && std::find(sr_mats.begin(), sr_mats.end(), other) != sr_mats.end())
+        l.friction += (spec->weakened_friction - l.friction) * j / weak.levels;
       laws.set(a, b, l);
     }
   // This rank's share of the disks, in their layers' materials.
@@ -437,7 +604,7 @@ ProtocolRun make_landslide(const scenes::SceneSpec& scene, int rank, int n_ranks
   run.plan.parallel = scene.parallel;
   run.material_names = std::move(names);
   run.protocol = std::make_unique<Landslide>(
-      *spec, std::move(slope), std::move(weak_of),
+      *spec, std::move(slope), std::move(weak),
       std::vector<LineFrame>{frames[0], frames[1], frames[2]}, scene.gravity);
   return run;
 }

@@ -1,6 +1,9 @@
 // talus run of a [landslide] on a prepared slope, end to end: the buoyancy of the water table
 // against exact statics on a column of disks on a flat rupture surface (frictionless side walls:
-// the floor carries everything), fully and partly submerged.
+// the floor carries everything), fully and partly submerged; the step and linear weakening on
+// a disk sliding down SR; a slab's failure against limit equilibrium; the run ending at the
+// deposit; Newmark's sliding block under an acceleration pulse; the input errors of the
+// earthquake and weakening keys.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -88,6 +91,24 @@ double last(const fs::path& h5, const std::string& name) {
   return std::stod(r.output);
 }
 
+/// The per-frame dataset particles/disks/<name>/value of a run file: [frame][disk], the disks
+/// in global-id order.
+std::vector<std::vector<double>> frame_series(const fs::path& h5, const std::string& name) {
+  const Result r =
+      shell(std::string(TALUS_PYTHON) + " -c \"import h5py; f = h5py.File('" + h5.string() +
+            "'); [print(' '.join(repr(float(v)) for v in row)) for row in f['" +
+            "particles/disks/" + name + "/value'][:]]\"");
+  EXPECT_EQ(r.status, 0) << r.output;
+  std::vector<std::vector<double>> out;
+  std::istringstream in(r.output);
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream ls(line);
+    out.emplace_back();
+    for (double v; ls >> v;) out.back().push_back(v);
+  }
+  return out;
+}
+
 }  // namespace
 
 TEST(LandslideCli, BuoyancyOfAColumnIsExactFullyAndPartlySubmerged) {
@@ -141,6 +162,14 @@ TEST(LandslideCli, BuoyancyOfAColumnIsExactFullyAndPartlySubmerged) {
   EXPECT_NEAR(last(part, "U_SR"), u, 1e-6 * u);  // the disks have not moved (at rest)
   EXPECT_NEAR(last(part, "N_eff_SR") + last(part, "U_SR"), weight, 1e-6 * weight);
   EXPECT_EQ(last(part, "submerged_disks"), static_cast<double>(wet));
+  // The last frame's submerged fractions are the same segments.
+  const auto fraction = frame_series(part, "submerged");
+  ASSERT_FALSE(fraction.empty());
+  ASSERT_EQ(fraction.back().size(), slope.radius.size());
+  double u_frame = 0;
+  for (std::size_t k = 0; k < slope.radius.size(); ++k)
+    u_frame += fraction.back()[k] * talus::kPi * slope.radius[k] * slope.radius[k] * 9810.0;
+  EXPECT_NEAR(u_frame, u, 1e-6 * u);
   fs::remove_all(dir);
 }
 
@@ -410,5 +439,259 @@ TEST(LandslideCli, TheRunEndsAtTheDepositAfterTheFailure) {
                deposit = talus_test::json_number(sum, "deposit_time");
   EXPECT_NEAR(deposit, t_hit + 0.2, 0.05) << sum;
   EXPECT_LT(rows(dir / "run" / "talus.h5", "v_max").size(), 6000u);  // ended before 10 s
+  fs::remove_all(dir);
+}
+
+TEST(LandslideCli, LinearWeakeningLowersTheFrictionWithSlipAndTheFramesShowIt) {
+  // The incline's disk with the linear law: mu_SR falls from 0.3 at D = 0.5 m to 0 at D_c =
+  // 2 m in 16 levels (level j: mu = 0.3 (1 - j/16), j the nearest level below 16 until D > D_c).
+  // Its speed at every step follows v^2 = 2 g (sin(30) s - cos(30) int_0^s mu ds); the frames
+  // hold the slip D and the weakened fraction j/16 of each disk.
+  const fs::path dir = talus_test::scratch("landslide", "linear");
+  std::ofstream(dir / "incline.geojson") << kIncline;
+  std::ofstream(dir / "incline.toml") << kInclineScene;
+  Result r = shell("cd " + dir.string() + " && " + kTalus + " prepare incline.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto slope = talus::prep::read_slope((dir / "incline.slope.h5").string());
+  ASSERT_EQ(slope.radius.size(), 1u);
+  r = shell("cd " + dir.string() + " && " + kTalus +
+            " run incline.toml --set landslide.weakening='\"linear\"'"
+            " --set landslide.weakening_start=0.5 --set landslide.weakening_levels=16"
+            " --set output.frame_every=10 -o run");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const fs::path h5 = dir / "run" / "talus.h5";
+  const double g = 9.81, th = talus::kPi / 6, d1 = 0.5, dc = 2.0;
+  const auto level = [&](double s) {
+    if (s > dc) return 16;
+    if (s <= d1) return 0;
+    return std::min(15, static_cast<int>(std::floor((s - d1) / (dc - d1) * 16 + 0.5)));
+  };
+  // The model's v^2(s): the friction of each step is the level at its start.
+  const auto x = rows(h5, "centre_x"), y = rows(h5, "centre_y"), v = rows(h5, "v_max");
+  ASSERT_GT(v.size(), 1000u);
+  const talus::Vec2 x0 = slope.position[0];
+  double work = 0, s_prev = 0, worst = 0;  // int mu ds along the path, largest relative error
+  int checked = 0;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    const double s = std::hypot(x[k] - x0.x(), y[k] - x0.y());
+    work += 0.3 * (1.0 - level(s_prev) / 16.0) * (s - s_prev);
+    s_prev = s;
+    if (s < 0.2 || s > 3.0) continue;
+    const double v2 = 2 * g * (std::sin(th) * s - std::cos(th) * work);
+    worst = std::max(worst, std::abs(v[k] * v[k] - v2) / v2);
+    ++checked;
+  }
+  ASSERT_GT(checked, 200);
+  EXPECT_LT(worst, 2e-3);
+  // Against the continuous linear law at D_c: within the levels' resolution (|dmu| / 16).
+  std::size_t k_dc = 0;
+  while (k_dc < x.size() && std::hypot(x[k_dc] - x0.x(), y[k_dc] - x0.y()) < dc) ++k_dc;
+  ASSERT_LT(k_dc, x.size());
+  const double s_dc = std::hypot(x[k_dc] - x0.x(), y[k_dc] - x0.y());
+  const double v2_linear =
+      2 * g * (std::sin(th) * s_dc - std::cos(th) * (0.3 * d1 + 0.3 * (dc - d1) / 2));
+  EXPECT_NEAR(v[k_dc] * v[k_dc] / v2_linear, 1.0,
+              0.3 / 16 * std::cos(th) * dc / (std::sin(th) * dc - std::cos(th) * 0.375));
+  // The frames: slip, weakened = level / 16 of the slip at the step's start (the frame's slip
+  // less one step's travel), never decreasing, 1 beyond D_c.
+  const auto slip = frame_series(h5, "slip"), weakened = frame_series(h5, "weakened"),
+             submerged = frame_series(h5, "submerged");
+  const int frames = static_cast<int>(slip.size());
+  ASSERT_GT(frames, 50);
+  ASSERT_EQ(weakened.size(), slip.size());
+  ASSERT_EQ(submerged.size(), slip.size());
+  EXPECT_EQ(slip[0].at(0), 0.0);
+  double w_prev = 0;
+  int partial = 0;
+  for (int f = 0; f < frames; ++f) {
+    const double s = slip[f].at(0), w = weakened[f].at(0);
+    EXPECT_GE(w, w_prev);
+    w_prev = w;
+    const double lo = level(std::max(0.0, s - 0.02)) / 16.0, hi = level(s) / 16.0;
+    EXPECT_GE(w, lo - 1e-12) << "frame " << f << " slip " << s;
+    EXPECT_LE(w, hi + 1e-12) << "frame " << f << " slip " << s;
+    partial += w > 0 && w < 1 ? 1 : 0;
+    EXPECT_LT(submerged[f].at(0), 1e-12);  // the table at SR: the disk above it
+  }
+  EXPECT_GT(partial, 3);
+  EXPECT_EQ(w_prev, 1.0);
+  fs::remove_all(dir);
+}
+
+namespace {
+
+/// A block of cemented disks 12 m long and 1.5 m thick on a rupture surface dipping 10
+/// degrees (mu 0.4: it stands), far from the box's ends.
+const char* kBlock =
+    R"({"type": "FeatureCollection", "name": "block", "units": "m", "features": [
+ {"type": "Feature", "properties": {"name": "box", "role": "box"},
+  "geometry": {"type": "Polygon", "coordinates": [[[0, -5], [60, -5], [60, 20], [0, 20], [0, -5]]]}},
+ {"type": "Feature", "properties": {"name": "L", "role": "layer"},
+  "geometry": {"type": "Polygon", "coordinates": [[[10.0, 8.236730192915351], [22.0, 6.120806424413771],
+     [22.0, 7.643946342242389], [10.0, 9.759870110743968], [10.0, 8.236730192915351]]]}},
+ {"type": "Feature", "properties": {"name": "SR", "role": "rupture_surface"},
+  "geometry": {"type": "LineString", "coordinates": [[0, 10], [60, -0.5796188425078981]]}},
+ {"type": "Feature", "properties": {"name": "head", "role": "boundary"},
+  "geometry": {"type": "LineString", "coordinates": [[0, -5], [0, 20]]}},
+ {"type": "Feature", "properties": {"name": "end", "role": "boundary"},
+  "geometry": {"type": "LineString", "coordinates": [[60, -5], [60, 20]]}}]})";
+
+/// The base accelerates by -4 m/s^2 along x for 0.5 s (the inertial force pushes the block
+/// downhill), a rectangular pulse (ramps of 0.1 ms).
+const char* kBlockScene = R"(title = "Newmark's sliding block"
+gravity = [0.0, -9.81]
+[[materials]]
+name = "L"
+density = 2600.0
+[[materials]]
+name = "sr"
+[[materials]]
+name = "side"
+[[laws]]
+a = "L"
+b = "L"
+friction = 1.0
+rolling_friction = 1.0
+bond_strength = 1.0e8
+[[laws]]
+a = "L"
+b = "sr"
+friction = 0.4
+[[laws]]
+a = "L"
+b = "side"
+[solver]
+dt = 1e-3
+duration = 4.0
+criterion = "residual"
+tolerance = 1e-6
+[output]
+observables_every = 1
+frame_every = 0
+[slope]
+cross_section = "block.geojson"
+file = "block.slope.h5"
+d_min = 0.4
+d_max = 0.6
+[slope.layers]
+L = "L"
+[slope.walls]
+SR = "sr"
+head = "side"
+end = "side"
+[slope.settling]
+wall_friction = 1.0
+wall_rolling_friction = 1.0
+hold_steps = 200
+[landslide]
+unit_weight = 0.0
+weakening_distance = 100.0
+[landslide.earthquake]
+time = [0.0, 0.2, 0.2001, 0.7, 0.7001, 10.0]
+acceleration_x = [0.0, 0.0, -4.0, -4.0, 0.0, 0.0]
+acceleration_y = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+)";
+
+}  // namespace
+
+TEST(LandslideCli, ABlockUnderAnAccelerationPulseSlidesNewmarksDisplacement) {
+  // Newmark (1965): a rigid block on a plane dipping beta with friction mu, under a base
+  // acceleration a_b(t), slides downhill while g sin(beta) - a_bx cos(beta) exceeds
+  // mu (g cos(beta) + a_bx sin(beta)) (in the box's frame the block feels g - a_b), and slows
+  // at the same law until it sticks. Its permanent displacement from that ODE, integrated
+  // finely with the same record, against the run's block of cemented disks: within 5 %.
+  const fs::path dir = talus_test::scratch("landslide", "newmark");
+  std::ofstream(dir / "block.geojson") << kBlock;
+  std::ofstream(dir / "block.toml") << kBlockScene;
+  Result r = shell("cd " + dir.string() + " && " + kTalus + " prepare block.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  ASSERT_NE(r.output.find(": stable"), std::string::npos) << r.output;
+  r = shell("cd " + dir.string() + " && " + kTalus + " run block.toml -o run");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const fs::path h5 = dir / "run" / "talus.h5";
+  const auto cx = rows(h5, "centre_x"), cy = rows(h5, "centre_y"), ax = rows(h5, "base_ax");
+  ASSERT_GT(cx.size(), 1000u);
+  const auto slope = talus::prep::read_slope((dir / "block.slope.h5").string());
+  double m = 0;
+  talus::Vec2 c0 = talus::Vec2::Zero();
+  for (std::size_t k = 0; k < slope.radius.size(); ++k) {
+    const double mk = slope.radius[k] * slope.radius[k];
+    m += mk;
+    c0 += mk * slope.position[k];
+  }
+  c0 /= m;
+  const double beta = 10.0 * talus::kPi / 180, mu = 0.4, g = 9.81;
+  const talus::Vec2 down(std::cos(beta), -std::sin(beta));
+  const double moved = (talus::Vec2(cx.back(), cy.back()) - c0).dot(down);
+  // The record as the run sees it (observables base_ax) and as the ODE integrates it.
+  EXPECT_NEAR(ax[100], 0.0, 1e-12);
+  EXPECT_NEAR(ax[400], -4.0, 1e-12);
+  const auto a_b = [](double t) {
+    if (t < 0.2 || t > 0.7001) return 0.0;
+    if (t < 0.2001) return -4.0 * (t - 0.2) / 1e-4;
+    if (t <= 0.7) return -4.0;
+    return -4.0 * (0.7001 - t) / 1e-4;
+  };
+  double v = 0, s = 0;
+  const double h = 1e-6;
+  for (double t = 0; t < 4.0; t += h) {
+    const double drive = g * std::sin(beta) - a_b(t) * std::cos(beta),
+                 press = g * std::cos(beta) + a_b(t) * std::sin(beta);
+    if (v > 0 || drive > mu * press) {
+      v = std::max(0.0, v + h * (drive - mu * press));
+      s += h * v;
+    }
+  }
+  std::printf("Newmark block: %zu disks, moved %.4f m, Newmark %.4f m (ratio %.4f)\n",
+              slope.radius.size(), moved, s, moved / s);
+  ASSERT_GT(s, 0.3);
+  EXPECT_NEAR(moved / s, 1.0, 0.05);
+  fs::remove_all(dir);
+}
+
+TEST(LandslideCli, EarthquakeAndWeakeningProblemsAreInputErrors) {
+  // Each a clear message at its key (exit 2) from `talus check`, before anything runs.
+  const fs::path dir = talus_test::scratch("landslide", "problems");
+  std::ofstream(dir / "incline.geojson") << kIncline;
+  std::ofstream(dir / "bad_row.csv") << "t, ax, ay\n0, 0, 0\n0.5, 1.0\n1.0, x, 0\n";
+  std::ofstream(dir / "backwards.csv") << "# a record\n0 0 0\n1 0 0\n0.5 0 0\n";
+  struct Case {
+    const char* extra;
+    const char* expected;
+  };
+  const Case cases[] = {
+      {"[landslide.earthquake]\nfile = \"missing.csv\"\n", "missing.csv: cannot open the file"},
+      {"[landslide.earthquake]\nfile = \"bad_row.csv\"\n", "bad_row.csv:3: has 2 numbers"},
+      {"[landslide.earthquake]\nfile = \"bad_row.csv\"\n", "bad_row.csv:4: 'x' is not a finite"},
+      {"[landslide.earthquake]\nfile = \"backwards.csv\"\n", "must increase strictly (sample 3"},
+      {"[landslide.earthquake]\nfile = \"bad_row.csv\"\ntime = [0.0, 1.0]\n", "either as file"},
+      {"[landslide.earthquake]\ntime = [0.0, 1.0]\nacceleration_x = [0.0]\nacceleration_y = "
+       "[0.0, 0.0]\n",
+       "has 2 times for 1 and 2 accelerations"},
+      {"[landslide.earthquake]\ntime = [0.0, 1.0]\nacceleration_x = [0.0, 1.0]\n",
+       "acceleration_y"},
+  };
+  for (const Case& c : cases) {
+    std::ofstream(dir / "bad.toml") << kInclineScene << c.extra;
+    const Result r = shell("cd " + dir.string() + " && " + kTalus + " check bad.toml");
+    EXPECT_EQ(r.status, 2) << c.extra << r.output;
+    EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.extra << r.output;
+  }
+  // The linear law's keys, only with it; D_1 below D_c.
+  std::ofstream(dir / "incline.toml") << kInclineScene;
+  Result r = shell("cd " + dir.string() + " && " + kTalus +
+                   " check incline.toml --set landslide.weakening_start=1.0");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("only with weakening = \"linear\""), std::string::npos) << r.output;
+  r = shell("cd " + dir.string() + " && " + kTalus +
+            " check incline.toml --set landslide.weakening='\"linear\"'"
+            " --set landslide.weakening_start=3.0");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("must be below weakening_distance"), std::string::npos) << r.output;
+  r = shell("cd " + dir.string() + " && " + kTalus +
+            " check incline.toml --set landslide.weakening='\"linear\"'"
+            " --set landslide.weakening_levels=1");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("weakening_levels"), std::string::npos) << r.output;
   fs::remove_all(dir);
 }

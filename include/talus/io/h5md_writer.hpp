@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "talus/bodies/disk_store.hpp"
@@ -32,6 +33,10 @@ struct OutputInfo {
   Real dt = 0;                ///< s, to turn impulses into forces
   bool periodic_x = false;    ///< periodic along x (particles/disks/box boundary)
   Real x_min = 0, x_max = 0;  ///< m, the periodic interval along x (when periodic_x)
+  /// A protocol's per-disk fields written with every frame, (name, unit): the series
+  /// particles/disks/<name> ([F, N] float64, sharing position's step and time) and an XDMF
+  /// attribute of that name (docs/output.md).
+  std::vector<std::pair<std::string, std::string>> disk_fields;
 };
 
 class H5mdWriter {
@@ -50,7 +55,10 @@ class H5mdWriter {
   /// A frame: positions, angles, velocities, angular velocities of the owned disks, in
   /// global-id order, at (step, time); and the frame's views for the XDMF companion
   /// (xdmf/frames/<frame>/: virtual datasets onto the frame's rows, docs/output.md).
-  void write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks);
+  /// `fields`: the values of OutputInfo::disk_fields, one vector per field indexed like the
+  /// owned disks (n_local values each).
+  void write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks,
+                   const std::vector<std::vector<double>>& fields = {});
   /// The contacts owned by this rank: body global ids (wall: -1 - wall index), contact point,
   /// normal, impulses N T S, forces, gap, bond state, at (step, time). With
   /// window_steps > 1 also each contact's mean force and moment over the last window_steps

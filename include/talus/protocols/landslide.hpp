@@ -8,12 +8,15 @@
 //   above SR, normal to it, is interpolated in the table (water_time, water_level); every
 //   disk below it gets the buoyancy F_p = A_sub gamma_w cos(theta) along SR's normal (eq. 5.8-
 //   5.9; A_sub the disk's area below the table, theta SR's dip);
-// - a disk that has moved more than D_c (weakening_distance) from where it started is
-//   weakened for good: its buoyancy is switched off and its contacts with SR take the
-//   weakened friction (§5.3.3-5.3.4, the thesis's step law). Implemented as a change of the
-//   disk's material to its layer material's weakened twin, which migrates with the disk (the
-//   output's material dataset is written once, at the start: the frames do not show it yet;
-//   the weakened_disks observable counts them);
+// - slip weakening: a disk that has moved more than D_c (weakening_distance) from where it
+//   started is weakened for good: its buoyancy is switched off and its contacts with SR take
+//   the weakened friction (§5.3.3-5.3.4, the thesis's step law); or, with the linear law, its
+//   friction with SR falls with its displacement in weakening_levels levels. Implemented as a
+//   change of the disk's material to its layer material's twin at its level, which migrates
+//   with the disk;
+// - an earthquake ([landslide.earthquake]): the base acceleration a(t) of an accelerogram,
+//   applied as the inertial body force -m a(t) in the frame of the box (walls fixed);
+// - per-disk fields in the frames: slip D, submerged fraction, weakened level / levels;
 // - observables every step: h_w, for SR, BF and SS the contact forces in the line's frame
 //   (N' normal, T tangential), U_SR the pore-pressure resultant (the sum of the buoyancies,
 //   consistent with the field), N_SR = N' + U, T_SR / N'_SR; the mass's largest, mean and front
@@ -42,7 +45,21 @@ struct LandslideSpec final : scenes::ProtocolSection {
   Real unit_weight = 9810;        ///< gamma_w (N/m^3)
   Real weakening_distance = 5.0;  ///< D_c (m)
   Real weakened_friction = 0.0;   ///< mu of a weakened disk with SR
-  Real failure_velocity = 1e-2;   ///< failure: mean speed above this sqrt(g <d>)
+  /// "step" (the thesis: the friction with SR drops at D_c) or "linear" (from the layer's mu at
+  /// weakening_start to weakened_friction at D_c, in weakening_levels steps).
+  std::string weakening = "step";
+  Real weakening_start = 0.0;          ///< linear: D at which the friction starts to fall (m)
+  std::int64_t weakening_levels = 16;  ///< linear: friction levels (error <= |dmu| / levels)
+  /// [landslide.earthquake]: a base acceleration a(t) = scale a_record(t - start) (m/s^2, linear
+  /// between the record's samples, 0 outside it), applied to every disk as the inertial body
+  /// force -m a(t) in the frame of the box (the walls move with the ground).
+  struct Earthquake {
+    bool on = false;
+    std::string file;  ///< where the record came from ("" : given inline)
+    std::vector<Real> time, ax, ay;
+    Real scale = 1.0, start = 0.0;
+  } earthquake;
+  Real failure_velocity = 1e-2;  ///< failure: mean speed above this sqrt(g <d>)
   /// After the failure, the run ends at the deposit: the mean speed below the same limit for
   /// this many steps in a row (0: the run lasts solver.duration).
   std::int64_t rest_steps = 200;
@@ -50,6 +67,8 @@ struct LandslideSpec final : scenes::ProtocolSection {
 
   /// h_w at time t (m).
   Real level_at(Real t) const;
+  /// The base acceleration at time t (m/s^2; zero without an earthquake).
+  Vec2 base_acceleration(Real t) const;
   std::string resolved_toml() const override;
 };
 

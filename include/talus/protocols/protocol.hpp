@@ -50,6 +50,13 @@ struct Observable {
   std::function<double()> value;  ///< its value after the last step (the same on every rank)
 };
 
+/// A protocol's per-disk field, written with every frame as particles/disks/<name> (the
+/// landslide's slip and submerged fraction: state the disks' own series do not hold).
+struct DiskField {
+  std::string name;  ///< lower-case letters, digits, _ (not one of the disks' own series)
+  std::string unit;  ///< "m", "" (dimensionless)
+};
+
 class Protocol {
  public:
   Protocol() = default;
@@ -73,6 +80,13 @@ class Protocol {
   std::vector<std::pair<std::string, std::string>> columns() const;
   /// Their values after the last step, in the list's order (one observable row).
   std::vector<double> values() const;
+  /// The protocol's per-disk fields, declared once (none by default).
+  virtual std::vector<DiskField> disk_fields() const { return {}; }
+  /// Their values at a frame: one vector per field of disk_fields(), indexed like the owned
+  /// disks (n_local values each). Called at every frame, after start().
+  virtual std::vector<std::vector<double>> disk_field_values(const solver::Simulation&) const {
+    return {};
+  }
   /// A short text for the progress line (e.g. "stage shear  eps1 0.012  phi 27.3 deg").
   virtual std::string progress() const = 0;
   /// Fraction of the protocol done, in [0, 1] (for the time left), or < 0 when unknown.
