@@ -383,7 +383,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       writer_holder = std::make_unique<H5mdWriter>(info, comm);
       if (protocol) writer_holder->declare_extra_observables(protocol->name(), protocol->columns());
       writer_holder->write_static(sim.disks());
-      writer_holder->write_frame(0, 0.0, sim.disks(), disk_fields());
+      writer_holder->write_frame(0, 0.0, sim.disks(), disk_fields(), &sim.removed_disks());
     }
     H5mdWriter& writer = *writer_holder;
 
@@ -452,7 +452,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
                                   protocol ? protocol->values() : std::vector<double>{},
                                   counters.wall_seconds + clock.seconds());
       if ((frame_every > 0 && k % frame_every == 0) || last)
-        writer.write_frame(k, sim.time(), sim.disks(), disk_fields());
+        writer.write_frame(k, sim.time(), sim.disks(), disk_fields(), &sim.removed_disks());
       if ((contacts_every > 0 && k % contacts_every == 0) || last)
         writer.write_contacts(k, sim.time(), sim.contacts(), sim.disks(),
                               window_steps > 1 ? sim.force_window_steps() : 0);
@@ -500,7 +500,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
                      "; the output file holds the run up to this step, and `talus run ... "
                      "--restart` continues it from the checkpoint");
         if (!((frame_every > 0 && k % frame_every == 0) || last))
-          writer.write_frame(k, sim.time(), sim.disks(), disk_fields());
+          writer.write_frame(k, sim.time(), sim.disks(), disk_fields(), &sim.removed_disks());
         stopped = true;
         break;
       }

@@ -6,6 +6,7 @@
 
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
+#include "talus/parallel/environment.hpp"
 #include "talus/parallel/neighbour_exchange.hpp"
 
 namespace talus::domain {
@@ -99,6 +100,10 @@ void Decomposition::sum(double* values, int n) {
 
 void Decomposition::max(double* values, int n) {
   MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_DOUBLE, MPI_MAX, comm_);
+}
+
+void Decomposition::gather(std::vector<GlobalId>& ids) {
+  parallel::all_gather(ids, comm_);
 }
 
 Real Decomposition::distance_to_box(const Vec2& x, const Box& b) const {

@@ -990,17 +990,28 @@ void H5mdWriter::write_static(const bodies::DiskStore& disks) {
   m.static_written = true;
 }
 
-void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks,
-                             const std::vector<std::vector<double>>& fields) {
+void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskStore& owned,
+                             const std::vector<std::vector<double>>& fields,
+                             const bodies::DiskStore* removed) {
   Impl& m = *impl_;
   TALUS_REQUIRE(!m.closed, "write_frame after close");
+  // The removed disks keep their rows: their state at removal, after the owned ones.
+  bodies::DiskStore combined;
+  const bool with_removed = removed && removed->n_local() > 0;
+  if (with_removed) {
+    TALUS_REQUIRE(owned.size() == owned.n_local(), "write_frame: ghosts present");
+    combined = owned;
+    for (Index k = 0; k < removed->n_local(); ++k) combined.add_owned(removed->record(k));
+  }
+  const bodies::DiskStore& disks = with_removed ? combined : owned;
   TALUS_REQUIRE(fields.size() == m.info.disk_fields.size(),
                 "write_frame: " + std::to_string(fields.size()) + " per-disk fields for the " +
                     std::to_string(m.info.disk_fields.size()) + " declared");
   for (const auto& field : fields)
     TALUS_REQUIRE(field.size() == static_cast<std::size_t>(disks.n_local()),
                   "write_frame: a per-disk field has " + std::to_string(field.size()) +
-                      " values for " + std::to_string(disks.n_local()) + " owned disks");
+                      " values for " + std::to_string(disks.n_local()) +
+                      " owned and removed disks");
   std::vector<Run> runs;
   const std::vector<Index> order = m.sorted_owned(disks, runs, "write_frame");
   if (!m.particles_created) m.create_particles();

@@ -67,6 +67,23 @@ void sum_in_place(double* values, int n, Comm comm) {
   MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_DOUBLE, MPI_SUM, comm);
 }
 
+void all_gather(std::vector<std::int64_t>& values, Comm comm) {
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  const int mine = static_cast<int>(values.size());
+  std::vector<int> counts(static_cast<std::size_t>(size)), offsets(static_cast<std::size_t>(size));
+  MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+  int total = 0;
+  for (int r = 0; r < size; ++r) {
+    offsets[static_cast<std::size_t>(r)] = total;
+    total += counts[static_cast<std::size_t>(r)];
+  }
+  std::vector<std::int64_t> all(static_cast<std::size_t>(total));
+  MPI_Allgatherv(values.data(), mine, MPI_INT64_T, all.data(), counts.data(), offsets.data(),
+                 MPI_INT64_T, comm);
+  values = std::move(all);
+}
+
 void sum_in_place(int* values, int n, Comm comm) {
   MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_INT, MPI_SUM, comm);
 }

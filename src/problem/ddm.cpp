@@ -100,6 +100,10 @@ void ProblemDdm::max(double* values, int n) {
   parallel::max_in_place(values, n, comm_);
 }
 
+void ProblemDdm::gather(std::vector<GlobalId>& ids) {
+  parallel::all_gather(ids, comm_);
+}
+
 void ProblemDdm::begin_step(solver::Simulation&) {
   throw RuntimeError("ProblemDdm couples the sweeps of a saved problem, not a time step");
 }

@@ -46,7 +46,55 @@ Vec2 LandslideSpec::base_acceleration(Real t) const {
          Vec2(q.ax[k - 1] + w * (q.ax[k] - q.ax[k - 1]), q.ay[k - 1] + w * (q.ay[k] - q.ay[k - 1]));
 }
 
+bool LandslideSpec::Erosion::window(Real t, Vec2& lo, Vec2& hi) const {
+  if (!on || time.empty() || t < time.front()) return false;
+  std::size_t k = 1;
+  while (k < time.size() && t >= time[k]) ++k;
+  const auto at = [&](const std::vector<Real>& v) {
+    if (k >= time.size()) return v.back();
+    const Real w = (t - time[k - 1]) / (time[k] - time[k - 1]);
+    return v[k - 1] + w * (v[k] - v[k - 1]);
+  };
+  lo = Vec2(at(x_min), at(y_min));
+  hi = Vec2(at(x_max), at(y_max));
+  return true;
+}
+
 namespace {
+
+/// [landslide.erosion]: the window's table.
+void read_erosion(io::SectionReader& t, LandslideSpec::Erosion& e) {
+  t.check_keys({"time", "x_min", "x_max", "y_min", "y_max", "every"});
+  e.on = true;
+  t.integer("every", e.every, io::ge(1));
+  std::vector<Real>* columns[] = {&e.time, &e.x_min, &e.x_max, &e.y_min, &e.y_max};
+  const char* names[] = {"time", "x_min", "x_max", "y_min", "y_max"};
+  bool ok = true;
+  for (int c = 0; c < 5; ++c)
+    ok = t.require(names[c]) &&
+         t.numbers(names[c], 0, *columns[c],
+                   c == 0 ? "an array of times (s)" : "an array of coordinates (m)") &&
+         ok;
+  if (!ok) return;
+  for (int c = 1; c < 5; ++c)
+    if (columns[c]->size() != e.time.size()) {
+      t.error(names[c], "has " + std::to_string(columns[c]->size()) + " values for " +
+                            std::to_string(e.time.size()) + " times");
+      ok = false;
+    }
+  if (!ok) return;
+  for (std::size_t k = 1; k < e.time.size(); ++k)
+    if (!(e.time[k] > e.time[k - 1])) {
+      t.error("time", "must increase strictly (element " + std::to_string(k) + ")");
+      return;
+    }
+  for (std::size_t k = 0; k < e.time.size(); ++k)
+    if (!(e.x_max[k] > e.x_min[k]) || !(e.y_max[k] > e.y_min[k])) {
+      t.error("x_max", "the window of row " + std::to_string(k + 1) +
+                           " is empty: x_max > x_min and y_max > y_min are needed");
+      return;
+    }
+}
 
 /// [landslide.earthquake]: a record from a file (t, a_x, a_y per line) or inline arrays.
 void read_earthquake(io::SectionReader& t, const scenes::SceneSpec& scene,
@@ -117,7 +165,7 @@ std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReade
   LandslideSpec& v = *spec;
   r.check_keys({"water_time", "water_level", "unit_weight", "weakening_distance",
                 "weakened_friction", "weakening", "weakening_start", "weakening_levels",
-                "failure_velocity", "rest_steps", "summary", "earthquake"});
+                "failure_velocity", "rest_steps", "summary", "earthquake", "erosion"});
   if (!r.root_has("slope"))
     r.error_here(
         "needs the [slope] section that made the prepared slope (the run starts from "
@@ -164,6 +212,7 @@ std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReade
                                      io::toml_real(v.weakening_distance) + " m)");
   }
   if (auto t = r.table("earthquake")) read_earthquake(*t, scene, v.earthquake);
+  if (auto t = r.table("erosion")) read_erosion(*t, v.erosion);
   r.real("failure_velocity", v.failure_velocity, gt(0));
   r.integer("rest_steps", v.rest_steps, ge(0));
   r.string("summary", v.summary);
@@ -196,6 +245,12 @@ std::string LandslideSpec::resolved_toml() const {
     os << "time = " << list(q.time) << "\nacceleration_x = " << list(q.ax)
        << "\nacceleration_y = " << list(q.ay) << "\nscale = " << toml_real(q.scale)
        << "\nstart = " << toml_real(q.start) << "\n";
+  }
+  if (erosion.on) {
+    const Erosion& e = erosion;
+    os << "\n[landslide.erosion]\ntime = " << list(e.time) << "\nx_min = " << list(e.x_min)
+       << "\nx_max = " << list(e.x_max) << "\ny_min = " << list(e.y_min)
+       << "\ny_max = " << list(e.y_max) << "\nevery = " << io::toml_integer(e.every) << "\n";
   }
   return os.str();
 }
@@ -273,6 +328,7 @@ class Landslide final : public Protocol {
   void before_step(solver::Simulation& sim) override {
     // The coming step's water table, base acceleration and buoyancies; the disks' weakening
     // levels from their displacements (never back).
+    erode(sim);
     const Real t = sim.time() + sim.step_settings().dt;
     level_ = spec_.level_at(t);
     base_acc_ = spec_.base_acceleration(t);
@@ -315,21 +371,32 @@ class Landslide final : public Protocol {
   }
 
   std::vector<DiskField> disk_fields() const override {
-    return {{"slip", "m"}, {"submerged", ""}, {"weakened", ""}};
+    std::vector<DiskField> f{{"slip", "m"}, {"submerged", ""}, {"weakened", ""}};
+    if (spec_.erosion.on) f.push_back({"eroded", ""});
+    return f;
   }
 
+  /// Per disk, the owned ones then the removed ones (their state at removal).
   std::vector<std::vector<double>> disk_field_values(const solver::Simulation& sim) const override {
-    const auto& d = sim.disks();
-    const auto n = static_cast<std::size_t>(d.n_local());
-    std::vector<std::vector<double>> v(3, std::vector<double>(n, 0.0));
+    const auto& owned = sim.disks();
+    const auto& gone = sim.removed_disks();
+    const auto n_owned = static_cast<std::size_t>(owned.n_local());
+    const std::size_t n = n_owned + static_cast<std::size_t>(gone.n_local());
+    std::vector<std::vector<double>> v(disk_fields().size(), std::vector<double>(n, 0.0));
     const LineFrame& sr = lines_[0];
     for (std::size_t k = 0; k < n; ++k) {
-      const Vec2& x = d.position()[k];
-      const Real r = d.radius()[k];
-      v[0][k] = (x - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm();
-      v[1][k] = geometry::disk_area_below(r, level_ - (x - sr.a).dot(sr.n)) / (kPi * r * r);
-      v[2][k] = static_cast<double>(weak_.level[static_cast<std::size_t>(d.material()[k])]) /
+      const bool removed = k >= n_owned;
+      const bodies::DiskStore& d = removed ? gone : owned;
+      const std::size_t i = removed ? k - n_owned : k;
+      const Vec2& x = d.position()[i];
+      const Real r = d.radius()[i];
+      v[0][k] = (x - slope_.position[static_cast<std::size_t>(d.global_id()[i])]).norm();
+      v[1][k] = removed
+                    ? 0.0
+                    : geometry::disk_area_below(r, level_ - (x - sr.a).dot(sr.n)) / (kPi * r * r);
+      v[2][k] = static_cast<double>(weak_.level[static_cast<std::size_t>(d.material()[i])]) /
                 weak_.levels;
+      if (spec_.erosion.on) v[3][k] = removed ? 1.0 : 0.0;
     }
     return v;
   }
@@ -396,6 +463,12 @@ class Landslide final : public Protocol {
         {"centre_y", "m", [this] { return centre_.y(); }},
         {"weakened_disks", "", [this] { return weakened_; }},
         {"submerged_disks", "", [this] { return submerged_; }}};
+    if (spec_.erosion.on) {
+      obs.push_back({"eroded_disks", "", [this] { return eroded_[0]; }});
+      obs.push_back({"eroded_mass", "kg m-1", [this] { return eroded_[1]; }});
+      obs.push_back({"eroded_step_disks", "", [this] { return eroded_step_[0]; }});
+      obs.push_back({"eroded_step_mass", "kg m-1", [this] { return eroded_step_[1]; }});
+    }
     if (spec_.earthquake.on) {
       obs.push_back({"base_ax", "m s-2", [this] { return base_acc_.x(); }});
       obs.push_back({"base_ay", "m s-2", [this] { return base_acc_.y(); }});
@@ -435,6 +508,10 @@ class Landslide final : public Protocol {
     f.set("front_end", front_);
     f.set("run_out", front_ - front0_);
     f.set("weakened_disks", weakened_);
+    if (spec_.erosion.on) {
+      f.set("eroded_disks", eroded_[0]);
+      f.set("eroded_mass", eroded_[1]);
+    }
     f.set("deposit_time", deposit_time_ >= 0 ? core::Json(deposit_time_) : core::Json());
     return Summary{spec_.summary, std::move(f)};
   }
@@ -442,10 +519,40 @@ class Landslide final : public Protocol {
   void checkpoint(core::Archive& ar) override {
     ar.tag("landslide");
     ar(level_, front0_, front_, fail_time_, fail_level_, peak_max_, peak_mean_, prev_front_,
-       prev_time_, moving_.count, streak_time_, streak_level_, resting_.count, deposit_time_);
+       prev_time_, moving_.count, streak_time_, streak_level_, resting_.count, deposit_time_,
+       eroded_[0], eroded_[1]);
   }
 
  private:
+  /// Erosion, between steps: the disks whose centres are in the window leave the run
+  /// (collective: every rank calls remove_disks at the same steps).
+  void erode(solver::Simulation& sim) {
+    eroded_step_[0] = eroded_step_[1] = 0;
+    const LandslideSpec::Erosion& e = spec_.erosion;
+    Vec2 lo, hi;
+    if (!e.on || sim.step_index() % e.every != 0 || !e.window(sim.time(), lo, hi)) return;
+    const auto& d = sim.disks();
+    std::vector<GlobalId> ids;
+    double local[2] = {0, 0};
+    for (Index k = 0; k < d.n_local(); ++k) {
+      const Vec2& x = d.position()[k];
+      if (x.x() >= lo.x() && x.x() <= hi.x() && x.y() >= lo.y() && x.y() <= hi.y()) {
+        ids.push_back(d.global_id()[k]);
+        local[1] += d.mass()[k];
+      }
+    }
+    local[0] = static_cast<double>(sim.remove_disks(ids));
+    local[1] = global_sum_value(sim, local[1]);
+    eroded_step_[0] = local[0];
+    eroded_step_[1] = local[1];
+    eroded_[0] += local[0];
+    eroded_[1] += local[1];
+  }
+  static double global_sum_value(solver::Simulation& sim, double v) {
+    global_sum(sim, &v, 1);
+    return v;
+  }
+
   /// The observables after a step (collective).
   void measure(solver::Simulation& sim) {
     const auto& d = sim.disks();
@@ -506,6 +613,8 @@ class Landslide final : public Protocol {
   Real streak_time_ = 0, streak_level_ = 0;
   QuietSteps resting_{1, 0};  ///< after the failure: consecutive steps with the mass at rest
   Real deposit_time_ = -1;
+  double eroded_[2] = {0, 0};       ///< disks and mass removed so far
+  double eroded_step_[2] = {0, 0};  ///< ... before the last step
 };
 
 }  // namespace

@@ -765,6 +765,7 @@ struct StateRefs {
   Real& link_gap_fraction;
   std::int64_t& window_steps;
   StepReport& report;
+  bodies::DiskStore& removed;
 };
 
 void io_state(core::Archive& ar, StateRefs& x) {
@@ -785,6 +786,8 @@ void io_state(core::Archive& ar, StateRefs& x) {
      r.bonds_broken_tension, r.bonds_broken_sliding, r.bonds_broken_rolling, r.max_penetration);
   ar(s.sweeps, s.converged, s.crit_sum_n, s.crit_quad, s.residual, s.gluing, s.not_converged_steps,
      s.guard_extended_steps);
+  ar.tag("removed disks");
+  ar(x.removed);
 }
 
 }  // namespace
@@ -805,7 +808,8 @@ void Simulation::checkpoint(core::Archive& ar) {
               has_links_,
               link_gap_fraction_,
               window_steps_,
-              report_};
+              report_,
+              removed_};
   io_state(ar, x);
   if (ar.loading()) refresh_kernel();
 }
@@ -821,20 +825,53 @@ void Simulation::merge_checkpoint(core::Archive& ar) {
   std::int64_t step = 0, tension = 0, sliding = 0, rolling = 0, window = 0;
   bool links = false;
   StepReport report;
-  StateRefs x{walls,   disks,   contacts, nlgs,  detection,    step,   time,
-              tension, sliding, rolling,  links, gap_fraction, window, report};
+  bodies::DiskStore removed;
+  StateRefs x{walls,   disks,   contacts, nlgs,         detection, step,   time,   tension,
+              sliding, rolling, links,    gap_fraction, window,    report, removed};
   io_state(ar, x);
   if (step != step_index_)
     throw RuntimeError("checkpoint: its ranks' states are of different steps (" +
                        std::to_string(step) + ", " + std::to_string(step_index_) + ")");
   disks_.clear_ghosts();
   for (Index k = 0; k < disks.n_local(); ++k) disks_.add_owned(disks.record(k));
+  for (Index k = 0; k < removed.n_local(); ++k) removed_.add_owned(removed.record(k));
   contacts_.solve().insert(contacts_.solve().end(), contacts.solve().begin(),
                            contacts.solve().end());
   contacts_.info().insert(contacts_.info().end(), contacts.info().begin(), contacts.info().end());
   broken_tension_ += tension;
   broken_sliding_ += sliding;
   broken_rolling_ += rolling;
+}
+
+std::int64_t Simulation::remove_disks(const std::vector<GlobalId>& ids) {
+  TALUS_REQUIRE(disks_.size() == disks_.n_local(), "remove_disks: ghosts present between steps");
+  std::vector<GlobalId> all = ids;
+  if (coupling_) coupling_->gather(all);
+  if (all.empty()) return 0;
+  std::sort(all.begin(), all.end());
+  const auto removed = [&](GlobalId g) { return std::binary_search(all.begin(), all.end(), g); };
+  std::vector<char> keep(static_cast<std::size_t>(disks_.n_local()), 1);
+  for (Index k = 0; k < disks_.n_local(); ++k)
+    if (removed(disks_.global_id()[k])) {
+      keep[static_cast<std::size_t>(k)] = 0;
+      bodies::DiskRecord r = disks_.record(k);
+      r.velocity = Vec2::Zero();
+      r.omega = 0;
+      r.external_force = Vec2::Zero();
+      r.external_torque = 0;
+      removed_.add_owned(r);
+    }
+  disks_.keep_owned(keep);
+  contacts::ContactList kept;
+  for (std::size_t c = 0; c < contacts_.size(); ++c) {
+    const ContactInfo& ci = contacts_.info()[c];
+    if (removed(ci.key.a) || (ci.wall < 0 && removed(ci.key.b))) continue;
+    kept.solve().push_back(contacts_.solve()[c]);
+    kept.info().push_back(ci);
+  }
+  contacts_ = std::move(kept);
+  reattach_contacts();
+  return static_cast<std::int64_t>(all.size());
 }
 
 void Simulation::finish_merge(bool keep_counts) {

@@ -649,7 +649,7 @@ TEST(LandslideCli, ABlockUnderAnAccelerationPulseSlidesNewmarksDisplacement) {
   fs::remove_all(dir);
 }
 
-TEST(LandslideCli, EarthquakeAndWeakeningProblemsAreInputErrors) {
+TEST(LandslideCli, EarthquakeErosionAndWeakeningProblemsAreInputErrors) {
   // Each a clear message at its key (exit 2) from `talus check`, before anything runs.
   const fs::path dir = talus_test::scratch("landslide", "problems");
   std::ofstream(dir / "incline.geojson") << kIncline;
@@ -670,6 +670,14 @@ TEST(LandslideCli, EarthquakeAndWeakeningProblemsAreInputErrors) {
        "has 2 times for 1 and 2 accelerations"},
       {"[landslide.earthquake]\ntime = [0.0, 1.0]\nacceleration_x = [0.0, 1.0]\n",
        "acceleration_y"},
+      {"[landslide.erosion]\ntime = [0.0, 1.0]\nx_min = [0.0]\nx_max = [1.0, 1.0]\ny_min = "
+       "[0.0, 0.0]\ny_max = [1.0, 1.0]\n",
+       "landslide.erosion.x_min: has 1 values for 2 times"},
+      {"[landslide.erosion]\ntime = [0.0]\nx_min = [2.0]\nx_max = [1.0]\ny_min = [0.0]\ny_max = "
+       "[1.0]\n",
+       "the window of row 1 is empty"},
+      {"[landslide.erosion]\ntime = [0.0]\nx_min = [0.0]\nx_max = [1.0]\ny_min = [0.0]\n",
+       "y_max"},
   };
   for (const Case& c : cases) {
     std::ofstream(dir / "bad.toml") << kInclineScene << c.extra;
@@ -693,5 +701,83 @@ TEST(LandslideCli, EarthquakeAndWeakeningProblemsAreInputErrors) {
             " --set landslide.weakening_levels=1");
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("weakening_levels"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
+TEST(LandslideCli, ErosionRemovesTheDisksEnteringItsWindowAtOneAndTwoRanksAndRestarts) {
+  // The column's right part is eroded: from t = 0.02 s the window x in [x_min(t), 8] removes
+  // every disk whose centre is in it, x_min moving from 5 m to 3 m by t = 0.3 s.
+  // Checked: the removed disks keep their rows in the frames (eroded = 1, their centres in the
+  // window), the observables' count and mass are theirs, the first removal is the same at 1
+  // and 2 ranks, and a 2-rank run killed after a removal and restarted is bit-identical.
+  const fs::path dir = talus_test::scratch("landslide", "erosion");
+  std::ofstream(dir / "column.geojson") << kColumn;
+  std::ofstream(dir / "column.toml")
+      << kScene << "[landslide.erosion]\ntime = [0.02, 0.3]\nx_min = [5.0, 3.0]\n"
+      << "x_max = [8.0, 8.0]\ny_min = [-1.0, -1.0]\ny_max = [20.0, 20.0]\n";
+  Result r = shell("cd " + dir.string() + " && " + kTalus + " prepare column.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto slope = talus::prep::read_slope((dir / "column.slope.h5").string());
+  const std::string run =
+      " run column.toml --set solver.tolerance=1e-6 --set "
+      "solver.duration=0.4 --set landslide.water_level=[0.0] "
+      "--set output.frame_every=100 --set output.observables_every=1";
+  r = shell("cd " + dir.string() + " && " + kTalus + run + " -o one");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const fs::path one = dir / "one" / "talus.h5";
+  const auto eroded = frame_series(one, "eroded"), slip = frame_series(one, "slip");
+  const auto pos_x = [&](const fs::path& h5) {
+    const Result p =
+        shell(std::string(TALUS_PYTHON) + " -c \"import h5py; f = h5py.File('" + h5.string() +
+              "'); print(' '.join(repr(float(v)) for v in "
+              "f['particles/disks/position/value'][-1, :, 0]))\"");
+    std::vector<double> out;
+    std::istringstream in(p.output);
+    for (double v; in >> v;) out.push_back(v);
+    return out;
+  };
+  const auto x_last = pos_x(one);
+  ASSERT_EQ(eroded.back().size(), slope.radius.size());
+  ASSERT_EQ(x_last.size(), slope.radius.size());
+  int n_eroded = 0, first = 0;
+  double mass = 0;
+  for (std::size_t k = 0; k < slope.radius.size(); ++k) {
+    if (eroded.back()[k] != 1.0) {
+      EXPECT_EQ(eroded.back()[k], 0.0);
+      continue;
+    }
+    ++n_eroded;
+    mass += 2600.0 * talus::kPi * slope.radius[k] * slope.radius[k];
+    EXPECT_GE(x_last[k], 3.0) << "disk " << k << " removed outside the window";
+    first += slope.position[k].x() >= 5.0 ? 1 : 0;
+  }
+  const auto count = rows(one, "eroded_disks"), step_count = rows(one, "eroded_step_disks"),
+             removed_mass = rows(one, "eroded_mass");
+  ASSERT_FALSE(count.empty());
+  EXPECT_EQ(count.back(), n_eroded);
+  EXPECT_NEAR(removed_mass.back(), mass, 1e-9 * mass);
+  EXPECT_GT(n_eroded, first) << "the moving window removes more";
+  // The first removal (step 20, t = 0.02 s): the disks at rest with centres at x >= 5.
+  ASSERT_GT(step_count.size(), 25u);
+  EXPECT_EQ(step_count[19], 0.0);
+  EXPECT_EQ(step_count[20], first);
+  // 2 ranks: the same first removal; the same rows in the frames.
+  r = shell("cd " + dir.string() + " && " + talus_test::kMpi + "-n 2 " + kTalus + run + " -o two");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const fs::path two = dir / "two" / "talus.h5";
+  EXPECT_EQ(rows(two, "eroded_step_disks")[20], first);
+  EXPECT_EQ(frame_series(two, "eroded").back().size(), slope.radius.size());
+  // Killed at step 250 after a checkpoint at 200, restarted: the same file as without a kill.
+  r = shell("cd " + dir.string() + " && TALUS_TEST_FAIL_RANK=1 TALUS_TEST_FAIL_STEP=250 " +
+            talus_test::kMpi + "-n 2 " + kTalus + run + " -o part --checkpoint-steps 100");
+  EXPECT_NE(r.status, 0) << r.output;
+  r = shell("cd " + dir.string() + " && " + talus_test::kMpi + "-n 2 " + kTalus + run +
+            " -o part --restart");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed from the checkpoint of step 200"), std::string::npos)
+      << r.output;
+  r = shell(std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/compare_runs.py " +
+            two.string() + " " + (dir / "part" / "talus.h5").string());
+  EXPECT_EQ(r.status, 0) << r.output;
   fs::remove_all(dir);
 }

@@ -43,6 +43,7 @@ class Decomposition final : public solver::Coupling {
 
   void sum(double* values, int n) override;
   void max(double* values, int n) override;
+  void gather(std::vector<GlobalId>& ids) override;
   void begin_step(solver::Simulation& sim) override;
   void build_interface(const solver::Simulation& sim, solver::SolverBodies& bodies) override;
   void average_interface(solver::SolverBodies& bodies, double& glue) override;

@@ -56,9 +56,12 @@ class H5mdWriter {
   /// global-id order, at (step, time); and the frame's views for the XDMF companion
   /// (xdmf/frames/<frame>/: virtual datasets onto the frame's rows, docs/output.md).
   /// `fields`: the values of OutputInfo::disk_fields, one vector per field indexed like the
-  /// owned disks (n_local values each).
+  /// owned disks, then the removed ones (n_local of both values each). `removed`: the disks
+  /// this rank removed from the run (solver::Simulation::remove_disks), whose rows hold their
+  /// state at removal (zero velocities).
   void write_frame(std::int64_t step, Real time, const bodies::DiskStore& disks,
-                   const std::vector<std::vector<double>>& fields = {});
+                   const std::vector<std::vector<double>>& fields = {},
+                   const bodies::DiskStore* removed = nullptr);
   /// The contacts owned by this rank: body global ids (wall: -1 - wall index), contact point,
   /// normal, impulses N T S, forces, gap, bond state, at (step, time). With
   /// window_steps > 1 also each contact's mean force and moment over the last window_steps

@@ -4,6 +4,9 @@
 
 #include <mpi.h>
 
+#include <cstdint>
+#include <vector>
+
 namespace talus::parallel {
 
 class Environment {
@@ -45,5 +48,7 @@ void sum_in_place(double* values, int n, Comm comm);
 void sum_in_place(int* values, int n, Comm comm);
 void min_in_place(int* values, int n, Comm comm);
 void max_in_place(double* values, int n, Comm comm);
+/// Replaces `values` by the concatenation of every rank's, in rank order (collective).
+void all_gather(std::vector<std::int64_t>& values, Comm comm);
 
 }  // namespace talus::parallel

@@ -47,6 +47,7 @@ class ProblemDdm final : public solver::Coupling {
 
   void sum(double* values, int n) override;
   void max(double* values, int n) override;
+  void gather(std::vector<GlobalId>& ids) override;
   void begin_step(solver::Simulation&) override;
   void build_interface(const solver::Simulation&, solver::SolverBodies&) override;
   void average_interface(solver::SolverBodies& bodies, double& glue) override;

@@ -16,7 +16,10 @@
 //   with the disk;
 // - an earthquake ([landslide.earthquake]): the base acceleration a(t) of an accelerogram,
 //   applied as the inertial body force -m a(t) in the frame of the box (walls fixed);
-// - per-disk fields in the frames: slip D, submerged fraction, weakened level / levels;
+// - erosion ([landslide.erosion]): the disks whose centres enter a window moving in time are
+//   removed from the run (Simulation::remove_disks), counted and weighed;
+// - per-disk fields in the frames: slip D, submerged fraction, weakened level / levels,
+//   eroded;
 // - observables every step: h_w, for SR, BF and SS the contact forces in the line's frame
 //   (N' normal, T tangential), U_SR the pore-pressure resultant (the sum of the buoyancies,
 //   consistent with the field), N_SR = N' + U, T_SR / N'_SR; the mass's largest, mean and front
@@ -59,6 +62,17 @@ struct LandslideSpec final : scenes::ProtocolSection {
     std::vector<Real> time, ax, ay;
     Real scale = 1.0, start = 0.0;
   } earthquake;
+  /// [landslide.erosion]: a removal window, the rectangle [x_min, x_max] x [y_min, y_max]
+  /// whose sides are linear in time between the table's rows (none before the first time,
+  /// the last row's after the last): every `every` steps the disks whose centres are in it
+  /// are removed from the run, with their contacts and bonds (river erosion at the toe).
+  struct Erosion {
+    bool on = false;
+    std::vector<Real> time, x_min, x_max, y_min, y_max;
+    std::int64_t every = 1;
+    /// The window at time t: false before the first time.
+    bool window(Real t, Vec2& lo, Vec2& hi) const;
+  } erosion;
   Real failure_velocity = 1e-2;  ///< failure: mean speed above this sqrt(g <d>)
   /// After the failure, the run ends at the deposit: the mean speed below the same limit for
   /// this many steps in a row (0: the run lasts solver.duration).

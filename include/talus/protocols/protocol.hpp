@@ -83,7 +83,7 @@ class Protocol {
   /// The protocol's per-disk fields, declared once (none by default).
   virtual std::vector<DiskField> disk_fields() const { return {}; }
   /// Their values at a frame: one vector per field of disk_fields(), indexed like the owned
-  /// disks (n_local values each). Called at every frame, after start().
+  /// disks, then the removed ones (Simulation::removed_disks()). Called at every frame.
   virtual std::vector<std::vector<double>> disk_field_values(const solver::Simulation&) const {
     return {};
   }

@@ -3,6 +3,8 @@
 // Every member function is collective: all ranks call it in the same order.
 #pragma once
 
+#include <vector>
+
 #include "talus/core/types.hpp"
 
 namespace talus::solver {
@@ -17,6 +19,8 @@ class Coupling {
   virtual void sum(double* values, int n) = 0;
   /// Maximum over the ranks, in place.
   virtual void max(double* values, int n) = 0;
+  /// Replaces `ids` by the concatenation of every rank's, in rank order.
+  virtual void gather(std::vector<GlobalId>& ids) = 0;
   /// At the start of a step (and before creating bonds): refreshes the ghosts from their
   /// owners' current state, so that changes made between steps (imposed velocities, loads)
   /// are seen by every copy.

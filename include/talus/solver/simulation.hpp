@@ -76,6 +76,15 @@ class Simulation {
   /// on this rank (sum over the ranks). Collective in a parallel run.
   std::int64_t anchor_to_walls(const std::vector<std::pair<GlobalId, int>>& disk_wall);
 
+  /// Removes owned disks (this rank's global ids `ids`; every rank calls it, with its own,
+  /// between steps: collective in a parallel run) with every contact and bond they have, on
+  /// every rank (the ids are gathered), neither counted as a broken bond. Their records as
+  /// they were (velocities zeroed) are kept in removed_disks() on this rank for the output,
+  /// checkpointed with the state. Returns the number removed over all ranks.
+  std::int64_t remove_disks(const std::vector<GlobalId>& ids);
+  /// The disks this rank removed (owned entries only), in removal order.
+  const bodies::DiskStore& removed_disks() const { return removed_; }
+
   /// Re-derives the kernel features from the laws and the walls' drives (after a wall changes
   /// drive).
   void refresh_kernel();
@@ -206,6 +215,7 @@ class Simulation {
   void check_finite() const;
 
   bodies::DiskStore disks_;
+  bodies::DiskStore removed_;  // removed by remove_disks, for the output
   std::vector<bodies::Wall> walls_;
   contacts::LawTable laws_;
   geometry::PeriodicBox box_;
