@@ -5,6 +5,7 @@
 # ParaView (pvpython, in python3-paraview) with Xvfb, xauth (for xvfb-run) and Mesa's software
 # GL: the test tools.paraview opens the XDMF files in ParaView's readers and renders a PNG
 # without a display (Debian's ParaView renders through GLX only, hence Xvfb).
+# python3-pil: matplotlib's PillowWriter, for tools/plot_landslide.py --animate (a GIF).
 set -euo pipefail
 
 packages=(
@@ -16,7 +17,7 @@ packages=(
   libtomlplusplus-dev nlohmann-json3-dev libboost-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format
-  python3-h5py python3-numpy python3-scipy python3-matplotlib
+  python3-h5py python3-numpy python3-scipy python3-matplotlib python3-pil
   slurm-wlm munge shellcheck
   paraview python3-paraview xvfb xauth libgl1-mesa-dri
 )

@@ -77,8 +77,9 @@ add_test(NAME tools.paraview
                  --talus $<TARGET_FILE:talus> --mpiexec ${MPIEXEC_EXECUTABLE})
 set_tests_properties(tools.paraview PROPERTIES LABELS tools TIMEOUT 300 SKIP_RETURN_CODE 77
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
-# Pictures of a landslide run (tools/plot_landslide.py): histories and morphology drawn, bad
-# files refused.
+# Pictures of a landslide run (tools/plot_landslide.py): the phases found where a synthetic
+# run has them, histories, morphology (per-disk state datasets or positions) and the GIF drawn,
+# bad files refused.
 add_test(NAME tools.plot_landslide
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_plot_landslide.py)
 set_tests_properties(tools.plot_landslide PROPERTIES LABELS tools TIMEOUT 300)
