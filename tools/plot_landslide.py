@@ -26,13 +26,15 @@ after the failure:
 
 Why these thresholds: 10 steps is the code's own failure streak, so one step's spike
 (rigid contacts are impulsive) moves no boundary. 0.1 V separates a creep (speeds of v_lim to a
-few % of V) from the run-away: the mean speed climbs through it in a fraction of a second once
-the mass slides, and half the disks weakened (moved beyond D_c) means the mass as a whole has
-left its place even if the speed is still low. The floor 10 v_lim keeps a creep that stops
-(its own peak is low, so 0.1 V is below v_lim) from being called an avalanche. The peak of v_mean is a broad plateau (its
-argmax is not a stable time), so the propagation starts where the speed has left the plateau,
-0.9 V. A phase that does not happen (no failure; at rest before the avalanche; no decay before
-the run ends) has start and end null.
+few % of V) from the run-away; as a fraction of the run's own peak it needs no speed scale of
+the slope. Half the disks weakened (moved beyond D_c) means the mass as a whole has left its
+place even if the speed is still low; on the small slope's run the two agree to within a
+second (0.1 V at 18.95 s, half weakened at 19.90 s; docs/model.md). The floor 10 v_lim keeps a
+creep that stops (its own peak is low, so 0.1 V is below v_lim) from being called an
+avalanche. The peak of v_mean is a broad plateau (its argmax is not a stable time), so the
+propagation starts where the speed has left the plateau, 0.9 V. A phase that does not happen
+(no failure; at rest before the avalanche; no decay before the run ends) has start and end
+null.
 
 Writes
   OUT_PREFIX.histories.png  the Fig. 5.11 measures against time: the water level, the forces
@@ -42,9 +44,10 @@ Writes
       phase's first frame and the last; --frames picks frame indices): disks coloured by layer
       (their material, "<m>~weakened" counted as m), tinted blue by their submerged area
       fraction, darkened when beyond D_c; the wall lines (SR red) and the water table.
-  OUT_PREFIX.phases.json    {"rule", "v_lim", "peak_mean_speed", "at_rest", "phases": [{name,
-      start, end, h_w_start, v_max_peak, v_mean_peak, v_front_peak}], "frames": [{index, time,
-      h_w, phase, submerged, beyond_dc, state}]} (times s, lengths m, speeds m/s).
+  OUT_PREFIX.phases.json    {"run", "rule", "v_lim", "dc", "peak_mean_speed", "at_rest",
+      "phases": [{name, start, end, h_w_start, v_max_peak, v_mean_peak, v_front_peak}],
+      "frames": [{index, time, h_w, phase, submerged, beyond_dc, state}]} (times s, lengths m,
+      speeds m/s).
   OUT_PREFIX.morphology.gif with --animate: the frames (at most --max-frames, evenly
       subsampled, the last always in), time, h_w and phase in each title.
 
@@ -59,7 +62,7 @@ The water table is the line parallel to SR's chord (its first to its last point)
 side of the disks' mean position in frame 0), as the code places it. SR is the wall of
 parameters/walls whose attribute role is "rupture_surface"; the run files do not store a role
 (docs/output.md lists shape, material, normal, points), so without one the wall named "SR" is
-taken (the cross-sections' name for it); with neither, no water table is drawn.
+taken (the shipped cross-sections name it so); with neither, no water table is drawn.
 
 Prints the phase boundaries (time and h_w) and, for each morphology frame, the counts of
 submerged and beyond-D_c disks. OUT_PREFIX defaults to RUN without .h5. Exit 2 with a message

@@ -8,12 +8,15 @@ A synthetic run file in the layout of `talus run` of a [landslide] (observables/
 summary/landslide, parameters/scene and walls, particles/disks) whose mean-speed history has
 its phases by construction: at rest until t = 10 s, a creep from 0.05 to 1 m/s until 15 s (the
 peak is 10 m/s, so 0.1 x peak is reached at 15 s), the acceleration to the peak at 20 s, a
-plateau to 22 s, the decay to rest at 30 s (0.9 x peak left at 22.8 s), at rest after (the
-deposit 200 steps after the first below the failure limit, 31.97 s). Checked: the boundaries found within two steps of these,
-also without a summary (the failure recomputed) and with the weakened-disk count passing half
-first; a run that never fails is static; the per-disk datasets slip, submerged, weakened used
-when present (their counts, not the positions'), the positions when absent; the GIF's frame
-count; the water table from the wall named SR; bad input refused with exit 2 naming the file.
+plateau to 22 s, with spikes of 3 steps in each of these phases that no boundary may follow, the decay to rest at 30 s (0.9 x peak left at 22.8 s), at rest after (the
+deposit 200 steps after the first below the failure limit, 31.97 s). Checked: the boundaries
+found within two steps of these, also without a summary (the failure recomputed) and with the
+weakened-disk count passing half first; a run that never fails is static; a creep that stops
+has no avalanche, a run cut while accelerating no propagation; the per-disk datasets slip,
+submerged, weakened used when present (their counts, not the positions'), the positions when
+absent; one panel per frame; the GIF's frame count; the water table parallel to SR from the
+wall named SR (or the one with role rupture_surface); bad input refused with exit 2 naming the
+file.
 """
 import importlib.util
 import json
@@ -53,9 +56,15 @@ rest_steps = 200
 """
 
 
+# Spikes a few steps long (rigid contacts are impulsive), which no boundary may follow: in the
+# static phase above the failure limit, in the creep above 0.1 x peak, on the plateau below
+# 0.9 x peak.
+SPIKES = [(5.0, 1.0), (12.0, 5.0), (21.0, 5.0)]   # (start, v_mean), each 3 steps
+
+
 def mean_speed(t):
-    """The constructed v_mean (m/s): creep, acceleration, plateau, decay, rest."""
-    return np.select(
+    """The constructed v_mean (m/s): creep, acceleration, plateau, decay, rest, and SPIKES."""
+    v = np.select(
         [t < T_FAIL, t < T_AVALANCHE, t < T_PEAK, t < T_PLATEAU, t < T_STOP],
         [0.0,
          0.05 + (0.1 * PEAK - 0.05) * (t - T_FAIL) / (T_AVALANCHE - T_FAIL),
@@ -63,6 +72,9 @@ def mean_speed(t):
          PEAK,
          PEAK * (T_STOP - t) / (T_STOP - T_PLATEAU)],
         0.0)
+    for start, value in SPIKES:
+        v[(t > start - 1e-9) & (t < start + 3 * DT - 1e-9)] = value
+    return v
 
 
 def write_run(path, summary=True, per_disk=True, half_weakened_at=18.0, fails=True):
@@ -162,8 +174,8 @@ class PlotLandslide(unittest.TestCase):
         self.assertAlmostEqual(av["v_mean_peak"], PEAK, places=9)
         self.assertAlmostEqual(av["v_max_peak"], 2 * PEAK, places=9)
         self.assertAlmostEqual(av["h_w_start"], 12.0 * T_AVALANCHE / 40.0, delta=0.01)
-        # The static phase's peak is the tiny pre-failure speed (0 by construction).
-        self.assertEqual(js["phases"][0]["v_mean_peak"], 0.0)
+        # The static phase's peak is its spike's.
+        self.assertEqual(js["phases"][0]["v_mean_peak"], SPIKES[0][1])
         # v_lim = 0.01 sqrt(9.81 x 0.8), from the scene and the radii.
         self.assertAlmostEqual(js["v_lim"], V_LIM, places=12)
         # Printed: each boundary with its time and water level.
@@ -239,6 +251,18 @@ class PlotLandslide(unittest.TestCase):
                                            and p["start"] <= fr["time"] + 1e-9][-1])
         self.assertEqual(frames[-1]["beyond_dc"], N_DISKS // 2)
         self.assertIn(f"submerged {N_DISKS} (datasets)", r.stdout)
+
+    def test_slip_used_without_weakened(self):
+        run = os.path.join(self.dir, "ls.h5")
+        built = write_run(run)
+        with h5py.File(run, "a") as f:
+            del f["particles/disks/weakened"]
+            # Only the first 7 disks have slipped, whatever the positions say.
+            slip = f["particles/disks/slip/value"]
+            slip[-1] = np.where(np.arange(N_DISKS) < 7, 2 * built["slide"][-1], 0.0)
+        _, js = self.run_tool(run, "--frames", "-1")
+        self.assertEqual(js["frames"][0]["beyond_dc"], 7)
+        self.assertEqual(js["frames"][0]["state"], "datasets")
 
     def test_positions_used_when_the_datasets_are_absent(self):
         run = os.path.join(self.dir, "ls.h5")
