@@ -491,7 +491,8 @@ class Landslide final : public Protocol {
                              {"failure_water_level", fail_level_},
                              {"peak_max_speed", peak_max_},
                              {"peak_mean_speed", peak_mean_},
-                             {"run_out", front_ - front0_}},
+                             {"run_out", front_ - front0_},
+                             {"deposit_time", deposit_time_}},
                             {});
   }
 

@@ -83,3 +83,7 @@ set_tests_properties(tools.paraview PROPERTIES LABELS tools TIMEOUT 300 SKIP_RET
 add_test(NAME tools.plot_landslide
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_plot_landslide.py)
 set_tests_properties(tools.plot_landslide PROPERTIES LABELS tools TIMEOUT 300)
+# Synthetic accelerograms for [landslide.earthquake] (tools/accelerogram.py) and the shipped one.
+add_test(NAME tools.accelerogram
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_accelerogram.py)
+set_tests_properties(tools.accelerogram PROPERTIES LABELS tools TIMEOUT 300)
