@@ -403,6 +403,13 @@ class Landslide final : public Protocol {
 
   bool after_step(solver::Simulation& sim) override {
     measure(sim);
+    if (!(mass_ > 0)) {
+      std::ostringstream os;
+      os << "no disk is left at t = " << sim.time() << " s (the erosion removed all "
+         << static_cast<std::int64_t>(eroded_[0]) << "): the run ends";
+      log::info(os.str());
+      return true;
+    }
     // Failure: the mass's mean speed above the limit for kFailureSteps steps in a row (a few
     // loose disks, or the first step's settling of the contacts, are not a failure); dated at
     // the first of them.
@@ -575,14 +582,19 @@ class Landslide final : public Protocol {
     if (sim.coupling()) sim.coupling()->max(mx, 2);
     v_rms_ = s[0] > 0 ? std::sqrt(s[1] / s[0]) : 0;
     v_mean_ = s[0] > 0 ? s[2] / s[0] : 0;
-    centre_ = s[0] > 0 ? Vec2(s[3] / s[0], s[4] / s[0]) : Vec2::Zero();
+    if (s[0] > 0) centre_ = Vec2(s[3] / s[0], s[4] / s[0]);
     weakened_ = s[5];
     submerged_ = s[6];
     u_sr_ = s[7];
     v_max_ = mx[0];
+    mass_ = s[0];
     const Real dt = sim.time() - prev_time_;
-    v_front_ = dt > 0 ? (mx[1] - prev_front_) / dt : 0;
-    prev_front_ = front_ = mx[1];
+    if (mass_ > 0) {  // no disk left (all eroded): the front and the centre stay where they were
+      v_front_ = dt > 0 ? (mx[1] - prev_front_) / dt : 0;
+      prev_front_ = front_ = mx[1];
+    } else {
+      v_front_ = 0;
+    }
     prev_time_ = sim.time();
     // Contact forces on the lines in their frames: the disks push the line along -n.
     for (std::size_t l = 0; l < 3; ++l) {
@@ -605,7 +617,7 @@ class Landslide final : public Protocol {
   double local_u_ = 0, local_submerged_ = 0;
   Real u_sr_ = 0, forces_[3][2] = {{0, 0}, {0, 0}, {0, 0}};
   Real v_rms_ = 0, v_mean_ = 0, v_max_ = 0, v_front_ = 0, front_ = 0, front0_ = 0;
-  Real prev_front_ = 0, prev_time_ = 0;
+  Real prev_front_ = 0, prev_time_ = 0, mass_ = 0;
   Vec2 centre_ = Vec2::Zero();
   Real weakened_ = 0, submerged_ = 0;
   Real fail_time_ = -1, fail_level_ = 0, peak_max_ = 0, peak_mean_ = 0;

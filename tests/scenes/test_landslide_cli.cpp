@@ -676,8 +676,7 @@ TEST(LandslideCli, EarthquakeErosionAndWeakeningProblemsAreInputErrors) {
       {"[landslide.erosion]\ntime = [0.0]\nx_min = [2.0]\nx_max = [1.0]\ny_min = [0.0]\ny_max = "
        "[1.0]\n",
        "the window of row 1 is empty"},
-      {"[landslide.erosion]\ntime = [0.0]\nx_min = [0.0]\nx_max = [1.0]\ny_min = [0.0]\n",
-       "y_max"},
+      {"[landslide.erosion]\ntime = [0.0]\nx_min = [0.0]\nx_max = [1.0]\ny_min = [0.0]\n", "y_max"},
   };
   for (const Case& c : cases) {
     std::ofstream(dir / "bad.toml") << kInclineScene << c.extra;
@@ -779,5 +778,17 @@ TEST(LandslideCli, ErosionRemovesTheDisksEnteringItsWindowAtOneAndTwoRanksAndRes
   r = shell(std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/compare_runs.py " +
             two.string() + " " + (dir / "part" / "talus.h5").string());
   EXPECT_EQ(r.status, 0) << r.output;
+  // A window over the whole column: the run ends when no disk is left, every row eroded.
+  r = shell("cd " + dir.string() + " && " + kTalus + run +
+            " --set 'landslide.erosion.x_min=[-1.0, -1.0]' -o all");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("no disk is left at t = 0.021 s (the erosion removed all " +
+                          std::to_string(slope.radius.size()) + ")"),
+            std::string::npos)
+      << r.output;
+  const auto all = frame_series(dir / "all" / "talus.h5", "eroded");
+  ASSERT_FALSE(all.empty());
+  EXPECT_EQ(all.back().size(), slope.radius.size());
+  for (double e : all.back()) EXPECT_EQ(e, 1.0);
   fs::remove_all(dir);
 }
