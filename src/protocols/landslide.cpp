@@ -356,7 +356,9 @@ class Landslide final : public Protocol {
         if (target > now) mat[k] = weak_.twin[static_cast<std::size_t>(b)][target];
       }
       Vec2 f = -d.mass()[k] * base_acc_;
-      if (!weak_.full(mat[k]) && spec_.unit_weight > 0) {
+      // A table at or below SR (h_w <= 0) is a dry slope: the disks resting on SR, a hair
+      // into it, get no buoyancy from their slivers below it.
+      if (!weak_.full(mat[k]) && spec_.unit_weight > 0 && level_ > 0) {
         const Real below = level_ - (d.position()[k] - sr.a).dot(sr.n);
         const Real area = geometry::disk_area_below(d.radius()[k], below);
         if (area > 0) {
@@ -391,7 +393,7 @@ class Landslide final : public Protocol {
       const Vec2& x = d.position()[i];
       const Real r = d.radius()[i];
       v[0][k] = (x - slope_.position[static_cast<std::size_t>(d.global_id()[i])]).norm();
-      v[1][k] = removed
+      v[1][k] = removed || !(level_ > 0)
                     ? 0.0
                     : geometry::disk_area_below(r, level_ - (x - sr.a).dot(sr.n)) / (kPi * r * r);
       v[2][k] = static_cast<double>(weak_.level[static_cast<std::size_t>(d.material()[i])]) /
