@@ -82,3 +82,8 @@ set_tests_properties(tools.paraview PROPERTIES LABELS tools TIMEOUT 300 SKIP_RET
 add_test(NAME tools.plot_landslide
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_plot_landslide.py)
 set_tests_properties(tools.plot_landslide PROPERTIES LABELS tools TIMEOUT 300)
+# The full slope's toe (tools/toe_stability.py: limit equilibrium; tools/slope_hold.py: where a
+# prepared slope moves in its hold) on closed forms and a synthetic prepared slope.
+add_test(NAME tools.toe_stability
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_toe_stability.py)
+set_tests_properties(tools.toe_stability PROPERTIES LABELS tools TIMEOUT 300)
