@@ -2,7 +2,7 @@
 """Where a prepared slope moves during its hold (talus prepare of a [slope]; issue 18).
 
     tools/slope_hold.py PREPARED.slope.h5 [--run PREPARED.slope.settle.h5] [--frame -1]
-                        [--bins 0 ...] [--png OUT.png] [--json OUT.json]
+                        [--bins 0 ...] [--series] [--png OUT.png] [--json OUT.json]
 
 The prepared file holds the disks where the bonds were made (the hold's start); the settling
 run (default: PREPARED with .settle.h5) has the frames of the hold. For the chosen frame
@@ -12,7 +12,9 @@ per band of s the median u_s and u_n per layer, the bonds with each wall line by
 each line's contact force on the mass in the line's frame (N normal, T along it from its
 first point to its last) and the axial force of the slab (what the mass upslope of a cut
 across the bedding pushes on the mass below it, along the slope) at a few cuts, at the first
-contact snapshot of the hold and at the chosen frame. `--png` draws
+contact snapshot of the hold and at the chosen frame; `--series` adds their history over the
+hold (every contact snapshot with a frame), with SR's T/N and intact bonds and the median
+speed down the slope. `--png` draws
 u_s and u_n along s (median per 10 m band, per layer) and the disks coloured by |u|.
 Needs h5py, numpy (matplotlib for --png).
 """
@@ -74,12 +76,44 @@ def axial_force(contacts, position, toe, t, cuts):
     return out
 
 
+def series(run_path, x0, names, walls, toe, t, bonds_step, cuts):
+    """Per contact snapshot from the bonds on (with a frame at its step): the hold's steps,
+    the axial force at the cuts, BF's N and T, SR's T/N and intact bonds, the median speed
+    down the slope and the median displacement since the bonds; printed and returned."""
+    rows = []
+    with talus_h5.Run(run_path) as run:
+        steps = list(run.frame_steps()[0])
+        for k in range(len(run.contact_frames())):
+            c = run.contacts(k)
+            if c["step"] < bonds_step or c["step"] not in steps:
+                continue
+            fr = run.frame(steps.index(c["step"]))
+            ax_f = axial_force(c, fr["position"], toe, t, cuts)
+            lf = line_forces(c, names, walls)
+            row = {"hold_step": c["step"] - bonds_step, "time": c["time"],
+                   "axial": [v[0] for v in ax_f], "BF_N": lf["BF"]["N"], "BF_T": lf["BF"]["T"],
+                   "SR_T_over_N": -lf["SR"]["T"] / lf["SR"]["N"],
+                   "SR_intact": lf["SR"]["bonds"].get("intact", 0),
+                   "v_s_median": float(np.median(fr["velocity"] @ t)),
+                   "u_median": float(np.median(np.linalg.norm(fr["position"] - x0, axis=1)))}
+            rows.append(row)
+    print("  hold series: step, axial force (MN/m) at s = " + " ".join(f"{c:.0f}" for c in cuts) +
+          ", BF N T (MN/m), SR T/N, SR intact bonds, median v_s (m/s), median |u| (m)")
+    for r in rows:
+        print(f"    {r['hold_step']:5d}  " + " ".join(f"{v / 1e6:6.1f}" for v in r["axial"]) +
+              f"  BF {r['BF_N'] / 1e6:6.1f} {r['BF_T'] / 1e6:6.1f}  SR {r['SR_T_over_N']:.3f}"
+              f" {r['SR_intact']:4d}  v {r['v_s_median']:.3f}  u {r['u_median']:.3f}")
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("prepared")
     ap.add_argument("--run")
     ap.add_argument("--frame", type=int, default=-1)
     ap.add_argument("--bins", type=float, nargs="+", default=list(DEFAULT_BINS))
+    ap.add_argument("--series", action="store_true",
+                    help="also the hold's history at every contact snapshot")
     ap.add_argument("--png")
     ap.add_argument("--json")
     a = ap.parse_args()
@@ -145,6 +179,8 @@ def main():
             if v["contacts"]:
                 print(f"    {name}: {v['contacts']} contacts, N {v['N'] / 1e6:.1f} MN/m, T "
                       f"{v['T'] / 1e6:.1f} MN/m, bonds {v['bonds']}")
+    if a.series:
+        res["series"] = series(run_path, x0, names, walls, toe, t, settling_steps, cuts)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(res, f, indent=1)

@@ -372,8 +372,9 @@ def ramp_mechanisms(sec, gamma, nu, h_w, sr, layer, rough, factor_sr):
     return best
 
 
-def toe_level(sec, gamma, nu, h_w, layer, sr, bf, ramps, factor_sr):
-    """The estimates at one water level (a dict; forces in N/m)."""
+def toe_level(sec, gamma, nu, h_w, layer, sr, bf, ramps, factor_sr, capacity=None):
+    """The estimates at one water level (a dict; forces in N/m); `capacity`, a toe capacity
+    measured in a simulation (N/m), gives fs_measured = capacity / brittle demand."""
     brittle = Strength(math.degrees(math.atan(sr.tan)), 0.0)
     row = {"h_w": h_w}
     row["fs_infinite"] = infinite_slope_fs(sec, gamma, nu, h_w, sr, True)
@@ -392,19 +393,24 @@ def toe_level(sec, gamma, nu, h_w, layer, sr, bf, ramps, factor_sr):
                                                            True, factor_sr)
     row["fs_toe"] = min(v for k, v in row.items()
                         if k in ("fs_compression_brittle", "fs_bf", "fs_ramp"))
+    if capacity is not None:
+        row["fs_measured"] = capacity / d_0 if d_0 > 0 else math.inf
     return row
 
 
-def analyse(doc, water, gamma, nu, layer, sr, bf, ramps=True, factor_sr=False, critical=False):
+def analyse(doc, water, gamma, nu, layer, sr, bf, ramps=True, factor_sr=False, critical=False,
+            capacity=None):
     """Every estimate at each water level; with `critical`, the water level at which the
-    smallest brittle-SR factor of the toe is 1 (bisection, 0.1 m)."""
+    smallest brittle-SR factor of the toe is 1 (bisection, 0.1 m), and with a measured
+    `capacity` (N/m) the level at which it equals the brittle demand."""
     sec = Section(doc)
     out = {"theta_deg": math.degrees(sec.theta), "thickness_m": sec.thickness,
            "sr_length_m": sec.l_sr, "bf_length_m": sec.l_bf,
            "bf_angle_deg": math.degrees(math.atan2(sec.t_bf[1], sec.t_bf[0])),
            "mass_area_m2": abs(area(sec.mass)), "levels": []}
     for h_w in water:
-        out["levels"].append(toe_level(sec, gamma, nu, h_w, layer, sr, bf, ramps, factor_sr))
+        out["levels"].append(toe_level(sec, gamma, nu, h_w, layer, sr, bf, ramps, factor_sr,
+                                       capacity))
     if critical:
         def fs(h):
             return toe_level(sec, gamma, nu, h, layer, sr, bf, ramps, factor_sr)["fs_toe"]
@@ -419,6 +425,20 @@ def analyse(doc, water, gamma, nu, layer, sr, bf, ramps=True, factor_sr=False, c
                 mid = 0.5 * (lo + hi)
                 lo, hi = (mid, hi) if fs(mid) >= 1 else (lo, mid)
             out["critical_h_w"] = 0.5 * (lo + hi)
+    if critical and capacity is not None:
+        def excess(h):                    # brittle demand less the measured capacity
+            return slab_demand(sec, gamma, nu, h, sr, False)[0] - capacity
+
+        lo, hi = 0.0, sec.thickness
+        if excess(lo) > 0:
+            out["critical_h_w_measured"] = 0.0
+        elif excess(hi) <= 0:
+            out["critical_h_w_measured"] = math.inf
+        else:
+            while hi - lo > 0.01:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if excess(mid) <= 0 else (lo, mid)
+            out["critical_h_w_measured"] = 0.5 * (lo + hi)
     return out
 
 
@@ -439,9 +459,14 @@ def report(res, name):
               f"up BF F {fmt(r['fs_bf'])} {r['mech_bf']}")
         if "fs_ramp" in r:
             print(f"      ramp F {fmt(r['fs_ramp'])} {r['mech_ramp']}")
-        print(f"      smallest: {fmt(r['fs_toe'])}")
+        print(f"      smallest: {fmt(r['fs_toe'])}" +
+              (f"; measured capacity: FS {fmt(r['fs_measured'])}" if "fs_measured" in r
+               else ""))
     if "critical_h_w" in res:
         print(f"  the toe's smallest FS is 1 at h_w = {res['critical_h_w']:.1f} m")
+    if "critical_h_w_measured" in res:
+        print(f"  the measured capacity equals the brittle demand at h_w = "
+              f"{res['critical_h_w_measured']:.1f} m")
 
 
 def self_test():
@@ -492,6 +517,8 @@ def main():
                     help="the wedges' F divides SR's strength too (global F)")
     ap.add_argument("--critical", action="store_true",
                     help="also the water level at which the toe's smallest FS is 1")
+    ap.add_argument("--capacity", type=float,
+                    help="a toe capacity measured in a simulation (N/m): its FS, critical h_w")
     ap.add_argument("--json")
     ap.add_argument("--self-test", action="store_true")
     a = ap.parse_args()
@@ -505,7 +532,7 @@ def main():
     gamma = a.nu * a.density * 9.81
     res = analyse(doc, a.water, gamma, a.nu, Strength(a.layer_phi, a.layer_c),
                   Strength(a.sr_phi, a.sr_c), Strength(a.bf_phi, a.bf_c), not a.no_ramps,
-                  a.factor_sr, a.critical)
+                  a.factor_sr, a.critical, a.capacity)
     res["unit_weight"] = gamma
     report(res, a.cross_section)
     if a.json:
