@@ -76,10 +76,11 @@ def axial_force(contacts, position, toe, t, cuts):
     return out
 
 
-def series(run_path, x0, names, walls, toe, t, bonds_step, cuts):
+def series(run_path, x0, names, walls, toe, t, bonds_step, cuts, bins):
     """Per contact snapshot from the bonds on (with a frame at its step): the hold's steps,
     the axial force at the cuts, BF's N and T, SR's T/N and intact bonds, the median speed
-    down the slope and the median displacement since the bonds; printed and returned."""
+    down the slope, the median displacement since the bonds, and SR's bonds no longer intact
+    per band of s (of the disks' s where the bonds were made); printed and returned."""
     rows = []
     with talus_h5.Run(run_path) as run:
         steps = list(run.frame_steps()[0])
@@ -96,6 +97,11 @@ def series(run_path, x0, names, walls, toe, t, bonds_step, cuts):
                    "SR_intact": lf["SR"]["bonds"].get("intact", 0),
                    "v_s_median": float(np.median(fr["velocity"] @ t)),
                    "u_median": float(np.median(np.linalg.norm(fr["position"] - x0, axis=1)))}
+            on_sr = c["body_j"] == -1 - names.index("SR")
+            s_sr = (x0[c["body_i"][on_sr]] - toe) @ t
+            lost = c["bond"][on_sr] != 1
+            row["SR_lost_by_band"] = [int(v) for v in np.histogram(s_sr[lost], bins=bins)[0]]
+            row["SR_contacts_by_band"] = [int(v) for v in np.histogram(s_sr, bins=bins)[0]]
             rows.append(row)
     print("  hold series: step, axial force (MN/m) at s = " + " ".join(f"{c:.0f}" for c in cuts) +
           ", BF N T (MN/m), SR T/N, SR intact bonds, median v_s (m/s), median |u| (m)")
@@ -103,6 +109,12 @@ def series(run_path, x0, names, walls, toe, t, bonds_step, cuts):
         print(f"    {r['hold_step']:5d}  " + " ".join(f"{v / 1e6:6.1f}" for v in r["axial"]) +
               f"  BF {r['BF_N'] / 1e6:6.1f} {r['BF_T'] / 1e6:6.1f}  SR {r['SR_T_over_N']:.3f}"
               f" {r['SR_intact']:4d}  v {r['v_s_median']:.3f}  u {r['u_median']:.3f}")
+    print("  SR bonds lost per band of s (" +
+          ", ".join(f"[{lo:.0f}, {hi:.0f})" for lo, hi in zip(bins[:-1], bins[1:])) + "):")
+    for r in rows:
+        print(f"    {r['hold_step']:5d}  " +
+              " ".join(f"{a}/{b}" for a, b in zip(r["SR_lost_by_band"],
+                                                   r["SR_contacts_by_band"])))
     return rows
 
 
@@ -180,7 +192,8 @@ def main():
                 print(f"    {name}: {v['contacts']} contacts, N {v['N'] / 1e6:.1f} MN/m, T "
                       f"{v['T'] / 1e6:.1f} MN/m, bonds {v['bonds']}")
     if a.series:
-        res["series"] = series(run_path, x0, names, walls, toe, t, settling_steps, cuts)
+        res["series"] = series(run_path, x0, names, walls, toe, t, settling_steps, cuts,
+                               a.bins)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(res, f, indent=1)
