@@ -4,6 +4,7 @@
     tools/toe_stability.py CROSS_SECTION.geojson [--water 0 22.5 ...] [--nu 0.835]
                            [--density 2600] [--layer-phi 38.5] [--layer-c 88e3]
                            [--sr-phi 16.7] [--sr-c 30e3] [--bf-phi 35] [--bf-c 70e3]
+                           [--no-ramps] [--factor-sr] [--critical] [--capacity C]
                            [--json OUT.json]
     tools/toe_stability.py --self-test
 
@@ -42,6 +43,12 @@ eq. 5.9):
      (flats), which the simulations show (docs/notes/2026-12-24-full-slope-stability.md).
    The factor of safety of the toe is capacity / demand for "compression" and F for the
    wedges.
+
+`--critical` adds the water level at which the smallest of these (SR brittle) is 1;
+`--capacity C` a toe capacity measured in a run (N/m; tools/slope_hold.py --series: the
+slab's axial force near the toe where it saturates), its factor C / brittle demand and the
+water level at which the two are equal. docs/notes/2026-12-24-full-slope-stability.md has
+the numbers for the shipped and alternative cross-sections.
 
 Strengths default to the thesis's Tables 5.1 (layers, peak: phi* 38.5 deg, c 88 kN/m) and 5.2
 (SR: 16.7 deg, 30 kPa; BF: 35 deg, 70 kPa); the unit weight is nu rho g with the prepared
