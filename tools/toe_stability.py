@@ -2,7 +2,8 @@
 """Limit equilibrium of a landslide cross-section's toe (thesis chapter 5, issue 18).
 
     tools/toe_stability.py CROSS_SECTION.geojson [--water 0 22.5 ...] [--nu 0.835]
-                           [--density 2600] [--layer-phi 38.5] [--layer-c 88e3]
+                           [--density 2600] [--layer-phi 38.5] [--layer-c 88e3 |
+                           --layer-peak SIGMA1 P]
                            [--sr-phi 16.7] [--sr-c 30e3] [--bf-phi 35] [--bf-c 70e3]
                            [--no-ramps] [--factor-sr] [--critical] [--capacity C]
                            [--json OUT.json]
@@ -515,6 +516,9 @@ def main():
     ap.add_argument("--density", type=float, default=2600.0)
     ap.add_argument("--layer-phi", type=float, default=38.5)
     ap.add_argument("--layer-c", type=float, default=88e3)
+    ap.add_argument("--layer-peak", type=float, nargs=2, metavar=("SIGMA1", "P"),
+                    help="the layers' cohesion from one biaxial peak sigma1 at confinement p "
+                         "(N/m) and --layer-phi: c = (sigma1 - K_p p) / (2 sqrt(K_p))")
     ap.add_argument("--sr-phi", type=float, default=16.7)
     ap.add_argument("--sr-c", type=float, default=30e3)
     ap.add_argument("--bf-phi", type=float, default=35.0)
@@ -537,6 +541,12 @@ def main():
     with open(a.cross_section) as f:
         doc = json.load(f)
     gamma = a.nu * a.density * 9.81
+    if a.layer_peak:
+        sin = math.sin(math.radians(a.layer_phi))
+        kp = (1 + sin) / (1 - sin)
+        a.layer_c = (a.layer_peak[0] - kp * a.layer_peak[1]) / (2 * math.sqrt(kp))
+        print(f"layers: phi* {a.layer_phi:g} deg, c {a.layer_c / 1e3:.1f} kN/m from the peak "
+              f"sigma1 {a.layer_peak[0] / 1e6:.3f} MN/m at p {a.layer_peak[1] / 1e6:.3f} MN/m")
     res = analyse(doc, a.water, gamma, a.nu, Strength(a.layer_phi, a.layer_c),
                   Strength(a.sr_phi, a.sr_c), Strength(a.bf_phi, a.bf_c), not a.no_ramps,
                   a.factor_sr, a.critical, a.capacity)
