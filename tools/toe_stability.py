@@ -3,7 +3,7 @@
 
     tools/toe_stability.py CROSS_SECTION.geojson [--water 0 22.5 ...] [--nu 0.835]
                            [--density 2600] [--layer-phi 38.5] [--layer-c 88e3 |
-                           --layer-peak SIGMA1 P]
+                           --layer-peak SIGMA1 P [SIGMA1 P]]
                            [--sr-phi 16.7] [--sr-c 30e3] [--bf-phi 35] [--bf-c 70e3]
                            [--no-ramps] [--factor-sr] [--critical] [--capacity C]
                            [--json OUT.json]
@@ -477,6 +477,19 @@ def report(res, name):
               f"{res['critical_h_w_measured']:.1f} m")
 
 
+def layer_from_peaks(pairs, phi_deg):
+    """Mohr-Coulomb (phi* in degrees, c in N/m) from biaxial peaks [(sigma1, p), ...] (N/m):
+    sigma1 = K_p p + 2 c sqrt(K_p); one pair takes phi_deg, two give both."""
+    if len(pairs) == 2:
+        (s_a, p_a), (s_b, p_b) = pairs
+        kp = (s_b - s_a) / (p_b - p_a)
+        phi_deg = math.degrees(math.asin((kp - 1) / (kp + 1)))
+    sin = math.sin(math.radians(phi_deg))
+    kp = (1 + sin) / (1 - sin)
+    s_a, p_a = pairs[0]
+    return phi_deg, (s_a - kp * p_a) / (2 * math.sqrt(kp))
+
+
 def self_test():
     """Checks against closed forms: an infinite slope, a block up an incline."""
     import cross_section
@@ -505,6 +518,12 @@ def self_test():
     cap = compression_capacity(sec, g, 0.835, 0.0, lay)
     want = g * math.cos(th) * kp * 50 ** 2 / 2 + 2 * 88e3 * math.sqrt(kp) * 50
     assert abs(cap - want) < 1e-6 * want, (cap, want)
+    # Two biaxial peaks on a known envelope give it back.
+    kp, c = (1 + math.sin(phi)) / (1 - math.sin(phi)), 88e3
+    env = [(kp * p + 2 * c * math.sqrt(kp), p) for p in (0.25e6, 1e6)]
+    phi2, c2 = layer_from_peaks(env, 0.0)
+    assert abs(phi2 - 38.5) < 1e-9 and abs(c2 - c) < 1e-6, (phi2, c2)
+    assert abs(layer_from_peaks(env[:1], 38.5)[1] - c) < 1e-6
     print("toe_stability: self-test passed")
 
 
@@ -516,9 +535,9 @@ def main():
     ap.add_argument("--density", type=float, default=2600.0)
     ap.add_argument("--layer-phi", type=float, default=38.5)
     ap.add_argument("--layer-c", type=float, default=88e3)
-    ap.add_argument("--layer-peak", type=float, nargs=2, metavar=("SIGMA1", "P"),
-                    help="the layers' cohesion from one biaxial peak sigma1 at confinement p "
-                         "(N/m) and --layer-phi: c = (sigma1 - K_p p) / (2 sqrt(K_p))")
+    ap.add_argument("--layer-peak", type=float, nargs="+", metavar="SIGMA1 P",
+                    help="the layers' strength from biaxial peaks: one pair sigma1 p (N/m) "
+                         "gives c with --layer-phi, two pairs give phi and c")
     ap.add_argument("--sr-phi", type=float, default=16.7)
     ap.add_argument("--sr-c", type=float, default=30e3)
     ap.add_argument("--bf-phi", type=float, default=35.0)
@@ -542,11 +561,13 @@ def main():
         doc = json.load(f)
     gamma = a.nu * a.density * 9.81
     if a.layer_peak:
-        sin = math.sin(math.radians(a.layer_phi))
-        kp = (1 + sin) / (1 - sin)
-        a.layer_c = (a.layer_peak[0] - kp * a.layer_peak[1]) / (2 * math.sqrt(kp))
-        print(f"layers: phi* {a.layer_phi:g} deg, c {a.layer_c / 1e3:.1f} kN/m from the peak "
-              f"sigma1 {a.layer_peak[0] / 1e6:.3f} MN/m at p {a.layer_peak[1] / 1e6:.3f} MN/m")
+        if len(a.layer_peak) not in (2, 4):
+            ap.error("--layer-peak takes one or two pairs SIGMA1 P")
+        pairs = list(zip(a.layer_peak[0::2], a.layer_peak[1::2]))
+        a.layer_phi, a.layer_c = layer_from_peaks(pairs, a.layer_phi)
+        print(f"layers: phi* {a.layer_phi:.2f} deg, c {a.layer_c / 1e3:.1f} kN/m from the peaks "
+              + ", ".join(f"sigma1 {s1 / 1e6:.3f} MN/m at p {p / 1e6:.3f} MN/m"
+                          for s1, p in pairs))
     res = analyse(doc, a.water, gamma, a.nu, Strength(a.layer_phi, a.layer_c),
                   Strength(a.sr_phi, a.sr_c), Strength(a.bf_phi, a.bf_c), not a.no_ramps,
                   a.factor_sr, a.critical, a.capacity)
