@@ -564,6 +564,15 @@ def main():
         if len(a.layer_peak) not in (2, 4):
             ap.error("--layer-peak takes one or two pairs SIGMA1 P")
         pairs = list(zip(a.layer_peak[0::2], a.layer_peak[1::2]))
+        sin = math.sin(math.radians(a.layer_phi))
+        kp_0 = (1 + sin) / (1 - sin)
+        for s1, p in pairs:        # against the envelope given (default: Table 5.1)
+            s1_0 = kp_0 * p + 2 * a.layer_c * math.sqrt(kp_0)
+            print(f"peak at p {p / 1e6:.3f} MN/m: sigma1 {s1 / 1e6:.3f} MN/m (phi "
+                  f"{math.degrees(math.asin((s1 - p) / (s1 + p))):.2f} deg); the envelope "
+                  f"{a.layer_phi:g} deg, {a.layer_c / 1e3:g} kN/m gives {s1_0 / 1e6:.3f} MN/m "
+                  f"(phi {math.degrees(math.asin((s1_0 - p) / (s1_0 + p))):.2f} deg): "
+                  f"deviator ratio {(s1 - p) / (s1_0 - p):.3f}")
         a.layer_phi, a.layer_c = layer_from_peaks(pairs, a.layer_phi)
         print(f"layers: phi* {a.layer_phi:.2f} deg, c {a.layer_c / 1e3:.1f} kN/m from the peaks "
               + ", ".join(f"sigma1 {s1 / 1e6:.3f} MN/m at p {p / 1e6:.3f} MN/m"
