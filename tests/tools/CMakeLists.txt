@@ -87,3 +87,8 @@ set_tests_properties(tools.plot_landslide PROPERTIES LABELS tools TIMEOUT 300)
 add_test(NAME tools.accelerogram
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_accelerogram.py)
 set_tests_properties(tools.accelerogram PROPERTIES LABELS tools TIMEOUT 300)
+# The full slope's toe (tools/toe_stability.py: limit equilibrium; tools/slope_hold.py: where a
+# prepared slope moves in its hold) on closed forms and a synthetic prepared slope.
+add_test(NAME tools.toe_stability
+         COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_toe_stability.py)
+set_tests_properties(tools.toe_stability PROPERTIES LABELS tools TIMEOUT 300)
