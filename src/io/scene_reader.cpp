@@ -1015,7 +1015,7 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
     error(loc_of(t->source()), path, "set steps > 0 or duration > 0 (the run has no length)");
   }
   real(*t, "tolerance", path, v.tolerance, gt(0));
-  choice(*t, "criterion", path, v.criterion, {"sum_n", "quad", "residual"});
+  choice(*t, "criterion", path, v.criterion, {"sum_n", "quad", "residual", "lmgc90"});
   real(*t, "residual_guard", path, v.residual_guard, ge(0));
   const bool max_ok = integer32(*t, "max_sweeps", path, v.max_sweeps, ge(1));
   if (integer32(*t, "min_sweeps", path, v.min_sweeps, ge(1)) && v.min_sweeps > v.max_sweeps &&

@@ -148,6 +148,7 @@ solver::NlgsSettings nlgs_settings(const SolverSpec& s) {
   solver::NlgsSettings nlgs;
   nlgs.criterion = s.criterion == "quad"       ? solver::Criterion::quad
                    : s.criterion == "residual" ? solver::Criterion::residual
+                   : s.criterion == "lmgc90"   ? solver::Criterion::lmgc90
                                                : solver::Criterion::sum_n;
   nlgs.tolerance = s.tolerance;
   nlgs.residual_guard = s.residual_guard;

@@ -265,6 +265,31 @@ Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies,
       .sum_n;
 }
 
+namespace {
+
+/// The exact local solution r* of contact c with the others frozen (the residual's).
+laws::LocalImpulse local_solution(const ContactSolve& c, const SolverBodies& bodies, bool roll) {
+  const Vec2 t = perp_cw(c.n);
+  const Vec2 dv = bodies.v[c.i] - bodies.v[c.j];
+  laws::LocalProblem p;
+  p.wnn = c.wnn;
+  p.wnt = c.wnt;
+  p.wtt = c.wtt;
+  p.wtr = c.wtr;
+  p.wrr = c.wrr;
+  p.un = dv.dot(c.n) - c.wnn * c.rn - c.wnt * c.rt + c.shift_n;
+  p.ut = dv.dot(t) + c.ri * bodies.w[c.i] + c.rj * bodies.w[c.j] - c.wtt * c.rt - c.wnt * c.rn -
+         c.wtr * c.rs + c.shift_t;
+  p.ur = bodies.w[c.i] - bodies.w[c.j] - c.wtr * c.rt - c.wrr * c.rs + c.shift_r;
+  p.mu = c.mu;
+  p.mu_r_l = c.mu_r_l;
+  p.na = c.na;
+  p.open_shift = c.open_shift;
+  return laws::solve_local(p, roll);
+}
+
+}  // namespace
+
 void Nlgs::residual_sums(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
                          bool rolling, double& num, double& den) {
   // Natural-map residual in the local W-norm: for each contact, the exact local solution
@@ -272,28 +297,53 @@ void Nlgs::residual_sums(const std::vector<ContactSolve>& contacts, const Solver
   num = 0;
   den = 0;
   for (const ContactSolve& c : contacts) {
-    const Vec2 t = perp_cw(c.n);
-    const Vec2 dv = bodies.v[c.i] - bodies.v[c.j];
-    laws::LocalProblem p;
-    p.wnn = c.wnn;
-    p.wnt = c.wnt;
-    p.wtt = c.wtt;
-    p.wtr = c.wtr;
-    p.wrr = c.wrr;
-    p.un = dv.dot(c.n) - c.wnn * c.rn - c.wnt * c.rt + c.shift_n;
-    p.ut = dv.dot(t) + c.ri * bodies.w[c.i] + c.rj * bodies.w[c.j] - c.wtt * c.rt - c.wnt * c.rn -
-           c.wtr * c.rs + c.shift_t;
-    p.ur = bodies.w[c.i] - bodies.w[c.j] - c.wtr * c.rt - c.wrr * c.rs + c.shift_r;
-    p.mu = c.mu;
-    p.mu_r_l = c.mu_r_l;
-    p.na = c.na;
-    p.open_shift = c.open_shift;
     const bool roll = rolling && c.mu_r_l > 0;
-    const laws::LocalImpulse r = laws::solve_local(p, roll);
+    const laws::LocalImpulse r = local_solution(c, bodies, roll);
     const Real dn = r.n - c.rn, dtt = r.t - c.rt, ds = (roll ? r.s : 0.0) - c.rs;
     num += w_norm2(c, dn, dtt, ds);
     den += w_norm2(c, c.rn, c.rt, c.rs);
   }
+}
+
+void Nlgs::lmgc90_sums(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+                       bool rolling, Lmgc90Sums& s) {
+  s = Lmgc90Sums{};
+  for (const ContactSolve& c : contacts) {
+    const bool roll = rolling && c.mu_r_l > 0;
+    const laws::LocalImpulse r = local_solution(c, bodies, roll);
+    const Real rs = roll ? r.s : 0.0;
+    // W r (normal, tangential components) of the current impulse and of the local solution;
+    // the discrepancy of the local velocities Dv = W (r - r*), the rolling coupling included.
+    const Real wr_n = c.wnn * c.rn + c.wnt * c.rt,
+               wr_t = c.wnt * c.rn + c.wtt * c.rt + c.wtr * c.rs;
+    const Real ws_n = c.wnn * r.n + c.wnt * r.t, ws_t = c.wnt * r.n + c.wtt * r.t + c.wtr * rs;
+    const Real dv_n = wr_n - ws_n, dv_t = wr_t - ws_t;
+    const Real mean_n = 0.5 * (c.rn + r.n), mean_t = 0.5 * (c.rt + r.t);
+    const Real rr = mean_n * mean_n + mean_t * mean_t;
+    const Real dvdv = dv_n * dv_n + dv_t * dv_t;
+    s.change += w_norm2(c, c.rn - r.n, c.rt - r.t, c.rs - rs);
+    if (rr == 0) continue;  // a vanishing contact: not counted (LMGC90's Nvnish)
+    s.n += 1;
+    s.dvdv += dvdv;
+    s.max_dvdv = std::max(s.max_dvdv, dvdv);
+    s.dvdvrr += dvdv * rr;
+    s.max_dvdvrr = std::max(s.max_dvdvrr, dvdv * rr);
+    s.dvor += mean_n * dv_n + mean_t * dv_t;
+    s.wrr += 0.5 * (wr_n * c.rn + wr_t * c.rt + ws_n * r.n + ws_t * r.t);
+    s.wrwr += 0.5 * (wr_n * wr_n + wr_t * wr_t + ws_n * ws_n + ws_t * ws_t);
+  }
+}
+
+Lmgc90Check Lmgc90Check::from(const Lmgc90Sums& s, Real tol) {
+  Lmgc90Check m;
+  if (!(s.n >= 1 && s.wrr > 0 && s.wrwr > 0)) return m;
+  const Real quad_wr = std::sqrt(s.wrwr / s.n), mean_wrr = s.wrr / s.n;
+  m.quad_dv = std::sqrt(s.dvdv / s.n) / (quad_wr * tol);
+  m.maxm_dv = std::sqrt(s.max_dvdv) / (quad_wr * tol);
+  m.quad_dvr = std::sqrt(s.dvdvrr / s.n) / (mean_wrr * tol);
+  m.maxm_dvr = std::sqrt(s.max_dvdvrr) / (mean_wrr * tol);
+  m.mean_dvor = s.dvor / (s.wrr * tol);
+  return m;
 }
 
 Real Nlgs::residual(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
@@ -417,6 +467,19 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
       case Criterion::residual:
         met = residual_now(s, floor) < settings_.tolerance || floor;
         break;
+      case Criterion::lmgc90: {
+        Lmgc90Sums ls;
+        lmgc90_sums(contacts, bodies, f.rolling, ls);
+        double sum[7] = {ls.n, ls.wrwr, ls.dvdv, ls.dvdvrr, ls.wrr, ls.dvor, ls.change};
+        double mx[2] = {ls.max_dvdv, ls.max_dvdvrr};
+        reduce(sum, 7);
+        if (coupling) coupling->max(mx, 2);
+        ls = Lmgc90Sums{sum[0], sum[1], sum[2], sum[3], sum[4], sum[5], mx[0], mx[1], sum[6]};
+        report.lmgc90 = Lmgc90Check::from(ls, settings_.tolerance);
+        floor = ls.change <= floor_energy;
+        met = report.lmgc90.converged() || floor;
+        break;
+      }
     }
     if (!met) continue;
     if (guarded && !floor) {
@@ -452,6 +515,9 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     os << "step " << step << ": NLGS did not converge in " << settings_.max_sweeps
        << " sweeps (sum_n " << report.crit_sum_n << ", quad " << report.crit_quad << ", residual "
        << report.residual;
+    if (settings_.criterion == Criterion::lmgc90)
+      os << ", LMGC90 QuadDV " << report.lmgc90.quad_dv << " QuadDVR " << report.lmgc90.quad_dvr
+         << " MeanDVoR " << report.lmgc90.mean_dvor << " (each < 1)";
     if (coupling) os << ", gluing " << report.gluing;
     os << ", tolerance " << settings_.tolerance;
     if (guarded) os << ", residual guard " << settings_.residual_guard;

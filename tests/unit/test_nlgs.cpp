@@ -459,3 +459,69 @@ TEST(Nlgs, RelaxationStillConverges) {
     EXPECT_NE(r.sweeps, r0.sweeps) << "relaxation " << omega << " changes the iterates";
   }
 }
+
+TEST(Nlgs, Lmgc90CheckMatchesItsDefinitionOnOneContact) {
+  // A frictionless disk (m = 2 kg/m) on a fixed floor: free normal velocity -0.02 m/s, W_nn =
+  // 0.5, so the local solution is r* = 0.04; the iterate r = 0.03. By hand (docs/model.md):
+  // Dv = W (r - r*) = -0.005, R = 0.035, WRR = (0.5 0.03^2 + 0.5 0.04^2)/2 = 6.25e-4,
+  // WRWR = (0.015^2 + 0.02^2)/2 = 3.125e-4: QuadDV = 0.005 / sqrt(3.125e-4) = 0.2828427,
+  // QuadDVR = 0.005 * 0.035 / 6.25e-4 = 0.28, MeanDVoR = -0.035 * 0.005 / 6.25e-4 = -0.28
+  // (tolerance 1).
+  SolverBodies b;
+  b.resize(2);
+  b.inv_mass = {Vec2(0.5, 0.5), Vec2::Zero()};
+  b.inv_inertia = {2.0, 0.0};
+  b.v = {Vec2(0, -0.02 + 0.5 * 0.03), Vec2::Zero()};
+  b.w = {0.0, 0.0};
+  ContactSolve c;
+  c.n = Vec2(0, 1);
+  c.i = 0;
+  c.j = 1;
+  c.ri = 0.5;
+  c.wnn = 0.5;
+  c.wtt = 0.5 + 0.25 * 2.0;
+  c.inv_wnn = 2.0;
+  c.inv_wtt = 1.0 / c.wtt;
+  c.rn = 0.03;
+  talus::solver::Lmgc90Sums s;
+  Nlgs::lmgc90_sums({c}, b, false, s);
+  EXPECT_EQ(s.n, 1.0);
+  const auto m = talus::solver::Lmgc90Check::from(s, 1.0);
+  EXPECT_NEAR(m.quad_dv, 0.005 / std::sqrt(3.125e-4), 1e-12);
+  EXPECT_NEAR(m.quad_dvr, 0.28, 1e-12);
+  EXPECT_NEAR(m.mean_dvor, -0.28, 1e-12);
+  EXPECT_NEAR(m.maxm_dv, m.quad_dv, 1e-12);  // one contact: the largest is the mean
+  // The tolerance divides every measure: converged at 0.3 (0.943, 0.933, 0.933), not at 0.2.
+  EXPECT_TRUE(talus::solver::Lmgc90Check::from(s, 0.3).converged());
+  EXPECT_FALSE(talus::solver::Lmgc90Check::from(s, 0.2).converged());
+  // At the solution every measure is 0.
+  c.rn = 0.04;
+  b.v[0] = Vec2(0, -0.02 + 0.5 * 0.04);
+  Nlgs::lmgc90_sums({c}, b, false, s);
+  const auto z = talus::solver::Lmgc90Check::from(s, 1e-6);
+  EXPECT_NEAR(z.quad_dv, 0.0, 1e-9);
+  EXPECT_TRUE(z.converged());
+}
+
+TEST(Nlgs, Lmgc90CriterionStopsTheSweepsWhenItsThreeMeasuresHold) {
+  const Problem& p = frictional_problem();
+  ContactList cl;
+  SolverBodies b;
+  NlgsSettings s = tight(Criterion::lmgc90, 1e-4);
+  s.residual_guard = 0;  // LMGC90's rule alone
+  const SolveReport r = solve_copy(p, s, cl, b);
+  ASSERT_TRUE(r.converged);
+  EXPECT_GT(r.sweeps, 1);
+  EXPECT_LT(r.lmgc90.quad_dv, 1.0);
+  EXPECT_LT(r.lmgc90.quad_dvr, 1.0);
+  EXPECT_LT(std::abs(r.lmgc90.mean_dvor), 1.0);
+  // One sweep fewer would not have met it: the stop is the rule's, not the cap's.
+  NlgsSettings fewer = s;
+  fewer.max_sweeps = r.sweeps - 1;
+  ContactList c2;
+  SolverBodies b2;
+  const talus::log::Level old = talus::log::level();
+  talus::log::set_level(talus::log::Level::quiet);  // the capped solve warns
+  EXPECT_FALSE(solve_copy(p, fewer, c2, b2).converged);
+  talus::log::set_level(old);
+}

@@ -108,7 +108,7 @@ struct SolverSpec {
   std::int64_t steps = 0;              ///< number of steps (0: use duration)
   Real duration = 0.0;                 ///< s (used when steps == 0)
   Real tolerance = 1e-4;               ///< stopping tolerance of the chosen criterion
-  std::string criterion = "residual";  ///< "residual" (default), "sum_n" (thesis), "quad"
+  std::string criterion = "residual";  ///< "residual" (default), "sum_n" (thesis), "quad", "lmgc90"
   Real residual_guard = 1e-3;          ///< sum_n, quad: also need residual <= guard (0: off)
   int max_sweeps = 10000;              ///< iteration cap per step (a warning when reached)
   int min_sweeps = 1;                  ///< never stop before this many sweeps

@@ -4,6 +4,7 @@
 // friction, cohesion, anisotropic dynamic walls); a scene without them pays nothing for them.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -36,6 +37,30 @@ enum class Criterion {
   sum_n,     ///< thesis: |sum N - sum N_prev| / |sum N| over one sweep
   quad,      ///< sqrt(sum dr^T W dr / sum r^T W r) over one sweep (LMGC90 "Quad"-like)
   residual,  ///< relative contact-law residual (natural map, W-norm); 0 exactly at a solution
+  lmgc90,    ///< LMGC90's "Quad" check: QuadDV, QuadDVR and |MeanDVoR| all below 1 (Lmgc90Check)
+};
+
+/// LMGC90's convergence check of an NLGS iterate (its nlgs "Quad" test, as its source defines
+/// it): a separate pass that updates nothing. Per contact, r the current impulse (normal and
+/// tangential), r* its exact local solution with the other contacts frozen, the velocity
+/// discrepancy Dv = W (r - r*) and the mean reaction R = (r + r*)/2; over the N contacts with
+/// R != 0: QuadWR = sqrt(sum (|W r|^2 + |W r*|^2)/2 / N), MeanWRR = sum (r.W r + r*.W r*)/2 / N,
+///   QuadDV   = sqrt(sum |Dv|^2 / N) / (QuadWR tol),
+///   QuadDVR  = sqrt(sum |Dv|^2 |R|^2 / N) / (MeanWRR tol),
+///   MeanDVoR = sum R.Dv / (N MeanWRR tol),
+/// (MaxmDV, MaxmDVR the same with the largest contact's term); converged when QuadDV, QuadDVR
+/// and |MeanDVoR| are all below 1. The rolling impulse is not part of it (LMGC90's 2D contacts
+/// have two components), but it enters r*.
+struct Lmgc90Sums {
+  double n = 0, wrwr = 0, dvdv = 0, dvdvrr = 0, wrr = 0, dvor = 0;  ///< summed over the ranks
+  double max_dvdv = 0, max_dvdvrr = 0;                              ///< maxima over the ranks
+  double change = 0;  ///< sum (r - r*).W (r - r*): for the round-off floor
+};
+struct Lmgc90Check {
+  Real quad_dv = 0, maxm_dv = 0, quad_dvr = 0, maxm_dvr = 0, mean_dvor = 0;
+  bool converged() const { return quad_dv < 1 && quad_dvr < 1 && std::abs(mean_dvor) < 1; }
+  /// From the sums at tolerance tol; all 0 when no contact carries an impulse.
+  static Lmgc90Check from(const Lmgc90Sums& s, Real tol);
 };
 
 /// Which features the sweep kernel must handle.
@@ -70,6 +95,7 @@ struct SolveReport {
   bool converged = false;
   Real crit_sum_n = 0;  ///< thesis criterion at the last sweep
   Real crit_quad = 0;   ///< quad measure at the last check
+  Lmgc90Check lmgc90;   ///< LMGC90's measures at the last check (criterion lmgc90 only)
   Real residual = 0;    ///< contact-law residual at the end
   Real gluing = 0;      ///< relative interface gluing error at the last check (0 in serial)
   std::int64_t not_converged_steps = 0;   ///< running count over the run
@@ -123,6 +149,9 @@ class Nlgs {
   /// The residual's numerator and denominator over this rank's contacts.
   static void residual_sums(const std::vector<contacts::ContactSolve>& contacts,
                             const SolverBodies& bodies, bool rolling, double& num, double& den);
+  /// LMGC90's check sums over this rank's contacts (no update).
+  static void lmgc90_sums(const std::vector<contacts::ContactSolve>& contacts,
+                          const SolverBodies& bodies, bool rolling, Lmgc90Sums& sums);
   /// The residual with sums reduced over the ranks (collective when coupling != nullptr).
   static Real global_residual(const std::vector<contacts::ContactSolve>& contacts,
                               const SolverBodies& bodies, bool rolling, Coupling* coupling);
