@@ -11,6 +11,7 @@
 #include <limits>
 #include <sstream>
 
+#include "run_lock.hpp"
 #include "talus/core/archive.hpp"
 #include "talus/core/build_info.hpp"
 #include "talus/core/error.hpp"
@@ -131,6 +132,21 @@ std::string default_output_dir(const std::string& scene) {
   return (fs::path("out") / fs::path(scene).stem()).string();
 }
 
+/// Whether the run would replace results it may not: an existing output file, but for
+/// --overwrite and for a restart, which may replace the partial file a stopped attempt left
+/// (the checkpoint holds all of it up to its step, and the continued run rewrites it only when
+/// it closes).
+bool output_taken(const fs::path& out_file, const RunOptions& options) {
+  return fs::exists(out_file) && !options.overwrite &&
+         !(options.restart && Checkpoints::exist(checkpoint_folder(out_file).string()));
+}
+
+std::string output_taken_message(const fs::path& out_file) {
+  return "output file " + out_file.string() +
+         " exists; talus does not replace results: pass --overwrite or choose another folder "
+         "with -o";
+}
+
 }  // namespace
 
 int check_scene(const RunOptions& options, MPI_Comm comm) {
@@ -244,13 +260,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         options.output_dir.empty() ? default_output_dir(options.scene_path) : options.output_dir;
     out_file =
         run.output_path.empty() ? fs::path(dir) / run.plan.output.file : fs::path(run.output_path);
-    // A restart may replace the partial file a stopped attempt left: the checkpoint holds all
-    // of it up to its step, and the continued run rewrites it only when it closes.
-    if (fs::exists(out_file) && !options.overwrite &&
-        !(options.restart && Checkpoints::exist(checkpoint_folder(out_file).string())))
-      throw InputError("output file " + out_file.string() +
-                       " exists; talus does not replace results: pass --overwrite or choose "
-                       "another folder with -o");
+    if (output_taken(out_file, options)) throw InputError(output_taken_message(out_file));
     if (options.checkpoint_minutes < 0 || !std::isfinite(options.checkpoint_minutes) ||
         options.checkpoint_steps < 0)
       throw InputError("--checkpoint-minutes and --checkpoint-steps must be >= 0");
@@ -276,6 +286,39 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
   } catch (const InputError& e) {
     report_input_error(e);
     return 2;
+  }
+
+  // The output's lock (run_lock.hpp), taken by rank 0 before anything is written and held
+  // to the end (released by its destructor, or before an abort): a second run into the same
+  // output is refused, exit 1, and touches nothing of the first.
+  RunLock lock;
+  {
+    int code = 0;
+    std::string message, warning;
+    if (rank == 0) {
+      std::error_code ec;
+      if (out_file.has_parent_path()) fs::create_directories(out_file.parent_path(), ec);
+      if (ec) {
+        code = 1;
+        message =
+            "cannot create output folder " + out_file.parent_path().string() + ": " + ec.message();
+      } else if (message = lock.acquire(out_file.string(), warning); !message.empty()) {
+        code = 1;
+      } else if (output_taken(out_file, options)) {
+        // Written by a run that ended between the check above and the lock.
+        code = 2;
+        message = output_taken_message(out_file);
+      }
+    }
+    if (!warning.empty()) log::warning(warning);
+    int head[2] = {code, static_cast<int>(message.size())};
+    MPI_Bcast(head, 2, MPI_INT, 0, comm);
+    if (head[0] != 0) {
+      if (rank == 0) log::error(message);
+      if (head[0] == 2 && rank == 0)
+        log::error("1 problem(s) in the input; nothing was run or written");
+      return head[0];
+    }
   }
 
   scenes::RunPlan& plan = run.plan;
@@ -558,6 +601,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     if (size > 1) {
       std::error_code ec;
       fs::remove(out_file.string() + ".tmp", ec);
+      lock.release();
       parallel::Environment::abort(2);
     }
     return 2;
@@ -575,6 +619,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     if (size > 1) {
       std::error_code ec;
       fs::remove(out_file.string() + ".tmp", ec);
+      lock.release();
       parallel::Environment::abort(1);
     }
     return 1;

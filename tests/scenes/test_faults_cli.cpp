@@ -1,0 +1,134 @@
+// Faults around a run's output (issue 20), end to end: two runs into one folder (the second is
+// refused by the run lock, the first completes untouched), stale locks (one of this host whose
+// process is gone is taken over, also by --restart after a kill -9; one of another host is
+// refused).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "shell.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using talus_test::Result;
+using talus_test::shell;
+
+const std::string kTalus = TALUS_BINARY;
+const std::string kCheck =
+    std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/check_output.py ";
+
+// The small scene (about 350 disks), long enough to be stopped or overlapped: at 20 000
+// steps several seconds; one frame at the end only.
+const std::string kScene = std::string(TALUS_SOURCE_DIR) + "/input/small.toml";
+const std::string kLong =
+    "--set solver.steps=20000 --set output.frame_every=0 --set output.progress_seconds=0.5 ";
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string host_name() {
+  char name[256] = {};
+  gethostname(name, sizeof name - 1);
+  return name;
+}
+
+/// A shell loop that waits (at most 20 s) until `path` exists.
+std::string wait_for(const fs::path& path) {
+  return "for i in $(seq 400); do [ -e " + path.string() + " ] && break; sleep 0.05; done; ";
+}
+
+class FaultsCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = talus_test::scratch("faults",
+                               ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    out_ = dir_ / "out";
+  }
+  fs::path dir_, out_;
+};
+
+}  // namespace
+
+TEST_F(FaultsCli, ASecondRunIntoTheSameFolderIsRefusedAndTheFirstCompletes) {
+  const fs::path lock = out_ / "small.h5.lock";
+  const std::string a = kTalus + " run " + kScene + " " + kLong + "-o " + out_.string();
+  const Result r =
+      shell("cd " + dir_.string() + " && (" + a + " > a.log 2>&1 & echo $! > a.pid; " +
+            wait_for(lock) + "cat " + lock.string() + "; " + kTalus + " run " + kScene + " " +
+            kLong + "-o " + out_.string() + "; echo \"second: $?\"; ls " + out_.string() +
+            "; wait $(cat a.pid); echo \"first: $?\")");
+  const std::string pid = [&] {
+    std::string s = slurp(dir_ / "a.pid");
+    while (!s.empty() && s.back() == '\n') s.pop_back();
+    return s;
+  }();
+  EXPECT_NE(r.output.find("second: 1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("output folder " + out_.string() + " is in use by another talus run"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("pid " + pid + " on host " + host_name()), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("first: 0"), std::string::npos) << r.output << slurp(dir_ / "a.log");
+  // The first run's file is whole, and the lock is gone with it.
+  const Result c = shell(kCheck + (out_ / "small.h5").string());
+  EXPECT_EQ(c.status, 0) << c.output;
+  EXPECT_FALSE(fs::exists(lock));
+  EXPECT_FALSE(fs::exists(out_ / "small.h5.tmp"));
+}
+
+TEST_F(FaultsCli, AStaleLockOfThisHostIsTakenOverAndOneOfAnotherHostRefused) {
+  fs::create_directories(out_);
+  const fs::path lock = out_ / "small.h5.lock";
+  // A process that has ended: its pid is free.
+  const Result dead = shell("sh -c 'echo $$'");
+  ASSERT_EQ(dead.status, 0);
+  std::string pid = dead.output;
+  while (!pid.empty() && pid.back() == '\n') pid.pop_back();
+  std::ofstream(lock) << "pid " << pid << "\nhost " << host_name() << "\n";
+  Result r = shell(kTalus + " run " + kScene + " --set solver.steps=20 -o " + out_.string());
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("taking over the stale lock " + lock.string() + " of pid " + pid),
+            std::string::npos)
+      << r.output;
+  EXPECT_TRUE(fs::exists(out_ / "small.h5"));
+  EXPECT_FALSE(fs::exists(lock));
+
+  // Another host's lock: this host cannot tell whether that run is alive.
+  const fs::path other = dir_ / "other";
+  fs::create_directories(other);
+  std::ofstream(other / "small.h5.lock") << "pid 4242\nhost no-such-host.example\n";
+  r = shell(kTalus + " run " + kScene + " --set solver.steps=20 -o " + other.string());
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("pid 4242 on host no-such-host.example"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("remove " + (other / "small.h5.lock").string()), std::string::npos)
+      << r.output;
+  EXPECT_TRUE(fs::exists(other / "small.h5.lock")) << "another run's lock is not removed";
+  int n = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(other)) ++n;
+  EXPECT_EQ(n, 1) << "the refused run wrote nothing";
+}
+
+TEST_F(FaultsCli, ARestartAfterKillMinus9TakesItsOwnStaleLockOver) {
+  const fs::path ck = out_ / "small.checkpoint";
+  const Result k = shell("cd " + dir_.string() + " && (" + kTalus + " run " + kScene + " " + kLong +
+                         "--checkpoint-steps 500 -o " + out_.string() + " > a.log 2>&1 & pid=$!; " +
+                         wait_for(ck / "step-000000001000") +
+                         "sleep 0.3; kill -KILL $pid; wait $pid; echo \"killed: $?\")");
+  ASSERT_NE(k.output.find("killed: 137"), std::string::npos) << k.output;
+  ASSERT_TRUE(fs::exists(out_ / "small.h5.lock")) << "kill -9 leaves the lock file";
+  const Result r = shell(kTalus + " run " + kScene + " " + kLong + "--restart -o " + out_.string());
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("taking over the stale lock"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("resumed from the checkpoint of step"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(out_ / "small.h5"));
+  EXPECT_FALSE(fs::exists(out_ / "small.h5.lock"));
+}
