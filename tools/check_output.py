@@ -2,7 +2,11 @@
 """Validates a talus output file (H5MD 1.1 layout, docs/output.md) and its XDMF companion,
 and prints a summary. Exit status 0 when valid, 1 when not, 2 on bad usage.
 
-    /usr/bin/python3 tools/check_output.py RUN.h5 [--no-xdmf]
+    /usr/bin/python3 tools/check_output.py RUN.h5 [--no-xdmf] [--allow-incomplete]
+
+A run that did not complete (stopped by a signal, failed: the root attributes talus_completed
+and talus_stop_reason, docs/output.md) is reported, and is an error unless --allow-incomplete;
+a file from a talus that did not record it is reported as such.
 
 The XDMF check is what ParaView's three XDMF readers need to load every grid: plain DataItems
 (no HyperSlab: the Xdmf3 readers crash on one), each naming a whole dataset of the run file
@@ -350,6 +354,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("file")
     ap.add_argument("--no-xdmf", action="store_true", help="do not check the .xdmf companion")
+    ap.add_argument("--allow-incomplete", action="store_true",
+                    help="accept a run that did not complete (a partial file is valid)")
     args = ap.parse_args()
     try:
         run = talus_h5.Run(args.file)
@@ -364,6 +370,17 @@ def main():
         if creator is not None:
             print("creator: %s %s" % (talus_h5.to_str(creator.attrs.get("name", b"?")),
                                       talus_h5.to_str(creator.attrs.get("version", b"?"))))
+        completed = run.file.attrs.get(talus_h5.RUN_ATTRS[0])
+        reason = talus_h5.to_str(run.file.attrs.get(talus_h5.RUN_ATTRS[1], b"?"))
+        if completed is None:
+            print("run: completion not recorded (written by a talus that did not record it)")
+        elif int(completed) == 1:
+            print("run: completed")
+        else:
+            print("run: INCOMPLETE (%s)" % reason)
+            if not args.allow_incomplete:
+                c.err("the run did not complete (%s): the file holds it up to its last frame; "
+                      "--allow-incomplete accepts it" % reason)
         print("disks: %d" % run.n_disks)
         if c.n_frames:
             steps, times = run.frame_steps()

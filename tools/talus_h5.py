@@ -42,6 +42,9 @@ Series = namedtuple("Series", ["step", "time", "value"])
 # ======================================================================================
 
 # ---- run file <name>.h5 -------------------------------------------------------------
+# Root attributes: how the run ended, written when the file is closed (int32 1/0; "completed",
+# "signal N" or "failed: ..."). Files from before they were recorded have neither.
+RUN_ATTRS = ("talus_completed", "talus_stop_reason")
 H5MD = "h5md"
 H5MD_AUTHOR = H5MD + "/author"       # attribute name
 H5MD_CREATOR = H5MD + "/creator"     # attributes name, version

@@ -455,6 +455,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     const double checkpoint_seconds = 60.0 * options.checkpoint_minutes;
     const std::int64_t first_step = sim.step_index();
     bool protocol_done = false, stopped = false;
+    int stopped_by = 0;  // the signal that stopped the run
     // Collective: every rank takes the checkpoint of step k (the state after its output).
     auto take_checkpoint = [&](std::int64_t k, const char* why) {
       Stopwatch ck;
@@ -545,6 +546,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
         if (!((frame_every > 0 && k % frame_every == 0) || last))
           writer.write_frame(k, sim.time(), sim.disks(), disk_fields(), &sim.removed_disks());
         stopped = true;
+        stopped_by = stop_signal;
         break;
       }
       if (protocol_done) break;
@@ -552,7 +554,13 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     if (protocol && !protocol_done && options.prepare && !stopped)
       throw RuntimeError("the preparation ended before the sample was static");
     if (protocol) protocol->finish(sim, writer);
-    writer.close();
+    // How the run ended, in the file (docs/output.md: talus_completed, talus_stop_reason).
+    std::string stop_reason = "completed";
+    if (stopped)
+      stop_reason = "signal " + std::to_string(stopped_by);
+    else if (protocol && protocol_done && !protocol->failure().empty())
+      stop_reason = "failed: " + protocol->failure();
+    writer.close(stop_reason);
     if (protocol) {
       protocols::RunFiles files;
       files.output_dir = out_file.has_parent_path() ? out_file.parent_path().string() : ".";

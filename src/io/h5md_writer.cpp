@@ -1242,10 +1242,22 @@ void H5mdWriter::append_observables(const solver::StepReport& r,
   if (m.obs_step.size() >= kObservableFlushRows) m.flush_observables();
 }
 
-void H5mdWriter::close() {
+void H5mdWriter::close(const std::string& stop_reason) {
   Impl& m = *impl_;
   TALUS_REQUIRE(!m.closed, "close called twice");
   m.flush_observables();
+  {
+    // How the run ended, at the root (a resumed run's file has none yet: the checkpoint's copy
+    // is taken before any close; replaced all the same).
+    const hid_t root = m.file.get();
+    for (const char* name : {"talus_completed", "talus_stop_reason"})
+      if (H5Aexists(root, name) > 0)
+        m.check_status(H5Adelete(root, name), "cannot replace /@" + std::string(name));
+    const std::int32_t completed = stop_reason == "completed" ? 1 : 0;
+    Id sp = m.scalar_space("talus_completed");
+    m.attr_raw(root, "/", "talus_completed", H5T_STD_I32LE, H5T_NATIVE_INT32, sp.get(), &completed);
+    m.attr_str(root, "/", "talus_stop_reason", stop_reason);
+  }
   m.dxpl.reset();
   m.lcpl.reset();
   int ok = m.file.close() ? 1 : 0, all_ok = 0;

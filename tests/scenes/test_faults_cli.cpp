@@ -1,7 +1,8 @@
 // Faults around a run's output (issue 20), end to end: two runs into one folder (the second is
 // refused by the run lock, the first completes untouched), stale locks (one of this host whose
 // process is gone is taken over, also by --restart after a kill -9; one of another host is
-// refused).
+// refused), the completion marker of a run stopped by SIGTERM (and tools/check_output.py's
+// report of it).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -20,6 +21,7 @@ using talus_test::Result;
 using talus_test::shell;
 
 const std::string kTalus = TALUS_BINARY;
+const std::string kPython = TALUS_PYTHON;
 const std::string kCheck =
     std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR + "/tools/check_output.py ";
 
@@ -40,6 +42,17 @@ std::string host_name() {
   char name[256] = {};
   gethostname(name, sizeof name - 1);
   return name;
+}
+
+/// A root attribute of a run file, printed by h5py ("" when it cannot be read).
+std::string root_attribute(const fs::path& h5, const std::string& name) {
+  const Result r =
+      shell(kPython + " -c \"import h5py,sys; v=h5py.File(sys.argv[1],'r').attrs['" + name +
+            "']; print(v.decode() if isinstance(v, bytes) else v)\" " + h5.string());
+  if (r.status != 0) return "";
+  std::string s = r.output;
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
 }
 
 /// A shell loop that waits (at most 20 s) until `path` exists.
@@ -78,9 +91,12 @@ TEST_F(FaultsCli, ASecondRunIntoTheSameFolderIsRefusedAndTheFirstCompletes) {
       << r.output;
   EXPECT_NE(r.output.find("pid " + pid + " on host " + host_name()), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("first: 0"), std::string::npos) << r.output << slurp(dir_ / "a.log");
-  // The first run's file is whole, and the lock is gone with it.
+  // The first run's file is whole, says it completed, and the lock is gone with it.
   const Result c = shell(kCheck + (out_ / "small.h5").string());
   EXPECT_EQ(c.status, 0) << c.output;
+  EXPECT_NE(c.output.find("run: completed"), std::string::npos) << c.output;
+  EXPECT_EQ(root_attribute(out_ / "small.h5", "talus_completed"), "1");
+  EXPECT_EQ(root_attribute(out_ / "small.h5", "talus_stop_reason"), "completed");
   EXPECT_FALSE(fs::exists(lock));
   EXPECT_FALSE(fs::exists(out_ / "small.h5.tmp"));
 }
@@ -129,6 +145,23 @@ TEST_F(FaultsCli, ARestartAfterKillMinus9TakesItsOwnStaleLockOver) {
   EXPECT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("taking over the stale lock"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("resumed from the checkpoint of step"), std::string::npos) << r.output;
-  EXPECT_TRUE(fs::exists(out_ / "small.h5"));
+  EXPECT_EQ(root_attribute(out_ / "small.h5", "talus_completed"), "1");
+  EXPECT_FALSE(fs::exists(out_ / "small.h5.lock"));
+}
+
+TEST_F(FaultsCli, ARunStoppedBySigtermSaysItDidNotComplete) {
+  const Result r = shell("cd " + dir_.string() + " && (" + kTalus + " run " + kScene + " " + kLong +
+                         "-o " + out_.string() + " & pid=$!; " + wait_for(out_ / "small.h5.tmp") +
+                         "sleep 1; kill -TERM $pid; wait $pid; echo \"stopped: $?\")");
+  EXPECT_NE(r.output.find("stopped: 1"), std::string::npos) << r.output;
+  const fs::path h5 = out_ / "small.h5";
+  ASSERT_TRUE(fs::exists(h5)) << r.output;
+  EXPECT_EQ(root_attribute(h5, "talus_completed"), "0");
+  EXPECT_EQ(root_attribute(h5, "talus_stop_reason"), "signal 15");
+  Result c = shell(kCheck + h5.string());
+  EXPECT_EQ(c.status, 1) << c.output;
+  EXPECT_NE(c.output.find("run: INCOMPLETE (signal 15)"), std::string::npos) << c.output;
+  c = shell(kCheck + h5.string() + " --allow-incomplete");
+  EXPECT_EQ(c.status, 0) << c.output;
   EXPECT_FALSE(fs::exists(out_ / "small.h5.lock"));
 }

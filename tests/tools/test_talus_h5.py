@@ -160,6 +160,9 @@ class Layout(unittest.TestCase):
 
     def check_run(self, path, protocol):
         with T.open_file(path) as f:
+            self.assertNames(f.attrs, T.RUN_ATTRS, path)
+            self.assertEqual(int(f.attrs["talus_completed"]), 1, path)
+            self.assertEqual(T.to_str(f.attrs["talus_stop_reason"]), "completed", path)
             # h5md
             self.assertIn(T.H5MD, f)
             for g in T.H5MD_GROUPS:

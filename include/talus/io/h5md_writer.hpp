@@ -3,7 +3,8 @@
 // All member functions are collective: every rank calls them in the same order.
 // The file is written as "<path>.tmp" and renamed to <path> by close(); a writer destroyed
 // without close() (an error path) removes the temporary file, so no half-written output
-// remains and an existing file at <path> is never touched before a run completes.
+// remains and an existing file at <path> is never touched before a run completes. close()
+// records whether the run completed (talus_completed, talus_stop_reason: docs/output.md).
 #pragma once
 
 #include <mpi.h>
@@ -83,9 +84,11 @@ class H5mdWriter {
   void write_attributes(const std::string& group,
                         const std::vector<std::pair<std::string, double>>& numbers,
                         const std::vector<std::pair<std::string, std::string>>& strings);
-  /// Flushes, closes, renames the file into place and writes the XDMF companion
-  /// ("<path without .h5>.xdmf"). Collective.
-  void close();
+  /// Records how the run ended in the root attributes `talus_completed` (int32, 1 when
+  /// `stop_reason` is "completed", else 0) and `talus_stop_reason` (e.g. "completed",
+  /// "signal 15", "failed: ..."; the same on every rank), flushes, closes, renames the file
+  /// into place and writes the XDMF companion ("<path without .h5>.xdmf"). Collective.
+  void close(const std::string& stop_reason = "completed");
 
   /// For a checkpoint: writes the buffered observables, flushes the file so that a copy of
   /// "<path>.tmp" holds everything written so far, and saves the bookkeeping. Collective.
