@@ -104,22 +104,22 @@ std::string RunLock::acquire(const std::string& output, std::string& warning) {
     const std::string text = read_all(fd);
     if (text.find_first_not_of(" \t\n") != std::string::npos) {
       // Left by a run that ended without releasing it (killed, crashed), or held from a host
-      // whose locks this one may not see.
+      // whose locks this one may not see. On this host the flock decides: its holder is gone,
+      // even when its pid still exists (a process being torn down after an MPI abort, a
+      // zombie, or the pid reused).
       const Holder h = parse(text);
-      const bool alive = h.pid > 0 && (::kill(static_cast<pid_t>(h.pid), 0) == 0 || errno == EPERM);
-      if (h.host != host || h.pid <= 0 || alive) {
+      if (h.host != host || h.pid <= 0) {
         ::close(fd);
         return "output folder " + folder + " is locked by another talus run (" + h.describe() +
-               ", lock file " + path + ")" +
-               (h.host != host || h.pid <= 0 ? ", which this host cannot check"
-                                             : ", a process that is still running") +
-               ": this run is refused and wrote nothing; if that run is no longer running, "
-               "remove " +
+               ", lock file " + path +
+               "), which this host cannot check: this run is refused and wrote nothing; if that "
+               "run is no longer running, remove " +
                path + " and start again, or choose another folder with -o";
       }
+      const bool exists = ::kill(static_cast<pid_t>(h.pid), 0) == 0 || errno == EPERM;
       warning = "taking over the stale lock " + path + " of " + h.describe() +
-                ", which is no longer running (a run into " + folder +
-                " ended without releasing it: killed or crashed)";
+                (exists ? ", which no longer holds it" : ", which is no longer running") +
+                " (a run into " + folder + " ended without releasing it: killed or crashed)";
     }
     std::ostringstream os;
     os << "pid " << ::getpid() << "\nhost " << host << "\n";

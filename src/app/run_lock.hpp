@@ -2,9 +2,10 @@
 // pid and host of the run, and an flock(2) on it while the run lasts. Two runs into the same
 // output would both write "<output>.tmp" and the final file would mix them: the second is
 // refused before it writes anything. The kernel drops the flock when the process ends, however
-// it ends (kill -9, a crash): a lock file left behind is then stale and taken over with a
-// warning, but only when it names this host (a lock from another host, on a shared
-// filesystem whose locks may not reach this one, is refused with how to remove it).
+// it ends (kill -9, a crash, an MPI abort): a lock file left behind is then stale and taken
+// over with a warning, but only when it names this host, where the flock is authoritative (a
+// lock from another host, on a shared filesystem whose locks may not reach this one, is
+// refused with how to remove it).
 // No MPI: rank 0 takes the lock and tells the other ranks (run_driver.cpp).
 #pragma once
 

@@ -117,6 +117,16 @@ TEST_F(FaultsCli, AStaleLockOfThisHostIsTakenOverAndOneOfAnotherHostRefused) {
       << r.output;
   EXPECT_TRUE(fs::exists(out_ / "small.h5"));
   EXPECT_FALSE(fs::exists(lock));
+  // On this host the flock decides, even when the pid exists (here this test's own: a killed
+  // rank being torn down after an MPI abort, or the pid reused).
+  std::ofstream(lock) << "pid " << getpid() << "\nhost " << host_name() << "\n";
+  r = shell(kTalus + " run " + kScene + " --set solver.steps=20 --overwrite -o " + out_.string());
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("of pid " + std::to_string(getpid()) + " on host " + host_name() +
+                          ", which no longer holds it"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(lock));
 
   // Another host's lock: this host cannot tell whether that run is alive.
   const fs::path other = dir_ / "other";
