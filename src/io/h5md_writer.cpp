@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <numeric>
 #include <sstream>
@@ -15,6 +16,7 @@
 
 #include "talus/core/build_info.hpp"
 #include "talus/core/error.hpp"
+#include "talus/core/files.hpp"
 #include "talus/core/log.hpp"
 #include "talus/h5/hdf5_file.hpp"
 
@@ -780,6 +782,7 @@ struct H5mdWriter::Impl {
     return p + ".xdmf";
   }
 
+  /// Writes the XDMF companion as "<xdmf_path()>.tmp" (close() renames it into place).
   void write_xdmf() const {
     const std::string h5 = [&] {
       const auto slash = info.path.find_last_of('/');
@@ -834,11 +837,14 @@ struct H5mdWriter::Impl {
       x << "      </Grid>\n";
     }
     x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
-    const std::string out = xdmf_path();
+    const std::string out = xdmf_path() + ".tmp";
     std::ofstream os(out, std::ios::trunc);
     os << x.str();
     os.close();
-    if (!os) throw RuntimeError("cannot write the XDMF file " + out);
+    if (!os) {
+      std::remove(out.c_str());
+      throw RuntimeError("cannot write the XDMF file " + out);
+    }
   }
 };
 
@@ -1266,15 +1272,30 @@ void H5mdWriter::close(const std::string& stop_reason) {
     m.closed = false;  // the destructor removes the temporary file
     m.fail("cannot close the file");
   }
+  // Both files or neither: the XDMF is written complete under a temporary name, renamed into
+  // place, then the run file; a failure at any point removes what this close made and leaves
+  // the files of an earlier run as they were (but for a failed last rename, below).
   std::string error;
   if (m.rank == 0) {
+    const std::string xdmf = m.xdmf_path(), xdmf_tmp = xdmf + ".tmp";
+    const bool with_xdmf = m.static_written && !m.frames.empty() && m.n_total > 0;
     try {
-      h5::commit_temporary(m.tmp_path, m.info.path);  // removes the file when it fails
-      if (m.static_written && !m.frames.empty() && m.n_total > 0)
+      if (with_xdmf) {
         m.write_xdmf();
-      else
-        std::remove(m.xdmf_path().c_str());  // no stale companion of an earlier run
+        core::move_into_place(xdmf_tmp, xdmf);  // removes the temporary when it fails
+      }
+      try {
+        h5::commit_temporary(m.tmp_path, m.info.path);  // removes the file when it fails
+      } catch (const std::exception& e) {
+        if (with_xdmf) std::remove(xdmf.c_str());  // no companion without its run file
+        throw RuntimeError(std::string(e.what()) +
+                           (with_xdmf ? " (the new " + xdmf + " is removed with it)" : ""));
+      }
+      std::error_code ec;
+      if (!with_xdmf && !std::filesystem::is_directory(xdmf, ec))
+        std::remove(xdmf.c_str());  // no stale companion of an earlier run
     } catch (const std::exception& e) {
+      std::remove(m.tmp_path.c_str());
       error = e.what();
     }
   }

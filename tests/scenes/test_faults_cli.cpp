@@ -2,7 +2,7 @@
 // refused by the run lock, the first completes untouched), stale locks (one of this host whose
 // process is gone is taken over, also by --restart after a kill -9; one of another host is
 // refused), the completion marker of a run stopped by SIGTERM (and tools/check_output.py's
-// report of it).
+// report of it), and the .h5 and .xdmf written both or neither.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -174,4 +174,24 @@ TEST_F(FaultsCli, ARunStoppedBySigtermSaysItDidNotComplete) {
   c = shell(kCheck + h5.string() + " --allow-incomplete");
   EXPECT_EQ(c.status, 0) << c.output;
   EXPECT_FALSE(fs::exists(out_ / "small.h5.lock"));
+}
+
+TEST_F(FaultsCli, TheRunFileAndItsXdmfAreWrittenBothOrNeither) {
+  // A folder where the XDMF should go: its rename fails at the end of the run.
+  fs::create_directories(out_ / "small.xdmf");
+  const Result r = shell(kTalus + " run " + kScene + " --set solver.steps=20 -o " + out_.string());
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("small.xdmf"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("no output file was written"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out_ / "small.h5")) << r.output;
+  EXPECT_FALSE(fs::exists(out_ / "small.h5.tmp"));
+  EXPECT_FALSE(fs::exists(out_ / "small.xdmf.tmp"));
+  EXPECT_TRUE(fs::is_directory(out_ / "small.xdmf")) << "what was in the way is untouched";
+  EXPECT_FALSE(fs::exists(out_ / "small.h5.lock"));
+  // Once the way is clear, both are written.
+  fs::remove(out_ / "small.xdmf");
+  const Result ok = shell(kTalus + " run " + kScene + " --set solver.steps=20 -o " + out_.string());
+  EXPECT_EQ(ok.status, 0) << ok.output;
+  EXPECT_TRUE(fs::is_regular_file(out_ / "small.xdmf"));
+  EXPECT_TRUE(fs::exists(out_ / "small.h5"));
 }

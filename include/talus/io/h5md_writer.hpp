@@ -1,10 +1,11 @@
 // The run's HDF5 output in the H5MD 1.1 layout, written through the parallel HDF5 API
 // (MPI-IO driver) even on one rank, plus an XDMF companion file so ParaView opens the frames.
 // All member functions are collective: every rank calls them in the same order.
-// The file is written as "<path>.tmp" and renamed to <path> by close(); a writer destroyed
-// without close() (an error path) removes the temporary file, so no half-written output
-// remains and an existing file at <path> is never touched before a run completes. close()
-// records whether the run completed (talus_completed, talus_stop_reason: docs/output.md).
+// The file is written as "<path>.tmp" and renamed to <path> by close(), with its XDMF
+// companion (both or neither); a writer destroyed without close() (an error path) removes the
+// temporary file, so no half-written output remains and an existing file at <path> is never
+// touched before a run completes. close() records whether the run completed (talus_completed,
+// talus_stop_reason: docs/output.md).
 #pragma once
 
 #include <mpi.h>
@@ -86,8 +87,10 @@ class H5mdWriter {
                         const std::vector<std::pair<std::string, std::string>>& strings);
   /// Records how the run ended in the root attributes `talus_completed` (int32, 1 when
   /// `stop_reason` is "completed", else 0) and `talus_stop_reason` (e.g. "completed",
-  /// "signal 15", "failed: ..."; the same on every rank), flushes, closes, renames the file
-  /// into place and writes the XDMF companion ("<path without .h5>.xdmf"). Collective.
+  /// "signal 15", "failed: ..."; the same on every rank), flushes and closes the file, then
+  /// writes the XDMF companion ("<path without .h5>.xdmf") as "<xdmf>.tmp" and renames both
+  /// into place: both or neither (a failure removes both temporaries and leaves any earlier
+  /// files untouched, then throws RuntimeError). Collective.
   void close(const std::string& stop_reason = "completed");
 
   /// For a checkpoint: writes the buffered observables, flushes the file so that a copy of
