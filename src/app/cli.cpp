@@ -358,7 +358,8 @@ void build_cli(CLI::App& talus, Command& chosen, const std::string& command_line
   footer +=
       "  talus COMMAND --help    the command's options and their defaults\n"
       "\n"
-      "exit status: 0 success, 2 bad input, 1 run-time failure\n"
+      "exit status: 0 success, 2 bad input, 1 run-time failure (also an output folder in use "
+      "by another run)\n"
       "documentation: docs/input.md (scene keys), docs/output.md (file layout), man "
       "docs/talus.1";
   talus.footer(footer);
@@ -420,7 +421,8 @@ void write_man_page(CLI::App& talus, std::ostream& out) {
     }
     if (!c->get_footer().empty()) out << ".PP\n" << roff(c->get_footer()) << "\n";
   }
-  out << ".SH EXIT STATUS\n0 success, 2 bad input (scene, options, files), 1 run-time failure.\n"
+  out << ".SH EXIT STATUS\n0 success, 2 bad input (scene, options, files), 1 run-time failure "
+         "(also an output folder in use by another talus run: its lock file <name>.h5.lock).\n"
       << ".SH SEE ALSO\n"
       << "docs/input.md (scene keys), docs/output.md (file layout), README.md\n";
 }

@@ -228,7 +228,9 @@ TEST_F(SolveCli, InteriorPointTrescaCheckAgreesWithTheNlgsReferenceToRoundOff) {
     const std::string key = "bound-constrained QP residual ";
     const auto at = r.output.find(key);
     ASSERT_NE(at, std::string::npos) << r.output;
-    EXPECT_LT(std::stod(r.output.substr(at + key.size())), 1e-10) << r.output;
+    // The solve stops when this residual is below 1e-10; the line prints it with 3
+    // significant digits, so 9.996e-11 reads "1e-10" (seen once under load).
+    EXPECT_LE(std::stod(r.output.substr(at + key.size())), 1e-10) << r.output;
     // The finite stand-ins for the infinite bounds are far from the solution.
     const std::string use = "of which the solution uses ";
     const auto u = r.output.find(use);
