@@ -53,7 +53,8 @@ Writes
 
 Per-disk state: the frames' datasets particles/disks/{slip,submerged,weakened} (H5MD
 time-dependent like angle: {step,time,value}, value frames x N) are used when present: the
-submerged area fraction tints, weakened = 1 (else slip > D_c) darkens. A file without them
+submerged area fraction tints, weakened = 1 (else slip > D_c) darkens, eroded = 1 (disks the
+erosion removed, whose rows keep their state at removal) are not drawn. A file without them
 (written before them) gets D = |x - x(frame 0)| > D_c and no submerged tint; "state" in the JSON
 says which ("datasets" or "positions"). D_c: --dc, else the scene's weakening_distance, else 5 m.
 
@@ -254,6 +255,7 @@ class DiskState:
         self.slip = series("slip")
         self.submerged = series("submerged")
         self.weakened = series("weakened")
+        self.eroded = series("eroded")  # removed by the erosion: their rows stay, not drawn
         self.from_datasets = self.weakened is not None or self.slip is not None
 
     def frame(self, k, x=None):
@@ -273,6 +275,8 @@ class DiskState:
             blue = np.array([0.12, 0.35, 0.85])
             colors[:, :3] = (1 - 0.55 * sub[:, None]) * colors[:, :3] + 0.55 * sub[:, None] * blue
         colors[beyond, :3] *= 0.45
+        if self.eroded is not None:
+            colors[np.asarray(self.eroded[k]) > 0.5, 3] = 0.0  # transparent: left the run
         return colors, sub, beyond
 
 
@@ -445,7 +449,7 @@ def main(argv=None):
     def frame_info(k, sub, beyond):
         tk = float(times[k])
         return {"index": int(k), "time": tk, "h_w": h_at(tk), "phase": phase_at(phases, tk),
-                "submerged": None if sub is None else int((sub > 0).sum()),
+                "submerged": None if sub is None else int((sub > 1e-9).sum()),
                 "beyond_dc": int(beyond.sum()),
                 "state": "datasets" if state.from_datasets else "positions"}
 
