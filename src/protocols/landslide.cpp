@@ -356,11 +356,8 @@ class Landslide final : public Protocol {
         if (target > now) mat[k] = weak_.twin[static_cast<std::size_t>(b)][target];
       }
       Vec2 f = -d.mass()[k] * base_acc_;
-      // A table at or below SR (h_w <= 0) is a dry slope: the disks resting on SR, a hair
-      // into it, get no buoyancy from their slivers below it.
-      if (!weak_.full(mat[k]) && spec_.unit_weight > 0 && level_ > 0) {
-        const Real below = level_ - (d.position()[k] - sr.a).dot(sr.n);
-        const Real area = geometry::disk_area_below(d.radius()[k], below);
+      if (!weak_.full(mat[k]) && spec_.unit_weight > 0) {
+        const Real area = area_under_water(d.position()[k], d.radius()[k]);
         if (area > 0) {
           const Vec2 fp = area * spec_.unit_weight * cos_dip_ * sr.n;
           f += fp;
@@ -385,7 +382,6 @@ class Landslide final : public Protocol {
     const auto n_owned = static_cast<std::size_t>(owned.n_local());
     const std::size_t n = n_owned + static_cast<std::size_t>(gone.n_local());
     std::vector<std::vector<double>> v(disk_fields().size(), std::vector<double>(n, 0.0));
-    const LineFrame& sr = lines_[0];
     for (std::size_t k = 0; k < n; ++k) {
       const bool removed = k >= n_owned;
       const bodies::DiskStore& d = removed ? gone : owned;
@@ -393,9 +389,7 @@ class Landslide final : public Protocol {
       const Vec2& x = d.position()[i];
       const Real r = d.radius()[i];
       v[0][k] = (x - slope_.position[static_cast<std::size_t>(d.global_id()[i])]).norm();
-      v[1][k] = removed || !(level_ > 0)
-                    ? 0.0
-                    : geometry::disk_area_below(r, level_ - (x - sr.a).dot(sr.n)) / (kPi * r * r);
+      v[1][k] = removed ? 0.0 : area_under_water(x, r) / (kPi * r * r);
       v[2][k] = static_cast<double>(weak_.level[static_cast<std::size_t>(d.material()[i])]) /
                 weak_.levels;
       if (spec_.erosion.on) v[3][k] = removed ? 1.0 : 0.0;
@@ -543,24 +537,28 @@ class Landslide final : public Protocol {
     if (!e.on || sim.step_index() % e.every != 0 || !e.window(sim.time(), lo, hi)) return;
     const auto& d = sim.disks();
     std::vector<GlobalId> ids;
-    double local[2] = {0, 0};
+    double mass = 0;
     for (Index k = 0; k < d.n_local(); ++k) {
       const Vec2& x = d.position()[k];
       if (x.x() >= lo.x() && x.x() <= hi.x() && x.y() >= lo.y() && x.y() <= hi.y()) {
         ids.push_back(d.global_id()[k]);
-        local[1] += d.mass()[k];
+        mass += d.mass()[k];
       }
     }
-    local[0] = static_cast<double>(sim.remove_disks(ids));
-    local[1] = global_sum_value(sim, local[1]);
-    eroded_step_[0] = local[0];
-    eroded_step_[1] = local[1];
-    eroded_[0] += local[0];
-    eroded_[1] += local[1];
+    eroded_step_[0] = static_cast<double>(sim.remove_disks(ids));
+    global_sum(sim, &mass, 1);
+    eroded_step_[1] = mass;
+    eroded_[0] += eroded_step_[0];
+    eroded_[1] += eroded_step_[1];
   }
-  static double global_sum_value(solver::Simulation& sim, double v) {
-    global_sum(sim, &v, 1);
-    return v;
+
+  /// The area of a disk (centre x, radius r) below the water table, its circular segment. A
+  /// table at or below SR (h_w <= 0) is a dry slope: the disks resting on SR, a hair into it,
+  /// have no slivers under water.
+  Real area_under_water(const Vec2& x, Real r) const {
+    if (!(level_ > 0)) return 0;
+    const LineFrame& sr = lines_[0];
+    return geometry::disk_area_below(r, level_ - (x - sr.a).dot(sr.n));
   }
 
   /// The observables after a step (collective).
