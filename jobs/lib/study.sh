@@ -236,8 +236,12 @@ study_task() {
     mkdir -p "$(dirname "$out_dir")" || die 2 "task $task: cannot create $(dirname "$out_dir")"
     command -v flock >/dev/null || die 2 "task $task: flock (util-linux) not found: it guards a run folder against two attempts"
     exec {task_lock_fd}>>"$lock" || die 2 "task $task: cannot open the lock $lock"
-    flock -n "$task_lock_fd" ||
-      die 2 "task $task: another attempt is running in $out_dir (it holds $lock): not starting a second one; wait for it or scancel it"
+    # A requeued attempt can start while SLURM is still tearing the previous one down: wait
+    # a little (STUDY_LOCK_WAIT seconds) before calling it a second attempt.
+    local wait_s=${STUDY_LOCK_WAIT:-30}
+    [[ $wait_s =~ ^[0-9]+$ ]] || die 2 "task $task: STUDY_LOCK_WAIT='$wait_s' is not a whole number of seconds"
+    flock -w "$wait_s" "$task_lock_fd" ||
+      die 2 "task $task: another attempt is running in $out_dir (it holds $lock; waited ${wait_s} s): not starting a second one; wait for it or scancel it"
   fi
   if summary_completed "$summary"; then
     if [[ -n $analysis && ! -f $analysis ]]; then
@@ -332,6 +336,10 @@ study_task() {
     log "end: exit status $status after ${elapsed} s: the run FAILED ($params): $failure; not to be rerun (it would fail the same way)"
   else
     log "end: exit status $status after ${elapsed} s: FAILED or stopped ($params); the next attempt resumes it from its last checkpoint"
+    # talus has ended and nothing more is written here: let the lock go before the requeue, so
+    # that the next attempt (which may start as soon as SLURM accepts it, while this script is
+    # still being ended) finds it free.
+    exec {task_lock_fd}>&-
     task_requeue
   fi
   exit "$status"

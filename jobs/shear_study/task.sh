@@ -25,7 +25,9 @@
 #
 # Requeue-safe and idempotent:
 #   - another attempt of the task still running (it holds <run_dir>.lock, next to the run
-#     folder) -> exit 2, nothing run or written (a resubmission cannot mix two runs' output);
+#     folder, still after STUDY_LOCK_WAIT seconds, default 30) -> exit 2, nothing run or
+#     written (a resubmission cannot mix two runs' output); an attempt that ends to be
+#     requeued lets the lock go first;
 #   - <run_dir>/<summary> exists with "completed": true  -> "skip", exit 0, nothing run;
 #   - completed, but <run_dir>/shear.analysis.h5 missing -> only `talus analyse` (below);
 #   - anything else -> talus run --restart: it resumes from the newest valid checkpoint in

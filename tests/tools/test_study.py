@@ -615,9 +615,10 @@ class TaskRunChecks:
         os.makedirs(os.path.dirname(self.run_dir(8)), exist_ok=True)
         with open(self.run_dir(8) + ".lock", "a") as held:
             fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            r = self.task("--task", "8", MPIRUN="")
+            r = self.task("--task", "8", MPIRUN="", STUDY_LOCK_WAIT="1")
             self.assertEqual(r.returncode, 2, r.stderr)
             self.assertIn("another attempt is running", r.stderr)
+            self.assertIn("waited 1 s", r.stderr)
             self.assertIn("task 8", r.stderr)
             self.assertFalse(os.path.exists(self.run_dir(8)), "the refused attempt wrote output")
         r = self.task("--task", "8", MPIRUN="")
