@@ -415,9 +415,6 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
      << "\nat_step = " << integer(s.bonds.at_step) << "\n";
   os << "\n[parallel]\nimbalance_threshold = " << format_real(s.parallel.imbalance_threshold)
      << "\ncheck_every = " << integer(s.parallel.check_every) << "\n";
-  if (s.sample.enabled)
-    os << "\n[sample]\nfile = " << quote(s.sample.file) << "\n"
-       << sample_section_toml(s.sample).substr(std::string("[sample]\n").size());
   for (const auto& section : s.protocol_sections) os << "\n" << section->resolved_toml();
   const auto& o = s.output;
   os << "\n[output]\nfile = " << quote(o.file) << "\nframe_every = " << integer(o.frame_every)
@@ -443,25 +440,6 @@ std::string toml_integer(std::int64_t v) {
 }
 std::string toml_bool(bool v) {
   return v ? "true" : "false";
-}
-
-std::string sample_section_toml(const scenes::SampleSpec& v) {
-  using detail::format_real;
-  std::ostringstream os;
-  os << "[sample]\nmaterial = " << detail::quote(v.material)
-     << "\nwall_material = " << detail::quote(v.wall_material)
-     << "\ncount = " << detail::integer(v.count) << "\nd_min = " << format_real(v.d_min)
-     << "\nd_max = " << format_real(v.d_max) << "\ndistribution = " << detail::quote(v.distribution)
-     << "\nwidth = " << format_real(v.width) << "\nperiodic = " << (v.periodic ? "true" : "false")
-     << "\nseed = " << detail::integer(v.seed) << "\nmembrane_gap = " << format_real(v.membrane_gap)
-     << "\n\n[sample.relaxation]\npressure = " << format_real(v.relax_pressure)
-     << "\nwall_mass = " << format_real(v.relax_wall_mass) << "\ndt = " << format_real(v.relax_dt)
-     << "\nmax_steps = " << detail::integer(v.relax_max_steps)
-     << "\nmin_steps = " << detail::integer(v.relax_min_steps)
-     << "\ndamping = " << format_real(v.relax_damping)
-     << "\nstatic_velocity = " << format_real(v.static_velocity)
-     << "\nstatic_steps = " << detail::integer(v.static_steps) << "\n";
-  return os.str();
 }
 
 }  // namespace talus::io

@@ -203,17 +203,31 @@ class Reader {
   const toml::table* table(const toml::table& t, std::string_view key, const std::string& path);
   template <class F>
   void entries(const toml::table& root, std::string_view key, F&& f);
+  bool material_ref(const toml::table& t, const std::string& path, std::string& out, bool required,
+                    std::map<std::string, std::string>* users);
+  /// A [[disks]]-like material ref that counts among the disk materials.
+  bool disk_material_ref(const toml::table& t, const std::string& path, std::string& out) {
+    return material_ref(t, path, out, true, &disk_users_);
+  }
+  bool check_small_diameter(const toml::table& t, const std::string& path, const char* key, Real d);
+  bool known_material(const std::string& name) const { return material_names_.count(name) > 0; }
+  std::string material_suggestion(const std::string& name) const {
+    return suggestion(name, material_names_);
+  }
+  /// A law a section needs (SectionReader::need_law), checked by check_law_coverage.
+  struct LawNeed {
+    std::string a, b, user_a, user_b;
+    Loc where;
+  };
+  std::vector<LawNeed> section_law_needs;
 
  private:
   // Sections.
   void read_materials(const toml::table& root, SceneSpec& s);
-  bool material_ref(const toml::table& t, const std::string& path, std::string& out, bool required,
-                    std::map<std::string, std::string>* users);
   void read_laws(const toml::table& root, SceneSpec& s);
   void read_disks(const toml::table& root, SceneSpec& s);
   void read_generators(const toml::table& root, SceneSpec& s);
   void read_disk_files(const toml::table& root, SceneSpec& s);
-  bool check_small_diameter(const toml::table& t, const std::string& path, const char* key, Real d);
   void read_disk_file(const scenes::DiskFileSpec& f, const std::string& key, SceneSpec& s);
   void read_walls(const toml::table& root, SceneSpec& s);
   void read_drive(const toml::table& wall, const std::string& path, std::string_view axis,
@@ -221,7 +235,6 @@ class Reader {
   void read_loads(const toml::table& root, SceneSpec& s);
   void read_solver(const toml::table& root, SceneSpec& s);
   void read_misc(const toml::table& root, SceneSpec& s);
-  void read_sample(const toml::table& root, SceneSpec& s);
   void read_protocol_sections(const toml::table& root, SceneSpec& s);
   void check_law_coverage(const SceneSpec& s);
 
@@ -674,10 +687,6 @@ void Reader::read_disks(const toml::table& root, SceneSpec& s) {
   });
 }
 
-/// The largest disk count a [[generate]] or [sample] may ask for: about 4.7 KiB per disk, so
-/// 10^8 disks are about 470 GB (docs/input.md).
-constexpr double kMaxDisks = 1e8;
-
 /// A diameter below 1e-100 m has an area (d^2) that underflows, so a disk of zero mass: false
 /// (reported) for such a d_min.
 bool Reader::check_small_diameter(const toml::table& t, const std::string& path, const char* key,
@@ -1009,7 +1018,7 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   const bool duration_ok =
       real(*t, "duration", path, v.duration, ge(0)) || !t->contains("duration");
   // A test protocol ends by itself (e.g. at a strain): steps and duration are then a cap.
-  bool protocol = root.contains("sample");
+  bool protocol = false;
   for (const SceneSection& section : sections_) protocol = protocol || root.contains(section.name);
   if (steps_ok && duration_ok && v.steps == 0 && !(v.duration > 0) && !protocol) {
     error(loc_of(t->source()), path, "set steps > 0 or duration > 0 (the run has no length)");
@@ -1091,73 +1100,6 @@ void Reader::read_misc(const toml::table& root, SceneSpec& s) {
   }
 }
 
-void Reader::read_sample(const toml::table& root, SceneSpec& s) {
-  const toml::table* t = table(root, "sample", "");
-  if (!t) return;
-  const std::string path = "sample";
-  auto& v = s.sample;
-  v.enabled = true;
-  v.line = loc_of(t->source()).line;
-  check_keys(*t, path,
-             {"file", "material", "wall_material", "count", "d_min", "d_max", "distribution",
-              "width", "periodic", "seed", "membrane_gap", "relaxation"});
-  if (require(*t, "file", path) && string(*t, "file", path, v.file) && v.file.empty())
-    error_at(*t->get("file"), "sample.file", "must not be empty");
-  material_ref(*t, path, v.material, true, &disk_users_);
-  if (require(*t, "wall_material", path) && string(*t, "wall_material", path, v.wall_material) &&
-      !material_names_.count(v.wall_material)) {
-    error_at(*t->get("wall_material"), "sample.wall_material",
-             "unknown material '" + v.wall_material + "'" +
-                 suggestion(v.wall_material, material_names_));
-    v.wall_material.clear();
-  }
-  if (require(*t, "count", path)) integer(*t, "count", path, v.count, closed(1, kMaxDisks));
-  const bool has_min = require(*t, "d_min", path) && real(*t, "d_min", path, v.d_min, gt(0)) &&
-                       check_small_diameter(*t, path, "d_min", v.d_min);
-  if (t->contains("d_max")) {
-    if (real(*t, "d_max", path, v.d_max, gt(0)) && has_min && v.d_max < v.d_min)
-      error_at(*t->get("d_max"), "sample.d_max",
-               "must be >= d_min = " + detail::format_real(v.d_min) + " (got " +
-                   detail::format_real(v.d_max) + ")");
-  } else {
-    v.d_max = v.d_min;
-  }
-  choice(*t, "distribution", path, v.distribution, {"uniform_volume", "uniform"});
-  if (require(*t, "width", path) && real(*t, "width", path, v.width, gt(0)) && v.d_max > 0 &&
-      v.width < 2 * v.d_max)
-    error_at(*t->get("width"), "sample.width",
-             "must hold at least two of the largest disks (>= 2 d_max = " +
-                 detail::format_real(2 * v.d_max) + ", got " + detail::format_real(v.width) + ")");
-  boolean(*t, "periodic", path, v.periodic);
-  unsigned64(*t, "seed", path, v.seed);
-  real(*t, "membrane_gap", path, v.membrane_gap, closed(0, 0.5));
-  if (const toml::table* r = table(*t, "relaxation", path)) {
-    const std::string rp = "sample.relaxation";
-    check_keys(*r, rp,
-               {"pressure", "wall_mass", "dt", "max_steps", "min_steps", "damping",
-                "static_velocity", "static_steps"});
-    real(*r, "pressure", rp, v.relax_pressure, gt(0));
-    real(*r, "wall_mass", rp, v.relax_wall_mass, ge(0));
-    real(*r, "dt", rp, v.relax_dt, ge(0));
-    integer(*r, "max_steps", rp, v.relax_max_steps, ge(1));
-    integer(*r, "min_steps", rp, v.relax_min_steps, ge(0));
-    real(*r, "damping", rp, v.relax_damping, Range{0.0, 1.0, false, true});
-    real(*r, "static_velocity", rp, v.static_velocity, gt(0));
-    integer(*r, "static_steps", rp, v.static_steps, ge(1));
-  }
-  // The sample is made by deposition: other disk sources and walls do not belong here.
-  for (const char* k : {"disks", "generate", "disk_file", "walls", "loads", "periodic"}) {
-    if (root.contains(k))
-      error_at(*root.get(k), k,
-               "not allowed with [sample]: the prepared sample brings its disks and the test its "
-               "walls");
-  }
-  if (s.gravity != Vec2::Zero() && root.contains("gravity"))
-    error_at(*root.get("gravity"), "gravity",
-             "must be [0, 0] with [sample]: the preparation and the tests run without gravity "
-             "(thesis chapter 3)");
-}
-
 // ---- the protocols' sections ---------------------------------------------------------------
 
 /// The schema helpers on one protocol section, for its parser.
@@ -1232,6 +1174,22 @@ class TableSectionReader final : public SectionReader {
     else
       r_.error_at(root_, std::move(key), std::move(message));
   }
+  bool disk_material(std::string& out) override { return r_.disk_material_ref(t_, path_, out); }
+  bool material_name(std::string_view key, std::string& out) override {
+    if (!string(key, out)) return false;
+    if (r_.known_material(out)) return true;
+    error(key, "unknown material '" + out + "'" + r_.material_suggestion(out));
+    out.clear();
+    return false;
+  }
+  void need_law(const std::string& a, const std::string& b, const std::string& user_a,
+                const std::string& user_b) override {
+    r_.section_law_needs.push_back({a, b, user_a, user_b, loc_of(t_.source())});
+  }
+  bool diameter(std::string_view key, Real& out) override {
+    return real(key, out, gt(0)) &&
+           r_.check_small_diameter(t_, path_, std::string(key).c_str(), out);
+  }
 
  private:
   Reader& r_;
@@ -1242,10 +1200,9 @@ class TableSectionReader final : public SectionReader {
 
 void Reader::read_protocol_sections(const toml::table& root, SceneSpec& s) {
   // "[biaxial] or [shear]": the sections a scene chooses its one test (or its one
-  // preparation, [sample] included) from.
+  // preparation) from.
   const auto names = [&](bool preparation) {
     std::vector<std::string> all;
-    if (preparation) all.push_back("sample");
     for (const SceneSection& section : sections_)
       if (section.preparation == preparation) all.push_back(section.name);
     std::string out;
@@ -1253,7 +1210,7 @@ void Reader::read_protocol_sections(const toml::table& root, SceneSpec& s) {
       out += (k == 0 ? "" : k + 1 == all.size() ? " or " : ", ") + ("[" + all[k] + "]");
     return std::pair(out, all.size());
   };
-  bool have[2] = {false, s.sample.enabled};  // a test, a preparation
+  bool have[2] = {false, false};  // a test, a preparation
   for (const SceneSection& section : sections_) {
     const toml::table* t = table(root, section.name, "");
     if (!t) continue;
@@ -1292,9 +1249,7 @@ void Reader::check_law_coverage(const SceneSpec& s) {
       need(i->first, j->first, i->second, j->second, disk_user_locs_[j->first]);
     }
   }
-  if (s.sample.enabled && !s.sample.material.empty() && !s.sample.wall_material.empty())
-    need(s.sample.material, s.sample.wall_material, "sample", "sample.wall_material",
-         Loc{scene_, s.sample.line});
+  for (const LawNeed& n : section_law_needs) need(n.a, n.b, n.user_a, n.user_b, n.where);
   for (const auto& [dm, duser] : disk_users_) {
     for (std::size_t w = 0; w < s.walls.size(); ++w) {
       const auto& wall = s.walls[w];
@@ -1309,8 +1264,8 @@ SceneSpec Reader::read(const toml::table& root) {
   SceneSpec s;
   s.source_file = scene_;
   std::vector<std::string_view> keys = {
-      "title",    "materials", "laws",   "disks", "generate", "disk_file", "walls", "loads",
-      "periodic", "gravity",   "solver", "bonds", "parallel", "output",    "sample"};
+      "title", "materials", "laws",    "disks",  "generate", "disk_file", "walls",
+      "loads", "periodic",  "gravity", "solver", "bonds",    "parallel",  "output"};
   for (const SceneSection& section : sections_) keys.push_back(section.name);
   check_keys(root, "", keys);
   read_materials(root, s);
@@ -1322,7 +1277,6 @@ SceneSpec Reader::read(const toml::table& root) {
   read_loads(root, s);
   read_solver(root, s);
   read_misc(root, s);
-  read_sample(root, s);
   read_protocol_sections(root, s);
   check_law_coverage(s);
   detail::check_geometry(s, known_disks_, diags);

@@ -71,7 +71,7 @@ class BiaxialTest final : public Protocol {
  public:
   BiaxialTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
       : b_(biaxial_spec(spec)),
-        sample_spec_(spec.sample),
+        sample_spec_(sample_spec(spec)),
         scene_file_(spec.source_file),
         left_(sample.membrane_left),
         right_(sample.membrane_right),
@@ -187,33 +187,13 @@ class BiaxialTest final : public Protocol {
   void before_step(solver::Simulation& sim) override {
     const Real y_top = top_y(sim);
     // Each side: its disks (chain and loose) sorted by height share p H.
-    std::vector<Real> force(cy_.size(), 0.0);
-    Real total = 0;
-    for (int side = 0; side < 2; ++side) {
-      std::vector<std::size_t> order;
-      for (std::size_t k = 0; k < cy_.size(); ++k)
-        if (side_of_slot_[k] == side) order.push_back(k);
-      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-        return cy_[a] < cy_[b] || (cy_[a] == cy_[b] && a < b);
-      });
-      std::vector<Real> y;
-      for (std::size_t k : order) y.push_back(cy_[k]);
-      const std::vector<Real> f = prep::membrane_forces(y, y_floor_, y_top, b_.pressure);
-      for (std::size_t k = 0; k < order.size(); ++k) {
-        force[order[k]] = side == 0 ? f[k] : -f[k];
-        total += f[k];
-      }
-    }
+    const Real total =
+        apply_membrane_loads(sim, slot_, cy_, side_of_slot_, y_floor_, y_top, b_.pressure);
     sigma2_ = 0.5 * total / (y_top - y_floor_);
     if (stage_ == 0) {
       // Confinement: p on the top wall over the sample's current mean width (the wall itself
       // is longer than the sample, so a pressure drive would overload it).
       push_wall(sim, top_, 1, -b_.pressure * width_);
-    }
-    auto& d = sim.disks();
-    for (Index k = 0; k < d.n_local(); ++k) {
-      const int s = slot_[static_cast<std::size_t>(d.global_id()[k])];
-      if (s >= 0) d.external_force()[k] = Vec2(force[static_cast<std::size_t>(s)], 0);
     }
   }
 
@@ -539,7 +519,7 @@ class BiaxialTest final : public Protocol {
   }
 
   BiaxialSpec b_;
-  scenes::SampleSpec sample_spec_;
+  SampleSpec sample_spec_;
   std::string scene_file_;
   std::vector<GlobalId> left_, right_, loose_left_, loose_right_;
   std::vector<int> slot_;          // membrane slot of each global id, -1 if none
@@ -736,7 +716,7 @@ BiaxialSummary summarize_biaxial(const std::vector<BiaxialRow>& rows, const Biax
 }
 
 ProtocolRun make_biaxial(const scenes::SceneSpec& spec, int rank, int n_ranks) {
-  TALUS_REQUIRE(biaxial_spec(spec).enabled && spec.sample.enabled,
+  TALUS_REQUIRE(biaxial_spec(spec).enabled && sample_spec(spec).enabled,
                 "make_biaxial without [biaxial]");
   LoadedSample loaded = load_prepared_sample(
       spec, false,

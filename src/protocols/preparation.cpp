@@ -2,10 +2,13 @@
 
 #include "protocol_util.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "talus/core/build_info.hpp"
@@ -31,7 +34,8 @@ using detail::segment_wall;
 namespace {
 
 Real density_of(const scenes::SceneSpec& spec, const std::string& material) {
-  return spec.materials[scenes::material_index(spec, material, spec.sample.line, "sample.material")]
+  return spec
+      .materials[scenes::material_index(spec, material, sample_spec(spec).line, "sample.material")]
       .density;
 }
 
@@ -42,12 +46,12 @@ class Preparation final : public Protocol {
  public:
   Preparation(const scenes::SceneSpec& spec, std::vector<Real> radii, Real deposition_seconds,
               Real top)
-      : spec_(spec.sample),
+      : spec_(sample_spec(spec)),
         radii_(std::move(radii)),
-        density_(density_of(spec, spec.sample.material)),
+        density_(density_of(spec, spec_.material)),
         deposition_seconds_(deposition_seconds),
         top_(top),
-        preparation_(io::sample_section_toml(spec.sample)) {
+        preparation_(sample_section_toml(spec_)) {
     v_ref_ = std::sqrt(spec_.relax_pressure / density_);
     quiet_.needed = spec_.static_steps;
   }
@@ -215,7 +219,7 @@ class Preparation final : public Protocol {
     ar(steps_, quiet_.count, v_rms_, wall_speed_, wall_x_, done_);
   }
 
-  scenes::SampleSpec spec_;
+  SampleSpec spec_;
   std::vector<Real> radii_;
   Real density_, deposition_seconds_, top_;
   std::string preparation_;
@@ -230,8 +234,108 @@ class Preparation final : public Protocol {
 
 }  // namespace
 
+// ---- [sample] ----------------------------------------------------------------------------
+
+std::shared_ptr<scenes::ProtocolSection> read_sample_section(io::SectionReader& r,
+                                                             const scenes::SceneSpec& scene) {
+  using io::closed;
+  using io::gt;
+  auto section = std::make_shared<SampleSection>();
+  SampleSpec& v = section->sample;
+  v.enabled = true;
+  v.line = r.line();
+  r.check_keys({"file", "material", "wall_material", "count", "d_min", "d_max", "distribution",
+                "width", "periodic", "seed", "membrane_gap", "relaxation"});
+  if (r.require("file") && r.string("file", v.file) && v.file.empty())
+    r.error("file", "must not be empty");
+  r.disk_material(v.material);
+  if (r.require("wall_material")) r.material_name("wall_material", v.wall_material);
+  if (r.require("count")) r.integer("count", v.count, closed(1, io::kMaxDisks));
+  const bool has_min = r.require("d_min") && r.diameter("d_min", v.d_min);
+  if (r.has("d_max")) {
+    if (r.real("d_max", v.d_max, gt(0)) && has_min && v.d_max < v.d_min)
+      r.error("d_max", "must be >= d_min = " + io::toml_real(v.d_min) + " (got " +
+                           io::toml_real(v.d_max) + ")");
+  } else {
+    v.d_max = v.d_min;
+  }
+  r.choice("distribution", v.distribution, {"uniform_volume", "uniform"});
+  if (r.require("width") && r.real("width", v.width, gt(0)) && v.d_max > 0 && v.width < 2 * v.d_max)
+    r.error("width", "must hold at least two of the largest disks (>= 2 d_max = " +
+                         io::toml_real(2 * v.d_max) + ", got " + io::toml_real(v.width) + ")");
+  r.boolean("periodic", v.periodic);
+  r.unsigned64("seed", v.seed);
+  r.real("membrane_gap", v.membrane_gap, closed(0, 0.5));
+  if (const auto rr = r.table("relaxation")) {
+    rr->check_keys({"pressure", "wall_mass", "dt", "max_steps", "min_steps", "damping",
+                    "static_velocity", "static_steps"});
+    rr->real("pressure", v.relax_pressure, gt(0));
+    rr->real("wall_mass", v.relax_wall_mass, io::ge(0));
+    rr->real("dt", v.relax_dt, io::ge(0));
+    rr->integer("max_steps", v.relax_max_steps, io::ge(1));
+    rr->integer("min_steps", v.relax_min_steps, io::ge(0));
+    rr->real("damping", v.relax_damping, io::Range{0.0, 1.0, false, true});
+    rr->real("static_velocity", v.static_velocity, gt(0));
+    rr->integer("static_steps", v.static_steps, io::ge(1));
+  }
+  // The sample is made by deposition: other disk sources and walls do not belong here.
+  for (const char* k : {"disks", "generate", "disk_file", "walls", "loads", "periodic"}) {
+    if (r.root_has(k))
+      r.error_at_root(k, k,
+                      "not allowed with [sample]: the prepared sample brings its disks and the "
+                      "test its walls");
+  }
+  if (scene.gravity != Vec2::Zero() && r.root_has("gravity"))
+    r.error_at_root("gravity", "gravity",
+                    "must be [0, 0] with [sample]: the preparation and the tests run without "
+                    "gravity (thesis chapter 3)");
+  if (!v.material.empty() && !v.wall_material.empty())
+    r.need_law(v.material, v.wall_material, "sample", "sample.wall_material");
+  return section;
+}
+
+std::string SampleSection::resolved_toml() const {
+  const std::string header = "[sample]\n";
+  return header + "file = " + io::toml_string(sample.file) + "\n" +
+         sample_section_toml(sample).substr(header.size());
+}
+
+const SampleSpec& sample_spec(const scenes::SceneSpec& scene) {
+  static const SampleSpec none;
+  const SampleSection* s = scene.find_section<SampleSection>();
+  return s ? s->sample : none;
+}
+
+std::string sample_section_toml(const SampleSpec& v) {
+  using io::toml_integer;
+  using io::toml_real;
+  using io::toml_string;
+  std::ostringstream os;
+  os << "[sample]\nmaterial = " << toml_string(v.material)
+     << "\nwall_material = " << toml_string(v.wall_material)
+     << "\ncount = " << toml_integer(v.count) << "\nd_min = " << toml_real(v.d_min)
+     << "\nd_max = " << toml_real(v.d_max) << "\ndistribution = " << toml_string(v.distribution)
+     << "\nwidth = " << toml_real(v.width) << "\nperiodic = " << io::toml_bool(v.periodic)
+     << "\nseed = "
+     << toml_integer(static_cast<std::int64_t>(  // as the reader's seeds: clamped to int64
+            std::min<std::uint64_t>(v.seed, std::numeric_limits<std::int64_t>::max())))
+     << "\nmembrane_gap = " << toml_real(v.membrane_gap)
+     << "\n\n[sample.relaxation]\npressure = " << toml_real(v.relax_pressure)
+     << "\nwall_mass = " << toml_real(v.relax_wall_mass) << "\ndt = " << toml_real(v.relax_dt)
+     << "\nmax_steps = " << toml_integer(v.relax_max_steps)
+     << "\nmin_steps = " << toml_integer(v.relax_min_steps)
+     << "\ndamping = " << toml_real(v.relax_damping)
+     << "\nstatic_velocity = " << toml_real(v.static_velocity)
+     << "\nstatic_steps = " << toml_integer(v.static_steps) << "\n";
+  return os.str();
+}
+
+std::string sample_product(const scenes::SceneSpec& scene) {
+  return sample_spec(scene).file;
+}
+
 ProtocolRun make_preparation(const scenes::SceneSpec& spec, int rank, int n_ranks) {
-  const scenes::SampleSpec& ss = spec.sample;
+  const SampleSpec& ss = sample_spec(spec);
   TALUS_REQUIRE(ss.enabled, "make_preparation without [sample]");
   scenes::DiskGeneratorSpec gen;
   gen.count = ss.count;

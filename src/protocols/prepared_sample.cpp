@@ -11,18 +11,18 @@ namespace talus::protocols {
 LoadedSample load_prepared_sample(const scenes::SceneSpec& spec, bool periodic,
                                   const std::string& wrong_kind, int rank, int n_ranks) {
   LoadedSample out;
-  out.sample = prep::read_sample(spec.sample.file);
+  out.sample = prep::read_sample(sample_spec(spec).file);
   const prep::PreparedSample& sample = out.sample;
-  const std::string wanted = io::sample_section_toml(spec.sample);
-  detail::require_same_preparation(sample.preparation, wanted, spec.source_file, spec.sample.line,
-                                   "sample", spec.sample.file);
+  const std::string wanted = sample_section_toml(sample_spec(spec));
+  detail::require_same_preparation(sample.preparation, wanted, spec.source_file,
+                                   sample_spec(spec).line, "sample", sample_spec(spec).file);
   if (sample.periodic != periodic)
     throw InputError(
-        {Diagnostic{spec.source_file, spec.sample.line, "sample.periodic", wrong_kind}});
-  out.material =
-      scenes::material_index(spec, spec.sample.material, spec.sample.line, "sample.material");
-  out.wall_material = scenes::material_index(spec, spec.sample.wall_material, spec.sample.line,
-                                             "sample.wall_material");
+        {Diagnostic{spec.source_file, sample_spec(spec).line, "sample.periodic", wrong_kind}});
+  out.material = scenes::material_index(spec, sample_spec(spec).material, sample_spec(spec).line,
+                                        "sample.material");
+  out.wall_material = scenes::material_index(spec, sample_spec(spec).wall_material,
+                                             sample_spec(spec).line, "sample.wall_material");
   detail::SampleDisks sd = detail::distribute_disks(sample.position, sample.radius, sample.density,
                                                     out.material, rank, n_ranks);
   out.disks = std::move(sd.disks);

@@ -12,7 +12,9 @@ namespace talus::protocols {
 
 const std::vector<ProtocolEntry>& protocol_table() {
   // A new protocol: its include above and one row here; nothing else names it.
+  // [sample] first: the tests on a prepared sample read it (it is written first, too).
   static const std::vector<ProtocolEntry> table = {
+      {"sample", read_sample_section, make_preparation, true, sample_product},
       {"biaxial", read_biaxial_section, make_biaxial},
       {"shear", read_shear_section, make_shear},
       {"slope", read_slope_section, make_slope, true, slope_product},
@@ -47,10 +49,9 @@ const ProtocolEntry* entry_of(const scenes::SceneSpec& scene, bool preparation) 
   return nullptr;
 }
 
-/// "[biaxial], [shear] or [slope]": the sections of one kind (with [sample] for preparations).
+/// "[biaxial], [shear] or [landslide]": the sections of one kind.
 std::string section_list(bool preparation) {
   std::vector<std::string> names;
-  if (preparation) names.push_back("sample");
   for (const ProtocolEntry& e : protocol_table())
     if (e.preparation == preparation) names.push_back(e.section);
   std::string out;
@@ -63,7 +64,7 @@ std::string section_list(bool preparation) {
 
 std::string preparation_product(const scenes::SceneSpec& scene) {
   if (const ProtocolEntry* e = entry_of(scene, true)) return e->product ? e->product(scene) : "";
-  return scene.sample.enabled ? scene.sample.file : "";
+  return "";
 }
 
 bool has_test(const scenes::SceneSpec& scene) {
@@ -74,16 +75,14 @@ ProtocolRun make_protocol_run(const scenes::SceneSpec& scene, bool prepare, int 
   const ProtocolEntry* preparation = entry_of(scene, true);
   if (prepare) {
     if (preparation) return preparation->make(scene, rank, n_ranks);
-    if (!scene.sample.enabled)
-      throw InputError({Diagnostic{scene.source_file, 0, "",
-                                   "no preparation section (" + section_list(true) +
-                                       "): `talus prepare` has nothing to make"}});
-    return make_preparation(scene, rank, n_ranks);
+    throw InputError({Diagnostic{scene.source_file, 0, "",
+                                 "no preparation section (" + section_list(true) +
+                                     "): `talus prepare` has nothing to make"}});
   }
   if (const ProtocolEntry* test = entry_of(scene, false)) return test->make(scene, rank, n_ranks);
-  if (scene.sample.enabled || preparation) {
-    const std::string name = preparation ? preparation->section : "sample";
-    int line = scene.sample.line;
+  if (preparation) {
+    const std::string name = preparation->section;
+    int line = 0;
     for (const auto& section : scene.protocol_sections)
       if (section->name == name) line = section->line;
     throw InputError({Diagnostic{scene.source_file, line, name,

@@ -31,7 +31,7 @@ class ShearTest final : public Protocol {
  public:
   ShearTest(const scenes::SceneSpec& spec, const prep::PreparedSample& sample)
       : s_(shear_spec(spec)),
-        sample_file_(spec.sample.file),
+        sample_file_(sample_spec(spec).file),
         length_(sample.x_right - sample.x_left),
         y_floor_(sample.y_floor),
         y_top0_(sample.y_top),
@@ -44,11 +44,12 @@ class ShearTest final : public Protocol {
     }
     mean_d_ = sum_d / static_cast<Real>(n_disks_);
     v_ref_ = std::sqrt(s_.pressure / density_);
-    if (const auto* l = find_law(spec, spec.sample.material, spec.sample.material)) {
+    if (const auto* l = find_law(spec, sample_spec(spec).material, sample_spec(spec).material)) {
       friction_ = l->friction;
       rolling_ = l->rolling_friction;
     }
-    if (const auto* l = find_law(spec, spec.sample.material, spec.sample.wall_material)) {
+    if (const auto* l =
+            find_law(spec, sample_spec(spec).material, sample_spec(spec).wall_material)) {
       wall_friction_ = l->friction;
       wall_rolling_ = l->rolling_friction;
     }
@@ -314,7 +315,7 @@ std::shared_ptr<scenes::ProtocolSection> read_shear_section(io::SectionReader& r
                 "blocks", "analysis_every", "summary"});
   if (!r.root_has("sample"))
     r.error_here("needs a [sample] section (periodic = true): the test runs on a prepared sample");
-  else if (!scene.sample.periodic && r.root_is_table("sample"))
+  else if (!sample_spec(scene).periodic && r.root_is_table("sample"))
     r.error_at_root("sample", "sample.periodic",
                     "must be true for the simple shear test (the sample is periodic along x)");
   if (r.require("pressure")) r.real("pressure", v.pressure, gt(0));
@@ -390,7 +391,8 @@ BlockMean block_mean(const std::vector<Real>& values, int blocks) {
 }
 
 ProtocolRun make_shear(const scenes::SceneSpec& spec, int rank, int n_ranks) {
-  TALUS_REQUIRE(shear_spec(spec).enabled && spec.sample.enabled, "make_shear without [shear]");
+  TALUS_REQUIRE(shear_spec(spec).enabled && sample_spec(spec).enabled,
+                "make_shear without [shear]");
   LoadedSample loaded = load_prepared_sample(
       spec, true, "the simple shear test needs a periodic sample (periodic = true in [sample])",
       rank, n_ranks);

@@ -656,10 +656,9 @@ void Simulation::rupture_bonds() {
     if (ci.bond != BondState::intact) continue;
     const ContactSolve& c = solve[k];
     const Vec2 t = perp_cw(c.n);
-    // Accumulated sliding and rolling (end-of-step velocities), for the rupture mode.
+    // The bond's motion: relative velocities at the step's end, the recorded material points'
+    // separation now.
     const Vec2 dv = bodies_.v[c.i] - bodies_.v[c.j];
-    ci.bond_data.slide += dt * (dv.dot(t) + c.ri * bodies_.w[c.i] + c.rj * bodies_.w[c.j]);
-    ci.bond_data.roll += dt * (bodies_.w[c.i] - bodies_.w[c.j]);
     const Vec2 pi = x[c.i] + rotate(ci.bond_data.point_i, angle[c.i]);
     Vec2 pj;
     if (ci.wall >= 0) {
@@ -670,22 +669,23 @@ void Simulation::rupture_bonds() {
       pj = xj + rotate(ci.bond_data.point_j, angle[c.j]);
     }
     const Vec2 d = pi - pj;
-    const contacts::PairLaw& law = laws_.at_index(ci.law);
-    if (!laws::CementBond::breaks(law, d.dot(c.n), d.dot(t), ci.lever)) continue;
-    // Rupture mode (laws::CementBond::mode): the largest of the relative motions since
-    // creation.
-    Real opening;
-    if (ci.wall >= 0) {
+    laws::BondMotion motion;
+    motion.dt = dt;
+    motion.slide_rate = dv.dot(t) + c.ri * bodies_.w[c.i] + c.rj * bodies_.w[c.j];
+    motion.spin_rate = bodies_.w[c.i] - bodies_.w[c.j];
+    motion.d_n = d.dot(c.n);
+    motion.d_t = d.dot(t);
+    motion.lever = ci.lever;
+    const auto opening = [&] {
       // Walls only translate: centre-to-wall-point distance along n, minus its initial value.
-      opening = min_image(box_, x[c.i] - pj).dot(c.n) - (c.ri + 0.5 * ci.bond_data.gap0);
-    } else {
-      const Real gap_now = min_image(box_, x[c.i] - x[c.j]).norm() - c.ri - c.rj;
-      opening = gap_now - ci.bond_data.gap0;
-    }
-    opening = std::max(Real(0), opening);
-    const Real sliding = std::abs(ci.bond_data.slide);
-    const Real rolling = 0.5 * ci.lever * std::abs(ci.bond_data.roll);
-    switch (laws::CementBond::mode(opening, sliding, rolling)) {
+      if (ci.wall >= 0)
+        return min_image(box_, x[c.i] - pj).dot(c.n) - (c.ri + 0.5 * ci.bond_data.gap0);
+      return min_image(box_, x[c.i] - x[c.j]).norm() - c.ri - c.rj - ci.bond_data.gap0;
+    };
+    const std::optional<laws::RuptureMode> broke =
+        laws::CementBond::end_of_step(laws_.at_index(ci.law), motion, ci.bond_data, opening);
+    if (!broke) continue;
+    switch (*broke) {
       case laws::RuptureMode::tension:
         ci.bond = BondState::broken_tension;
         ++broken_tension_;

@@ -177,6 +177,39 @@ TEST(LawParts, BondRuptureAndMode) {
   EXPECT_EQ(laws::CementBond::mode(0.1, 0.2, 0.5), laws::RuptureMode::rolling);
 }
 
+TEST(LawParts, BondEndOfStepAccumulatesThenBreaks) {
+  laws::CementBond::Params p;  // eps_n = eps_t = 0.02
+  laws::BondHistory h;
+  laws::BondMotion m;
+  m.dt = 0.5;
+  m.slide_rate = 0.1;
+  m.spin_rate = -0.2;
+  m.lever = 1.0;
+  m.d_n = 0.01;  // inside the ellipse: holds, the opening is not asked for
+  int asked = 0;
+  const auto opening = [&] {
+    ++asked;
+    return -0.3;  // closing: counts as no opening
+  };
+  EXPECT_FALSE(laws::CementBond::end_of_step(p, m, h, opening));
+  EXPECT_FALSE(laws::CementBond::end_of_step(p, m, h, opening));
+  EXPECT_EQ(asked, 0);
+  EXPECT_DOUBLE_EQ(h.slide, 0.1);  // 2 steps of 0.5 s at 0.1 m/s
+  EXPECT_DOUBLE_EQ(h.roll, -0.2);
+  // Outside: sliding |0.15| against rolling 0.5 l |-0.3| = 0.15 and opening 0: sliding wins
+  // the tie with rolling (mode), tension loses to both.
+  m.d_t = 0.03;
+  const auto broke = laws::CementBond::end_of_step(p, m, h, opening);
+  ASSERT_TRUE(broke);
+  EXPECT_EQ(asked, 1);
+  EXPECT_DOUBLE_EQ(h.slide, 0.15);
+  EXPECT_DOUBLE_EQ(h.roll, -0.3);
+  EXPECT_EQ(*broke, laws::RuptureMode::sliding);
+  m.spin_rate = -1.0;  // now rolling 0.5 |-0.8| = 0.4 > sliding 0.2
+  EXPECT_EQ(laws::CementBond::end_of_step(p, m, h, opening), laws::RuptureMode::rolling);
+  EXPECT_EQ(laws::CementBond::end_of_step(p, m, h, [] { return 5.0; }), laws::RuptureMode::tension);
+}
+
 TEST(LawParts, ContactHistoryPacksAndCheckpoints) {
   static_assert(laws::ContactHistory::kPacked == laws::BondHistory::kPacked);
   talus::contacts::Bond b;

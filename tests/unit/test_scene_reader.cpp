@@ -11,6 +11,7 @@
 #include "talus/core/error.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/protocols/biaxial.hpp"
+#include "talus/protocols/preparation.hpp"
 #include "talus/protocols/registry.hpp"
 
 namespace {
@@ -941,18 +942,19 @@ pressure = 1e6
 
 TEST(SceneReader, BiaxialSceneNeedsNoStepCountAndResolvesDefaults) {
   const auto s = read_scene_string(kBiaxial, "b.toml");
-  EXPECT_TRUE(s.sample.enabled);
+  EXPECT_TRUE(talus::protocols::sample_spec(s).enabled);
   EXPECT_TRUE(talus::protocols::biaxial_spec(s).enabled);
   EXPECT_EQ(s.solver.steps, 0);
   EXPECT_EQ(talus::protocols::biaxial_spec(s).v_max, 0.25);
   EXPECT_EQ(talus::protocols::biaxial_spec(s).residual_from, 0.7);
   EXPECT_TRUE(talus::protocols::biaxial_spec(s).residual_relative);
-  EXPECT_EQ(s.sample.relax_damping, 0.02);
+  EXPECT_EQ(talus::protocols::sample_spec(s).relax_damping, 0.02);
   // The resolved text reads back to the same scene and the same preparation.
   const auto t = read_scene_string(s.resolved_text, "r.toml");
   EXPECT_EQ(t.resolved_text, s.resolved_text);
-  EXPECT_EQ(talus::io::sample_section_toml(t.sample), talus::io::sample_section_toml(s.sample));
-  EXPECT_EQ(t.sample.file, "prepared/s.h5");
+  EXPECT_EQ(talus::protocols::sample_section_toml(talus::protocols::sample_spec(t)),
+            talus::protocols::sample_section_toml(talus::protocols::sample_spec(s)));
+  EXPECT_EQ(talus::protocols::sample_spec(t).file, "prepared/s.h5");
 }
 
 TEST(SceneReader, BiaxialSectionErrors) {
@@ -976,9 +978,22 @@ TEST(SceneReader, BiaxialSectionErrors) {
                                 "pressure = 1e6\n[solver]\nsteps = 10\n";
   d = errors_of(no_sample);
   EXPECT_TRUE(find(d, "biaxial", "needs a [sample] section")) << dump(d);
-  // The grain-wall law is required.
+  // The grain-wall law is required, and the grain-grain one.
   d = errors_of(replace(kBiaxial, "[[laws]]\na = \"grain\"\nb = \"wall\"\n", ""));
   EXPECT_TRUE(find(d, "laws", "'grain' and 'wall'")) << dump(d);
+  d = errors_of(replace(kBiaxial, "[[laws]]\na = \"grain\"\nb = \"grain\"\nfriction = 0.3\n", ""));
+  EXPECT_TRUE(find(d, "laws", "'grain' and 'grain'")) << dump(d);
+  // [sample]'s own keys, read by its section reader with the scene reader's rules.
+  d = errors_of(replace(kBiaxial, "material = \"grain\"", "material = \"grian\""));
+  EXPECT_TRUE(find(d, "sample.material", "did you mean 'grain'")) << dump(d);
+  d = errors_of(replace(kBiaxial, "d_min = 1.0", "d_min = 1e-320"));
+  EXPECT_TRUE(find(d, "sample.d_min", "must be >= 1e-100")) << dump(d);
+  d = errors_of(replace(kBiaxial, "count = 100", "count = 0"));
+  EXPECT_TRUE(find(d, "sample.count", "")) << dump(d);
+  d = errors_of(replace(kBiaxial, "d_max = 4.0", "d_max = 0.5"));
+  EXPECT_TRUE(find(d, "sample.d_max", "must be >= d_min = 1")) << dump(d);
+  d = errors_of(kBiaxial + "[sample.relaxation]\ndamping = 1.0\n");
+  EXPECT_TRUE(find(d, "sample.relaxation.damping", "")) << dump(d);
 }
 
 TEST(SceneReader, ShippedBiaxialScenesAreValid) {
@@ -987,7 +1002,8 @@ TEST(SceneReader, ShippedBiaxialScenesAreValid) {
     SCOPED_TRACE(name);
     try {
       const auto s = read_scene((input / name).string());
-      EXPECT_TRUE(talus::protocols::biaxial_spec(s).enabled && s.sample.enabled);
+      EXPECT_TRUE(talus::protocols::biaxial_spec(s).enabled &&
+                  talus::protocols::sample_spec(s).enabled);
       std::ifstream in(input / name);
       std::string first;
       std::getline(in, first);

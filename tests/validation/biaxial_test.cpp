@@ -124,7 +124,7 @@ const Fixture& fixture() {
     x.sample = (x.dir / "sample.h5").string();
     const auto spec = protocols::read_scene_string(scene_text(x.sample, 0.0), "biaxial_test.toml");
     protocols::ProtocolRun run = protocols::make_preparation(spec, 0, 1);
-    const std::int64_t steps = drive(run, spec.sample.relax_max_steps);
+    const std::int64_t steps = drive(run, protocols::sample_spec(spec).relax_max_steps);
     EXPECT_GT(steps, 0) << "the relaxation did not end";
     EXPECT_EQ(run.protocol->write_files(protocols::RunFiles{}, 0), "");
     // Static: 100 more steps under the same load without damping barely move anything.

@@ -87,7 +87,7 @@ const std::string& sample_file() {
     solver::Simulation& sim = *run.plan.simulation;
     run.protocol->start(sim);
     bool done = false;
-    for (std::int64_t s = 0; s < spec.sample.relax_max_steps && !done; ++s) {
+    for (std::int64_t s = 0; s < protocols::sample_spec(spec).relax_max_steps && !done; ++s) {
       run.protocol->before_step(sim);
       sim.step();
       done = run.protocol->after_step(sim);

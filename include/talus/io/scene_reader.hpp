@@ -27,8 +27,4 @@ scenes::SceneSpec read_scene_string(const std::string& text, const std::string& 
                                     const std::vector<std::string>& overrides = {},
                                     const std::vector<SceneSection>& sections = {});
 
-/// The [sample] section as TOML without its `file` key: what a prepared sample was made
-/// from, stored in the sample file and compared when a test loads it.
-std::string sample_section_toml(const scenes::SampleSpec& sample);
-
 }  // namespace talus::io

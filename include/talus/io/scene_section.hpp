@@ -92,14 +92,32 @@ class SectionReader {
   /// A problem reported at a top-level key's line, under the key path `key` (e.g. at
   /// "sample", key "sample.periodic").
   virtual void error_at_root(std::string_view root_key, std::string key, std::string message) = 0;
+
+  /// The section's `material` key, resolved as for [[disks]] and [[generate]]: a defined
+  /// material (unknown names get the closest one as a suggestion), the only material when the
+  /// scene has one and the key is absent; required otherwise. The disks it gives count among
+  /// the scene's disk materials for the [[laws]] coverage check (a law with themselves).
+  virtual bool disk_material(std::string& out) = 0;
+  /// A key naming a defined material (with a suggestion when unknown); `out` cleared when not.
+  virtual bool material_name(std::string_view key, std::string& out) = 0;
+  /// A [[laws]] entry for materials a and b is needed (used together by user_a and user_b):
+  /// checked with the scene's other law needs, after every section is read.
+  virtual void need_law(const std::string& a, const std::string& b, const std::string& user_a,
+                        const std::string& user_b) = 0;
+  /// A diameter (m): > 0 and >= 1e-100 (a smaller disk's area underflows to zero mass).
+  virtual bool diameter(std::string_view key, Real& out) = 0;
 };
 
+/// The largest disk count a [[generate]] or a prepared sample may ask for: about 4.7 KiB per
+/// disk, so 10^8 disks are about 470 GB (docs/input.md).
+constexpr double kMaxDisks = 1e8;
+
 /// A section that a protocol reads: its top-level name, its kind and its parser. The parser
-/// validates the section through the reader (the scene read so far, [sample] included, is
-/// `scene`) and returns what it resolved; the reader stores it in SceneSpec::protocol_sections
-/// and writes its resolved_toml() into the resolved scene. A scene has at most one test section
-/// (it runs one test) and at most one preparation section ([sample] counts as one); a second
-/// of either kind is reported.
+/// validates the section through the reader (the scene read so far, with the sections before it
+/// in the registry's table, is `scene`) and returns what it resolved; the reader stores it in
+/// SceneSpec::protocol_sections and writes its resolved_toml() into the resolved scene. A scene has
+/// at most one test section (it runs one test) and at most one preparation section ([sample],
+/// [slope]); a second of either kind is reported.
 struct SceneSection {
   std::string name;
   bool preparation = false;  ///< made by `talus prepare` (a prepared slope), not a test

@@ -6,7 +6,10 @@
 // and rolling) goes with the contact when it migrates and into checkpoints.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
+#include <optional>
 
 #include "talus/core/archive.hpp"
 #include "talus/laws/part.hpp"
@@ -46,6 +49,16 @@ struct BondHistory {
 
 /// How a bond broke: the largest of its relative motions since creation.
 enum class RuptureMode { tension, sliding, rolling };
+
+/// An intact bond's motion at the end of a step, as the solver measures it (end-of-step
+/// velocities and positions): what CementBond::end_of_step needs.
+struct BondMotion {
+  Real dt = 0;            ///< the step (s)
+  Real slide_rate = 0;    ///< relative tangential velocity of the contact points (m/s)
+  Real spin_rate = 0;     ///< relative spin w_i - w_j (rad/s)
+  Real d_n = 0, d_t = 0;  ///< separation of the two recorded material points along n, t (m)
+  Real lever = 0;         ///< l (m)
+};
 
 struct CementBond {
   using History = BondHistory;
@@ -101,6 +114,17 @@ struct CementBond {
   static RuptureMode mode(Real opening, Real sliding, Real rolling) {
     if (opening >= sliding && opening >= rolling) return RuptureMode::tension;
     return sliding >= rolling ? RuptureMode::sliding : RuptureMode::rolling;
+  }
+  /// The end of a step for an intact bond: its sliding and rolling accumulate, then the
+  /// ellipse decides; a broken bond's mode (`opening()`: the centres' opening along the normal
+  /// since creation, m, asked only then) is returned, nothing while it holds.
+  template <class Opening>
+  static std::optional<RuptureMode> end_of_step(const Params& p, const BondMotion& m, History& h,
+                                                Opening&& opening) {
+    h.slide += m.dt * m.slide_rate;
+    h.roll += m.dt * m.spin_rate;
+    if (!breaks(p, m.d_n, m.d_t, m.lever)) return std::nullopt;
+    return mode(std::max(Real(0), opening()), std::abs(h.slide), 0.5 * m.lever * std::abs(h.roll));
   }
 };
 

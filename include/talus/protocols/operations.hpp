@@ -1,9 +1,11 @@
 // Small operations that protocols are built from: a wall drive ramped from the wall's current
-// velocity, a force on a wall, the quiet-steps criterion of a static state, velocity damping.
-// Each works on this rank's part of the simulation and needs no communication.
+// velocity, a force on a wall, the quiet-steps criterion of a static state, velocity damping,
+// the membranes' confining load. Each works on this rank's part of the simulation and needs no
+// communication.
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "talus/core/types.hpp"
 #include "talus/solver/simulation.hpp"
@@ -34,5 +36,16 @@ void push_wall(solver::Simulation& sim, int wall, int axis, Real force);
 /// of every wall's velocity (numerical damping of a relaxation; ghosts get theirs with their
 /// records). Nothing when fraction is 0.
 void damp_velocities(solver::Simulation& sim, Real fraction);
+
+/// The membranes' confining load (docs/model.md "Biaxial test"): on each side, the pressure
+/// `p` (N/m) over the height y_top - y_floor shared among that side's loaded disks sorted by
+/// height (prep::membrane_forces; ties by slot), pushing them inwards (+x on side 0, the left,
+/// -x on side 1). The loaded disks are given by slot: `slot_of_id[global id]` is a disk's slot
+/// (-1: not loaded), `slot_y[slot]` its height and `slot_side[slot]` its side, gathered over
+/// all ranks (every rank passes the same). Sets the owned loaded disks' external forces (the
+/// others keep theirs) and returns the sum of the force magnitudes over both sides.
+Real apply_membrane_loads(solver::Simulation& sim, const std::vector<int>& slot_of_id,
+                          const std::vector<Real>& slot_y, const std::vector<int>& slot_side,
+                          Real y_floor, Real y_top, Real p);
 
 }  // namespace talus::protocols

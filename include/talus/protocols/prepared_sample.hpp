@@ -1,5 +1,5 @@
 // The one loader of a prepared sample (`talus prepare`, protocols/preparation.hpp) for every
-// test that runs on one (the biaxial test, the simple shear test): reads spec.sample.file,
+// test that runs on one (the biaxial test, the simple shear test): reads the [sample] file,
 // checks that it was made from the scene's [sample] settings and is of the kind the test
 // needs (between walls, or periodic), and keeps this rank's share of its disks.
 #pragma once
@@ -8,6 +8,7 @@
 
 #include "talus/bodies/disk_store.hpp"
 #include "talus/prep/sample_file.hpp"
+#include "talus/protocols/preparation.hpp"
 #include "talus/scenes/scene_spec.hpp"
 
 namespace talus::protocols {

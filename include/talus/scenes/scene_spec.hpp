@@ -147,34 +147,6 @@ struct OutputSpec {
   Real progress_seconds = 10.0;        ///< wall-clock seconds between progress lines (rank 0)
 };
 
-/// How the prepared sample of a test is made (`talus prepare`) and where it is kept:
-/// geometric deposition in a box of the given width, relaxation of frictionless disks under
-/// a force on the right wall until static, selection of the membrane chains.
-struct SampleSpec {
-  bool enabled = false;
-  std::string file;  ///< prepared sample (HDF5), relative to the working folder
-  std::string material, wall_material;
-  std::int64_t count = 0;
-  Real d_min = 0, d_max = 0;  ///< m
-  std::string distribution = "uniform_volume";
-  Real width = 0;  ///< m: deposition between x = 0 and x = width, floor at y = 0
-  /// Periodic along x over [0, width] (the simple shear test): no lateral walls, the top wall
-  /// is pushed down during the relaxation; else walls at x = 0 and width, the right one pushed.
-  bool periodic = false;
-  std::uint64_t seed = 1;
-  Real membrane_gap = 0.02;  ///< neighbours of the membrane chains: gap < this * (r_i + r_j)
-  // Relaxation ([sample.relaxation]).
-  Real relax_pressure = 1e6;  ///< N/m^2 (N/m in 2D): the right wall is pushed by p H
-  Real relax_wall_mass = 0;   ///< kg/m; 0: the mass of one column of disks along the wall
-  Real relax_dt = 0;          ///< s; 0: solver.dt
-  std::int64_t relax_max_steps = 200000;
-  std::int64_t relax_min_steps = 200;
-  Real relax_damping = 0.02;       ///< fraction of every velocity removed before each step
-  Real static_velocity = 1e-4;     ///< static: rms disk speed and wall speed < this sqrt(p/rho)
-  std::int64_t static_steps = 50;  ///< ... over this many consecutive steps
-  int line = 0;
-};
-
 /// A scene section that its protocol reads, validates and resolves itself ([biaxial], [shear]:
 /// the protocol's files; protocols/registry.hpp lists them). The scene holds it without
 /// knowing its type; the protocol finds its own with SceneSpec::find_section.
@@ -207,7 +179,6 @@ struct SceneSpec {
   BondCreationSpec bonds;
   ParallelSpec parallel;
   OutputSpec output;
-  SampleSpec sample;
   /// The protocols' own sections, as their protocols resolved them (at most one test).
   std::vector<std::shared_ptr<const ProtocolSection>> protocol_sections;
 
