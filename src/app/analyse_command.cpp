@@ -101,6 +101,7 @@
 #include "talus/core/types.hpp"
 #include "talus/h5/hdf5_file.hpp"
 #include "talus/io/run_file.hpp"
+#include "talus/io/run_layout.hpp"
 
 namespace talus::app {
 
@@ -127,11 +128,9 @@ std::string cat(const A&... a) {
   return os.str();
 }
 
-std::string index_name(std::int64_t k) {
-  char name[32];
-  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(k));
-  return name;
-}
+namespace L = io::layout;
+/// NNNNNN: a contact snapshot's name, and that of its frame in the analysis file.
+using io::layout::index_name;
 
 // ---- the analysis file -----------------------------------------------------------------------
 
@@ -252,7 +251,7 @@ int find_name(const std::vector<std::string>& names, const std::string& n) {
 
 /// Mean y of the wall's initial points, if its geometry group is there.
 std::optional<Real> wall_y0(const h5::Reader& in, const std::string& wall) {
-  const std::string name = cat("parameters/walls/", wall, "/points");
+  const std::string name = cat(L::wall_geometry(wall), "/", L::kWallPoints);
   if (!in.has(name)) return std::nullopt;
   const auto p = in.read_rows<double>(name, H5T_NATIVE_DOUBLE, {2});
   if (p.empty()) return std::nullopt;
@@ -263,8 +262,10 @@ std::optional<Real> wall_y0(const h5::Reader& in, const std::string& wall) {
 
 Run read_run(const io::RunFile& file) {
   const h5::Reader& in = file.reader();
-  for (const char* name : {"particles/disks/position/value", "particles/disks/position/step",
-                           "particles/disks/radius", "contacts/frames", "parameters"})
+  const std::string position = L::disk_series(L::kPosition, L::kValue);
+  for (const std::string& name :
+       {position, L::disk_series(L::kPosition, L::kStep), L::disk(L::kRadius),
+        std::string(L::kContactFrames), std::string(L::kParameters)})
     in.require(name);
   Run run;
   run.radius = file.radii();
@@ -273,11 +274,11 @@ Run read_run(const io::RunFile& file) {
   const auto n = static_cast<hsize_t>(run.n);
   run.material = file.disk_materials(run.radius.size());
   if (run.material.size() != run.radius.size())
-    in.bad("'/particles/disks/material' and '/particles/disks/radius' differ in length");
+    in.bad(cat("'/", L::disk(L::kMaterial), "' and '/", L::disk(L::kRadius), "' differ in length"));
   run.frame_step = file.frame_steps();
-  const auto pd = in.dims("particles/disks/position/value");
+  const auto pd = in.dims(position);
   if (pd.size() != 3 || pd[1] != n || pd[2] != 2 || pd[0] < run.frame_step.size())
-    in.bad("'/particles/disks/position/value' is not [frames, N, 2]");
+    in.bad(cat("'/", position, "' is not [frames, N, 2]"));
   if (run.frame_step.empty()) in.bad("it has no particle frame");
   run.box = file.box();
   std::vector<std::string> materials = file.material_names();
@@ -289,8 +290,8 @@ Run read_run(const io::RunFile& file) {
   run.snapshots = file.contact_snapshots(run.frame_step);
   if (run.snapshots.empty()) {
     std::string m = in.path;
-    m += ": no contact snapshot in '/contacts/frames' (the run wrote none: see output.frame_every "
-         "and output.contacts_every)";
+    m += cat(": no contact snapshot in '/", L::kContactFrames,
+             "' (the run wrote none: see output.frame_every and output.contacts_every)");
     throw InputError(m);
   }
 
@@ -387,7 +388,7 @@ class Displacement {
 
   std::vector<Real> at(std::size_t f) {
     const std::vector<hsize_t> inner{static_cast<hsize_t>(run_.n), 2};
-    const std::string name = "particles/disks/position/value";
+    const std::string name = L::disk_series(L::kPosition, L::kValue);
     if (x0_.empty()) x0_ = xs(in_.read_row(name, 0, inner));
     if (!run_.box.periodic) {
       std::vector<Real> x = xs(in_.read_row(name, f, inner));
@@ -426,7 +427,7 @@ Real wall_y(const h5::Reader& in, const Run& run, std::size_t w, Real y0, std::i
   std::size_t best = 0;
   for (std::size_t r = 1; r < run.obs_step.size(); ++r)
     if (std::llabs(run.obs_step[r] - step) < std::llabs(run.obs_step[best] - step)) best = r;
-  const std::string name = cat("observables/walls/", run.walls[w], "/position/value");
+  const std::string name = L::wall_observable(run.walls[w], L::kWallPosition, L::kValue);
   if (!in.has(name)) return y0;
   const auto d = in.dims(name);
   if (d.empty() || best >= d[0]) return y0;  // rows not flushed
@@ -480,32 +481,35 @@ void analyse_snapshot(const h5::Reader& in, const Run& run, const io::ContactSna
   const std::size_t f = *snap.frame;
   const auto n = static_cast<std::size_t>(run.n);
   const std::vector<hsize_t> inner{n, 2};
-  const auto pos = in.read_row("particles/disks/position/value", f, inner);
+  const auto pos = in.read_row(L::disk_series(L::kPosition, L::kValue), f, inner);
   std::vector<double> vel(2 * n, 0.0);
-  if (in.has("particles/disks/velocity/value"))
-    vel = in.read_row("particles/disks/velocity/value", f, inner);
+  if (const std::string velocity = L::disk_series(L::kVelocity, L::kValue); in.has(velocity))
+    vel = in.read_row(velocity, f, inner);
 
   // Contacts.
   const std::string& g = snap.group;
-  const auto bi = in.read_rows<std::int64_t>(g + "/body_i", H5T_NATIVE_INT64);
-  const auto bj = in.read_rows<std::int64_t>(g + "/body_j", H5T_NATIVE_INT64);
-  const auto normal = in.read_rows<double>(g + "/normal", H5T_NATIVE_DOUBLE, {2});
+  namespace C = L::contact;
+  const auto field = [&](const char* name) { return cat(g, "/", name); };
+  const auto bi = in.read_rows<std::int64_t>(field(C::kBodyI), H5T_NATIVE_INT64);
+  const auto bj = in.read_rows<std::int64_t>(field(C::kBodyJ), H5T_NATIVE_INT64);
+  const auto normal = in.read_rows<double>(field(C::kNormal), H5T_NATIVE_DOUBLE, {2});
   // A snapshot with a force window (output.contacts_average): every measure takes the
   // contacts' mean forces over the window, not the impulses of the snapshot's one step.
-  const bool windowed = in.has(g + "/force_mean");
-  const std::int64_t window_steps = windowed ? in.attr_i64(g, "window_steps") : 1;
+  const bool windowed = in.has(field(C::kForceMean));
+  const std::int64_t window_steps = windowed ? in.attr_i64(g, L::kWindowStepsAttribute) : 1;
   const auto force =
-      in.read_rows<double>(g + (windowed ? "/force_mean" : "/force"), H5T_NATIVE_DOUBLE, {2});
+      in.read_rows<double>(field(windowed ? C::kForceMean : C::kForce), H5T_NATIVE_DOUBLE, {2});
   const auto moment =
-      in.read_rows<double>(g + (windowed ? "/moment_mean" : "/moment"), H5T_NATIVE_DOUBLE);
-  const auto gap = in.read_rows<double>(g + "/gap", H5T_NATIVE_DOUBLE);
+      in.read_rows<double>(field(windowed ? C::kMomentMean : C::kMoment), H5T_NATIVE_DOUBLE);
+  const auto gap = in.read_rows<double>(field(C::kGap), H5T_NATIVE_DOUBLE);
   const std::size_t m = bi.size();
   if (bj.size() != m || normal.size() != 2 * m || force.size() != 2 * m || moment.size() != m ||
       gap.size() != m)
     in.bad(cat("the datasets of '/", g, "' differ in length"));
   std::vector<ContactSample> contacts(m);
   for (std::size_t c = 0; c < m; ++c) {
-    if (bi[c] < 0 || bi[c] >= run.n) in.bad(cat("'/", g, "/body_i' has a bad disk id ", bi[c]));
+    if (bi[c] < 0 || bi[c] >= run.n)
+      in.bad(cat("'/", field(C::kBodyI), "' has a bad disk id ", bi[c]));
     const auto i = static_cast<std::size_t>(bi[c]);
     // The same sample as the protocols' on-the-fly analyses build from the solver's contact.
     analysis::ContactRecord rec;
@@ -527,7 +531,7 @@ void analyse_snapshot(const h5::Reader& in, const Run& run, const io::ContactSna
                          " is unknown; its contacts get mu_s = mu_r = 0"));
       }
     } else {
-      if (bj[c] >= run.n) in.bad(cat("'/", g, "/body_j' has a bad disk id ", bj[c]));
+      if (bj[c] >= run.n) in.bad(cat("'/", field(C::kBodyJ), "' has a bad disk id ", bj[c]));
       const auto j = static_cast<std::size_t>(bj[c]);
       rec.radius_j = run.radius[j];
       mat_j = run.material[j];

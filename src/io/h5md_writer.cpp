@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <numeric>
 #include <sstream>
 #include <utility>
@@ -19,6 +20,7 @@
 #include "talus/core/files.hpp"
 #include "talus/core/log.hpp"
 #include "talus/h5/hdf5_file.hpp"
+#include "talus/io/run_layout.hpp"
 
 namespace talus::io {
 namespace {
@@ -28,6 +30,7 @@ constexpr std::size_t kObservableFlushRows = 256;
 constexpr hsize_t kSeriesChunk = 256;
 
 using h5::Id;
+namespace L = layout;
 
 herr_t collect_error(unsigned n, const H5E_error2_t* err, void* data) {
   auto* out = static_cast<std::string*>(data);
@@ -76,23 +79,13 @@ struct FrameView {
   int column;          ///< the view is column `column` ([N]), or -1: the whole row
   std::string unit;
 };
-/// The views of the disks' own series; a protocol's per-disk fields (OutputInfo::disk_fields)
-/// follow them, each a [F, N] series of its name.
+/// The views of the disks' own series (layout::kXdmfViews); a protocol's per-disk fields
+/// (OutputInfo::disk_fields) follow them, each a [F, N] series of its name.
 std::vector<FrameView> built_in_frame_views() {
-  return {{"position", "position", 2, -1, "m"},
-          {"vx", "velocity", 2, 0, "m s-1"},
-          {"vy", "velocity", 2, 1, "m s-1"},
-          {"angle", "angle", 1, -1, "rad"},
-          {"omega", "omega", 1, -1, "rad s-1"}};
-}
-
-std::string frame_view_group(std::int64_t frame) {
-  char name[32];
-  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(frame));
-  return std::string("xdmf/frames/") + name;
-}
-std::string frame_view_path(std::int64_t frame, const std::string& name) {
-  return frame_view_group(frame) + "/" + name;
+  std::vector<FrameView> views;
+  for (const L::XdmfView& v : L::kXdmfViews)
+    views.push_back({v.name, v.series, static_cast<hsize_t>(v.width), v.column, v.unit});
+  return views;
 }
 
 const char* shape_name(bodies::Wall::Shape s) {
@@ -250,7 +243,7 @@ struct H5mdWriter::Impl {
     attr_raw(loc, where, name, t.get(), t.get(), sp.get(), buf.data());
   }
   void set_unit(hid_t loc, const std::string& where, const std::string& unit) const {
-    if (!unit.empty()) attr_str(loc, where, "unit", unit);
+    if (!unit.empty()) attr_str(loc, where, L::kUnitAttribute, unit);
   }
 
   // ---- collective dataset writes ---------------------------------------------------------
@@ -511,50 +504,57 @@ struct H5mdWriter::Impl {
 
   void create_metadata() {
     {
-      Id g = create_group("h5md");
-      attr_i32_array(g.get(), "/h5md", "version", {1, 1});
+      Id g = create_group(L::kH5md);
+      const std::string where = std::string("/") + L::kH5md;
+      attr_i32_array(g.get(), where, L::kH5mdVersionAttribute,
+                     {L::kH5mdVersion[0], L::kH5mdVersion[1]});
       // H5MD's author is the person who ran it (creator: the program).
-      Id a = create_group("h5md/author");
+      Id a = create_group(L::kAuthor);
+      const std::string author_where = std::string("/") + L::kAuthor;
       const auto [author, email] = run_author();
-      attr_str(a.get(), "/h5md/author", "name", author);
-      if (!email.empty()) attr_str(a.get(), "/h5md/author", "email", email);
-      Id c = create_group("h5md/creator");
-      attr_str(c.get(), "/h5md/creator", "name", "talus");
-      attr_str(c.get(), "/h5md/creator", "version", talus::version_string());
+      attr_str(a.get(), author_where, L::kNameAttribute, author);
+      if (!email.empty()) attr_str(a.get(), author_where, L::kEmailAttribute, email);
+      Id c = create_group(L::kCreator);
+      const std::string creator_where = std::string("/") + L::kCreator;
+      attr_str(c.get(), creator_where, L::kNameAttribute, L::kCreatorName);
+      attr_str(c.get(), creator_where, L::kVersionAttribute, talus::version_string());
     }
     {
-      Id box = create_group("particles/disks/box");
-      const std::string where = "/particles/disks/box";
-      Id sp = scalar_space("dimension");
-      const int dim = 2;
-      attr_raw(box.get(), where, "dimension", H5T_STD_I32LE, H5T_NATIVE_INT, sp.get(), &dim);
-      attr_str_array(box.get(), where, "boundary", {info.periodic_x ? "periodic" : "none", "none"});
+      Id box = create_group(L::kBox);
+      const std::string where = std::string("/") + L::kBox;
+      Id sp = scalar_space(L::kDimensionAttribute);
+      const int dim = L::kDimension;
+      attr_raw(box.get(), where, L::kDimensionAttribute, H5T_STD_I32LE, H5T_NATIVE_INT, sp.get(),
+               &dim);
+      attr_str_array(box.get(), where, L::kBoundaryAttribute,
+                     {info.periodic_x ? L::kPeriodic : L::kNonPeriodic, L::kNonPeriodic});
       if (info.periodic_x) {
         const double edges[2] = {info.x_max - info.x_min, 0.0};
-        small_dataset("particles/disks/box/edges", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {2}, edges);
-        attr_f64_array(box.get(), where, "x_range", {info.x_min, info.x_max});
+        small_dataset(L::kBoxEdges, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {2}, edges);
+        attr_f64_array(box.get(), where, L::kXRangeAttribute, {info.x_min, info.x_max});
       }
     }
     {
-      Id p = create_group("parameters");
-      const std::string where = "/parameters";
-      text_dataset("parameters/scene", info.scene_text);
-      attr_str(p.get(), where, "scene_file", info.scene_file);
-      attr_str(p.get(), where, "command_line", info.command_line);
-      attr_str(p.get(), where, "kernel", info.kernel);
-      attr_f64(p.get(), where, "dt", info.dt);
-      attr_str_array(p.get(), where, "materials", info.material_names);
-      attr_str_array(p.get(), where, "wall_names", info.wall_names);
-      Id b = create_group("parameters/build");
-      attr_str(b.get(), "/parameters/build", "version", talus::version());
-      attr_str(b.get(), "/parameters/build", "git_hash", talus::git_hash());
-      attr_str(b.get(), "/parameters/build", "build_type", talus::build_type());
-      attr_str(b.get(), "/parameters/build", "compiler", talus::compiler());
-      attr_i64(b.get(), "/parameters/build", "have_petsc", talus::have_petsc() ? 1 : 0);
+      Id p = create_group(L::kParameters);
+      const std::string where = std::string("/") + L::kParameters;
+      text_dataset(L::kScene, info.scene_text);
+      attr_str(p.get(), where, L::kSceneFileAttribute, info.scene_file);
+      attr_str(p.get(), where, L::kCommandLineAttribute, info.command_line);
+      attr_str(p.get(), where, L::kKernelAttribute, info.kernel);
+      attr_f64(p.get(), where, L::kDtAttribute, info.dt);
+      attr_str_array(p.get(), where, L::kMaterialsAttribute, info.material_names);
+      attr_str_array(p.get(), where, L::kWallNamesAttribute, info.wall_names);
+      Id b = create_group(L::kBuild);
+      const std::string build_where = std::string("/") + L::kBuild;
+      attr_str(b.get(), build_where, L::kVersionAttribute, talus::version());
+      attr_str(b.get(), build_where, L::kGitHashAttribute, talus::git_hash());
+      attr_str(b.get(), build_where, L::kBuildTypeAttribute, talus::build_type());
+      attr_str(b.get(), build_where, L::kCompilerAttribute, talus::compiler());
+      attr_i64(b.get(), build_where, L::kHavePetscAttribute, talus::have_petsc() ? 1 : 0);
     }
     {
-      Id c = create_group("contacts/frames");
-      Id o = create_group("observables");
+      Id c = create_group(L::kContactFrames);
+      Id o = create_group(L::kObservables);
     }
   }
 
@@ -562,15 +562,18 @@ struct H5mdWriter::Impl {
   void create_series(const std::string& group, hid_t value_type, const std::vector<hsize_t>& inner,
                      hsize_t chunk_rows, const std::string& unit, const std::string& link_to) {
     Id g = create_group(group);
+    const std::string step = group + "/" + L::kStep, time = group + "/" + L::kTime;
     if (link_to.empty()) {
-      Id s = create_dataset(group + "/step", H5T_STD_I64LE, {0}, {kUnlimited}, {kSeriesChunk});
-      Id t = create_dataset(group + "/time", H5T_IEEE_F64LE, {0}, {kUnlimited}, {kSeriesChunk});
-      set_unit(t.get(), "/" + group + "/time", "s");
+      Id s = create_dataset(step, H5T_STD_I64LE, {0}, {kUnlimited}, {kSeriesChunk});
+      Id t = create_dataset(time, H5T_IEEE_F64LE, {0}, {kUnlimited}, {kSeriesChunk});
+      set_unit(t.get(), "/" + time, L::unit::kSecond);
     } else {
-      for (const char* name : {"/step", "/time"})
-        check_status(H5Lcreate_hard(file.get(), (link_to + name).c_str(), file.get(),
-                                    (group + name).c_str(), lcpl.get(), H5P_DEFAULT),
-                     "cannot link " + group + name + " to " + link_to + name);
+      for (const char* part : {L::kStep, L::kTime}) {
+        const std::string from = link_to + "/" + part, to = group + "/" + part;
+        check_status(H5Lcreate_hard(file.get(), from.c_str(), file.get(), to.c_str(), lcpl.get(),
+                                    H5P_DEFAULT),
+                     "cannot link " + to + " to " + from);
+      }
     }
     std::vector<hsize_t> dims{0}, max_dims{kUnlimited}, chunk{chunk_rows};
     for (hsize_t x : inner) {
@@ -578,18 +581,19 @@ struct H5mdWriter::Impl {
       max_dims.push_back(x == 0 ? kUnlimited : x);
       chunk.push_back(std::max<hsize_t>(x, 1));
     }
-    Id v = create_dataset(group + "/value", value_type, dims, max_dims, chunk);
-    set_unit(v.get(), "/" + group + "/value", unit);
+    const std::string value = group + "/" + L::kValue;
+    Id v = create_dataset(value, value_type, dims, max_dims, chunk);
+    set_unit(v.get(), "/" + value, unit);
   }
 
   /// The XDMF views of frame `f` (`views`), once its rows are written. Collective.
   void create_frame_views(hsize_t f) const {
     const hsize_t n = static_cast<hsize_t>(n_total);
     const auto frame = static_cast<std::int64_t>(f);
-    Id g = create_group(frame_view_group(frame));
+    Id g = create_group(L::xdmf_frame(frame));
     for (const FrameView& v : views) {
-      const std::string path = frame_view_path(frame, v.name);
-      const std::string source = std::string("/particles/disks/") + v.series + "/value";
+      const std::string path = L::xdmf_view(frame, v.name);
+      const std::string source = "/" + L::disk_series(v.series, L::kValue);
       const bool whole_row = v.column < 0;
       Id view_space = v.width == 2 && whole_row ? space({n, 2}, {}, path) : space({n}, {}, path);
       std::vector<hsize_t> source_dims{f + 1, n}, start{f, 0}, count{1, n};
@@ -617,20 +621,22 @@ struct H5mdWriter::Impl {
 
   void create_particles() {
     const hsize_t n = static_cast<hsize_t>(n_total);
-    const std::string p = "particles/disks/";
-    create_series(p + "position", H5T_IEEE_F64LE, {n, 2}, 1, "m", "");
-    create_series(p + "velocity", H5T_IEEE_F64LE, {n, 2}, 1, "m s-1", p + "position");
-    create_series(p + "angle", H5T_IEEE_F64LE, {n}, 1, "rad", p + "position");
-    create_series(p + "omega", H5T_IEEE_F64LE, {n}, 1, "rad s-1", p + "position");
+    const std::string position = L::disk(L::kPosition);
+    create_series(position, H5T_IEEE_F64LE, {n, 2}, 1, L::unit::kMetre, "");
+    create_series(L::disk(L::kVelocity), H5T_IEEE_F64LE, {n, 2}, 1, L::unit::kMetrePerSecond,
+                  position);
+    create_series(L::disk(L::kAngle), H5T_IEEE_F64LE, {n}, 1, L::unit::kRadian, position);
+    create_series(L::disk(L::kOmega), H5T_IEEE_F64LE, {n}, 1, L::unit::kRadianPerSecond, position);
     for (const auto& [name, unit] : info.disk_fields)
-      create_series(p + name, H5T_IEEE_F64LE, {n}, 1, unit, p + "position");
+      create_series(L::disk(name), H5T_IEEE_F64LE, {n}, 1, unit, position);
     particles_created = true;
   }
 
-  void add_series(const std::string& name, hid_t type, bool integer, hsize_t width,
+  /// A series of observables, its group `group` (observables/...).
+  void add_series(const std::string& group, hid_t type, bool integer, hsize_t width,
                   const std::string& unit) {
     Series s;
-    s.group = "observables/" + name;
+    s.group = group;
     s.file_type = type;
     s.integer = integer;
     s.width = width;
@@ -654,30 +660,28 @@ struct H5mdWriter::Impl {
   /// The observables' series (names, types, widths), in the order of append_observables.
   void define_series(const std::vector<bodies::Wall>& walls) {
     series.clear();
-    add_series("n_contacts", H5T_STD_I64LE, true, 1, "");
-    add_series("n_active", H5T_STD_I64LE, true, 1, "");
-    add_series("sweeps", H5T_STD_I64LE, true, 1, "");
-    add_series("converged", H5T_STD_U8LE, true, 1, "");
-    add_series("crit_sum_n", H5T_IEEE_F64LE, false, 1, "");
-    add_series("crit_quad", H5T_IEEE_F64LE, false, 1, "");
-    add_series("residual", H5T_IEEE_F64LE, false, 1, "");
-    add_series("kinetic_energy", H5T_IEEE_F64LE, false, 1, "J m-1");
-    add_series("bonds_intact", H5T_STD_I64LE, true, 1, "");
-    add_series("bonds_broken_tension", H5T_STD_I64LE, true, 1, "");
-    add_series("bonds_broken_sliding", H5T_STD_I64LE, true, 1, "");
-    add_series("bonds_broken_rolling", H5T_STD_I64LE, true, 1, "");
-    add_series("links", H5T_STD_I64LE, true, 1, "");
-    add_series("max_penetration", H5T_IEEE_F64LE, false, 1, "m");
-    add_series("not_converged_steps", H5T_STD_I64LE, true, 1, "");
-    add_series("guard_extended_steps", H5T_STD_I64LE, true, 1, "");
-    add_series("wall_seconds", H5T_IEEE_F64LE, false, 1, "s");
+    for (const L::RunObservable& o : L::kRunObservables) {
+      switch (o.type) {
+        case L::ValueType::int64:
+          add_series(L::observable(o.name), H5T_STD_I64LE, true, 1, o.unit);
+          break;
+        case L::ValueType::uint8:
+          add_series(L::observable(o.name), H5T_STD_U8LE, true, 1, o.unit);
+          break;
+        case L::ValueType::float64:
+          add_series(L::observable(o.name), H5T_IEEE_F64LE, false, 1, o.unit);
+          break;
+      }
+    }
     for (std::size_t k = 0; k < walls.size(); ++k) {
       const std::string name = wall_name(walls, k);
-      add_series("walls/" + name + "/position", H5T_IEEE_F64LE, false, 2, "m");
-      add_series("walls/" + name + "/force", H5T_IEEE_F64LE, false, 2, "N m-1");
+      add_series(L::wall_observable(name, L::kWallPosition), H5T_IEEE_F64LE, false, 2,
+                 L::unit::kMetre);
+      add_series(L::wall_observable(name, L::kWallForce), H5T_IEEE_F64LE, false, 2,
+                 L::unit::kForce);
     }
     for (std::size_t k = 0; k < extra_names.size(); ++k) {
-      add_series(extra_group + "/" + extra_names[k].first, H5T_IEEE_F64LE, false, 1,
+      add_series(L::observable(extra_group + "/" + extra_names[k].first), H5T_IEEE_F64LE, false, 1,
                  extra_names[k].second);
       series.back().extra = static_cast<int>(k);
     }
@@ -731,16 +735,17 @@ struct H5mdWriter::Impl {
   void write_wall_geometry(const std::vector<bodies::Wall>& walls) {
     for (std::size_t k = 0; k < walls.size(); ++k) {
       const bodies::Wall& w = walls[k];
-      const std::string path = "parameters/walls/" + wall_name(walls, k);
+      const std::string path = L::wall_geometry(wall_name(walls, k));
       Id g = create_group(path);
-      attr_str(g.get(), "/" + path, "shape", shape_name(w.shape()));
-      attr_i64(g.get(), "/" + path, "material", w.material());
+      attr_str(g.get(), "/" + path, L::kShapeAttribute, shape_name(w.shape()));
+      attr_i64(g.get(), "/" + path, L::kWallMaterialAttribute, w.material());
       std::vector<double> pts;
       const Vec2 d = w.displacement();
       if (w.shape() == bodies::Wall::Shape::line) {
         const Vec2 p = w.line_point() - d;
         pts = {p.x(), p.y()};
-        attr_f64_array(g.get(), "/" + path, "normal", {w.line_normal().x(), w.line_normal().y()});
+        attr_f64_array(g.get(), "/" + path, L::kNormalAttribute,
+                       {w.line_normal().x(), w.line_normal().y()});
       } else {
         const Vec2 a = w.segment(0).a - d;
         pts = {a.x(), a.y()};
@@ -750,8 +755,8 @@ struct H5mdWriter::Impl {
           pts.push_back(b.y());
         }
       }
-      small_dataset(path + "/points", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {pts.size() / 2, 2},
-                    pts.data());
+      small_dataset(path + "/" + L::kWallPoints, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                    {pts.size() / 2, 2}, pts.data());
     }
     walls_written = true;
   }
@@ -760,13 +765,14 @@ struct H5mdWriter::Impl {
     if (obs_step.empty() || !observables_created) return;
     const hsize_t n = obs_step.size();
     const std::string first = series.front().group;
-    append_rows(first + "/step", H5T_NATIVE_INT64, n, obs_step.data());
-    append_rows(first + "/time", H5T_NATIVE_DOUBLE, n, obs_time.data());
+    append_rows(first + "/" + L::kStep, H5T_NATIVE_INT64, n, obs_step.data());
+    append_rows(first + "/" + L::kTime, H5T_NATIVE_DOUBLE, n, obs_time.data());
     for (Series& s : series) {
+      const std::string value = s.group + "/" + L::kValue;
       if (s.integer)
-        append_rows(s.group + "/value", H5T_NATIVE_INT64, n, s.ivalues.data());
+        append_rows(value, H5T_NATIVE_INT64, n, s.ivalues.data());
       else
-        append_rows(s.group + "/value", H5T_NATIVE_DOUBLE, n, s.dvalues.data());
+        append_rows(value, H5T_NATIVE_DOUBLE, n, s.dvalues.data());
       s.ivalues.clear();
       s.dvalues.clear();
     }
@@ -805,30 +811,31 @@ struct H5mdWriter::Impl {
         << "</DataItem>";
       return s.str();
     };
-    const std::string p = "/particles/disks/";
+    const auto disk = [](const char* name) { return "/" + L::disk(name); };
+    const std::string geometry = views.front().name;  // the positions (layout::kXdmfViews)
     const std::string ns = std::to_string(n);
     for (std::int64_t f = 0; f < nf; ++f) {
-      char name[32];
-      std::snprintf(name, sizeof name, "frame_%06lld", static_cast<long long>(f));
-      x << "      <Grid Name=\"" << name << "\" GridType=\"Uniform\">\n"
+      x << "      <Grid Name=\"" << L::xdmf_grid_name(f) << "\" GridType=\"Uniform\">\n"
         << "        <Time Value=\"" << frames[static_cast<std::size_t>(f)].second << "\"/>\n"
         << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n
         << "\" NodesPerElement=\"1\">\n"
-        << "          " << hdf(ns, "Int", 8, p + "id") << "\n"
+        << "          " << hdf(ns, "Int", 8, disk(L::kId)) << "\n"
         << "        </Topology>\n"
         << "        <Geometry GeometryType=\"XY\">\n"
-        << "          " << hdf(ns + " 2", "Float", 8, "/" + frame_view_path(f, "position")) << "\n"
+        << "          " << hdf(ns + " 2", "Float", 8, "/" + L::xdmf_view(f, geometry)) << "\n"
         << "        </Geometry>\n"
-        << "        <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-        << "          " << hdf(ns, "Float", 8, p + "radius") << "\n"
+        << "        <Attribute Name=\"" << L::kRadius
+        << "\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << "          " << hdf(ns, "Float", 8, disk(L::kRadius)) << "\n"
         << "        </Attribute>\n"
-        << "        <Attribute Name=\"material\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-        << "          " << hdf(ns, "Int", 4, p + "material") << "\n"
+        << "        <Attribute Name=\"" << L::kMaterial
+        << "\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << "          " << hdf(ns, "Int", 4, disk(L::kMaterial)) << "\n"
         << "        </Attribute>\n";
       for (const FrameView& v : views) {
-        if (v.name == "position") continue;
+        if (v.name == geometry) continue;
         std::string view = "/";
-        view += frame_view_path(f, v.name);
+        view += L::xdmf_view(f, v.name);
         x << "        <Attribute Name=\"" << v.name
           << "\" AttributeType=\"Scalar\" Center=\"Node\">\n"
           << "          " << hdf(ns, "Float", 8, view) << "\n"
@@ -866,8 +873,9 @@ void H5mdWriter::open(const OutputInfo& info, MPI_Comm comm, core::Archive* resu
   for (const auto& [name, unit] : info.disk_fields) {
     bool ok = !name.empty() &&
               name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") == std::string::npos;
-    for (const char* taken : {"position", "velocity", "angle", "omega", "radius", "material", "id",
-                              "box", "vx", "vy", "species", "image"})
+    // The disks' own names, and those of H5MD's particle elements talus does not write.
+    for (const char* taken : {L::kPosition, L::kVelocity, L::kAngle, L::kOmega, L::kRadius,
+                              L::kMaterial, L::kId, "box", "vx", "vy", "species", "image"})
       ok = ok && name != taken;
     for (const FrameView& v : m.views) ok = ok && v.name != name;
     TALUS_REQUIRE(ok, "per-disk field '" + name +
@@ -980,18 +988,19 @@ void H5mdWriter::write_static(const bodies::DiskStore& disks) {
     material.push_back(disks.material()[k]);
     id.push_back(disks.global_id()[k]);
   }
-  const std::string p = "particles/disks/";
+  const std::string radius_path = L::disk(L::kRadius), material_path = L::disk(L::kMaterial),
+                    id_path = L::disk(L::kId);
   {
-    Id d = m.create_dataset(p + "radius", H5T_IEEE_F64LE, {n_all}, {}, {});
-    m.set_unit(d.get(), "/" + p + "radius", "m");
+    Id d = m.create_dataset(radius_path, H5T_IEEE_F64LE, {n_all}, {}, {});
+    m.set_unit(d.get(), "/" + radius_path, L::unit::kMetre);
   }
-  m.create_dataset(p + "material", H5T_STD_I32LE, {n_all}, {}, {});
-  m.create_dataset(p + "id", H5T_STD_I64LE, {n_all}, {}, {});
+  m.create_dataset(material_path, H5T_STD_I32LE, {n_all}, {}, {});
+  m.create_dataset(id_path, H5T_STD_I64LE, {n_all}, {}, {});
   if (n_all > 0) {
     const hsize_t n = order.size();
-    m.write_runs(p + "radius", H5T_NATIVE_DOUBLE, {}, runs, n, radius.data());
-    m.write_runs(p + "material", H5T_NATIVE_INT, {}, runs, n, material.data());
-    m.write_runs(p + "id", H5T_NATIVE_INT64, {}, runs, n, id.data());
+    m.write_runs(radius_path, H5T_NATIVE_DOUBLE, {}, runs, n, radius.data());
+    m.write_runs(material_path, H5T_NATIVE_INT, {}, runs, n, material.data());
+    m.write_runs(id_path, H5T_NATIVE_INT64, {}, runs, n, id.data());
   }
   m.static_written = true;
 }
@@ -1038,21 +1047,20 @@ void H5mdWriter::write_frame(std::int64_t step, Real time, const bodies::DiskSto
     sorted[i].reserve(n);
     for (Index k : order) sorted[i].push_back(fields[i][static_cast<std::size_t>(k)]);
   }
-  const std::string p = "particles/disks/";
   const hsize_t f = m.frames.size();
-  m.append_rows(p + "position/step", H5T_NATIVE_INT64, 1, &step);
-  m.append_rows(p + "position/time", H5T_NATIVE_DOUBLE, 1, &time);
+  m.append_rows(L::disk_series(L::kPosition, L::kStep), H5T_NATIVE_INT64, 1, &step);
+  m.append_rows(L::disk_series(L::kPosition, L::kTime), H5T_NATIVE_DOUBLE, 1, &time);
   struct Item {
     std::string name;
     const std::vector<double>* data;
     hsize_t width;
   };
   std::vector<Item> items{
-      {"position", &pos, 2}, {"velocity", &vel, 2}, {"angle", &ang, 1}, {"omega", &om, 1}};
+      {L::kPosition, &pos, 2}, {L::kVelocity, &vel, 2}, {L::kAngle, &ang, 1}, {L::kOmega, &om, 1}};
   for (std::size_t i = 0; i < fields.size(); ++i)
     items.push_back({m.info.disk_fields[i].first, &sorted[i], 1});
   for (const Item& it : items) {
-    const std::string path = p + it.name + "/value";
+    const std::string path = L::disk_series(it.name, L::kValue);
     {
       Id d = m.open_dataset(path);
       Id fs(m.check(H5Dget_space(d.get()), "cannot get the dataspace of " + path), H5Sclose);
@@ -1133,16 +1141,15 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
   MPI_Allreduce(&local, &total, 1, MPI_INT64_T, MPI_SUM, m.comm);
   const std::vector<Run> runs = m.contact_runs(bi);
 
-  char name[32];
-  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(m.n_contact_frames));
-  const std::string g = std::string("contacts/frames/") + name;
+  const std::string g = L::contact_frame(m.n_contact_frames);
   {
     Id grp = m.create_group(g);
-    m.attr_i64(grp.get(), "/" + g, "step", step);
-    m.attr_f64(grp.get(), "/" + g, "time", time);
+    m.attr_i64(grp.get(), "/" + g, L::kStepAttribute, step);
+    m.attr_f64(grp.get(), "/" + g, L::kTimeAttribute, time);
     if (windowed) {
-      m.attr_i64(grp.get(), "/" + g, "window_steps", window_steps);
-      m.attr_f64(grp.get(), "/" + g, "window_seconds", static_cast<double>(window_steps) * dt);
+      m.attr_i64(grp.get(), "/" + g, L::kWindowStepsAttribute, window_steps);
+      m.attr_f64(grp.get(), "/" + g, L::kWindowSecondsAttribute,
+                 static_cast<double>(window_steps) * dt);
     }
   }
   struct Item {
@@ -1153,19 +1160,20 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
     const char* unit;
     bool window_only = false;  ///< written only with a force window
   };
+  namespace C = L::contact;
+  namespace U = L::unit;
   const Item items[] = {
-      {"body_i", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bi.data(), "", false},
-      {"body_j", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bj.data(), "", false},
-      {"point", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, point.data(), "m", false},
-      {"normal", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, normal.data(), "", false},
-      {"impulse", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, impulse.data(), "N s m-1, N s m-1, N s",
-       false},
-      {"force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, force.data(), "N m-1", false},
-      {"moment", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, moment.data(), "N", false},
-      {"gap", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, gap.data(), "m", false},
-      {"bond", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, bond.data(), "", false},
-      {"force_mean", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, force_mean.data(), "N m-1", true},
-      {"moment_mean", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, moment_mean.data(), "N", true},
+      {C::kBodyI, H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bi.data(), U::kNone, false},
+      {C::kBodyJ, H5T_STD_I64LE, H5T_NATIVE_INT64, 1, bj.data(), U::kNone, false},
+      {C::kPoint, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, point.data(), U::kMetre, false},
+      {C::kNormal, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, normal.data(), U::kNone, false},
+      {C::kImpulse, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, impulse.data(), U::kImpulses, false},
+      {C::kForce, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, force.data(), U::kForce, false},
+      {C::kMoment, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, moment.data(), U::kMoment, false},
+      {C::kGap, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, gap.data(), U::kMetre, false},
+      {C::kBond, H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, bond.data(), U::kNone, false},
+      {C::kForceMean, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 2, force_mean.data(), U::kForce, true},
+      {C::kMomentMean, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, moment_mean.data(), U::kMoment, true},
   };
   for (const Item& it : items) {
     if (it.window_only && !windowed) continue;
@@ -1229,6 +1237,9 @@ void H5mdWriter::append_observables(const solver::StepReport& r,
                                r.solve.guard_extended_steps};
   const double reals[] = {r.solve.crit_sum_n, r.solve.crit_quad, r.solve.residual,
                           r.kinetic_energy,   r.max_penetration, wall_seconds};
+  // The values in the order of layout::kRunObservables, the integer ones then the real ones.
+  static_assert(std::size(ints) == layout::count_run_observables(true) &&
+                std::size(reals) == layout::count_run_observables(false));
   std::size_t ii = 0, ir = 0, iw = 0;
   for (Series& s : m.series) {
     if (s.extra >= 0) {
@@ -1256,13 +1267,14 @@ void H5mdWriter::close(const std::string& stop_reason) {
     // How the run ended, at the root (a resumed run's file has none yet: the checkpoint's copy
     // is taken before any close; replaced all the same).
     const hid_t root = m.file.get();
-    for (const char* name : {"talus_completed", "talus_stop_reason"})
+    for (const char* name : {L::kCompletedAttribute, L::kStopReasonAttribute})
       if (H5Aexists(root, name) > 0)
         m.check_status(H5Adelete(root, name), "cannot replace /@" + std::string(name));
-    const std::int32_t completed = stop_reason == "completed" ? 1 : 0;
-    Id sp = m.scalar_space("talus_completed");
-    m.attr_raw(root, "/", "talus_completed", H5T_STD_I32LE, H5T_NATIVE_INT32, sp.get(), &completed);
-    m.attr_str(root, "/", "talus_stop_reason", stop_reason);
+    const std::int32_t completed = stop_reason == L::kCompletedReason ? 1 : 0;
+    Id sp = m.scalar_space(L::kCompletedAttribute);
+    m.attr_raw(root, "/", L::kCompletedAttribute, H5T_STD_I32LE, H5T_NATIVE_INT32, sp.get(),
+               &completed);
+    m.attr_str(root, "/", L::kStopReasonAttribute, stop_reason);
   }
   m.dxpl.reset();
   m.lcpl.reset();

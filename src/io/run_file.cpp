@@ -11,12 +11,14 @@
 
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
+#include "talus/io/run_layout.hpp"
 #include "talus/laws/registry.hpp"
 
 namespace talus::io {
 
 namespace {
 
+namespace L = layout;
 constexpr const char* kKind = "talus output file";
 
 std::string sanitized_wall_name(std::string name, std::size_t k) {
@@ -72,27 +74,29 @@ RunFile::RunFile(const std::string& path)
     : file_(open_run_file(path), H5Fclose), reader_{file_.get(), path, kKind} {}
 
 std::vector<Real> RunFile::radii() const {
-  return reader_.read_rows<double>("particles/disks/radius", H5T_NATIVE_DOUBLE);
+  return reader_.read_rows<double>(L::disk(L::kRadius), H5T_NATIVE_DOUBLE);
 }
 
 std::vector<int> RunFile::disk_materials(std::size_t n) const {
-  if (!reader_.has("particles/disks/material")) return std::vector<int>(n, 0);
-  return reader_.read_rows<int>("particles/disks/material", H5T_NATIVE_INT);
+  const std::string material = L::disk(L::kMaterial);
+  if (!reader_.has(material)) return std::vector<int>(n, 0);
+  return reader_.read_rows<int>(material, H5T_NATIVE_INT);
 }
 
 std::vector<std::int64_t> RunFile::frame_steps() const {
-  return reader_.read_rows<std::int64_t>("particles/disks/position/step", H5T_NATIVE_INT64);
+  return reader_.read_rows<std::int64_t>(L::disk_series(L::kPosition, L::kStep), H5T_NATIVE_INT64);
 }
 
 RunBox RunFile::box() const {
   RunBox box;
-  if (reader_.has_attr("particles/disks/box", "boundary")) {
-    const auto b = reader_.attr_strings("particles/disks/box", "boundary");
-    box.periodic = !b.empty() && b[0] == "periodic";
+  if (reader_.has_attr(L::kBox, L::kBoundaryAttribute)) {
+    const auto b = reader_.attr_strings(L::kBox, L::kBoundaryAttribute);
+    box.periodic = !b.empty() && b[0] == L::kPeriodic;
   }
   if (box.periodic) {
-    const auto r = reader_.attr_f64_array("particles/disks/box", "x_range");
-    if (r.size() != 2 || !(r[1] > r[0])) bad("'/particles/disks/box' has a bad x_range");
+    const auto r = reader_.attr_f64_array(L::kBox, L::kXRangeAttribute);
+    if (r.size() != 2 || !(r[1] > r[0]))
+      bad(std::string("'/") + L::kBox + "' has a bad " + L::kXRangeAttribute);
     box.x_min = r[0];
     box.period = r[1] - r[0];
   }
@@ -100,14 +104,14 @@ RunBox RunFile::box() const {
 }
 
 std::vector<std::string> RunFile::material_names() const {
-  if (!reader_.has_attr("parameters", "materials")) return {};
-  return reader_.attr_strings("parameters", "materials");
+  if (!reader_.has_attr(L::kParameters, L::kMaterialsAttribute)) return {};
+  return reader_.attr_strings(L::kParameters, L::kMaterialsAttribute);
 }
 
 std::vector<std::string> RunFile::wall_names() const {
   std::vector<std::string> walls;
-  if (reader_.has_attr("parameters", "wall_names")) {
-    const auto names = reader_.attr_strings("parameters", "wall_names");
+  if (reader_.has_attr(L::kParameters, L::kWallNamesAttribute)) {
+    const auto names = reader_.attr_strings(L::kParameters, L::kWallNamesAttribute);
     for (std::size_t k = 0; k < names.size(); ++k)
       walls.push_back(sanitized_wall_name(names[k], k));
   }
@@ -116,12 +120,14 @@ std::vector<std::string> RunFile::wall_names() const {
 
 RunLaws RunFile::laws(std::vector<std::string> materials,
                       const std::vector<std::string>& walls) const {
-  const std::string text = reader_.text("parameters/scene");
+  const std::string text = reader_.text(L::kScene);
   toml::table scene;
   try {
-    scene = toml::parse(std::string_view(text), std::string_view("parameters/scene"));
+    scene = toml::parse(std::string_view(text), std::string_view(L::kScene));
   } catch (const toml::parse_error& e) {
-    std::string m = "the scene text '/parameters/scene' is not valid TOML: ";
+    std::string m = "the scene text '/";
+    m += L::kScene;
+    m += "' is not valid TOML: ";
     m += e.description();
     bad(m);
   }
@@ -159,9 +165,9 @@ RunLaws RunFile::laws(std::vector<std::string> materials,
   const auto* scene_walls = scene["walls"].as_array();
   out.wall_material.assign(walls.size(), -1);
   for (std::size_t w = 0; w < walls.size(); ++w) {
-    const std::string g = "parameters/walls/" + walls[w];
-    if (reader_.has_attr(g, "material")) {
-      out.wall_material[w] = static_cast<int>(reader_.attr_i64(g, "material"));
+    const std::string g = L::wall_geometry(walls[w]);
+    if (reader_.has_attr(g, L::kWallMaterialAttribute)) {
+      out.wall_material[w] = static_cast<int>(reader_.attr_i64(g, L::kWallMaterialAttribute));
     } else if (scene_walls && w < scene_walls->size()) {
       if (const auto* t = (*scene_walls)[w].as_table())
         out.wall_material[w] = find_name(out.materials, (*t)["material"].value_or(std::string()));
@@ -171,8 +177,9 @@ RunLaws RunFile::laws(std::vector<std::string> materials,
 }
 
 std::vector<std::int64_t> RunFile::observable_steps() const {
-  if (!reader_.has("observables/n_contacts/step")) return {};
-  return reader_.read_rows<std::int64_t>("observables/n_contacts/step", H5T_NATIVE_INT64);
+  const std::string steps = L::observable(L::kFirstObservable, L::kStep);
+  if (!reader_.has(steps)) return {};
+  return reader_.read_rows<std::int64_t>(steps, H5T_NATIVE_INT64);
 }
 
 std::vector<ContactSnapshot> RunFile::contact_snapshots(
@@ -180,16 +187,16 @@ std::vector<ContactSnapshot> RunFile::contact_snapshots(
   std::map<std::int64_t, std::size_t> frame_of_step;
   for (std::size_t f = 0; f < frame_steps.size(); ++f) frame_of_step.emplace(frame_steps[f], f);
   std::vector<ContactSnapshot> out;
-  for (const std::string& name : reader_.children("contacts/frames")) {
+  for (const std::string& name : reader_.children(L::kContactFrames)) {
     if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) {
-      log::warning(path() + ": ignoring '/contacts/frames/" + name + "' (not NNNNNN)");
+      log::warning(path() + ": ignoring '/" + L::contact_frame(name) + "' (not NNNNNN)");
       continue;
     }
     ContactSnapshot s;
     s.index = std::stoll(name);
-    s.group = "contacts/frames/" + name;
-    s.step = reader_.attr_i64(s.group, "step");
-    s.time = reader_.attr_f64(s.group, "time");
+    s.group = L::contact_frame(name);
+    s.step = reader_.attr_i64(s.group, L::kStepAttribute);
+    s.time = reader_.attr_f64(s.group, L::kTimeAttribute);
     const auto it = frame_of_step.find(s.step);
     if (it != frame_of_step.end()) s.frame = it->second;
     out.push_back(s);
