@@ -35,6 +35,7 @@ class Checker:
         self.run = run
         self.f = run.file
         self.errors = []
+        self.notes = []  # what an older file lacks (not errors)
 
     def err(self, msg):
         self.errors.append(msg)
@@ -80,6 +81,7 @@ class Checker:
             for g in talus_h5.H5MD_GROUPS:
                 if g not in f or "name" not in f[g].attrs:
                     self.err("missing %s with a name" % g)
+            self.check_units_module()
         box = self.need(BOX, "group")
         if box is not None:
             if int(box.attrs.get("dimension", 0)) != 2:
@@ -105,6 +107,11 @@ class Checker:
                 self.err("%s is not 0..N-1 (rows are global ids)" % disk_path("id"))
         if disk_path("radius") in f and n > 0 and np.any(f[disk_path("radius")][...] <= 0):
             self.err("%s has non-positive values" % disk_path("radius"))
+        species, material = disk_path(talus_h5.SPECIES), disk_path("material")
+        if species in f and material in f and not np.array_equal(f[species][...], f[material][...]):
+            self.err("%s differs from %s" % (species, material))
+        if material in f and species not in f:
+            self.notes.append("species: none (written by a talus before H5MD's species)")
         # contacts
         self.need(CONTACT_FRAMES, "group")
         self.n_contacts_last = None
@@ -126,6 +133,7 @@ class Checker:
                 if np.any(bi < 0) or np.any(bi >= max(n, 1)) or np.any(bj >= max(n, 1)):
                     self.err("%s: body ids out of range" % where)
             self.n_contacts_last = m
+        self.check_connectivity()
         # observables
         self.n_rows = 0
         if (self.need(talus_h5.OBSERVABLES, "group") is not None
@@ -148,6 +156,77 @@ class Checker:
             if talus_h5.BUILD not in f:
                 self.err("missing " + talus_h5.BUILD)
         return not self.errors
+
+    def check_units_module(self):
+        """H5MD's units module: h5md/modules/units with version [1, 0] and system "SI"; the
+        `unit` attributes scalar variable-length strings (files from a talus before it have
+        no module and fixed-length units: a note)."""
+        f = self.f
+        if talus_h5.UNITS_MODULE not in f:
+            self.notes.append("units module: not declared (written by a talus before it)")
+            return
+        u = f[talus_h5.UNITS_MODULE]
+        if tuple(u.attrs.get("version", ())) != talus_h5.UNITS_MODULE_VERSION:
+            self.err("%s: version is not %s" % (talus_h5.UNITS_MODULE,
+                                                list(talus_h5.UNITS_MODULE_VERSION)))
+        if talus_h5.to_str(u.attrs.get("system", b"")) != talus_h5.UNIT_SYSTEM:
+            self.err("%s: system is not %s" % (talus_h5.UNITS_MODULE, talus_h5.UNIT_SYSTEM))
+        bad = []
+
+        def visit(name, obj):
+            if isinstance(obj, talus_h5.h5py.Dataset) and "unit" in obj.attrs:
+                a = obj.attrs.get_id("unit")
+                info = talus_h5.h5py.check_string_dtype(a.dtype)
+                if info is None or info.length is not None or a.shape != ():
+                    bad.append(name)
+        for g in (talus_h5.PARTICLES, talus_h5.OBSERVABLES, talus_h5.CONNECTIVITY):
+            if g in f:
+                f[g].visititems(lambda name, obj, g=g: visit(g + "/" + name, obj))
+        if bad:
+            self.err("unit attributes that are not scalar variable-length strings (units "
+                     "module): %s%s" % (", ".join(bad[:3]), " ..." if len(bad) > 3 else ""))
+
+    def check_connectivity(self):
+        """H5MD's connectivity/contacts: one row of disk-disk pairs per contact snapshot,
+        padded with the fill value, referring to particles/disks; the last snapshot's pairs
+        equal to its contacts between disks."""
+        f, path = self.f, talus_h5.CONTACT_PAIRS
+        frames = self.run.contact_frames()
+        if path not in f:
+            if frames:
+                self.notes.append("connectivity: none (written by a talus before H5MD's "
+                                  "connectivity)")
+            return
+        g = f[path]
+        if any(p not in g for p in talus_h5.SERIES_PARTS):
+            self.err("%s lacks step, time or value" % path)
+            return
+        value = g["value"]
+        if value.ndim != 3 or value.shape[2] != 2 or value.shape[0] != len(frames):
+            self.err("%s/value has shape %s, expected (%d, P, 2)" % (path, value.shape,
+                                                                    len(frames)))
+            return
+        if g["step"].shape != (len(frames),) or g["time"].shape != (len(frames),):
+            self.err("%s: step or time is not one row per contact snapshot" % path)
+        ref = g.attrs.get("particles_group")
+        try:
+            target = f[ref].name if ref is not None else None
+        except (TypeError, ValueError, KeyError):
+            target = None
+        if target != "/" + talus_h5.DISKS:
+            self.err("%s: particles_group does not refer to /%s" % (path, talus_h5.DISKS))
+        if frames:
+            c = f[talus_h5.contact_frame_path(frames[-1])]
+            if "body_i" in c and "body_j" in c:
+                disk = c["body_j"][...] >= 0
+                want = np.stack([c["body_i"][...][disk], c["body_j"][...][disk]], axis=1)
+                rows = value[len(frames) - 1]
+                if (len(want) > rows.shape[0] or not np.array_equal(rows[:len(want)], want)
+                        or np.any(rows[len(want):] != talus_h5.PAIR_FILL)):
+                    self.err("%s: the last row differs from the disk-disk contacts of %s" %
+                             (path, c.name))
+            if int(g["step"][-1]) != int(c.attrs.get("step", -1)):
+                self.err("%s: the last step differs from %s's" % (path, c.name))
 
     # ---- XDMF ------------------------------------------------------------------------
     # What the three XDMF readers of ParaView (5.11: Xdmf3ReaderS, Xdmf3ReaderT and the legacy
@@ -401,6 +480,8 @@ def main():
                     print("xdmf: ok (%d grids)" % grids)
             elif c.n_frames and disk_path("id") in run.file:
                 c.err("missing XDMF companion " + xdmf)
+    for note in c.notes:
+        print("note: " + note)
     for e in c.errors:
         print("error: " + e, file=sys.stderr)
     print("valid" if not c.errors else "INVALID (%d errors)" % len(c.errors))

@@ -4,9 +4,9 @@ Every tool under tools/ that reads a talus file imports this module (they run as
 sys.path set from __file__, so it is a plain module next to them). The files, and their
 layout, are described in docs/output.md:
 
-  run file           <name>.h5 (H5MD 1.1): DISKS, CONTACT_FRAMES, OBSERVABLES (and
-                     protocol_path(p)), SUMMARY, PARAMETERS, XDMF (views for the .xdmf
-                     companion); Run reads it
+  run file           <name>.h5 (H5MD 1.1): DISKS, CONTACT_FRAMES, CONTACT_PAIRS (H5MD's
+                     connectivity), OBSERVABLES (and protocol_path(p)), SUMMARY, PARAMETERS,
+                     XDMF (views for the .xdmf companion); Run reads it
   summary            <name>.summary.json next to it: summary_path(run), find_summaries(dir),
                      read_summary(path)
   analysis file      <name>.analysis.h5 (talus analyse): analysis_path(run), ANALYSIS_FRAMES,
@@ -49,6 +49,13 @@ H5MD = "h5md"
 H5MD_AUTHOR = H5MD + "/author"       # attribute name
 H5MD_CREATOR = H5MD + "/creator"     # attributes name, version
 H5MD_GROUPS = (H5MD_AUTHOR, H5MD_CREATOR)
+# H5MD modules (h5md/modules/<name>, attribute version [2]): the units module, whose `unit`
+# attributes (on the value and time datasets, and on fixed dimensionful datasets) are scalar
+# variable-length ASCII strings.
+H5MD_MODULES = H5MD + "/modules"
+UNITS_MODULE = H5MD_MODULES + "/units"   # attributes version, system
+UNITS_MODULE_VERSION = (1, 0)
+UNIT_SYSTEM = "SI"
 PARTICLES = "particles"
 DISKS = PARTICLES + "/disks"
 BOX = DISKS + "/box"
@@ -56,8 +63,10 @@ BOX_EDGES = BOX + "/edges"              # only when periodic along x
 # Per-frame disk series: DISKS/<name>/{step, time, value}.
 DISK_SERIES = {"position": "m", "velocity": "m s-1", "angle": "rad", "omega": "rad s-1"}
 PARTICLE_SERIES = tuple(DISK_SERIES)
-# Fixed per-disk datasets: DISKS/<name>.
-DISK_STATIC = {"radius": "m", "material": "", "id": ""}
+# Fixed per-disk datasets: DISKS/<name>. H5MD's `species` is a hard link to `material` (the
+# material index; names in the PARAMETERS attribute `materials`).
+DISK_STATIC = {"radius": "m", "material": "", "id": "", "species": ""}
+SPECIES = "species"
 SERIES_PARTS = ("step", "time", "value")
 
 CONTACTS = "contacts"
@@ -71,6 +80,14 @@ CONTACT_FIELDS = tuple(CONTACT_UNITS)
 # the snapshot's last window_steps steps (window_seconds), which `talus analyse` then uses.
 CONTACT_WINDOW_UNITS = {"force_mean": "N m-1", "moment_mean": "N"}
 CONTACT_WINDOW_ATTRS = ("window_steps", "window_seconds")
+# H5MD's connectivity group: the disk-disk contacts of every contact snapshot as a
+# time-dependent list of pairs, CONTACT_PAIRS/{step, time, value [S, P, 2]}, row k the pairs
+# (body_i, body_j >= 0) of contact snapshot k in its order, PAIR_FILL past its own pairs;
+# attribute particles_group, an object reference to DISKS.
+CONNECTIVITY = "connectivity"
+CONTACT_PAIRS = CONNECTIVITY + "/contacts"
+CONTACT_PAIRS_ATTRS = ("particles_group",)
+PAIR_FILL = -1
 BOND_STATES = {0: "none", 1: "intact", 2: "broken_tension", 3: "broken_sliding",
                4: "broken_rolling", 5: "link"}
 
@@ -444,6 +461,13 @@ class Run:
         out["step"] = int(g.attrs["step"])
         out["time"] = float(g.attrs["time"])
         return out
+
+    def contact_pairs(self, k):
+        """The disk-disk pairs [P_k, 2] of contact snapshot k (negative from the end), from
+        H5MD's connectivity group (CONTACT_PAIRS), the fill rows left out."""
+        value = self.file[CONTACT_PAIRS + "/value"]
+        rows = value[k]
+        return rows[~np.any(rows == PAIR_FILL, axis=1)]
 
     # ---- parameters ------------------------------------------------------------------
     def parameters(self):

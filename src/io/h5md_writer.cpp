@@ -28,6 +28,7 @@ namespace {
 constexpr hsize_t kUnlimited = H5S_UNLIMITED;
 constexpr std::size_t kObservableFlushRows = 256;
 constexpr hsize_t kSeriesChunk = 256;
+constexpr hsize_t kPairChunk = 1024;  ///< pairs per chunk of connectivity/contacts/value
 
 using h5::Id;
 namespace L = layout;
@@ -242,8 +243,19 @@ struct H5mdWriter::Impl {
     Id sp = space({v.size()}, {}, name);
     attr_raw(loc, where, name, t.get(), t.get(), sp.get(), buf.data());
   }
+  /// A scalar variable-length ASCII string attribute (the units module's `unit` and
+  /// `system`).
+  void attr_vlstr(hid_t loc, const std::string& where, const std::string& name,
+                  const std::string& v) const {
+    Id t(check(H5Tcopy(H5T_C_S1), "cannot create the string type of " + name), H5Tclose);
+    check_status(H5Tset_size(t.get(), H5T_VARIABLE), "cannot size the string type of " + name);
+    check_status(H5Tset_cset(t.get(), H5T_CSET_ASCII), "cannot set the charset of " + name);
+    Id sp = scalar_space(name);
+    const char* text = v.c_str();
+    attr_raw(loc, where, name, t.get(), t.get(), sp.get(), &text);
+  }
   void set_unit(hid_t loc, const std::string& where, const std::string& unit) const {
-    if (!unit.empty()) attr_str(loc, where, L::kUnitAttribute, unit);
+    if (!unit.empty()) attr_vlstr(loc, where, L::kUnitAttribute, unit);
   }
 
   // ---- collective dataset writes ---------------------------------------------------------
@@ -518,6 +530,12 @@ struct H5mdWriter::Impl {
       const std::string creator_where = std::string("/") + L::kCreator;
       attr_str(c.get(), creator_where, L::kNameAttribute, L::kCreatorName);
       attr_str(c.get(), creator_where, L::kVersionAttribute, talus::version_string());
+      // The units module: every dimensionful dataset has its `unit` (set_unit).
+      Id u = create_group(L::kUnitsModule);
+      const std::string units_where = std::string("/") + L::kUnitsModule;
+      attr_i32_array(u.get(), units_where, L::kVersionAttribute,
+                     {L::kUnitsModuleVersion[0], L::kUnitsModuleVersion[1]});
+      attr_vlstr(u.get(), units_where, L::kSystemAttribute, L::kUnitSystem);
     }
     {
       Id box = create_group(L::kBox);
@@ -584,6 +602,74 @@ struct H5mdWriter::Impl {
     const std::string value = group + "/" + L::kValue;
     Id v = create_dataset(value, value_type, dims, max_dims, chunk);
     set_unit(v.get(), "/" + value, unit);
+  }
+
+  /// connectivity/contacts, the disk-disk contacts of the snapshots as a time-dependent list
+  /// of pairs (H5MD 1.1): step, time, value [0, 0, 2] with the fill value for the rows past a
+  /// snapshot's pairs, particles_group referring to particles/disks. Collective.
+  void create_contact_pairs() const {
+    const std::string g = L::kContactPairs;
+    Id grp = create_group(g);
+    const std::string step = g + "/" + L::kStep, time = g + "/" + L::kTime,
+                      value = g + "/" + L::kValue;
+    create_dataset(step, H5T_STD_I64LE, {0}, {kUnlimited}, {kSeriesChunk});
+    {
+      Id t = create_dataset(time, H5T_IEEE_F64LE, {0}, {kUnlimited}, {kSeriesChunk});
+      set_unit(t.get(), "/" + time, L::unit::kSecond);
+    }
+    Id sp = space({0, 0, 2}, {kUnlimited, kUnlimited, 2}, value);
+    Id dcpl(check(H5Pcreate(H5P_DATASET_CREATE), "cannot create the properties of " + value),
+            H5Pclose);
+    const hsize_t chunk[3] = {1, kPairChunk, 2};
+    check_status(H5Pset_chunk(dcpl.get(), 3, chunk), "cannot set the chunks of " + value);
+    const std::int64_t fill = L::kPairFill;
+    check_status(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_INT64, &fill),
+                 "cannot set the fill value of " + value);
+    Id v(check(H5Dcreate2(file.get(), value.c_str(), H5T_STD_I64LE, sp.get(), lcpl.get(),
+                          dcpl.get(), H5P_DEFAULT),
+               "cannot create dataset " + value),
+         H5Dclose);
+    hobj_ref_t ref;
+    check_status(
+        H5Rcreate(&ref, file.get(), (std::string("/") + L::kDisks).c_str(), H5R_OBJECT, -1),
+        "cannot refer to /" + std::string(L::kDisks));
+    Id rs = scalar_space(L::kParticlesGroupAttribute);
+    attr_raw(grp.get(), "/" + g, L::kParticlesGroupAttribute, H5T_STD_REF_OBJ, H5T_STD_REF_OBJ,
+             rs.get(), &ref);
+  }
+
+  /// Row n_contact_frames of connectivity/contacts: the disk-disk contacts among this rank's
+  /// rows `bi`, `bj` (global order, walls as bj < 0) at (step, time). Collective.
+  void write_contact_pairs(std::int64_t step, Real time, const std::vector<std::int64_t>& bi,
+                           const std::vector<std::int64_t>& bj) {
+    if (n_contact_frames == 0) create_contact_pairs();
+    std::vector<std::int64_t> pair_i, pairs;
+    for (std::size_t k = 0; k < bi.size(); ++k)
+      if (bj[k] >= 0) {
+        pair_i.push_back(bi[k]);
+        pairs.push_back(bi[k]);
+        pairs.push_back(bj[k]);
+      }
+    std::int64_t local = static_cast<std::int64_t>(pair_i.size()), total = 0;
+    MPI_Allreduce(&local, &total, 1, MPI_INT64_T, MPI_SUM, comm);
+    const std::vector<Run> runs = contact_runs(pair_i);
+    const std::string g = L::kContactPairs;
+    append_rows(g + "/" + L::kStep, H5T_NATIVE_INT64, 1, &step);
+    const double t = time;
+    append_rows(g + "/" + L::kTime, H5T_NATIVE_DOUBLE, 1, &t);
+    const std::string value = g + "/" + L::kValue;
+    const auto row = static_cast<hsize_t>(n_contact_frames);
+    {
+      Id d = open_dataset(value);
+      Id fs(check(H5Dget_space(d.get()), "cannot get the dataspace of " + value), H5Sclose);
+      hsize_t dims[3] = {0, 0, 2};
+      check_status(H5Sget_simple_extent_dims(fs.get(), dims, nullptr) == 3 ? 0 : -1,
+                   "cannot get the dimensions of " + value);
+      dims[0] = row + 1;
+      dims[1] = std::max<hsize_t>(dims[1], static_cast<hsize_t>(total));
+      check_status(H5Dset_extent(d.get(), dims), "cannot extend " + value);
+    }
+    if (total > 0) write_runs(value, H5T_NATIVE_INT64, {row}, runs, pairs.size(), pairs.data());
   }
 
   /// The XDMF views of frame `f` (`views`), once its rows are written. Collective.
@@ -995,6 +1081,11 @@ void H5mdWriter::write_static(const bodies::DiskStore& disks) {
     m.set_unit(d.get(), "/" + radius_path, L::unit::kMetre);
   }
   m.create_dataset(material_path, H5T_STD_I32LE, {n_all}, {}, {});
+  // H5MD's species of a disk is its material: the same dataset under the standard's name.
+  const std::string species_path = L::disk(L::kSpecies);
+  m.check_status(H5Lcreate_hard(m.file.get(), material_path.c_str(), m.file.get(),
+                                species_path.c_str(), m.lcpl.get(), H5P_DEFAULT),
+                 "cannot link " + species_path + " to " + material_path);
   m.create_dataset(id_path, H5T_STD_I64LE, {n_all}, {}, {});
   if (n_all > 0) {
     const hsize_t n = order.size();
@@ -1186,6 +1277,7 @@ void H5mdWriter::write_contacts(std::int64_t step, Real time, const contacts::Co
     }
     if (total > 0) m.write_runs(path, it.mem_type, {}, runs, n * it.width, it.data);
   }
+  m.write_contact_pairs(step, time, bi, bj);
   ++m.n_contact_frames;
 }
 

@@ -152,11 +152,71 @@ class Layout(unittest.TestCase):
         self.assertEqual(found - declared, set(), "%s: written but not declared" % where)
         self.assertEqual(declared - found, set(), "%s: declared but not written" % where)
 
+    def assertUnitAttribute(self, obj):
+        """The units module's `unit`: a scalar variable-length ASCII string, when there is one."""
+        if "unit" not in obj.attrs:
+            return
+        a = obj.attrs.get_id("unit")
+        info = h5py.check_string_dtype(a.dtype)
+        self.assertIsNotNone(info, obj.name)
+        self.assertIsNone(info.length, obj.name + ": unit is not a variable-length string")
+        self.assertEqual(info.encoding, "ascii", obj.name)
+        self.assertEqual(a.shape, (), obj.name)
+
     def check_series(self, f, path, declared_unit):
         for part in T.SERIES_PARTS:
             self.assertIn(path + "/" + part, f)
         self.assertEqual(unit(f[path + "/value"]), declared_unit, path)
         self.assertEqual(unit(f[path + "/time"]), "s", path)
+        self.assertUnitAttribute(f[path + "/value"])
+        self.assertUnitAttribute(f[path + "/time"])
+
+    def check_h5md_1_1(self, f, path):
+        """The H5MD 1.1 items: the units module, species, the contacts in connectivity."""
+        self.assertNames(f[T.H5MD_MODULES], [T.UNITS_MODULE.split("/")[-1]], T.H5MD_MODULES)
+        units = f[T.UNITS_MODULE]
+        self.assertNames(units.attrs, ("version", "system"), T.UNITS_MODULE)
+        self.assertEqual(tuple(units.attrs["version"]), T.UNITS_MODULE_VERSION)
+        self.assertEqual(units.attrs.get_id("version").dtype.kind, "i")
+        self.assertEqual(T.to_str(units.attrs["system"]), T.UNIT_SYSTEM)
+        self.assertIsNone(h5py.check_string_dtype(units.attrs.get_id("system").dtype).length)
+        # species: the material index under the standard's name (one dataset, two links)
+        species, material = f[T.disk_path(T.SPECIES)], f[T.disk_path("material")]
+        where = [(lambda i: getattr(i, "token", None) or i.addr)(h5py.h5o.get_info(d.id))
+                 for d in (species, material)]
+        self.assertEqual(where[0], where[1], "species is not a hard link to material")
+        self.assertEqual(species.dtype.kind, "i")
+        n = f[T.disk_path("radius")].shape[0]
+        self.assertEqual(species.shape, (n,))
+        # connectivity: one row of disk-disk pairs per contact snapshot
+        self.assertNames(f[T.CONNECTIVITY], [T.CONTACT_PAIRS.split("/")[-1]], T.CONNECTIVITY)
+        g = f[T.CONTACT_PAIRS]
+        self.assertNames(g, T.SERIES_PARTS, T.CONTACT_PAIRS)
+        self.assertNames(g.attrs, T.CONTACT_PAIRS_ATTRS, T.CONTACT_PAIRS)
+        self.assertEqual(f[g.attrs["particles_group"]].name, "/" + T.DISKS)
+        self.assertEqual(unit(g["time"]), "s")
+        self.assertUnitAttribute(g["time"])
+        frames = sorted(f[T.CONTACT_FRAMES])
+        value = g["value"]
+        self.assertEqual(value.dtype.kind, "i")
+        self.assertEqual(value.shape[0], len(frames), path)
+        self.assertEqual(value.shape[2], 2)
+        self.assertEqual(value.fillvalue, T.PAIR_FILL)
+        widest = 0
+        for k, name in enumerate(frames):
+            c = f[T.contact_frame_path(name)]
+            self.assertEqual(int(g["step"][k]), int(c.attrs["step"]), name)
+            self.assertEqual(float(g["time"][k]), float(c.attrs["time"]), name)
+            disk = c["body_j"][...] >= 0
+            want = np.stack([c["body_i"][...][disk], c["body_j"][...][disk]], axis=1)
+            rows = value[k]
+            np.testing.assert_array_equal(rows[:len(want)], want, name)
+            np.testing.assert_array_equal(rows[len(want):], T.PAIR_FILL, name)
+            widest = max(widest, len(want))
+        self.assertEqual(value.shape[1], widest)
+        self.assertGreater(widest, 0, path)
+        with T.Run(path) as run:
+            self.assertEqual(run.contact_pairs(-1).shape[1], 2)
 
     def check_run(self, path, protocol):
         with T.open_file(path) as f:
@@ -174,6 +234,8 @@ class Layout(unittest.TestCase):
                 self.check_series(f, T.disk_path(name), u)
             for name, u in T.DISK_STATIC.items():
                 self.assertEqual(unit(f[T.disk_path(name)]), u, name)
+                self.assertUnitAttribute(f[T.disk_path(name)])
+            self.check_h5md_1_1(f, path)
             self.assertEqual(T.BOX, T.DISKS + "/box")
             # contacts
             self.assertNames(f[T.CONTACTS], [T.CONTACT_FRAMES.split("/")[-1]], T.CONTACTS)
@@ -191,6 +253,7 @@ class Layout(unittest.TestCase):
                 units = dict(T.CONTACT_UNITS, **(T.CONTACT_WINDOW_UNITS if w else {}))
                 for field, u in units.items():
                     self.assertEqual(unit(g[field]), u, g.name + "/" + field)
+                    self.assertUnitAttribute(g[field])
             # The shear run has a force window (setUpClass), the biaxial run none.
             self.assertEqual(windowed > 0, protocol == "shear", path)
             # observables
@@ -232,8 +295,10 @@ class Layout(unittest.TestCase):
                     np.testing.assert_array_equal(d[...], row if column is None else
                                                   row[:, column], d.name)
                 self.assertNames(f[T.xdmf_frame_path(k)], T.XDMF_VIEWS, T.xdmf_frame_path(k))
-            self.assertNames(f, [T.H5MD, T.PARTICLES, T.CONTACTS, T.OBSERVABLES, T.SUMMARY,
-                                 T.PARAMETERS, T.XDMF], path)
+            self.assertNames(f, [T.H5MD, T.PARTICLES, T.CONTACTS, T.CONNECTIVITY, T.OBSERVABLES,
+                                 T.SUMMARY, T.PARAMETERS, T.XDMF], path)
+            self.assertNames(f[T.H5MD], [g.split("/")[-1] for g in T.H5MD_GROUPS]
+                             + [T.H5MD_MODULES.split("/")[-1]], T.H5MD)
         # the summary next to it
         s = T.read_summary(T.summary_path(path))
         missing = [k for k in T.SUMMARY_KEYS[protocol] if k not in s]

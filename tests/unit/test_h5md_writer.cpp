@@ -419,6 +419,125 @@ TEST(H5mdWriter, WritesTheH5mdLayoutAndValues) {
   if (mpi_rank() == 0) fs::remove_all(dir);
 }
 
+/// A scalar attribute's string when it is a variable-length ASCII string (the units module's
+/// form), else "<not a variable-length ASCII string>".
+std::string read_vl_ascii_attribute(hid_t file, const std::string& obj, const std::string& name) {
+  const hid_t a = H5Aopen_by_name(file, obj.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0) return "<missing>";
+  const hid_t t = H5Aget_type(a);
+  const hid_t sp = H5Aget_space(a);
+  std::string out = "<not a variable-length ASCII string>";
+  if (H5Tget_class(t) == H5T_STRING && H5Tis_variable_str(t) > 0 &&
+      H5Tget_cset(t) == H5T_CSET_ASCII && H5Sget_simple_extent_type(sp) == H5S_SCALAR) {
+    char* text = nullptr;
+    if (H5Aread(a, t, &text) >= 0 && text) {
+      out = text;
+      H5free_memory(text);
+    }
+  }
+  H5Sclose(sp);
+  H5Tclose(t);
+  H5Aclose(a);
+  return out;
+}
+
+/// The H5MD 1.1 items of issue 20: the units module declared (h5md/modules/units, version
+/// [1, 0], system "SI") with variable-length ASCII `unit` attributes, the disks' `species`
+/// (the material index, the same dataset as `material`), and the contacts between disks as
+/// H5MD connectivity: connectivity/contacts, a time-dependent list of pairs of particle ids
+/// referring to /particles/disks, one row per contact snapshot padded with -1.
+TEST(H5mdWriter, WritesH5md11SpeciesConnectivityAndTheUnitsModule) {
+  const fs::path dir = scratch_dir("h5md11");
+  const fs::path path = dir / "run.h5";
+  // Two contact snapshots, all on rank 0 (the others pass none): in the first the disk
+  // pairs (6, 3), (5, 2), (5, 1) and disk 5 on wall 1 (b < 0: wall -1 - b), which is no pair of
+  // particles; in the second the pair (4, 0).
+  const auto pairs_of = [](std::vector<std::pair<talus::GlobalId, talus::GlobalId>> pairs) {
+    talus::contacts::ContactList c;
+    if (mpi_rank() != 0) return c;
+    for (const auto& [a, b] : pairs) {
+      talus::contacts::ContactSolve s;
+      s.n = Vec2(1, 0);
+      s.rn = 1.0;
+      talus::contacts::ContactInfo info;
+      info.key = {a, b >= 0 ? b : talus::contacts::wall_key(static_cast<int>(-1 - b), 0)};
+      if (b < 0) info.wall = static_cast<talus::Index>(-1 - b);
+      c.solve().push_back(s);
+      c.info().push_back(info);
+    }
+    return c;
+  };
+  {
+    talus::io::H5mdWriter w(make_info(path), MPI_COMM_WORLD);
+    const auto d0 = make_disks(0);
+    w.write_static(d0);
+    w.write_frame(0, 0.0, d0);
+    w.write_contacts(10, 10 * kDt, pairs_of({{6, 3}, {5, 2}, {5, -2}, {5, 1}}), d0);
+    w.write_contacts(20, 20 * kDt, pairs_of({{4, 0}}), d0);
+    w.append_observables(make_report(0), make_walls());
+    w.close();
+  }
+  if (mpi_rank() == 0)
+    [&] {
+      const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+      ASSERT_GE(f, 0);
+      // the units module
+      EXPECT_EQ(read_int_attribute(f, "/h5md/modules/units", "version"),
+                (std::vector<long long>{1, 0}));
+      EXPECT_EQ(read_vl_ascii_attribute(f, "/h5md/modules/units", "system"), "SI");
+      EXPECT_EQ(read_vl_ascii_attribute(f, "/particles/disks/position/value", "unit"), "m");
+      EXPECT_EQ(read_vl_ascii_attribute(f, "/particles/disks/position/time", "unit"), "s");
+      EXPECT_EQ(read_vl_ascii_attribute(f, "/particles/disks/velocity/value", "unit"), "m s-1");
+      EXPECT_EQ(read_vl_ascii_attribute(f, "/particles/disks/radius", "unit"), "m");
+      EXPECT_EQ(read_vl_ascii_attribute(f, "/observables/kinetic_energy/value", "unit"), "J m-1");
+      EXPECT_EQ(read_vl_ascii_attribute(f, "/contacts/frames/000000/force", "unit"), "N m-1");
+      EXPECT_EQ(read_vl_ascii_attribute(f, "/xdmf/frames/000000/position", "unit"), "m");
+
+      // species: the material of each disk, one dataset with two names
+      const Data species = read(f, "/particles/disks/species", true);
+      ASSERT_EQ(species.dims, (std::vector<hsize_t>{kDisks}));
+      for (int g = 0; g < kDisks; ++g) EXPECT_EQ(species.i[g], g % 2) << g;
+      {
+        H5O_info_t a, b;
+        ASSERT_GE(H5Oget_info_by_name(f, "/particles/disks/species", &a, H5P_DEFAULT), 0);
+        ASSERT_GE(H5Oget_info_by_name(f, "/particles/disks/material", &b, H5P_DEFAULT), 0);
+        EXPECT_EQ(a.addr, b.addr);
+      }
+
+      // connectivity: the disk-disk pairs of each snapshot, padded with -1
+      EXPECT_EQ(read(f, "/connectivity/contacts/step", true).i, (std::vector<long long>{10, 20}));
+      const Data time = read(f, "/connectivity/contacts/time");
+      ASSERT_EQ(time.d.size(), 2u);
+      EXPECT_DOUBLE_EQ(time.d[1], 20 * kDt);
+      const Data pairs = read(f, "/connectivity/contacts/value", true);
+      ASSERT_EQ(pairs.dims, (std::vector<hsize_t>{2, 3, 2}));
+      EXPECT_EQ(pairs.i, (std::vector<long long>{5, 1, 5, 2, 6, 3, 4, 0, -1, -1, -1, -1}));
+      // the wall contact stays in contacts/frames only
+      EXPECT_EQ(read(f, "/contacts/frames/000000/body_j", true).i,
+                (std::vector<long long>{-2, 1, 2, 3}));
+      // particles_group: an object reference to /particles/disks
+      {
+        const hid_t g = H5Gopen2(f, "/connectivity/contacts", H5P_DEFAULT);
+        ASSERT_GE(g, 0);
+        const hid_t a = H5Aopen(g, "particles_group", H5P_DEFAULT);
+        ASSERT_GE(a, 0);
+        hobj_ref_t ref;
+        ASSERT_GE(H5Aread(a, H5T_STD_REF_OBJ, &ref), 0);
+        const hid_t target = H5Rdereference2(g, H5P_DEFAULT, H5R_OBJECT, &ref);
+        ASSERT_GE(target, 0);
+        char name[64] = {};
+        H5Iget_name(target, name, sizeof name);
+        EXPECT_STREQ(name, "/particles/disks");
+        H5Oclose(target);
+        H5Aclose(a);
+        H5Gclose(g);
+      }
+      H5Fclose(f);
+    }();
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (mpi_rank() == 0) fs::remove_all(dir);
+}
+
 TEST(H5mdWriter, FlushesObservablesInChunks) {
   const fs::path dir = scratch_dir("flush");
   const fs::path path = dir / "many.h5";

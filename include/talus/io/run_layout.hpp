@@ -18,6 +18,9 @@
 namespace talus::io::layout {
 
 // ---- units (the `unit` attribute's strings, SI per unit thickness) ----------------------
+/// H5MD's units module (h5md/modules/units, below): a scalar variable-length ASCII string on
+/// the `value` and `time` datasets of an element (on the dataset of a fixed one) that has a
+/// physical dimension.
 inline constexpr char kUnitAttribute[] = "unit";
 namespace unit {
 inline constexpr char kNone[] = "";  ///< no unit attribute is written
@@ -55,6 +58,15 @@ inline constexpr char kNameAttribute[] = "name";
 inline constexpr char kEmailAttribute[] = "email";
 inline constexpr char kVersionAttribute[] = "version";
 inline constexpr char kCreatorName[] = "talus";
+/// The H5MD modules that apply to the file (H5MD 1.1, "Modules"): h5md/modules/<name>, each
+/// with a `version` attribute (int32 [2], major and minor).
+inline constexpr char kModules[] = "h5md/modules";
+/// The units module (version 1.0): attribute `system` (scalar variable-length string) "SI";
+/// every dimensionful dataset carries a `unit` attribute.
+inline constexpr char kUnitsModule[] = "h5md/modules/units";
+inline constexpr int kUnitsModuleVersion[2] = {1, 0};
+inline constexpr char kSystemAttribute[] = "system";
+inline constexpr char kUnitSystem[] = "SI";
 
 // ---- particles/disks/ ---------------------------------------------------------------------
 inline constexpr char kParticles[] = "particles";
@@ -71,6 +83,9 @@ inline constexpr char kOmega[] = "omega";
 inline constexpr char kRadius[] = "radius";
 inline constexpr char kMaterial[] = "material";
 inline constexpr char kId[] = "id";
+/// H5MD's `species` element, [N] int32: a hard link to `material` (the material index; the
+/// names are the `parameters` attribute `materials`).
+inline constexpr char kSpecies[] = "species";
 
 /// particles/disks/<name> (a fixed dataset, or a series' group).
 inline std::string disk(const std::string& name) {
@@ -124,6 +139,17 @@ inline constexpr char kBond[] = "bond";
 inline constexpr char kForceMean[] = "force_mean";    ///< with a force window only
 inline constexpr char kMomentMean[] = "moment_mean";  ///< with a force window only
 }  // namespace contact
+
+// ---- connectivity/ (H5MD 1.1 "Connectivity group") ----------------------------------------
+inline constexpr char kConnectivity[] = "connectivity";
+/// The disk-disk contacts of each contact snapshot as a time-dependent list of pairs (H5MD
+/// 1.1, "Storage of particles and tuples lists"): step [S] int64, time [S] float64 (s), value
+/// [S, P, 2] int64 (P: the most pairs of a snapshot; a snapshot's rows past its own pairs are
+/// the fill value), attribute particles_group (an object reference to particles/disks). Row k
+/// is contacts/frames/<k>'s contacts between two disks (body_j >= 0), in its order.
+inline constexpr char kContactPairs[] = "connectivity/contacts";
+inline constexpr char kParticlesGroupAttribute[] = "particles_group";
+inline constexpr std::int64_t kPairFill = -1;
 
 // ---- observables/ -------------------------------------------------------------------------
 inline constexpr char kObservables[] = "observables";
