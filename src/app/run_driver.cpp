@@ -622,6 +622,15 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       std::error_code ec;
       fs::remove(out_file.string() + ".tmp", ec);
     }
+    // The output closed and removed now, before MPI ends (a full disk: docs/output.md). When
+    // HDF5 could not close it, MPI_Finalize would crash in HDF5's clean-up: abort instead.
+    if (writer_holder && size == 1 && !writer_holder->discard()) {
+      log::error(
+          "the output could not be closed (is the disk full?): ending without MPI's "
+          "clean-up");
+      lock.release();
+      parallel::Environment::abort(1);
+    }
     // Other ranks may be inside a collective call: end the whole job now rather than hang,
     // removing the partial file first (the writer's own clean-up would be collective).
     if (size > 1) {

@@ -1041,17 +1041,34 @@ std::string H5mdWriter::temporary_path() const {
   return impl_->tmp_path;
 }
 
+bool H5mdWriter::discard() {
+  if (!impl_) return true;
+  Impl& m = *impl_;
+  if (m.closed) return true;
+  // An error path: drop the half-written file; the final path is never touched. Its space is
+  // given back first (truncated to nothing): closing a file writes what HDF5's caches still
+  // hold, and on a full disk that write fails; HDF5 (1.10) then keeps the file's id
+  // half-closed, and its own clean-up at MPI_Finalize crashes on it (SIGSEGV in
+  // H5F__close_cb, exit 139, after the run's message). Truncated, the close's writes fit
+  // unless the disk has no room even for them.
+  m.dxpl.reset();
+  m.lcpl.reset();
+  bool closed = true;
+  if (m.file.ok()) {
+    std::error_code ec;
+    std::filesystem::resize_file(m.tmp_path, 0, ec);  // the file is removed below anyway
+    closed = m.file.close();
+  }
+  H5Eclear2(H5E_DEFAULT);
+  std::remove(m.tmp_path.c_str());
+  m.closed = true;
+  return closed;
+}
+
 H5mdWriter::~H5mdWriter() {
   if (!impl_) return;
   Impl& m = *impl_;
-  if (!m.closed) {
-    // An error path: drop the half-written file; the final path is never touched.
-    m.dxpl.reset();
-    m.lcpl.reset();
-    m.file.reset();
-    H5Eclear2(H5E_DEFAULT);
-    std::remove(m.tmp_path.c_str());
-  }
+  if (!m.closed) discard();
   if (m.comm != MPI_COMM_NULL) {
     int finalized = 0;
     MPI_Finalized(&finalized);

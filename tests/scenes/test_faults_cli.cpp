@@ -2,7 +2,7 @@
 // refused by the run lock, the first completes untouched), stale locks (one of this host whose
 // process is gone is taken over, also by --restart after a kill -9; one of another host is
 // refused), the completion marker of a run stopped by SIGTERM (and tools/check_output.py's
-// report of it), and the .h5 and .xdmf written both or neither.
+// report of it), the .h5 and .xdmf written both or neither, and a disk that fills during the run.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "shell.hpp"
 
@@ -194,4 +195,36 @@ TEST_F(FaultsCli, TheRunFileAndItsXdmfAreWrittenBothOrNeither) {
   EXPECT_EQ(ok.status, 0) << ok.output;
   EXPECT_TRUE(fs::is_regular_file(out_ / "small.xdmf"));
   EXPECT_TRUE(fs::exists(out_ / "small.h5"));
+}
+
+TEST_F(FaultsCli, AFullDiskEndsTheRunWithExit1AndNoCrashAtOneAndTwoRanks) {
+  // The output on a 200 KB tmpfs: the disk fills a few hundred steps in (the frames and the
+  // contact snapshots of small.toml need about 1 MB). Before, the message was right and the
+  // process then crashed in HDF5's clean-up at MPI_Finalize (exit 139, one rank): the file's
+  // close had failed on the full disk and left HDF5 a half-closed file. Needs to mount a
+  // tmpfs (root); skipped otherwise.
+  const fs::path disk = dir_ / "tiny";
+  fs::create_directories(disk);
+  if (geteuid() != 0) GTEST_SKIP() << "mounting a tmpfs needs root";
+  const Result m = shell("mount -t tmpfs -o size=200k tmpfs " + disk.string());
+  if (m.status != 0) GTEST_SKIP() << "cannot mount a tmpfs here: " << m.output;
+  for (const char* ranks : {"1", "2"}) {
+    const fs::path out = disk / (std::string("out") + ranks);
+    const std::string run =
+        std::string(ranks) == "1" ? kTalus : talus_test::kMpi + "-n 2 " + kTalus;
+    const Result r =
+        shell(run + " run " + kScene + " --set solver.steps=600 -q -o " + out.string());
+    EXPECT_EQ(r.status, 1) << ranks << " rank(s):\n" << r.output;
+    EXPECT_NE(r.output.find("run failed at step"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("no output file was written"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("Segmentation fault"), std::string::npos) << r.output;
+    // Nothing is left: no run file, no temporary, no companion, no lock.
+    std::error_code ec;
+    std::vector<std::string> left;
+    for (const auto& e : fs::directory_iterator(out, ec)) left.push_back(e.path().string());
+    EXPECT_TRUE(left.empty()) << ranks << " rank(s) left " << left.size() << " file(s), e.g. "
+                              << (left.empty() ? "" : left.front());
+    fs::remove_all(out, ec);
+  }
+  shell("umount " + disk.string());
 }

@@ -93,6 +93,14 @@ class H5mdWriter {
   /// files untouched, then throws RuntimeError). Collective.
   void close(const std::string& stop_reason = "completed");
 
+  /// An error path's end of the output, what the destructor does without close(): closes the
+  /// file and removes "<path>.tmp" (the final path is untouched). False when HDF5 could not
+  /// close the file (a full disk without room even for the close's writes, after the file is
+  /// truncated): HDF5 then keeps a half-closed file that its own clean-up at MPI_Finalize
+  /// crashes on, so the caller must end the process without finalizing MPI (an abort).
+  /// Collective.
+  bool discard();
+
   /// For a checkpoint: writes the buffered observables, flushes the file so that a copy of
   /// "<path>.tmp" holds everything written so far, and saves the bookkeeping. Collective.
   void checkpoint(core::Archive& state);
