@@ -1,6 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(talus VERSION 0.1.0 DESCRIPTION "Contact dynamics for cohesive granular geomaterials"
         LANGUAGES C CXX)
+include(GNUInstallDirs)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -13,8 +14,11 @@ endif()
 option(TALUS_WERROR "Treat warnings as errors" OFF)
 option(TALUS_WITH_PETSC "Build the PETSc/Tao reference solver (needs PETSc via pkg-config)" ON)
 option(TALUS_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
-option(TALUS_BUILD_TESTS "Build the GoogleTest suites" ON)
-option(TALUS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# The tests and benchmarks are on for talus's own build, off by default when another project
+# includes talus with add_subdirectory.
+option(TALUS_BUILD_TESTS "Build the GoogleTest suites" ${PROJECT_IS_TOP_LEVEL})
+option(TALUS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${PROJECT_IS_TOP_LEVEL})
+option(TALUS_INSTALL "Install rules and the talus CMake package" ${PROJECT_IS_TOP_LEVEL})
 
 # ---- dependencies ---------------------------------------------------------------------------
 find_package(MPI REQUIRED COMPONENTS C CXX)
@@ -66,17 +70,17 @@ else()
   set(TALUS_HAVE_PETSC_BOOL false)
 endif()
 set(talus_build_info_args
-    -DSRC=${CMAKE_SOURCE_DIR} -DIN=${CMAKE_SOURCE_DIR}/src/core/build_info.cpp.in
-    -DOUT=${CMAKE_BINARY_DIR}/generated/build_info.cpp -DPROJECT_VERSION=${PROJECT_VERSION}
+    -DSRC=${PROJECT_SOURCE_DIR} -DIN=${PROJECT_SOURCE_DIR}/src/core/build_info.cpp.in
+    -DOUT=${PROJECT_BINARY_DIR}/generated/build_info.cpp -DPROJECT_VERSION=${PROJECT_VERSION}
     -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE} -DCMAKE_CXX_COMPILER_ID=${CMAKE_CXX_COMPILER_ID}
     -DCMAKE_CXX_COMPILER_VERSION=${CMAKE_CXX_COMPILER_VERSION}
     -DTALUS_HAVE_PETSC_BOOL=${TALUS_HAVE_PETSC_BOOL})
 execute_process(COMMAND ${CMAKE_COMMAND} ${talus_build_info_args} -P
-                        ${CMAKE_SOURCE_DIR}/src/core/build_info.cmake)
+                        ${PROJECT_SOURCE_DIR}/src/core/build_info.cmake)
 add_custom_target(talus_build_info
                   COMMAND ${CMAKE_COMMAND} ${talus_build_info_args} -P
-                          ${CMAKE_SOURCE_DIR}/src/core/build_info.cmake
-                  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/build_info.cpp
+                          ${PROJECT_SOURCE_DIR}/src/core/build_info.cmake
+                  BYPRODUCTS ${PROJECT_BINARY_DIR}/generated/build_info.cpp
                   COMMENT "talus version stamp" VERBATIM)
 
 # ---- modules --------------------------------------------------------------------------------
@@ -93,7 +97,8 @@ set(TALUS_MPI_MODULES parallel domain io app)
 # What every module compiles and links with: the public headers, the external libraries and
 # their definitions (the same flags for every translation unit).
 add_library(talus_base INTERFACE)
-target_include_directories(talus_base INTERFACE ${CMAKE_SOURCE_DIR}/include)
+target_include_directories(talus_base INTERFACE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(talus_base SYSTEM INTERFACE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(talus_base INTERFACE ${HDF5_C_DEFINITIONS} TOML_HEADER_ONLY=0
                            $<$<BOOL:${TALUS_HAVE_PETSC}>:TALUS_HAVE_PETSC=1>)
@@ -125,24 +130,30 @@ endfunction()
 function(talus_module name)
   cmake_parse_arguments(PARSE_ARGV 1 arg "" "EXECUTABLE" "USES;SOURCES")
   talus_check_uses(${name} ${arg_USES})
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${name}/*.cpp)
+  file(GLOB sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
   if(NOT TALUS_HAVE_PETSC)
     list(FILTER sources EXCLUDE REGEX "/petsc_")
   endif()
   list(TRANSFORM arg_USES PREPEND talus_ OUTPUT_VARIABLE deps)
   if(arg_EXECUTABLE)
     add_executable(${arg_EXECUTABLE} ${sources} ${arg_SOURCES})
-    target_link_libraries(${arg_EXECUTABLE} PRIVATE ${deps} talus_warnings)
+    target_link_libraries(${arg_EXECUTABLE} PRIVATE ${deps} $<BUILD_INTERFACE:talus_warnings>)
   elseif(sources OR arg_SOURCES)
     add_library(talus_${name} STATIC ${sources} ${arg_SOURCES})
-    target_link_libraries(talus_${name} PUBLIC talus_base ${deps} PRIVATE talus_warnings)
+    target_link_libraries(talus_${name} PUBLIC talus_base ${deps}
+                          PRIVATE $<BUILD_INTERFACE:talus_warnings>)
   else()
     add_library(talus_${name} INTERFACE)
     target_link_libraries(talus_${name} INTERFACE talus_base ${deps})
   endif()
+  if(NOT arg_EXECUTABLE)
+    # talus::<module> in the installed package and for add_subdirectory users.
+    set_target_properties(talus_${name} PROPERTIES EXPORT_NAME ${name})
+    add_library(talus::${name} ALIAS talus_${name})
+  endif()
 endfunction()
 
-talus_module(core SOURCES ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
+talus_module(core SOURCES ${PROJECT_BINARY_DIR}/generated/build_info.cpp)
 add_dependencies(talus_core talus_build_info)
 talus_module(parallel USES core)
 talus_module(h5 USES core)
@@ -164,8 +175,11 @@ talus_module(io USES core h5 bodies laws contacts solver scenes)
 talus_module(protocols USES core geometry bodies laws solver scenes analysis prep io geology)
 talus_module(problem USES core parallel h5 laws contacts solver domain)
 
-# Every library module, for the tests and benchmarks.
+# Every library module, for the tests and benchmarks; talus::talus, the package's umbrella
+# target, for other projects.
 add_library(talus_lib INTERFACE)
+set_target_properties(talus_lib PROPERTIES EXPORT_NAME talus)
+add_library(talus::talus ALIAS talus_lib)
 foreach(module IN LISTS TALUS_MODULES)
   if(TARGET talus_${module})
     target_link_libraries(talus_lib INTERFACE talus_${module})
@@ -176,15 +190,67 @@ endforeach()
 talus_module(app EXECUTABLE talus USES core parallel h5 contacts domain scenes analysis io
              protocols problem)
 target_link_libraries(talus PRIVATE CLI11::CLI11)
+set_target_properties(talus PROPERTIES EXPORT_NAME talus_exe)
+add_executable(talus::talus_exe ALIAS talus)
 
 # The manual page and the bash completion, written by talus from its command-line definitions
 # into the build folder (installed nowhere yet); docs/talus.1 is the committed copy, which the
 # test Cli.ManPageIsCurrent compares with `talus man`.
 add_custom_target(talus_docs
-                  COMMAND sh -c "$<TARGET_FILE:talus> man > ${CMAKE_BINARY_DIR}/talus.1"
-                  COMMAND sh -c "$<TARGET_FILE:talus> completion bash > ${CMAKE_BINARY_DIR}/talus.bash"
-                  BYPRODUCTS ${CMAKE_BINARY_DIR}/talus.1 ${CMAKE_BINARY_DIR}/talus.bash
+                  COMMAND sh -c "$<TARGET_FILE:talus> man > ${PROJECT_BINARY_DIR}/talus.1"
+                  COMMAND sh -c "$<TARGET_FILE:talus> completion bash > ${PROJECT_BINARY_DIR}/talus.bash"
+                  BYPRODUCTS ${PROJECT_BINARY_DIR}/talus.1 ${PROJECT_BINARY_DIR}/talus.bash
                   COMMENT "talus manual page and bash completion" VERBATIM)
+
+# ---- installation and the CMake package -----------------------------------------------------
+# `cmake --install <build> --prefix P` puts the program in P/bin, the module libraries in
+# P/lib, the headers in P/include/talus, the CMake package (find_package(talus): talus::talus,
+# every module as talus::<module>, the program as talus::talus_exe) in P/lib/cmake/talus, the
+# Python tools and the example inputs in P/share/talus, the docs in P/share/doc/talus, the
+# manual page and the bash completion (docs/talus.1, README.md "Installing").
+if(TALUS_INSTALL)
+  include(CMakePackageConfigHelpers)
+  set(talus_installed_libs talus_base talus_lib)
+  foreach(module IN LISTS TALUS_MODULES)
+    if(TARGET talus_${module})
+      list(APPEND talus_installed_libs talus_${module})
+    endif()
+  endforeach()
+  install(TARGETS ${talus_installed_libs} talus EXPORT talusTargets
+          RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY include/talus DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  set(talus_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/talus)
+  install(EXPORT talusTargets NAMESPACE talus:: DESTINATION ${talus_cmake_dir})
+  configure_package_config_file(cmake/talusConfig.cmake.in
+                                ${PROJECT_BINARY_DIR}/talusConfig.cmake
+                                INSTALL_DESTINATION ${talus_cmake_dir})
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/talusConfigVersion.cmake
+                                   COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/talusConfig.cmake
+                ${PROJECT_BINARY_DIR}/talusConfigVersion.cmake
+          DESTINATION ${talus_cmake_dir})
+  file(GLOB talus_python_tools CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/*.py)
+  install(PROGRAMS ${talus_python_tools} DESTINATION ${CMAKE_INSTALL_DATADIR}/talus/tools)
+  install(DIRECTORY input DESTINATION ${CMAKE_INSTALL_DATADIR}/talus)
+  file(GLOB talus_docs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md
+       ${PROJECT_SOURCE_DIR}/docs/*.png ${PROJECT_SOURCE_DIR}/docs/*.gif)
+  install(FILES README.md ${talus_docs} DESTINATION ${CMAKE_INSTALL_DOCDIR})
+  install(FILES docs/talus.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+  # The completion is written by the installed program itself, from its command line.
+  set(talus_completion_dir
+      "\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/bash-completion/completions")
+  install(CODE "
+    file(MAKE_DIRECTORY \"\$ENV{DESTDIR}${talus_completion_dir}\")
+    execute_process(COMMAND \"$<TARGET_FILE:talus>\" completion bash
+                    OUTPUT_FILE \"\$ENV{DESTDIR}${talus_completion_dir}/talus\"
+                    RESULT_VARIABLE talus_completion_status)
+    if(NOT talus_completion_status EQUAL 0)
+      message(FATAL_ERROR \"talus completion bash failed: \${talus_completion_status}\")
+    endif()")
+endif()
 
 # ---- tests and benchmarks -------------------------------------------------------------------
 if(TALUS_BUILD_TESTS)

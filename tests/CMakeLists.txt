@@ -15,7 +15,7 @@ foreach(suite unit validation scenes)
     target_link_libraries(talus_${suite}_tests PRIVATE talus_lib talus_warnings GTest::gtest
                           GTest::gtest_main)
     target_compile_definitions(talus_${suite}_tests PRIVATE
-      TALUS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+      TALUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       TALUS_BINARY="$<TARGET_FILE:talus>"
       TALUS_PYTHON="/usr/bin/python3")
     add_dependencies(talus_${suite}_tests talus)
@@ -39,3 +39,15 @@ set_tests_properties(slurm.study_requeue PROPERTIES LABELS slurm TIMEOUT 1500
 if(TALUS_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# The installable package (tests/package/test_package.sh, README.md "Installing"): this build
+# installed into a temporary prefix, its files, the installed talus --version, and a project
+# outside talus built on find_package(talus) and run; and talus included by add_subdirectory.
+add_test(NAME package.install_consumer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/test_package.sh install ${PROJECT_SOURCE_DIR}
+                 ${PROJECT_BINARY_DIR} ${CMAKE_COMMAND} ${CMAKE_GENERATOR})
+add_test(NAME package.add_subdirectory
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/test_package.sh subdir ${PROJECT_SOURCE_DIR}
+                 ${PROJECT_BINARY_DIR} ${CMAKE_COMMAND} ${CMAKE_GENERATOR})
+set_tests_properties(package.install_consumer package.add_subdirectory PROPERTIES
+                     LABELS package TIMEOUT 600)

@@ -4,7 +4,7 @@ file(GLOB mpi_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(talus_mpi_tests ${mpi_sources})
 target_link_libraries(talus_mpi_tests PRIVATE talus_lib talus_warnings GTest::gtest)
 target_compile_definitions(talus_mpi_tests PRIVATE
-  TALUS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  TALUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TALUS_BINARY="$<TARGET_FILE:talus>")
 add_dependencies(talus_mpi_tests talus)
 

@@ -35,8 +35,8 @@ set_tests_properties(tools.talus_h5 PROPERTIES LABELS tools TIMEOUT 300)
 # TALUS_MODULES and TALUS_MPI_MODULES of the top-level CMakeLists.txt): no wrong-way include,
 # no raw MPI outside the MPI modules, every module target linked on exactly what it includes.
 add_test(NAME layers.include_order
-         COMMAND /usr/bin/python3 -B ${CMAKE_SOURCE_DIR}/tools/check_layers.py
-                 --root ${CMAKE_SOURCE_DIR} --report)
+         COMMAND /usr/bin/python3 -B ${PROJECT_SOURCE_DIR}/tools/check_layers.py
+                 --root ${PROJECT_SOURCE_DIR} --report)
 set_tests_properties(layers.include_order PROPERTIES LABELS "unit;layers" TIMEOUT 120)
 # The check itself on fake trees: a wrong-way include, raw MPI, an unknown folder, an extra
 # file and mismatched CMake links must fail, a clean tree must pass.
@@ -55,8 +55,8 @@ foreach(module IN LISTS TALUS_MODULES)
   endif()
 endforeach()
 add_test(NAME layers.link_order
-         COMMAND /usr/bin/python3 -B ${CMAKE_SOURCE_DIR}/tools/check_layers.py
-                 --root ${CMAKE_SOURCE_DIR} ${talus_layer_libs})
+         COMMAND /usr/bin/python3 -B ${PROJECT_SOURCE_DIR}/tools/check_layers.py
+                 --root ${PROJECT_SOURCE_DIR} ${talus_layer_libs})
 set_tests_properties(layers.link_order PROPERTIES LABELS "unit;layers" TIMEOUT 120)
 # The landslide cross-sections (tools/cross_section.py): the shipped files rebuilt from their
 # arguments, the thesis's geometry, the plot.
