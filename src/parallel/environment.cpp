@@ -1,13 +1,34 @@
 #include "talus/parallel/environment.hpp"
 
+#include <cstdlib>
+
 #include "talus/core/log.hpp"
 
 namespace talus::parallel {
+
+namespace {
+
+/// Open MPI 4.1's `lockedfile` shared-file-pointer component, when it is asked at
+/// MPI_File_open (every parallel HDF5 file) whether it can serve the file, builds a name from
+/// the file's path into a fixed buffer: a path of about 245 characters or more overflows it and
+/// the process aborts (exit 134, tests/scenes/test_long_path_cli.cpp). talus uses no shared
+/// file pointer (MPI_File_*_shared, *_ordered), so `lockedfile` and `sm` are excluded before
+/// MPI_Init reads its parameters; the `individual` component remains, which does nothing until
+/// a shared pointer is used. A user's own choice (OMPI_MCA_sharedfp, also what mpirun --mca
+/// sharedfp sets) is kept. Other MPI libraries do not define OPEN_MPI.
+void exclude_shared_file_pointers() {
+#ifdef OPEN_MPI
+  setenv("OMPI_MCA_sharedfp", "^sm,lockedfile", /*overwrite=*/0);
+#endif
+}
+
+}  // namespace
 
 Environment::Environment(int* argc, char*** argv) {
   int initialised = 0;
   MPI_Initialized(&initialised);
   if (!initialised) {
+    exclude_shared_file_pointers();
     MPI_Init(argc, argv);
     owns_ = true;
   }
