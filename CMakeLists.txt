@@ -19,6 +19,7 @@ option(TALUS_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(TALUS_BUILD_TESTS "Build the GoogleTest suites" ${PROJECT_IS_TOP_LEVEL})
 option(TALUS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${PROJECT_IS_TOP_LEVEL})
 option(TALUS_INSTALL "Install rules and the talus CMake package" ${PROJECT_IS_TOP_LEVEL})
+option(TALUS_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; the fuzz preset)" OFF)
 
 # ---- dependencies ---------------------------------------------------------------------------
 find_package(MPI REQUIRED COMPONENTS C CXX)
@@ -57,6 +58,16 @@ if(TALUS_WERROR)
 endif()
 if(TALUS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# libFuzzer (tests/fuzz, tools/fuzz.sh): every translation unit with the fuzzer's coverage,
+# AddressSanitizer and UBSan; the fuzz programs alone link libFuzzer's main.
+if(TALUS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "talus: TALUS_FUZZ needs clang (libFuzzer); use the fuzz preset")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -256,4 +267,7 @@ endif()
 if(TALUS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(TALUS_FUZZ OR TALUS_BUILD_TESTS)
+  add_subdirectory(tests/fuzz)
 endif()

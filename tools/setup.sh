@@ -6,6 +6,8 @@
 # GL: the test tools.paraview opens the XDMF files in ParaView's readers and renders a PNG
 # without a display (Debian's ParaView renders through GLX only, hence Xvfb).
 # python3-pil: matplotlib's PillowWriter, for tools/plot_landslide.py --animate (a GIF).
+# clang with libclang-rt-14-dev (libFuzzer and the sanitizers' runtimes, only recommended by
+# clang, so named here): the fuzz preset and tools/fuzz.sh (docs/development.md, "Fuzzing").
 set -euo pipefail
 
 packages=(
@@ -16,7 +18,7 @@ packages=(
   petsc-dev
   libtomlplusplus-dev nlohmann-json3-dev libboost-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  clang-format
+  clang-format clang libclang-rt-14-dev
   python3-h5py python3-numpy python3-scipy python3-matplotlib python3-pil
   slurm-wlm munge shellcheck
   paraview python3-paraview xvfb xauth libgl1-mesa-dri
