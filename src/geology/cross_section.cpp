@@ -439,6 +439,20 @@ CrossSection parse_cross_section(const std::string& text, const std::string& pat
     if (pos != std::string::npos) what = what.substr(pos);
     p.add("", "column " + std::to_string(col) + ": not valid JSON: " + what, line);
     throw InputError(p.list);
+  } catch (const json::exception& e) {
+    // out_of_range 406, "number overflow parsing '1e400'": a number beyond a double's range
+    // (found by fuzzing); it names the number, not its place: the line is that of its first
+    // occurrence.
+    std::string what = e.what();
+    if (const auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
+    int line = 0;
+    const auto open = what.find('\''), close = what.rfind('\'');
+    if (open != std::string::npos && close > open + 1) {
+      const auto at = text.find(what.substr(open + 1, close - open - 1));
+      if (at != std::string::npos) line = line_column(text, at).first;
+    }
+    p.add("", "not valid JSON: " + what, line);
+    throw InputError(p.list);
   }
   if (!doc.is_object() || !doc.contains("type") || doc["type"] != "FeatureCollection") {
     p.add("type",
