@@ -112,7 +112,9 @@ void check_overlaps(const scenes::SceneSpec& spec, const std::vector<DiskRef>& d
   };
   struct CellHash {
     std::size_t operator()(const CellKey& k) const {
-      return std::hash<std::int64_t>()(k.x * 73856093LL ^ k.y * 19349663LL);
+      // Unsigned: a cell index of up to 1e15 times the factor wraps (no signed overflow).
+      return std::hash<std::uint64_t>()(static_cast<std::uint64_t>(k.x) * 73856093ULL ^
+                                        static_cast<std::uint64_t>(k.y) * 19349663ULL);
     }
   };
   std::unordered_map<CellKey, std::vector<std::size_t>, CellHash> cells;
