@@ -205,8 +205,9 @@ set_target_properties(talus PROPERTIES EXPORT_NAME talus_exe)
 add_executable(talus::talus_exe ALIAS talus)
 
 # The manual page and the bash completion, written by talus from its command-line definitions
-# into the build folder (installed nowhere yet); docs/talus.1 is the committed copy, which the
-# test Cli.ManPageIsCurrent compares with `talus man`.
+# into the build folder; docs/talus.1 is the committed copy, which the test Cli.ManPageIsCurrent
+# compares with `talus man`, and the one installed (the install rules below also write the
+# completion).
 add_custom_target(talus_docs
                   COMMAND sh -c "$<TARGET_FILE:talus> man > ${PROJECT_BINARY_DIR}/talus.1"
                   COMMAND sh -c "$<TARGET_FILE:talus> completion bash > ${PROJECT_BINARY_DIR}/talus.bash"
