@@ -19,6 +19,7 @@ inline bool disk_pair_close(const bodies::DiskStore& d, Index i, Index j,
 void CellList::find_pairs(const bodies::DiskStore& disks, Index n, const geometry::PeriodicBox& box,
                           Real alert, std::vector<DiskPair>& out) {
   out.clear();
+  tests_ = 0;
   if (n == 0) {
     nx_ = ny_ = 1;
     cell_start_.assign(2, 0);
@@ -26,23 +27,38 @@ void CellList::find_pairs(const bodies::DiskStore& disks, Index n, const geometr
     return;
   }
   const auto& x = disks.position();
-  Real r_max = 0;
+  Real r_max = 0, r_sum = 0;
   Vec2 lo = x[0], hi = x[0];
   for (Index k = 0; k < n; ++k) {
     r_max = std::max(r_max, disks.radius()[k]);
+    r_sum += disks.radius()[k];
     lo = lo.cwiseMin(x[k]);
     hi = hi.cwiseMax(x[k]);
   }
   periodic_ = box.periodic();
   r_max_ = r_max;
-  cell_size_ = 2 * r_max + alert;
-  // Keep the grid near n cells even for a sparse, spread-out set.
+  // Cells matched to the size distribution: a disk a meets disks within
+  // reach_a = r_a + r_max + alert, which for the typical disk of a polydisperse set is far
+  // less than the 2 r_max + alert a cell wide enough for the largest pair needs. The cells are
+  // 0.7 of the mean reach wide and each disk scans the cells its own reach covers (below), so
+  // the tests cover about 3.5 reach_a^2 per disk instead of 4.5 (2 r_max + alert)^2: on the
+  // shear scene's 1:4 sizes 2.2 times fewer tests (0.5 to 1.0 of the mean reach gave the same
+  // instruction count within 3 %: finer cells trade tests for cell ranges).
+  const Real r_mean = r_sum / static_cast<Real>(n);
+  cell_size_ = 0.7 * (r_mean + r_max + alert);
+  // Keep the grid near 4 n cells even for a sparse, spread-out set.
   const Real area = std::max((hi.x() - lo.x()) * (hi.y() - lo.y()), Real(0));
   if (area > 4.0 * n * cell_size_ * cell_size_) cell_size_ = std::sqrt(area / (4.0 * n));
+  // The largest reach, with a margin for the rounding of the cell coordinates.
+  const Real reach_pad = 1e-9 * (2 * r_max + alert);
+  const Real max_reach = 2 * r_max + alert + reach_pad;
   if (periodic_) {
     x0_ = box.x_min();
     nx_ = std::max(1, static_cast<int>(std::floor(box.length() / cell_size_)));
-    if (nx_ < 3) nx_ = 1;  // with 1 or 2 columns the half stencil would see a column twice
+    // A disk scans up to k = floor(max_reach / width) + 1 columns on either side: with fewer
+    // than 2 k + 1 columns it would see a column twice (one column: every disk in it).
+    const int k = static_cast<int>(std::floor(max_reach / (box.length() / nx_))) + 1;
+    if (nx_ < 2 * k + 1) nx_ = 1;
   } else {
     x0_ = lo.x();
     nx_ = static_cast<int>(std::floor((hi.x() - lo.x()) / cell_size_)) + 1;
@@ -50,24 +66,27 @@ void CellList::find_pairs(const bodies::DiskStore& disks, Index n, const geometr
   y0_ = lo.y();
   ny_ = static_cast<int>(std::floor((hi.y() - lo.y()) / cell_size_)) + 1;
   const Real col_width = periodic_ ? box.length() / nx_ : cell_size_;
+  // Reciprocals for the cell coordinates of the scans below (the rounding of a coordinate near
+  // a cell's edge is covered by reach_pad; the pairs found do not depend on the cells).
+  const Real inv_col = 1 / col_width, inv_row = 1 / cell_size_;
 
   // Counting sort of the disks into cells (deterministic order: by index within a cell).
   const std::size_t n_cells = static_cast<std::size_t>(nx_) * ny_;
   cell_start_.assign(n_cells + 1, 0);
-  std::vector<int> cell_of(n);
+  cell_of_.resize(static_cast<std::size_t>(n));
   for (Index k = 0; k < n; ++k) {
     int cx = static_cast<int>(std::floor((x[k].x() - x0_) / col_width));
     int cy = static_cast<int>(std::floor((x[k].y() - y0_) / cell_size_));
     cx = std::clamp(cx, 0, nx_ - 1);
     cy = std::clamp(cy, 0, ny_ - 1);
-    cell_of[k] = cy * nx_ + cx;
-    ++cell_start_[cell_of[k] + 1];
+    cell_of_[k] = cy * nx_ + cx;
+    ++cell_start_[cell_of_[k] + 1];
   }
   for (std::size_t c = 0; c < n_cells; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_items_.resize(n);
   {
-    std::vector<Index> fill(cell_start_.begin(), cell_start_.end() - 1);
-    for (Index k = 0; k < n; ++k) cell_items_[fill[cell_of[k]]++] = k;
+    pair_fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
+    for (Index k = 0; k < n; ++k) cell_items_[pair_fill_[cell_of_[k]]++] = k;
   }
 
   // The disks' centres and radii in cell order, so that the pair tests read contiguous
@@ -85,6 +104,7 @@ void CellList::find_pairs(const bodies::DiskStore& disks, Index n, const geometr
   const Real* __restrict cxs = cell_x_.data();
   const Real* __restrict cys = cell_y_.data();
   const Real* __restrict crs = cell_r_.data();
+  const Index* __restrict start = cell_start_.data();
   // One candidate (cell positions a, b): the same arithmetic as disk_pair_close.
   auto test = [&](Index a, Index b) {
     Real dx = cxs[a] - cxs[b];
@@ -97,33 +117,56 @@ void CellList::find_pairs(const bodies::DiskStore& disks, Index n, const geometr
       out.push_back(i < j ? DiskPair{i, j, branch} : DiskPair{j, i, -branch});
     }
   };
+  // Disk a against the disks of cells [c0, c1] of row `row` (c0 <= c1, columns wrapped in a
+  // periodic box), each a contiguous run of cell order.
+  auto scan = [&](Index a, int row, int c0, int c1) {
+    const int base = row * nx_;
+    auto run = [&](int from, int to) {
+      const Index b0 = start[base + from], b1 = start[base + to + 1];
+      tests_ += static_cast<std::int64_t>(b1 - b0);
+      for (Index b = b0; b < b1; ++b) test(a, b);
+    };
+    if (c0 < 0) {
+      run(c0 + nx_, nx_ - 1);
+      run(0, c1);
+    } else if (c1 >= nx_) {
+      run(c0, nx_ - 1);
+      run(0, c1 - nx_);
+    } else {
+      run(c0, c1);
+    }
+  };
 
-  // Half stencil: same cell (j after i), then 4 of the 8 neighbours.
-  static const int kStencil[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
-  for (int cy = 0; cy < ny_; ++cy) {
-    for (int cx = 0; cx < nx_; ++cx) {
-      const int c = cy * nx_ + cx;
-      int neighbours[4];
-      int n_neighbours = 0;
-      for (const auto& s : kStencil) {
-        int nx = cx + s[0];
-        const int ny = cy + s[1];
-        if (ny >= ny_) continue;
-        if (nx_ == 1 && s[0] != 0) continue;  // single column: only vertical neighbours
+  // Each pair once: disk a takes the disks after it in its own cell, the cells to its right in
+  // its row (cyclically in a periodic box) and the cells of the rows above, as far as its reach
+  // r_a + r_max + alert covers (a partner is nearer than r_a + r_b + alert). A pair in two rows
+  // is seen from the lower disk only; one in two cells of a row, from the disk the other is to
+  // the right of (nx_ >= 2 k + 1 columns: never from both sides).
+  for (int c = 0; c < static_cast<int>(n_cells); ++c) {
+    const int cy = c / nx_, cx = c - cy * nx_;
+    for (Index a = start[c]; a < start[c + 1]; ++a) {
+      tests_ += static_cast<std::int64_t>(start[c + 1] - a - 1);
+      for (Index b = a + 1; b < start[c + 1]; ++b) test(a, b);
+      const Real reach = crs[a] + r_max + alert + reach_pad;
+      const int row_hi =
+          std::min(ny_ - 1, static_cast<int>(std::floor((cys[a] + reach - y0_) * inv_row)));
+      int c_lo = 0, c_hi = 0;
+      if (nx_ > 1) {
+        c_lo = static_cast<int>(std::floor((cxs[a] - reach - x0_) * inv_col));
+        c_hi = static_cast<int>(std::floor((cxs[a] + reach - x0_) * inv_col));
         if (periodic_) {
-          nx = (nx + nx_) % nx_;
-        } else if (nx < 0 || nx >= nx_) {
-          continue;
+          // Never past a column's other image (nx_ >= 2 k + 1 above).
+          c_lo = std::max(c_lo, cx - (nx_ - 1) / 2);
+          c_hi = std::min(c_hi, cx + (nx_ - 1) / 2);
+        } else {
+          c_lo = std::max(c_lo, 0);
+          c_hi = std::min(c_hi, nx_ - 1);
         }
-        neighbours[n_neighbours++] = ny * nx_ + nx;
+        c_lo = std::min(c_lo, cx);
+        c_hi = std::max(c_hi, cx);
+        if (c_hi > cx) scan(a, cy, cx + 1, c_hi);
       }
-      for (Index a = cell_start_[c]; a < cell_start_[c + 1]; ++a) {
-        for (Index b = a + 1; b < cell_start_[c + 1]; ++b) test(a, b);
-        for (int q = 0; q < n_neighbours; ++q) {
-          const int d = neighbours[q];
-          for (Index b = cell_start_[d]; b < cell_start_[d + 1]; ++b) test(a, b);
-        }
-      }
+      for (int row = cy + 1; row <= row_hi; ++row) scan(a, row, c_lo, c_hi);
     }
   }
   sort_pairs(n, out);

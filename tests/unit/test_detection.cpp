@@ -306,3 +306,163 @@ TEST(Detection, LineWallAlertAndLostDisks) {
   EXPECT_NEAR(out[0].distance, 0.55, 1e-14);
   EXPECT_NEAR((out[1].closest - Vec2(6, 0)).norm(), 0, 1e-14);
 }
+
+namespace {
+
+/// The detection before the cells were matched to the size distribution (commit 09346b0):
+/// cells 2 r_max + alert wide, a half stencil of the 8 neighbours, the pairs sorted by (i, j).
+/// Kept here as the reference the new cells must agree with bit for bit; `tests` counts its
+/// distance tests.
+std::vector<DiskPair> find_pairs_wide_cells(const DiskStore& disks, Index n, const PeriodicBox& box,
+                                            Real alert, std::int64_t& tests) {
+  std::vector<DiskPair> out;
+  tests = 0;
+  if (n == 0) return out;
+  const auto& x = disks.position();
+  Real r_max = 0;
+  Vec2 lo = x[0], hi = x[0];
+  for (Index k = 0; k < n; ++k) {
+    r_max = std::max(r_max, disks.radius()[k]);
+    lo = lo.cwiseMin(x[k]);
+    hi = hi.cwiseMax(x[k]);
+  }
+  const bool periodic = box.periodic();
+  Real cell = 2 * r_max + alert;
+  const Real area = std::max((hi.x() - lo.x()) * (hi.y() - lo.y()), Real(0));
+  if (area > 4.0 * n * cell * cell) cell = std::sqrt(area / (4.0 * n));
+  int nx;
+  Real x0;
+  if (periodic) {
+    x0 = box.x_min();
+    nx = std::max(1, static_cast<int>(std::floor(box.length() / cell)));
+    if (nx < 3) nx = 1;
+  } else {
+    x0 = lo.x();
+    nx = static_cast<int>(std::floor((hi.x() - lo.x()) / cell)) + 1;
+  }
+  const int ny = static_cast<int>(std::floor((hi.y() - lo.y()) / cell)) + 1;
+  const Real col = periodic ? box.length() / nx : cell;
+  std::vector<std::vector<Index>> cells(static_cast<std::size_t>(nx) * ny);
+  for (Index k = 0; k < n; ++k) {
+    const int cx = std::clamp(static_cast<int>(std::floor((x[k].x() - x0) / col)), 0, nx - 1);
+    const int cy = std::clamp(static_cast<int>(std::floor((x[k].y() - lo.y()) / cell)), 0, ny - 1);
+    cells[static_cast<std::size_t>(cy * nx + cx)].push_back(k);
+  }
+  auto test = [&](Index a, Index b) {
+    ++tests;
+    Real dx = x[a].x() - x[b].x();
+    if (periodic) dx = talus::detection::minimum_image_x(dx, box.length());
+    const Real dy = x[a].y() - x[b].y();
+    const Real reach = disks.radius()[a] + disks.radius()[b] + alert;
+    if (dx * dx + dy * dy < reach * reach) {
+      const Vec2 branch(dx, dy);
+      out.push_back(a < b ? DiskPair{a, b, branch} : DiskPair{b, a, -branch});
+    }
+  };
+  static const int kStencil[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+  for (int cy = 0; cy < ny; ++cy) {
+    for (int cx = 0; cx < nx; ++cx) {
+      const auto& here = cells[static_cast<std::size_t>(cy * nx + cx)];
+      for (std::size_t a = 0; a < here.size(); ++a) {
+        for (std::size_t b = a + 1; b < here.size(); ++b) test(here[a], here[b]);
+        for (const auto& s : kStencil) {
+          int qx = cx + s[0];
+          const int qy = cy + s[1];
+          if (qy >= ny || (nx == 1 && s[0] != 0)) continue;
+          if (periodic) {
+            qx = (qx + nx) % nx;
+          } else if (qx < 0 || qx >= nx) {
+            continue;
+          }
+          for (Index b : cells[static_cast<std::size_t>(qy * nx + qx)]) test(here[a], b);
+        }
+      }
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const DiskPair& p, const DiskPair& q) {
+    return std::tie(p.i, p.j) < std::tie(q.i, q.j);
+  });
+  return out;
+}
+
+/// n disks of diameters in [d_min, d_max] uniform by volume fraction (number density ~ 1/d^2,
+/// the shear scene's distribution), covering `fraction` of [0, w) x [0, h) (overlaps allowed).
+DiskStore volume_uniform_disks(Real d_min, Real d_max, Real w, Real h, Real fraction,
+                               std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<Real> u(0, 1);
+  DiskStore d;
+  Real covered = 0;
+  for (int k = 0; covered < fraction * w * h; ++k) {
+    const Real dd = 1 / (1 / d_min + (1 / d_max - 1 / d_min) * u(rng));
+    d.add(k, Vec2(w * u(rng), h * u(rng)), 0.5 * dd, 1.0, 0);
+    covered += 0.25 * M_PI * dd * dd;
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST(Detection, SizeMatchedCellsFindTheWideCellsPairsBitForBit) {
+  // The shear scene's 1:4 sizes, open and periodic, dense and loose, alerts small and large:
+  // the same pairs in the same order with bit-identical branch vectors, from fewer tests.
+  std::int64_t old_tests = 0, new_tests = 0;
+  for (bool periodic : {false, true}) {
+    for (Real fraction : {0.3, 0.85}) {
+      for (Real alert : {0.005, 0.3}) {
+        for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+          const Real w = 40, h = 30;
+          const DiskStore d = volume_uniform_disks(0.6, 2.4, w, h, fraction, seed);
+          const PeriodicBox box = periodic ? PeriodicBox(0.0, w) : PeriodicBox();
+          std::int64_t t = 0;
+          const std::vector<DiskPair> ref = find_pairs_wide_cells(d, d.size(), box, alert, t);
+          CellList cells;
+          std::vector<DiskPair> got;
+          cells.find_pairs(d, d.size(), box, alert, got);
+          ASSERT_EQ(got.size(), ref.size()) << periodic << " " << fraction << " " << alert;
+          for (std::size_t k = 0; k < ref.size(); ++k) {
+            ASSERT_EQ(got[k].i, ref[k].i) << "pair " << k;
+            ASSERT_EQ(got[k].j, ref[k].j) << "pair " << k;
+            ASSERT_EQ(got[k].branch.x(), ref[k].branch.x()) << "pair " << k;
+            ASSERT_EQ(got[k].branch.y(), ref[k].branch.y()) << "pair " << k;
+          }
+          if (periodic && fraction > 0.5) {
+            int across = 0;
+            for (const auto& p : got)
+              if (std::abs(d.position()[p.i].x() - d.position()[p.j].x() - p.branch.x()) > 1)
+                ++across;
+            EXPECT_GT(across, 0);
+          }
+          old_tests += t;
+          new_tests += cells.tests();
+        }
+      }
+    }
+  }
+  // A deterministic count, not a timing: the matched cells test well under the wide cells'
+  // candidates on this distribution.
+  EXPECT_LT(new_tests, old_tests / 2) << new_tests << " vs " << old_tests;
+}
+
+TEST(Detection, SizeMatchedCellsNarrowPeriodicBoxes) {
+  // Widths around 2 k + 1 columns of the finer cells, where the scan falls back to one column.
+  for (Real width : {2.0, 3.5, 5.0, 7.5, 11.0}) {
+    for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+      const DiskStore d = volume_uniform_disks(0.6, 2.4, width, 30, 0.8, seed);
+      const PeriodicBox box(0.0, width);
+      std::int64_t t = 0;
+      const std::vector<DiskPair> ref = find_pairs_wide_cells(d, d.size(), box, 0.05, t);
+      CellList cells;
+      std::vector<DiskPair> got;
+      cells.find_pairs(d, d.size(), box, 0.05, got);
+      ASSERT_EQ(got.size(), ref.size()) << "width " << width;
+      for (std::size_t k = 0; k < ref.size(); ++k) {
+        ASSERT_EQ(got[k].i, ref[k].i);
+        ASSERT_EQ(got[k].j, ref[k].j);
+        ASSERT_EQ(got[k].branch.x(), ref[k].branch.x());
+        ASSERT_EQ(got[k].branch.y(), ref[k].branch.y());
+      }
+      check_pairs(d, box, 0.05);
+    }
+  }
+}

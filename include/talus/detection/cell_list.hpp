@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "talus/bodies/disk_store.hpp"
@@ -42,6 +43,8 @@ inline Real minimum_image_x(Real dx, Real length) {
 class CellList {
  public:
   /// Finds the disk pairs among disks [0, n) with gap < alert (m). Output sorted by (i, j).
+  /// The cells are matched to the size distribution (half of r_mean + r_max + alert wide) and
+  /// each disk scans the cells its own reach r_i + r_max + alert covers, each pair once.
   void find_pairs(const bodies::DiskStore& disks, Index n, const geometry::PeriodicBox& box,
                   Real alert, std::vector<DiskPair>& out);
   /// Finds (disk, wall piece) pairs with gap < alert, using the cells of the last find_pairs.
@@ -49,6 +52,9 @@ class CellList {
   void find_wall_pairs(const bodies::DiskStore& disks, Index n,
                        const std::vector<bodies::Wall>& walls, const geometry::PeriodicBox& box,
                        Real alert, std::vector<WallPair>& out) const;
+
+  /// Distance tests of the last find_pairs (candidates examined, pairs found or not).
+  std::int64_t tests() const { return tests_; }
 
   /// Brute-force references (O(n^2) and O(n * pieces)), for tests.
   static void find_pairs_brute(const bodies::DiskStore& disks, Index n,
@@ -65,6 +71,8 @@ class CellList {
   int nx_ = 1, ny_ = 1;
   bool periodic_ = false;
   std::vector<Index> cell_start_, cell_items_;
+  std::vector<int> cell_of_;  // each disk's cell
+  std::int64_t tests_ = 0;
   std::vector<Real> cell_x_, cell_y_, cell_r_;  // centres and radii in cell order (m)
   std::vector<Index> pair_start_, pair_fill_;   // counting sort of the pairs by i
   std::vector<DiskPair> pair_buffer_;
