@@ -384,11 +384,15 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
   // p = u / W_nn that changes its relative velocity by the bodies' own speeds u, plus the
   // warm start's |N| + |T|, and its energy p^2 W_nn. Velocities are known to round-off of u,
   // impulses to round-off of p.
+  // Each body's speed once (a body has about four contacts): the same values as per contact.
+  std::vector<Real>& speed = speeds_;
+  speed.resize(bodies.size());
+  for (std::size_t k = 0; k < bodies.size(); ++k) speed[k] = bodies.v[k].norm();
   double global[4] = {static_cast<double>(contacts.size()), 0, 0, 0};
   for (const auto& c : contacts) {
     global[1] += c.rn;
     const std::size_t i = static_cast<std::size_t>(c.i), j = static_cast<std::size_t>(c.j);
-    const Real u = bodies.v[i].norm() + bodies.v[j].norm() + c.ri * std::abs(bodies.w[i]) +
+    const Real u = speed[i] + speed[j] + c.ri * std::abs(bodies.w[i]) +
                    c.rj * std::abs(bodies.w[j]) + std::abs(c.shift_n) + std::abs(c.shift_t);
     const Real p = u * c.inv_wnn + std::abs(c.rn) + std::abs(c.rt);
     global[2] += p;

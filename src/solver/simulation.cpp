@@ -221,9 +221,12 @@ void Simulation::update_contacts() {
   // Disks that move more than the alert distance in one step could cross into contact
   // unseen: widen the detection distance for this step to what the fastest pair can close
   // (candidates that do not close are inactive thanks to the gap prediction).
-  Real v_max = 0;
-  for (Index k = 0; k < n_disks; ++k) v_max = std::max(v_max, v_minus_[k].norm());
-  for (const auto& w : walls_) v_max = std::max(v_max, w.velocity().norm());
+  // The largest |v| as the root of the largest |v|^2: the same value (the square root is
+  // correctly rounded, so monotonic), one root instead of one per disk.
+  Real v2_max = 0;
+  for (Index k = 0; k < n_disks; ++k) v2_max = std::max(v2_max, v_minus_[k].squaredNorm());
+  for (const auto& w : walls_) v2_max = std::max(v2_max, w.velocity().squaredNorm());
+  Real v_max = std::sqrt(v2_max);
   if (coupling_) coupling_->max(&v_max, 1);
   const Real alert = std::max(detection_distance_for(v_max), min_detection_);
   detection_distance_ = alert;

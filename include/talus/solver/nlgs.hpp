@@ -166,6 +166,7 @@ class Nlgs {
   std::int64_t guard_extended_ = 0;
   std::vector<std::uint32_t> order_;         // the sweep order of the current list
   std::vector<std::int64_t> schedule_ends_;  // schedule(): moving bodies per contact
+  std::vector<Real> speeds_;                 // solve(): |v| of each body, for the scales
 };
 
 }  // namespace talus::solver
