@@ -11,8 +11,11 @@
 # and tools/bench_protocol.sh biaxial make them).
 #
 # Usage: tools/bench_step.sh [-r REPS] [-s SHEAR] [-b BIAXIAL] [-l LATE] [-B BIAXIAL_SAMPLE]
-#                            TALUS [TALUS ...]
+#                            [-S SHEAR_SAMPLE] [-A "SHEAR_ARGS"] TALUS [TALUS ...]
 #   defaults: REPS=3, SHEAR=300, BIAXIAL=100, LATE=100, the scene's sample file
+#   The biaxial scene is skipped (with a note) when its sample file does not exist. -S runs the
+#   shear scene on another sample file, -A adds arguments to its runs (e.g. the --set lines of
+#   the [sample] settings that sample was prepared with).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 python=/usr/bin/python3
@@ -21,24 +24,33 @@ shear=300
 biaxial=100
 late=100
 biaxial_sample=()
-while getopts "r:s:b:l:B:h" opt; do
+biaxial_file=prepared/biaxial.sample.h5
+shear_args=()
+while getopts "r:s:b:l:B:S:A:h" opt; do
   case "$opt" in
     r) reps="$OPTARG" ;;
     s) shear="$OPTARG" ;;
     b) biaxial="$OPTARG" ;;
     l) late="$OPTARG" ;;
-    B) biaxial_sample=(--set sample.file="$OPTARG") ;;
-    *) sed -n '2,16p' "$0"; exit 2 ;;
+    B) biaxial_sample=(--set sample.file="$OPTARG") biaxial_file="$OPTARG" ;;
+    S) shear_args+=(--set sample.file="$OPTARG") ;;
+    A) read -r -a extra <<< "$OPTARG"; shear_args+=("${extra[@]}") ;;
+    *) sed -n '2,20p' "$0"; exit 2 ;;
   esac
 done
 shift $((OPTIND - 1))
-[[ $# -ge 1 ]] || { sed -n '2,16p' "$0"; exit 2; }
+[[ $# -ge 1 ]] || { sed -n '2,20p' "$0"; exit 2; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
 cd "$root"
 out="$root/out/bench/step"
 mkdir -p "$out"
 rows="$out/runs.csv"
 echo "binary,scene,ranks,rep,h5" > "$rows"
+run_biaxial=1
+if [[ ! -e "$biaxial_file" ]]; then
+  echo "bench_step: no biaxial sample $biaxial_file (tools/bench_protocol.sh biaxial or -B): shear only"
+  run_biaxial=0
+fi
 echo "bench_step: load before: $(uptime)"
 for rep in $(seq 1 "$reps"); do
   for ranks in 1 2; do
@@ -48,8 +60,9 @@ for rep in $(seq 1 "$reps"); do
       dir="$out/b${b}_shear_r${ranks}_${rep}"
       mpiexec -n "$ranks" "$talus" run input/shear.toml -q --overwrite -o "$dir" \
         --set solver.steps="$shear" --set output.frame_every=0 --set output.contacts_every=0 \
-        --set output.observables_every=1
+        --set output.observables_every=1 "${shear_args[@]}"
       echo "$talus,shear,$ranks,$rep,$dir/shear.h5" >> "$rows"
+      [[ $run_biaxial == 1 ]] || continue
       dir="$out/b${b}_biaxial_r${ranks}_${rep}"
       mpiexec -n "$ranks" "$talus" run input/biaxial.toml -q --overwrite -o "$dir" \
         --set solver.steps="$biaxial" --set biaxial.confine_max_steps=200 \
