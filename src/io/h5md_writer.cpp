@@ -1061,13 +1061,6 @@ bool H5mdWriter::discard() {
   }
   H5Eclear2(H5E_DEFAULT);
   std::remove(m.tmp_path.c_str());
-  // Open MPI's "individual" shared-file-pointer component (the one left when Environment
-  // excludes sm and lockedfile for long paths) keeps <file>.data.<rank> and
-  // <file>.metadata.<rank> next to the file and removes them at a close that succeeds; after
-  // a failed one each rank removes its own.
-  const std::string rank = std::to_string(m.rank);
-  std::remove((m.tmp_path + ".data." + rank).c_str());
-  std::remove((m.tmp_path + ".metadata." + rank).c_str());
   m.closed = true;
   return closed;
 }

@@ -12,13 +12,15 @@ namespace {
 /// MPI_File_open (every parallel HDF5 file) whether it can serve the file, builds a name from
 /// the file's path into a fixed buffer: a path of about 245 characters or more overflows it and
 /// the process aborts (exit 134, tests/scenes/test_long_path_cli.cpp). talus uses no shared
-/// file pointer (MPI_File_*_shared, *_ordered), so `lockedfile` and `sm` are excluded before
-/// MPI_Init reads its parameters; the `individual` component remains, which does nothing until
-/// a shared pointer is used. A user's own choice (OMPI_MCA_sharedfp, also what mpirun --mca
-/// sharedfp sets) is kept. Other MPI libraries do not define OPEN_MPI.
+/// file pointer (MPI_File_*_shared, *_ordered), so `lockedfile` is excluded before MPI_Init
+/// reads its parameters and `sm` serves the files (long paths work with it). Not `individual`
+/// (what remains when `sm` is excluded too): it keeps <file>.data.<rank> and
+/// <file>.metadata.<rank> beside the file and leaves them behind when the file's close fails
+/// (a full disk: FaultsCli.AFullDiskEnds...). A user's own choice (OMPI_MCA_sharedfp, also
+/// what mpirun --mca sharedfp sets) is kept. Other MPI libraries do not define OPEN_MPI.
 void exclude_shared_file_pointers() {
 #ifdef OPEN_MPI
-  setenv("OMPI_MCA_sharedfp", "^sm,lockedfile", /*overwrite=*/0);
+  setenv("OMPI_MCA_sharedfp", "^lockedfile", /*overwrite=*/0);
 #endif
 }
 
