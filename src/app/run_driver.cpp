@@ -249,10 +249,9 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     spec = read_scene(options.scene_path, options.overrides);
     if (const std::string product = protocols::preparation_product(spec);
         options.prepare && !product.empty() && fs::exists(product) && !options.overwrite)
-      throw InputError(
-          "prepared file " + product +
-          " exists; talus does not replace it: pass --overwrite or change " +
-          (protocols::sample_spec(spec).enabled ? "sample.file" : "the preparation's file"));
+      throw InputError("prepared file " + product +
+                       " exists; talus does not replace it: pass --overwrite or change " +
+                       protocols::preparation_product_key(spec));
     run = protocols::make_protocol_run(spec, options.prepare, rank, size);
     window_steps = force_window_steps(run.plan);
     // The disk list of the scene is not needed any more: free it before the run.

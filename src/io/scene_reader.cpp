@@ -998,12 +998,14 @@ void Reader::read_loads(const toml::table& root, SceneSpec& s) {
 }
 
 void Reader::read_solver(const toml::table& root, SceneSpec& s) {
+  // A protocol ends by itself (at a strain, a settled state) or says what it needs of the
+  // solver (the landslide: a duration): steps and duration are then a cap.
+  bool protocol = false;
+  for (const SceneSection& section : sections_) protocol = protocol || root.contains(section.name);
   const toml::table* t = table(root, "solver", "");
   if (!t) {
-    if (!root.contains("solver") && !root.contains("biaxial") && !root.contains("shear") &&
-        !root.contains("sample")) {
+    if (!root.contains("solver") && !protocol)
       error(Loc{scene_, 0}, "solver", "missing: set solver.steps > 0 or solver.duration > 0");
-    }
     return;
   }
   const std::string path = "solver";
@@ -1017,9 +1019,6 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   const bool steps_ok = integer(*t, "steps", path, v.steps, ge(0)) || !t->contains("steps");
   const bool duration_ok =
       real(*t, "duration", path, v.duration, ge(0)) || !t->contains("duration");
-  // A test protocol ends by itself (e.g. at a strain): steps and duration are then a cap.
-  bool protocol = false;
-  for (const SceneSection& section : sections_) protocol = protocol || root.contains(section.name);
   if (steps_ok && duration_ok && v.steps == 0 && !(v.duration > 0) && !protocol) {
     error(loc_of(t->source()), path, "set steps > 0 or duration > 0 (the run has no length)");
   }

@@ -15,6 +15,7 @@
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
 #include "talus/io/h5md_writer.hpp"
+#include "talus/io/run_layout.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/prep/membrane.hpp"
 #include "talus/prep/sample_file.hpp"
@@ -288,7 +289,7 @@ class BiaxialTest final : public Protocol {
     summary_ = summarize_biaxial(rows_, b_);
     const auto& s = summary_;
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    writer.write_attributes("summary/biaxial",
+    writer.write_attributes(io::layout::summary_group("biaxial"),
                             {{"completed", completed_ ? 1.0 : 0.0},
                              {"pressure", b_.pressure},
                              {"friction", friction_},
@@ -605,8 +606,10 @@ std::shared_ptr<scenes::ProtocolSection> read_biaxial_section(io::SectionReader&
 }
 
 std::string BiaxialSpec::resolved_toml() const {
-  // (The peak settings are not written: the resolved scene of earlier versions had none, and
-  // a checkpoint's scene hash is taken over this text.)
+  // The peak settings are written when they are not the defaults: they change the summary,
+  // not the run, and with the defaults left out the resolved text (over which a checkpoint's
+  // scene hash is taken) is that of the versions before them.
+  const BiaxialSpec defaults;
   using io::toml_integer;
   using io::toml_real;
   std::ostringstream os;
@@ -622,8 +625,13 @@ std::string BiaxialSpec::resolved_toml() const {
      << "\nstatic_steps = " << toml_integer(static_steps) << "\nresidual_window = ["
      << toml_real(residual_from) << ", " << toml_real(residual_to) << "]"
      << "\nresidual_relative = " << io::toml_bool(residual_relative) << "\ndilatancy_window = ["
-     << toml_real(dilatancy_from) << ", " << toml_real(dilatancy_to)
-     << "]\nsummary = " << io::toml_string(summary) << "\n";
+     << toml_real(dilatancy_from) << ", " << toml_real(dilatancy_to) << "]";
+  if (peak_smoothing != defaults.peak_smoothing)
+    os << "\npeak_smoothing = " << toml_real(peak_smoothing);
+  if (peak_from != defaults.peak_from || peak_to != defaults.peak_to)
+    os << "\npeak_window = [" << toml_real(peak_from) << ", " << toml_real(peak_to) << "]";
+  if (peak_drop != defaults.peak_drop) os << "\npeak_drop = " << toml_real(peak_drop);
+  os << "\nsummary = " << io::toml_string(summary) << "\n";
   return os.str();
 }
 

@@ -14,6 +14,7 @@
 #include "talus/geometry/disk_segment.hpp"
 #include "talus/io/h5md_writer.hpp"
 #include "talus/io/number_table.hpp"
+#include "talus/io/run_layout.hpp"
 #include "talus/prep/slope_file.hpp"
 #include "talus/protocols/operations.hpp"
 #include "talus/protocols/slope.hpp"
@@ -489,7 +490,7 @@ class Landslide final : public Protocol {
   double fraction_done() const override { return -1; }
 
   void finish(solver::Simulation&, io::H5mdWriter& writer) override {
-    writer.write_attributes("summary/landslide",
+    writer.write_attributes(io::layout::summary_group("landslide"),
                             {{"failure_time", fail_time_},
                              {"failure_water_level", fail_level_},
                              {"peak_max_speed", peak_max_},

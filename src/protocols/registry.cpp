@@ -14,10 +14,10 @@ const std::vector<ProtocolEntry>& protocol_table() {
   // A new protocol: its include above and one row here; nothing else names it.
   // [sample] first: the tests on a prepared sample read it (it is written first, too).
   static const std::vector<ProtocolEntry> table = {
-      {"sample", read_sample_section, make_preparation, true, sample_product},
+      {"sample", read_sample_section, make_preparation, true, sample_product, "sample.file"},
       {"biaxial", read_biaxial_section, make_biaxial},
       {"shear", read_shear_section, make_shear},
-      {"slope", read_slope_section, make_slope, true, slope_product},
+      {"slope", read_slope_section, make_slope, true, slope_product, "slope.file"},
       {"landslide", read_landslide_section, make_landslide},
   };
   return table;
@@ -65,6 +65,11 @@ std::string section_list(bool preparation) {
 std::string preparation_product(const scenes::SceneSpec& scene) {
   if (const ProtocolEntry* e = entry_of(scene, true)) return e->product ? e->product(scene) : "";
   return "";
+}
+
+std::string preparation_product_key(const scenes::SceneSpec& scene) {
+  const ProtocolEntry* e = entry_of(scene, true);
+  return e && e->product_key ? e->product_key : "";
 }
 
 bool has_test(const scenes::SceneSpec& scene) {

@@ -17,6 +17,7 @@
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
 #include "talus/io/h5md_writer.hpp"
+#include "talus/io/run_layout.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/prep/sample_file.hpp"
 #include "talus/protocols/prepared_sample.hpp"
@@ -125,7 +126,7 @@ class ShearTest final : public Protocol {
 
   void finish(solver::Simulation&, io::H5mdWriter& writer) override {
     summarize();
-    writer.write_attributes("summary/shear",
+    writer.write_attributes(io::layout::summary_group("shear"),
                             {{"completed", completed_ ? 1.0 : 0.0},
                              {"pressure", s_.pressure},
                              {"friction", friction_},

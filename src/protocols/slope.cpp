@@ -16,6 +16,7 @@
 #include "talus/core/log.hpp"
 #include "talus/geology/cross_section.hpp"
 #include "talus/io/h5md_writer.hpp"
+#include "talus/io/run_layout.hpp"
 #include "talus/laws/line_strength.hpp"
 #include "talus/prep/deposition.hpp"
 #include "talus/prep/slope_file.hpp"
@@ -347,7 +348,7 @@ class SlopePreparation final : public Protocol {
 
   void finish(solver::Simulation&, io::H5mdWriter& writer) override {
     if (!done_) return;
-    writer.write_attributes("summary/slope",
+    writer.write_attributes(io::layout::summary_group("slope"),
                             {{"packing_fraction", slope_.packing_fraction},
                              {"coordination", slope_.coordination},
                              {"coordination_nonrattler", slope_.coordination_nonrattler},

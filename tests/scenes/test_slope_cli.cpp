@@ -211,6 +211,7 @@ TEST(SlopeCli, SlopeProblemsAreClearInputErrorsAndWriteNothing) {
   r = shell("cd " + dir.string() + " && " + kTalus + " prepare " + copy);
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("exists"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("pass --overwrite or change slope.file"), std::string::npos) << r.output;
   EXPECT_EQ(read_file(dir / "prepared" / "landslide_small.slope.h5"), "mine");
   fs::remove_all(dir);
 }

@@ -460,6 +460,22 @@ TEST(SceneReader, RunNeedsStepsOrDuration) {
   EXPECT_DOUBLE_EQ(s.solver.duration, 0.5);
   const auto e = errors_of(replace(kSmall, "[solver]\nsteps = 10\n", ""));
   EXPECT_TRUE(find(e, "solver", "steps > 0 or solver.duration > 0")) << dump(e);
+  // A registered protocol section says what it needs of the solver: the landslide without
+  // [solver] is refused by its own reader (a duration), not by the plain scene's rule.
+  const fs::path path = fs::path(TALUS_SOURCE_DIR) / "input" / "landslide_small.toml";
+  std::ifstream in(path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto from = text.find("\n[solver]\n");
+  ASSERT_NE(from, std::string::npos);
+  text.erase(from + 1, text.find("\n[", from + 1) - from);
+  try {
+    read_scene_string(text, path.string());
+    ADD_FAILURE() << "a landslide without a duration was accepted";
+  } catch (const InputError& err) {
+    EXPECT_TRUE(find(err.diagnostics(), "landslide", "needs solver.duration"))
+        << dump(err.diagnostics());
+    EXPECT_FALSE(find(err.diagnostics(), "solver", "missing")) << dump(err.diagnostics());
+  }
 }
 
 TEST(SceneReader, ForceDrivenWallNeedsMass) {
@@ -955,6 +971,18 @@ TEST(SceneReader, BiaxialSceneNeedsNoStepCountAndResolvesDefaults) {
   EXPECT_EQ(talus::protocols::sample_section_toml(talus::protocols::sample_spec(t)),
             talus::protocols::sample_section_toml(talus::protocols::sample_spec(s)));
   EXPECT_EQ(talus::protocols::sample_spec(t).file, "prepared/s.h5");
+  // The default peak settings are not written (the text of the versions before them); others
+  // are, and read back.
+  EXPECT_EQ(s.resolved_text.find("peak_"), std::string::npos) << s.resolved_text;
+  const auto p = read_scene_string(
+      kBiaxial, "b.toml",
+      {"biaxial.peak_window=[0.001, 0.05]", "biaxial.peak_drop=3", "biaxial.peak_smoothing=0.004"});
+  const auto q = read_scene_string(p.resolved_text, "r.toml");
+  EXPECT_EQ(q.resolved_text, p.resolved_text);
+  EXPECT_EQ(talus::protocols::biaxial_spec(q).peak_from, 0.001);
+  EXPECT_EQ(talus::protocols::biaxial_spec(q).peak_to, 0.05);
+  EXPECT_EQ(talus::protocols::biaxial_spec(q).peak_drop, 3.0);
+  EXPECT_EQ(talus::protocols::biaxial_spec(q).peak_smoothing, 0.004);
 }
 
 TEST(SceneReader, BiaxialSectionErrors) {

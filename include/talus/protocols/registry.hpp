@@ -33,6 +33,8 @@ struct ProtocolEntry {
   /// A preparation's product: the file it writes ("" for a test), which `talus prepare` does
   /// not replace without --overwrite.
   std::string (*product)(const scenes::SceneSpec& scene) = nullptr;
+  /// The scene key that names the product ("sample.file"), for the messages about it.
+  const char* product_key = nullptr;
 };
 
 /// The table, in the order the sections are read and written in the resolved scene.
@@ -54,6 +56,8 @@ scenes::SceneSpec read_scene_string(const std::string& text, const std::string& 
 /// The file `talus prepare` of the scene writes (its preparation section's product, or its
 /// [sample] file), "" when the scene has no preparation.
 std::string preparation_product(const scenes::SceneSpec& scene);
+/// The key that names it ("sample.file", "slope.file"), "" when the scene has no preparation.
+std::string preparation_product_key(const scenes::SceneSpec& scene);
 /// Whether the scene has a test section (else `talus check` checks its preparation).
 bool has_test(const scenes::SceneSpec& scene);
 
