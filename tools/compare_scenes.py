@@ -2,12 +2,13 @@
 """Runs every shipped scene, shortened, with two talus binaries and compares their files bit for bit.
 
 usage: /usr/bin/python3 tools/compare_scenes.py A_TALUS B_TALUS [--out DIR] [--ranks 1 2]
-           [--steps N] [--only NAME ...] [--keep]
+           [--steps N] [--prepare-steps N] [--only NAME ...] [--keep]
 
 The evidence that a change which should not change the numbers does not (a refactoring, a
 faster step): each scene under input/ (or the --only ones, by stem) is run by both binaries
 at each rank count, in folders of their own (DIR/<a|b>/<scene>/r<ranks>); a scene with a
-preparation ([sample], [slope]) is prepared first (capped at --steps steps) into its own
+preparation ([sample], [slope]) is prepared first (ended after --prepare-steps steps, by
+default --steps; 0: until static) into its own
 folder and the test runs on that. Every file a run writes is compared:
 
   - HDF5 files (runs, prepared samples and slopes): every dataset and every attribute, bit
@@ -54,13 +55,17 @@ def h5_items(path):
     """{path: value} of every dataset and attribute (attributes as 'path@name')."""
     out = {}
     with h5py.File(path, "r") as f:
+        def value(v):
+            # An object reference (H5MD's connectivity particles_group): the path it names.
+            return ("reference", f[v].name if v else None) if isinstance(v, h5py.Reference) else v
+
         def visit(name, obj):
             for a, v in obj.attrs.items():
-                out[f"/{name}@{a}"] = v
+                out[f"/{name}@{a}"] = value(v)
             if isinstance(obj, h5py.Dataset):
                 out["/" + name] = obj[()]
         for a, v in f.attrs.items():
-            out[f"/@{a}"] = v
+            out[f"/@{a}"] = value(v)
         f.visititems(visit)
     return out
 
@@ -131,22 +136,32 @@ def run(cmd, cwd, ranks):
     return p.returncode, last
 
 
-def scene_plan(path, steps):
+def scene_plan(path, steps, prepare_steps):
     """(preparation settings or None, run settings or None) for a shipped scene."""
     with open(path, "rb") as f:
         t = tomllib.load(f)
     cap = [f"solver.steps={steps}"]
     if "duration" in t.get("solver", {}):
         cap.append("solver.duration=0")  # the step count decides
+    # A preparation ends when the sample or slope is static: with a limit no speed exceeds it
+    # ends after `prepare_steps` steps instead (the slope is not held); 0: as the scene says.
+    # The test is given the same settings (it checks that its file was made from them).
     if "sample" in t:
-        prep = cap + ["sample.file=\"prepared/sample.h5\""]
+        made = ["sample.file=\"prepared/sample.h5\""]
+        if prepare_steps > 0:
+            made += [f"sample.relaxation.min_steps={prepare_steps}",
+                     "sample.relaxation.static_velocity=1e300", "sample.relaxation.static_steps=1"]
         test = ("biaxial" in t or "shear" in t)
         extra = ["biaxial.confine_max_steps=" + str(steps), "biaxial.confine_min_steps=0"] \
             if "biaxial" in t else []
-        return prep, (cap + ["sample.file=\"prepared/sample.h5\""] + extra) if test else None
+        return cap + made, (cap + made + extra) if test else None
     if "slope" in t:
-        prep = cap + ["slope.file=\"prepared/slope.h5\""]
-        return prep, (cap + ["slope.file=\"prepared/slope.h5\""]) if "landslide" in t else None
+        made = ["slope.file=\"prepared/slope.h5\""]
+        if prepare_steps > 0:
+            made += [f"slope.settling.min_steps={prepare_steps}",
+                     "slope.settling.static_velocity=1e300", "slope.settling.static_steps=1",
+                     "slope.settling.hold_steps=0"]
+        return cap + made, (cap + made) if "landslide" in t else None
     return None, cap
 
 
@@ -157,6 +172,8 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "compare_scenes"))
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--prepare-steps", type=int, default=None,
+                    help="steps of a preparation (default --steps; 0: until static, as the scene says)")
     ap.add_argument("--only", nargs="+", default=None, help="scene stems (e.g. small biaxial)")
     ap.add_argument("--keep", action="store_true", help="keep the run folders")
     args = ap.parse_args()
@@ -181,7 +198,8 @@ def main():
     for scene in scenes:
         rel = os.path.relpath(scene, os.path.join(ROOT, "input"))
         stem = rel[:-5].replace(os.sep, "_")
-        prep, test = scene_plan(scene, args.steps)
+        prep, test = scene_plan(scene, args.steps,
+                                args.steps if args.prepare_steps is None else args.prepare_steps)
         for ranks in args.ranks:
             outcome = {}
             for k, talus in binaries.items():

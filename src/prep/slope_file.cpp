@@ -1,5 +1,7 @@
 #include "talus/prep/slope_file.hpp"
 
+#include "prepared_file.hpp"
+
 #include <hdf5.h>
 
 #include <sstream>
@@ -40,6 +42,30 @@ std::vector<std::string> split_lines(const std::string& text, std::size_t count)
   return out;
 }
 
+/// The root attributes before the layers and walls, and after them, in the order they are
+/// written (h5::AttrsOut / AttrsIn).
+template <class A, class S>
+void source(const A& a, S& s) {
+  a.str("talus_version", s.talus_version);
+  a.str("preparation", s.preparation);
+  a.str("cross_section", s.cross_section);
+  a.str("cross_section_text", s.cross_section_text);
+}
+template <class A, class S>
+void measures(const A& a, S& s) {
+  a.f64("gravity_x", s.gravity.x());
+  a.f64("gravity_y", s.gravity.y());
+  a.f64("packing_fraction", s.packing_fraction);
+  a.f64("coordination", s.coordination);
+  a.f64("coordination_nonrattler", s.coordination_nonrattler);
+  a.i64("interlayer_bonds", s.interlayer_bonds);
+  a.i64("interlayer_contacts", s.interlayer_contacts);
+  a.i64("wall_bonds", s.wall_bonds);
+  a.i64("settling_steps", s.settling_steps);
+  a.f64("settling_time", s.settling_time);
+  a.f64("deposition_seconds", s.deposition_seconds);
+}
+
 }  // namespace
 
 void write_slope(const std::string& path, const PreparedSlope& s) {
@@ -52,10 +78,7 @@ void write_slope(const std::string& path, const PreparedSlope& s) {
   h5::write_file_atomically(path, [&](const Writer& w) {
     const hid_t root = w.file;
     w.format(kFormat, kFormatVersion);
-    w.attr_str(root, "talus_version", s.talus_version);
-    w.attr_str(root, "preparation", s.preparation);
-    w.attr_str(root, "cross_section", s.cross_section);
-    w.attr_str(root, "cross_section_text", s.cross_section_text);
+    source(h5::AttrsOut{w}, s);
     w.attr_i64(root, "n_disks", static_cast<std::int64_t>(n));
     w.attr_i64(root, "n_layers", static_cast<std::int64_t>(layers));
     w.attr_str(root, "layer_names", join_lines(s.layer_names));
@@ -70,24 +93,8 @@ void write_slope(const std::string& path, const PreparedSlope& s) {
     w.attr_str(root, "wall_names", join_lines(names));
     w.attr_str(root, "wall_roles", join_lines(roles));
     w.attr_str(root, "wall_materials", join_lines(materials));
-    w.attr_f64(root, "gravity_x", s.gravity.x());
-    w.attr_f64(root, "gravity_y", s.gravity.y());
-    w.attr_f64(root, "packing_fraction", s.packing_fraction);
-    w.attr_f64(root, "coordination", s.coordination);
-    w.attr_f64(root, "coordination_nonrattler", s.coordination_nonrattler);
-    w.attr_i64(root, "interlayer_bonds", s.interlayer_bonds);
-    w.attr_i64(root, "interlayer_contacts", s.interlayer_contacts);
-    w.attr_i64(root, "wall_bonds", s.wall_bonds);
-    w.attr_i64(root, "settling_steps", s.settling_steps);
-    w.attr_f64(root, "settling_time", s.settling_time);
-    w.attr_f64(root, "deposition_seconds", s.deposition_seconds);
-    std::vector<double> xy(2 * n);
-    for (std::size_t k = 0; k < n; ++k) {
-      xy[2 * k] = s.position[k].x();
-      xy[2 * k + 1] = s.position[k].y();
-    }
-    w.f64("position", xy, 2, "m");
-    w.f64("radius", s.radius, 1, "m");
+    measures(h5::AttrsOut{w}, s);
+    detail::write_disks(w, s.position, s.radius);
     w.i64("layer", s.layer, 1);
     w.f64("layer_density", s.layer_density, 1, "kg m-2");
     w.i64("layer_disks", s.layer_disks, 1);
@@ -109,17 +116,10 @@ void write_slope(const std::string& path, const PreparedSlope& s) {
 }
 
 PreparedSlope read_slope(const std::string& path) {
-  Id file(h5::open_for_reading(path, "prepared slope",
-                               ": make it first with `talus prepare <scene>` (the scene's "
-                               "[slope] section says how)"),
-          H5Fclose);
+  const Id file = detail::open_prepared(path, "prepared slope", "slope", kFormat, kFormatVersion);
   Reader r{file.get(), path, kFormat};
-  r.check_format(kFormat, kFormatVersion);
   PreparedSlope s;
-  s.talus_version = r.attr_str("talus_version");
-  s.preparation = r.attr_str("preparation");
-  s.cross_section = r.attr_str("cross_section");
-  s.cross_section_text = r.attr_str("cross_section_text");
+  source(h5::AttrsIn{r}, s);
   const std::int64_t n_layers = r.attr_i64("n_layers"), n_walls = r.attr_i64("n_walls");
   if (n_layers < 1) r.bad("n_layers < 1");
   if (n_walls < 0) r.bad("n_walls < 0");
@@ -133,29 +133,12 @@ PreparedSlope read_slope(const std::string& path) {
   const auto materials = split_lines(r.attr_str("wall_materials"), walls);
   if (names.size() != walls || roles.size() != walls || materials.size() != walls)
     r.bad("wall_names, wall_roles or wall_materials do not list n_walls names");
-  s.gravity = Vec2(r.attr_f64("gravity_x"), r.attr_f64("gravity_y"));
-  s.packing_fraction = r.attr_f64("packing_fraction");
-  s.coordination = r.attr_f64("coordination");
-  s.coordination_nonrattler = r.attr_f64("coordination_nonrattler");
-  s.interlayer_bonds = r.attr_i64("interlayer_bonds");
-  s.interlayer_contacts = r.attr_i64("interlayer_contacts");
-  s.wall_bonds = r.attr_i64("wall_bonds");
-  s.settling_steps = r.attr_i64("settling_steps");
-  s.settling_time = r.attr_f64("settling_time");
-  s.deposition_seconds = r.attr_f64("deposition_seconds");
-  const auto xy = r.f64("position", 2);
-  s.radius = r.f64("radius", 1);
+  measures(h5::AttrsIn{r}, s);
+  detail::read_disks(r, s.position, s.radius);
   s.layer = r.i64("layer", 1);
   const std::size_t n = s.radius.size();
-  if (xy.size() != 2 * n || s.layer.size() != n)
-    r.bad("position, radius and layer have different lengths");
-  if (r.attr_i64("n_disks") != static_cast<std::int64_t>(n))
-    r.bad("attribute n_disks differs from the number of disks");
-  s.position.resize(n);
+  if (s.layer.size() != n) r.bad("layer and radius have different lengths");
   for (std::size_t k = 0; k < n; ++k) {
-    s.position[k] = Vec2(xy[2 * k], xy[2 * k + 1]);
-    if (!s.position[k].allFinite() || !(s.radius[k] > 0))
-      r.bad("disk " + std::to_string(k) + " has a non-finite position or a radius <= 0");
     if (s.layer[k] < 0 || s.layer[k] >= n_layers)
       r.bad("disk " + std::to_string(k) + " has layer " + std::to_string(s.layer[k]) +
             " (the file has " + std::to_string(n_layers) + ")");

@@ -15,6 +15,7 @@
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
 #include "talus/io/h5md_writer.hpp"
+#include "talus/io/run_layout.hpp"
 #include "talus/io/scene_reader.hpp"
 #include "talus/prep/deposition.hpp"
 #include "talus/prep/membrane.hpp"
@@ -99,6 +100,32 @@ class Preparation final : public Protocol {
     return false;
   }
 
+  /// A disk on two of the membrane lists (the left and right walks met: the sample does not
+  /// reach the top wall between the side walls) is refused before anything is written: the
+  /// file would not load.
+  void check_membranes_disjoint() const {
+    const std::pair<const char*, const std::vector<GlobalId>*> lists[] = {
+        {"left membrane", &sample_.membrane_left},
+        {"right membrane", &sample_.membrane_right},
+        {"loose disks of the left wall", &sample_.loose_left},
+        {"loose disks of the right wall", &sample_.loose_right}};
+    std::vector<int> owner(radii_.size(), -1);
+    for (int l = 0; l < 4; ++l)
+      for (GlobalId g : *lists[l].second) {
+        int& o = owner[static_cast<std::size_t>(g)];
+        if (o >= 0) {
+          std::ostringstream os;
+          os << "membranes: disk " << g << " is on the " << lists[o].first << " and on the "
+             << lists[l].first << " after " << steps_
+             << " relaxation steps: the walks along the two walls met (the sample does not "
+                "fill the box up to the top wall); relax it longer "
+                "(sample.relaxation.min_steps, static_velocity); no sample was written";
+          throw RuntimeError(os.str());
+        }
+        o = l;
+      }
+  }
+
   std::vector<Observable> observables() const override {
     return {{"rms_speed", "m s-1", [this] { return v_rms_; }},
             {"wall_speed", "m s-1", [this] { return wall_speed_; }},
@@ -117,7 +144,7 @@ class Preparation final : public Protocol {
   void finish(solver::Simulation&, io::H5mdWriter& writer) override {
     if (!done_) return;
     writer.write_attributes(
-        "summary/preparation",
+        io::layout::summary_group("preparation"),
         {{"packing_fraction", sample_.packing_fraction},
          {"coordination", sample_.coordination},
          {"coordination_nonrattler", sample_.coordination_nonrattler},
@@ -200,6 +227,7 @@ class Preparation final : public Protocol {
       auto& lids = side == prep::Side::left ? sample_.loose_left : sample_.loose_right;
       lids.assign(loose.begin(), loose.end());
     }
+    check_membranes_disjoint();
     done_ = true;
     std::ostringstream os;
     os << "relaxed in " << steps_ << " steps (" << sim.time() << " s): packing fraction "

@@ -155,6 +155,7 @@ TEST(BiaxialCli, SampleProblemsAreClearInputErrors) {
   r = prepare(scene);
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("exists"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("pass --overwrite or change sample.file"), std::string::npos) << r.output;
   EXPECT_EQ(fs::file_size(dir / "prepared" / "tiny.sample.h5"), size);
   EXPECT_EQ(fs::last_write_time(dir / "prepared" / "tiny.sample.h5"), time);
 
@@ -174,6 +175,26 @@ TEST(BiaxialCli, SampleProblemsAreClearInputErrors) {
             (dir / "out2").string());
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("talus prepare"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
+TEST(BiaxialCli, AnUnrelaxedSampleWhoseMembranesMeetIsRefusedAndNotWritten) {
+  // input/biaxial_small.toml relaxed for 20 steps only (no speed limit stops it earlier): the
+  // deposit does not reach the top wall yet, the walk along the left wall goes over the top
+  // and down the right one. Such a sample would not load; it is refused before it is written.
+  const fs::path dir = talus_test::scratch("bcli", "unrelaxed");
+  const Result r =
+      shell("cd " + dir.string() + " && " + kTalus + " prepare " + TALUS_SOURCE_DIR +
+            "/input/biaxial_small.toml -q --set 'sample.file=\"prepared/s.h5\"' "
+            "--set sample.relaxation.min_steps=20 --set sample.relaxation.static_velocity=1e300 "
+            "--set sample.relaxation.static_steps=1");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("on the left membrane and on the right membrane after 20 relaxation"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("no sample was written"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "prepared" / "s.h5"));
+  EXPECT_FALSE(fs::exists(dir / "prepared" / "s.relax.h5"));
   fs::remove_all(dir);
 }
 

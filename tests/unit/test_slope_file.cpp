@@ -109,6 +109,10 @@ TEST(SlopeFile, InconsistentFilesAreRefusedNamingTheProblem) {
   s = small_slope();
   s.layer_density[1] = -1;
   refused(s, "a layer density is not > 0");
+  // Coincident disks (no contact normal): checked as in a prepared sample, both named.
+  s = small_slope();
+  s.position[2] = s.position[0];
+  refused(s, "disks 0 and 2 have the same centre");
   // Not a slope at all; no file.
   const fs::path other = temp("other.h5");
   std::ofstream(other) << "not hdf5";

@@ -189,6 +189,24 @@ struct Reader {
   std::vector<std::string> children(const std::string& group) const;
 };
 
+/// A serial file's root attributes listed once for both ways: a function template
+/// `header(a, s)` calls a.str / a.f64 / a.i64 / a.flag(name, s.member) for each, in the order
+/// they are written; with AttrsOut it writes them, with AttrsIn it reads them into `s`.
+struct AttrsOut {
+  const Writer& w;
+  void str(const char* name, const std::string& v) const { w.attr_str(w.file, name, v); }
+  void f64(const char* name, double v) const { w.attr_f64(w.file, name, v); }
+  void i64(const char* name, std::int64_t v) const { w.attr_i64(w.file, name, v); }
+  void flag(const char* name, bool v) const { w.attr_i64(w.file, name, v ? 1 : 0); }
+};
+struct AttrsIn {
+  const Reader& r;
+  void str(const char* name, std::string& v) const { v = r.attr_str(name); }
+  void f64(const char* name, double& v) const { v = r.attr_f64(name); }
+  void i64(const char* name, std::int64_t& v) const { v = r.attr_i64(name); }
+  void flag(const char* name, bool& v) const { v = r.attr_i64(name) != 0; }
+};
+
 /// The name an HDF5 file is written under until it is complete: PATH.tmp.
 std::string temporary_path(const std::string& path);
 
