@@ -39,6 +39,8 @@ from matplotlib.lines import Line2D  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import talus_h5  # noqa: E402
+import talus_plot  # noqa: E402
+from talus_plot import number, parameters  # noqa: E402
 
 GROUP = talus_h5.protocol_path("biaxial")
 
@@ -60,37 +62,14 @@ class InputError(Exception):
     """Bad input: printed as 'plot_biaxial: <message>', exit status 2."""
 
 
-def summary_path(h5_path):
-    return talus_h5.summary_path(h5_path)
-
-
-def read_summary(h5_path):
-    """The run's summary dict, or None (no file, or unreadable: warned)."""
-    path = summary_path(h5_path)
-    if not os.path.isfile(path):
-        return None
-    try:
-        return talus_h5.read_summary(path)
-    except (OSError, ValueError) as e:
-        print("plot_biaxial: warning: ignoring %s: %s" % (path, e), file=sys.stderr)
-        return None
-
-
 def aligned(group, name, steps, path):
     """observables/biaxial/<name>/value at the rows whose step is in `steps`."""
     if name not in group or "value" not in group[name]:
         raise InputError("%s: no %s/%s" % (path, GROUP, name))
-    g = group[name]
-    value = g["value"][...].astype(float)
-    own = g["step"][...] if "step" in g else steps
-    if own.shape == steps.shape and np.array_equal(own, steps):
-        return value
-    # Rows written at other steps (should not happen: all observables share one step list).
-    idx = np.searchsorted(own, steps)
-    ok = (idx < len(own)) & (own[np.minimum(idx, len(own) - 1)] == steps)
-    out = np.full(steps.shape, np.nan)
-    out[ok] = value[idx[ok]]
-    return out
+    try:
+        return talus_plot.at_steps(group, name, steps)
+    except ValueError as e:
+        raise InputError("%s: %s/%s: %s" % (path, GROUP, name, e))
 
 
 def load_run(path):
@@ -125,44 +104,7 @@ def load_run(path):
               file=sys.stderr)
     return {"path": path, "stem": os.path.splitext(os.path.basename(path))[0],
             "eps_q": eps_q[shear], "eps_p": eps_p[shear], "ratio": ratio[shear],
-            "summary": read_summary(path)}
-
-
-def format_parameter(key, value):
-    symbol, scale, unit = PARAMETERS.get(key, (key, 1.0, ""))
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        text = "%g" % (value * scale)
-    else:
-        text = str(value)
-    return "%s = %s%s" % (symbol, text, " " + unit if unit else "")
-
-
-def parameters(run):
-    s = run["summary"]
-    p = s.get("parameters") if isinstance(s, dict) else None
-    return p if isinstance(p, dict) else None
-
-
-def label_keys(runs, requested):
-    """Parameter keys for the legend labels, or None for the file stems."""
-    if requested == "stem":
-        return None
-    if requested:
-        return [k.strip() for k in requested.split(",") if k.strip()]
-    keys = list(DEFAULT_LABEL_KEYS)
-    params = [p for p in map(parameters, runs) if p is not None]
-    for k in PARAMETERS:
-        if k not in keys and len({json.dumps(p.get(k)) for p in params}) > 1:
-            keys.append(k)
-    return keys
-
-
-def run_label(run, keys):
-    p = parameters(run)
-    if keys is None or p is None:
-        return run["stem"]
-    parts = [format_parameter(k, p[k]) for k in keys if k in p]
-    return ", ".join(parts) if parts else run["stem"]
+            "summary": talus_plot.read_run_summary(path, "plot_biaxial")}
 
 
 def title(runs, keys):
@@ -177,16 +119,8 @@ def title(runs, keys):
     for k in shown:
         values = {json.dumps(p.get(k)) for p in params}
         if len(values) == 1 and k in params[0] and (len(runs) == 1 or k not in (keys or [])):
-            common.append(format_parameter(k, params[0][k]))
+            common.append(talus_plot.format_parameter(PARAMETERS, k, params[0][k]))
     return "biaxial test: " + head + ("\n" + ", ".join(common) if common else "")
-
-
-def number(d, key):
-    """d[key] as a float, or None."""
-    if not isinstance(d, dict):
-        return None
-    v = d.get(key)
-    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
 
 
 def window(d):
@@ -355,8 +289,8 @@ def main():
         print("plot_biaxial: %s" % e, file=sys.stderr)
         return 2
     out = args.output or os.path.splitext(args.files[0])[0] + ".biaxial.png"
-    keys = label_keys(runs, args.label)
-    labels = [run_label(r, keys) for r in runs]
+    keys = talus_plot.label_keys(runs, args.label, PARAMETERS, DEFAULT_LABEL_KEYS)
+    labels = talus_plot.run_labels(runs, keys, PARAMETERS)
     cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     colors = [cycle[i % len(cycle)] for i in range(len(runs))]
 

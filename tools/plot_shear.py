@@ -45,6 +45,8 @@ from matplotlib.patches import Patch  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import talus_h5  # noqa: E402
+import talus_plot  # noqa: E402
+from talus_plot import number, parameters  # noqa: E402
 
 GROUP = talus_h5.protocol_path("shear")
 POPULATIONS = (("mu_star_s_nr", "s-nr (sliding, not rolling)", "tab:red"),
@@ -79,43 +81,6 @@ def warn(message):
     print("plot_shear: warning: " + message, file=sys.stderr)
 
 
-def summary_path(h5_path):
-    return talus_h5.summary_path(h5_path)
-
-
-def read_summary(h5_path):
-    """The run's summary dict, or None (no file, or unreadable: warned)."""
-    path = summary_path(h5_path)
-    if not os.path.isfile(path):
-        return None
-    try:
-        data = talus_h5.read_summary(path)
-    except (OSError, ValueError) as e:
-        warn("ignoring %s: %s" % (path, e))
-        return None
-    if not isinstance(data, dict):
-        warn("ignoring %s: not a JSON object" % path)
-        return None
-    return data
-
-
-def aligned(group, name, steps):
-    """observables/shear/<name>/value at the rows whose step is in `steps` (NaN elsewhere)."""
-    g = group[name]
-    value = g["value"][...].astype(float)
-    if value.ndim != 1:
-        raise ValueError("value is not one-dimensional")
-    own = g["step"][...] if "step" in g else steps
-    if own.shape == steps.shape and np.array_equal(own, steps):
-        return value
-    # Rows written at other steps (should not happen: all observables share one step list).
-    idx = np.searchsorted(own, steps)
-    ok = (idx < len(own)) & (own[np.minimum(idx, len(own) - 1)] == steps)
-    out = np.full(steps.shape, np.nan)
-    out[ok] = value[idx[ok]]
-    return out
-
-
 def has_series(group, name):
     return name in group and isinstance(group[name], h5py.Group) and "value" in group[name]
 
@@ -138,11 +103,11 @@ def load_run(path):
         steps = g["gamma/step"][...] if "step" in g["gamma"] else np.arange(
             g["gamma/value"].shape[0])
         try:
-            run["gamma"] = aligned(g, "gamma", steps)
+            run["gamma"] = talus_plot.at_steps(g, "gamma", steps)
             if has_series(g, "mu_wall"):
-                run["mu_wall"] = aligned(g, "mu_wall", steps)
+                run["mu_wall"] = talus_plot.at_steps(g, "mu_wall", steps)
             elif has_series(g, "tau") and has_series(g, "sigma"):
-                tau, sigma = aligned(g, "tau", steps), aligned(g, "sigma", steps)
+                tau, sigma = talus_plot.at_steps(g, "tau", steps), talus_plot.at_steps(g, "sigma", steps)
                 with np.errstate(divide="ignore", invalid="ignore"):
                     run["mu_wall"] = tau / sigma
             else:
@@ -150,7 +115,7 @@ def load_run(path):
             missing = []
             for name in OPTIONAL:
                 if has_series(g, name):
-                    run[name] = aligned(g, name, steps)
+                    run[name] = talus_plot.at_steps(g, name, steps)
                 else:
                     missing.append(name)
         except (KeyError, ValueError) as e:
@@ -159,18 +124,8 @@ def load_run(path):
         warn("%s: no %s/%s (not drawn)" % (path, GROUP, ", ".join(missing)))
     if not len(run["gamma"]):
         warn("%s: %s has no rows" % (path, GROUP))
-    run["summary"] = read_summary(path)
+    run["summary"] = talus_plot.read_run_summary(path, "plot_shear")
     return run
-
-
-def number(d, key):
-    """d[key] as a finite float, or None."""
-    if not isinstance(d, dict):
-        return None
-    v = d.get(key)
-    if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
-        return float(v)
-    return None
 
 
 def critical(run):
@@ -188,48 +143,6 @@ def gamma_window(run):
     return None
 
 
-def parameters(run):
-    s = run["summary"]
-    p = s.get("parameters") if isinstance(s, dict) else None
-    return p if isinstance(p, dict) else None
-
-
-def format_parameter(key, value):
-    symbol, scale, unit = PARAMETERS.get(key, (key, 1.0, ""))
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        text = "%g" % (value * scale)
-    else:
-        text = str(value)
-    return "%s = %s%s" % (symbol, text, " " + unit if unit else "")
-
-
-def label_keys(runs, requested):
-    """Parameter keys for the legend labels, or None for the file stems."""
-    if requested == "stem":
-        return None
-    if requested:
-        return [k.strip() for k in requested.split(",") if k.strip()]
-    keys = list(DEFAULT_LABEL_KEYS)
-    params = [p for p in map(parameters, runs) if p is not None]
-    for k in PARAMETERS:
-        if k not in keys and len({json.dumps(p.get(k)) for p in params}) > 1:
-            keys.append(k)
-    return keys
-
-
-def run_labels(runs, keys):
-    labels = []
-    for run in runs:
-        p = parameters(run)
-        parts = [format_parameter(k, p[k]) for k in keys if k in p] if (
-            keys is not None and p is not None) else []
-        labels.append(", ".join(parts) if parts else run["stem"])
-    for i, label in enumerate(labels):  # make duplicates distinct
-        if labels.count(label) > 1 and label != runs[i]["stem"]:
-            labels[i] = "%s (%s)" % (label, runs[i]["stem"])
-    return labels
-
-
 def title(runs, labels):
     names = [os.path.basename(r["path"]) for r in runs]
     head = ", ".join(names) if len(names) <= 3 else "%s … (%d runs)" % (names[0], len(names))
@@ -239,7 +152,7 @@ def title(runs, labels):
         for k in ("pressure", "velocity", "n_disks"):
             values = {json.dumps(p.get(k)) for p in params}
             if len(values) == 1 and k in params[0]:
-                common.append(format_parameter(k, params[0][k]))
+                common.append(talus_plot.format_parameter(PARAMETERS, k, params[0][k]))
     if len(runs) == 1 and labels[0] != runs[0]["stem"]:
         common.insert(0, labels[0])
     return "simple shear: " + head + ("\n" + ", ".join(common) if common else "")
@@ -441,7 +354,8 @@ def main():
         print("plot_shear: %s" % e, file=sys.stderr)
         return 2
     out = args.output or os.path.splitext(args.files[0])[0] + ".shear.png"
-    labels = run_labels(runs, label_keys(runs, args.label))
+    labels = talus_plot.run_labels(
+        runs, talus_plot.label_keys(runs, args.label, PARAMETERS, DEFAULT_LABEL_KEYS), PARAMETERS)
     legend = labels if len(runs) > 1 else [None]  # one run: its label goes to the title
     cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     colors = [cycle[i % len(cycle)] for i in range(len(runs))]
