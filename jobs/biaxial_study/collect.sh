@@ -38,13 +38,8 @@ fi
 # shellcheck source=common.sh disable=SC1091  # (shellcheck -x follows it)
 source "$HERE/common.sh"
 
-study_census "$@"
-status=0
-[[ -z $census_not_complete ]] || status=1
-if ((census_complete == 0)); then
-  log "no completed run: no Mohr-Coulomb fit"
-  exit 1
-fi
+study_collect "no Mohr-Coulomb fit" "$@"
+status=$collect_status
 log "fitting: $PYTHON tools/mohr_coulomb.py --dir $STUDY_DIR/runs -o $STUDY_DIR/mohr_coulomb"
 "$PYTHON" tools/mohr_coulomb.py --dir "$STUDY_DIR/runs" -o "$STUDY_DIR/mohr_coulomb" || {
   log "error: tools/mohr_coulomb.py failed (exit status $?)"

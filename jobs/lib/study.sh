@@ -665,6 +665,21 @@ study_census() {
   fi
 }
 
+# study_collect NOTHING [--tasks SPEC]: the start of a collect.sh: study_census, then exit 1
+# when no run is complete (logging "no completed run: NOTHING"). Sets collect_status: 0, or 1
+# when some runs are not complete.
+study_collect() {
+  local nothing=$1
+  shift
+  study_census "$@"
+  # shellcheck disable=SC2034  # read by the study's collect.sh
+  collect_status=$([[ -z $census_not_complete ]] && echo 0 || echo 1)
+  if ((census_complete == 0)); then
+    log "no completed run: $nothing"
+    exit 1
+  fi
+}
+
 # study_figures KIND [OPTION...]: collect.sh's study-level results: tools/study_figures.py
 # KIND (biaxial or shear) on $STUDY_DIR/runs with the options, written to
 # $STUDY_DIR/figures/KIND.* (fits, tables, figures). Too few runs for some fit or figure is

@@ -39,13 +39,8 @@ fi
 # shellcheck source=common.sh disable=SC1091  # (shellcheck -x follows it)
 source "$HERE/common.sh"
 
-study_census "$@"
-status=0
-[[ -z $census_not_complete ]] || status=1
-if ((census_complete == 0)); then
-  log "no completed run: no critical_state.csv, no plot"
-  exit 1
-fi
+study_collect "no critical_state.csv, no plot" "$@"
+status=$collect_status
 plot=("$HERE/collect_plot.py" --table "$TABLE" --dir "$STUDY_DIR"
   --summary-name "$summary_name" -o "$STUDY_DIR")
 log "tabulating and plotting: $PYTHON $(shell_join "${plot[@]}")"
