@@ -338,4 +338,11 @@ hid_t open_for_reading(const std::string& path, const std::string& kind,
   return f;
 }
 
+Id open_of_format(const std::string& path, const std::string& kind, const std::string& missing_hint,
+                  const char* format, std::int64_t version) {
+  Id file(open_for_reading(path, kind, missing_hint), H5Fclose);
+  Reader{file.get(), path, format}.check_format(format, version);
+  return file;
+}
+
 }  // namespace talus::h5

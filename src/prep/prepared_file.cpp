@@ -1,7 +1,5 @@
 #include "prepared_file.hpp"
 
-#include <hdf5.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -10,13 +8,11 @@ namespace talus::prep::detail {
 
 h5::Id open_prepared(const std::string& path, const char* what, const char* section,
                      const char* format, std::int64_t version) {
-  h5::Id file(h5::open_for_reading(path, what,
-                                   std::string(": make it first with `talus prepare <scene>` "
-                                               "(the scene's [") +
-                                       section + "] section says how)"),
-              H5Fclose);
-  h5::Reader{file.get(), path, format}.check_format(format, version);
-  return file;
+  return h5::open_of_format(path, what,
+                            std::string(": make it first with `talus prepare <scene>` (the "
+                                        "scene's [") +
+                                section + "] section says how)",
+                            format, version);
 }
 
 void write_disks(const h5::Writer& w, const std::vector<Vec2>& position,

@@ -100,11 +100,10 @@ void write_problem(const std::string& path, const ContactProblem& p) {
 }
 
 ContactProblem read_problem(const std::string& path) {
-  Id file(h5::open_for_reading(path, "contact problem",
-                               " (save one with `talus run SCENE --save-problem STEP`)"),
-          H5Fclose);
+  const Id file = h5::open_of_format(path, "contact problem",
+                                     " (save one with `talus run SCENE --save-problem STEP`)",
+                                     kProblemFormat, kVersion);
   Reader r{file.get(), path, kProblemFormat};
-  r.check_format(kProblemFormat, kVersion);
   ContactProblem p;
   p.source = r.attr_str("source");
   p.step = r.attr_i64("step");
@@ -193,11 +192,10 @@ void write_solution(const std::string& path, const ContactProblem& p, const Solu
 }
 
 Solution read_solution(const std::string& path, const ContactProblem& p) {
-  Id file(h5::open_for_reading(path, "contact solution",
-                               " (make one with `talus solve PROBLEM --save-solution FILE`)"),
-          H5Fclose);
+  const Id file = h5::open_of_format(path, "contact solution",
+                                     " (make one with `talus solve PROBLEM --save-solution FILE`)",
+                                     kSolutionFormat, kVersion);
   Reader r{file.get(), path, kSolutionFormat};
-  r.check_format(kSolutionFormat, kVersion);
   Solution s;
   s.method = r.attr_str("method");
   s.residual = r.attr_f64("residual");

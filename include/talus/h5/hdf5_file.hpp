@@ -226,4 +226,9 @@ void write_file_atomically(const std::string& path, const std::function<void(con
 hid_t open_for_reading(const std::string& path, const std::string& kind,
                        const std::string& missing_hint);
 
+/// open_for_reading, then Reader::check_format(format, version): a talus file of one kind
+/// (prepared samples and slopes, contact problems and solutions), owned.
+Id open_of_format(const std::string& path, const std::string& kind, const std::string& missing_hint,
+                  const char* format, std::int64_t version);
+
 }  // namespace talus::h5
