@@ -220,6 +220,20 @@ TEST(Cli, LostDiskStopsTheRun) {
   EXPECT_TRUE(fs::exists(dir / "ignored" / "small.h5"));
 }
 
+TEST(Cli, AMassRatioOf1e6StopsOnALostDiskInsteadOfLosingDisksSilently) {
+  // Issue 20: heavy disks 10^6 times the mass of the light ones they fall on
+  // (input/stability/mass_ratio.toml) lost 27 of 120 disks through the walls with exit 0. The
+  // sweeps do not converge at that ratio (counted), and the first disk that leaves the
+  // scene's extent stops the run: exit 1, the disk and the step named, no output file.
+  const fs::path dir = scratch("mass_ratio");
+  Result r = run("run " + std::string(TALUS_SOURCE_DIR) + "/input/stability/mass_ratio.toml -o " +
+                 (dir / "out").string() + " --set materials.1.density=2.6e9");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("is lost: its centre"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("non-converged"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "mass_ratio.h5"));
+}
+
 TEST(Cli, InfiniteKineticEnergyStopsTheRun) {
   // A disk at 1e200 m/s: its position stays finite for a while, its kinetic energy does not.
   const fs::path dir = scratch("energy");
