@@ -18,9 +18,17 @@ namespace {
 /// <file>.metadata.<rank> beside the file and leaves them behind when the file's close fails
 /// (a full disk: FaultsCli.AFullDiskEnds...). A user's own choice (OMPI_MCA_sharedfp, also
 /// what mpirun --mca sharedfp sets) is kept. Other MPI libraries do not define OPEN_MPI.
-void exclude_shared_file_pointers() {
+///
+/// Open MPI 4.1's collective-write components `vulcan`, `dynamic` and `dynamic_gen2` (ompio
+/// takes vulcan from 3 processes on) print a failed write ("vulcan_write_all: fbtl_pwritev
+/// failed", a full disk) and return success: HDF5 goes on writing a file that is not on the
+/// disk, and the run fails, if at all, only later at the XDMF. `two_phase` returns the error,
+/// so the write that failed stops the run (FaultsCli.AFullDiskEnds... at 3 ranks). A user's
+/// own choice (OMPI_MCA_fcoll, mpirun --mca fcoll) is kept.
+void choose_open_mpi_io_components() {
 #ifdef OPEN_MPI
   setenv("OMPI_MCA_sharedfp", "^lockedfile", /*overwrite=*/0);
+  setenv("OMPI_MCA_fcoll", "two_phase", /*overwrite=*/0);
 #endif
 }
 
@@ -30,7 +38,7 @@ Environment::Environment(int* argc, char*** argv) {
   int initialised = 0;
   MPI_Initialized(&initialised);
   if (!initialised) {
-    exclude_shared_file_pointers();
+    choose_open_mpi_io_components();
     MPI_Init(argc, argv);
     owns_ = true;
   }

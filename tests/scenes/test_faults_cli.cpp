@@ -197,7 +197,7 @@ TEST_F(FaultsCli, TheRunFileAndItsXdmfAreWrittenBothOrNeither) {
   EXPECT_TRUE(fs::exists(out_ / "small.h5"));
 }
 
-TEST_F(FaultsCli, AFullDiskEndsTheRunWithExit1AndNoCrashAtOneAndTwoRanks) {
+TEST_F(FaultsCli, AFullDiskEndsTheRunWithExit1AndNoCrashAtOneTwoAndThreeRanks) {
   // The output on a 200 KB tmpfs: the disk fills a few hundred steps in (the frames and the
   // contact snapshots of small.toml need about 1 MB). Before, the message was right and the
   // process then crashed in HDF5's clean-up at MPI_Finalize (exit 139, one rank): the file's
@@ -208,14 +208,19 @@ TEST_F(FaultsCli, AFullDiskEndsTheRunWithExit1AndNoCrashAtOneAndTwoRanks) {
   if (geteuid() != 0) GTEST_SKIP() << "mounting a tmpfs needs root";
   const Result m = shell("mount -t tmpfs -o size=200k tmpfs " + disk.string());
   if (m.status != 0) GTEST_SKIP() << "cannot mount a tmpfs here: " << m.output;
-  for (const char* ranks : {"1", "2"}) {
+  // At 3 ranks Open MPI's default collective writer (vulcan) ignored the failed writes: the
+  // run went on to its end and failed only at the XDMF (talus asks for two_phase).
+  for (const char* ranks : {"1", "2", "3"}) {
     const fs::path out = disk / (std::string("out") + ranks);
-    const std::string run =
-        std::string(ranks) == "1" ? kTalus : talus_test::kMpi + "-n 2 " + kTalus;
+    const std::string run = std::string(ranks) == "1"
+                                ? kTalus
+                                : talus_test::kMpi + "-n " + std::string(ranks) + " " + kTalus;
     const Result r =
         shell(run + " run " + kScene + " --set solver.steps=600 -q -o " + out.string());
     EXPECT_EQ(r.status, 1) << ranks << " rank(s):\n" << r.output;
     EXPECT_NE(r.output.find("run failed at step"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("HDF5 output"), std::string::npos) << "not the write that failed\n"
+                                                               << r.output;
     EXPECT_NE(r.output.find("no output file was written"), std::string::npos) << r.output;
     EXPECT_EQ(r.output.find("Segmentation fault"), std::string::npos) << r.output;
     // Nothing is left: no run file, no temporary, no companion, no lock.
