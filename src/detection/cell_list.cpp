@@ -220,7 +220,7 @@ void CellList::cells_of(const Vec2& lo, const Vec2& hi, int& cx0, int& cx1, int&
 void CellList::find_wall_pairs(const bodies::DiskStore& disks, Index n,
                                const std::vector<bodies::Wall>& walls,
                                const geometry::PeriodicBox& box, Real alert,
-                               std::vector<WallPair>& out) const {
+                               std::vector<WallPair>& out, Real slack) const {
   out.clear();
   const auto& x = disks.position();
   const auto& r = disks.radius();
@@ -239,7 +239,7 @@ void CellList::find_wall_pairs(const bodies::DiskStore& disks, Index n,
     const int pieces = wall.n_segments();
     for (int s = 0; s < pieces; ++s) {
       const bodies::Segment seg = wall.segment(s);
-      const Vec2 reach = Vec2::Constant(r_max_ + alert);
+      const Vec2 reach = Vec2::Constant(r_max_ + alert + slack);
       const Vec2 lo = seg.a.cwiseMin(seg.b) - reach, hi = seg.a.cwiseMax(seg.b) + reach;
       int cx0, cx1, cy0, cy1;
       cells_of(lo, hi, cx0, cx1, cy0, cy1);

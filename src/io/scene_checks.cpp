@@ -413,6 +413,8 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
   // Written only when not the default, so that a resolved scene (and the checkpoint hash of
   // runs started before the key existed) stays the same for the default.
   if (v.lost_disks != "stop") os << "lost_disks = " << quote(v.lost_disks) << "\n";
+  if (v.detection_skin != scenes::SolverSpec{}.detection_skin)
+    os << "detection_skin = " << format_real(v.detection_skin) << "\n";
   os << "\n[bonds]\ncreate = " << (s.bonds.enabled ? "true" : "false")
      << "\nat_step = " << integer(s.bonds.at_step) << "\n";
   os << "\n[parallel]\nimbalance_threshold = " << format_real(s.parallel.imbalance_threshold)

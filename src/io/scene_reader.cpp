@@ -1012,7 +1012,7 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   check_keys(*t, path,
              {"dt", "theta", "steps", "duration", "tolerance", "criterion", "residual_guard",
               "max_sweeps", "min_sweeps", "check_every", "order", "seed", "relaxation",
-              "alert_distance", "kernel", "lost_disks"});
+              "alert_distance", "kernel", "lost_disks", "detection_skin"});
   auto& v = s.solver;
   real(*t, "dt", path, v.dt, gt(0));
   real(*t, "theta", path, v.theta, closed(0.5, 1));
@@ -1039,6 +1039,7 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   real(*t, "alert_distance", path, v.alert_distance);
   choice(*t, "kernel", path, v.kernel, {"auto", "full"});
   choice(*t, "lost_disks", path, v.lost_disks, {"stop", "ignore"});
+  real(*t, "detection_skin", path, v.detection_skin);
 }
 
 void Reader::read_misc(const toml::table& root, SceneSpec& s) {

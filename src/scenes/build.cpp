@@ -141,6 +141,8 @@ solver::StepSettings step_settings(const SceneSpec& spec, Real r_min) {
   step.gravity = spec.gravity;
   step.alert_distance = spec.solver.alert_distance;
   if (step.alert_distance <= 0) step.alert_distance = 0.1 * (r_min > 0 ? r_min : 1.0);
+  step.detection_skin =
+      spec.solver.detection_skin < 0 ? step.alert_distance : spec.solver.detection_skin;
   return step;
 }
 

@@ -78,6 +78,7 @@ Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
                 "theta must be in [0.5, 1]");
   TALUS_REQUIRE(step_settings_.alert_distance > 0, "alert distance must be > 0");
   for (Index k = 0; k < disks_.n_local(); ++k) box_.wrap(disks_.position()[k]);
+  verlet_.set_skin(step_settings_.detection_skin);
 }
 
 std::pair<Vec2, Vec2> Simulation::extent() const {
@@ -230,8 +231,15 @@ void Simulation::update_contacts() {
   if (coupling_) coupling_->max(&v_max, 1);
   const Real alert = std::max(detection_distance_for(v_max), min_detection_);
   detection_distance_ = alert;
-  cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
-  cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);
+  // A parallel run's ghosts are exchanged every step (their local indices change): there the
+  // cell list detects every step; a serial run reuses its candidates (the same pairs).
+  if (coupling_) {
+    cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
+    cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);
+  } else {
+    verlet_.find_pairs(cells_, disks_, n_disks, box_, alert, pairs_);
+    cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_, verlet_.moved());
+  }
 
   // Previous contacts, found by key for the warm start and the bonds. The candidates come in
   // the order of the last step's list but for the contacts that appeared or went, so the
@@ -814,7 +822,10 @@ void Simulation::checkpoint(core::Archive& ar) {
               report_,
               removed_};
   io_state(ar, x);
-  if (ar.loading()) refresh_kernel();
+  if (ar.loading()) {
+    verlet_.invalidate();
+    refresh_kernel();
+  }
 }
 
 void Simulation::merge_checkpoint(core::Archive& ar) {
@@ -884,6 +895,7 @@ void Simulation::finish_merge(bool keep_counts) {
 }
 
 void Simulation::reattach_contacts() {
+  verlet_.invalidate();
   disks_.clear_ghosts();
   const auto& gid = disks_.global_id();
   std::vector<std::pair<GlobalId, Index>> by_gid;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "talus/detection/cell_list.hpp"
+#include "talus/detection/verlet_pairs.hpp"
 
 using talus::Index;
 using talus::Real;
@@ -464,5 +465,74 @@ TEST(Detection, SizeMatchedCellsNarrowPeriodicBoxes) {
       }
       check_pairs(d, box, 0.05);
     }
+  }
+}
+
+namespace {
+
+/// The pairs and their branch vectors, bit for bit (a zero's sign aside).
+void expect_identical_pairs(const std::vector<DiskPair>& a, const std::vector<DiskPair>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(a[k].i, b[k].i) << "pair " << k;
+    ASSERT_EQ(a[k].j, b[k].j) << "pair " << k;
+    ASSERT_EQ(a[k].branch.x(), b[k].branch.x()) << "pair " << k;
+    ASSERT_EQ(a[k].branch.y(), b[k].branch.y()) << "pair " << k;
+  }
+}
+
+}  // namespace
+
+TEST(VerletPairs, GiveAFreshCellListsPairsAndWallPairsBitForBitWhileTheDisksMove) {
+  // 400 disks (1:10 sizes) jiggle with steps of random length, now and then one jumps far and
+  // the alert distance changes from step to step: at every step the reused candidates give
+  // the pairs a new cell list finds, in the same order with the same branches, and the wall
+  // pairs found on the old cells with the displacement as slack are those of new cells.
+  for (bool periodic : {false, true}) {
+    const PeriodicBox box = periodic ? PeriodicBox(0.0, 20.0) : PeriodicBox();
+    DiskStore d = random_disks(400, 0.1, 1.0, 0, 20, 0, 20, 7);
+    std::vector<Wall> walls;
+    walls.push_back(fixed_wall("floor", Wall::Shape::line, {Vec2(0, 1.0)}, Vec2(0, 1)));
+    walls.push_back(fixed_wall("seg", Wall::Shape::segment, {Vec2(-1, 5), Vec2(3, 6)}));
+    walls.push_back(fixed_wall(
+        "zigzag", Wall::Shape::polyline,
+        {Vec2(2, 15), Vec2(6, 13), Vec2(10, 16), Vec2(14, 13), Vec2(19.8, 15), Vec2(23, 14)}));
+    std::mt19937_64 rng(periodic ? 11 : 12);
+    std::uniform_real_distribution<Real> u(-1, 1), step(0, 0.004), alert_of(0.05, 0.1);
+    CellList reused_cells;
+    talus::detection::VerletPairs verlet;
+    verlet.set_skin(0.1);
+    int steps = 0;
+    for (; steps < 300; ++steps) {
+      const Real s = step(rng);
+      for (Index k = 0; k < d.size(); ++k) {
+        Vec2& x = d.position()[k];
+        x += s * Vec2(u(rng), u(rng));
+        if (periodic) x.x() = box.x_min() + std::fmod(x.x() - box.x_min() + 20.0, 20.0);
+      }
+      if (steps % 97 == 50) d.position()[steps % 400] += Vec2(0.5, 0.3);  // a jump
+      const Real alert = alert_of(rng);
+      std::vector<DiskPair> reused, fresh;
+      verlet.find_pairs(reused_cells, d, d.size(), box, alert, reused);
+      CellList cells;
+      cells.find_pairs(d, d.size(), box, alert, fresh);
+      expect_identical_pairs(reused, fresh);
+      std::vector<WallPair> reused_walls, fresh_walls;
+      reused_cells.find_wall_pairs(d, d.size(), walls, box, alert, reused_walls, verlet.moved());
+      cells.find_wall_pairs(d, d.size(), walls, box, alert, fresh_walls);
+      expect_same_wall_pairs(reused_walls, fresh_walls);
+      if (HasFatalFailure()) return;
+    }
+    // The candidates were reused most of the time, and rebuilt when they had to be.
+    EXPECT_GT(verlet.builds(), 5) << "periodic " << periodic;
+    EXPECT_LT(verlet.builds(), steps / 3) << "periodic " << periodic;
+    // A reordering the caller does not announce rebuilds too.
+    const std::int64_t before = verlet.builds();
+    std::vector<DiskPair> pairs;
+    DiskStore swapped;
+    for (Index k = d.size() - 1; k >= 0; --k)
+      swapped.add(d.global_id()[k], d.position()[k], d.radius()[k], 1.0, 0);
+    verlet.find_pairs(reused_cells, swapped, swapped.size(), box, 0.05, pairs);
+    EXPECT_EQ(verlet.builds(), before + 1);
   }
 }

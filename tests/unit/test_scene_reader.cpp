@@ -478,6 +478,16 @@ TEST(SceneReader, RunNeedsStepsOrDuration) {
   }
 }
 
+TEST(SceneReader, DetectionSkinIsWrittenOnlyWhenSet) {
+  const auto s = read_scene_string(kFull, "x.toml");
+  EXPECT_EQ(s.solver.detection_skin, -1.0);
+  EXPECT_EQ(s.resolved_text.find("detection_skin"), std::string::npos);
+  const auto t = read_scene_string(kFull, "x.toml", {"solver.detection_skin=0"});
+  EXPECT_EQ(t.solver.detection_skin, 0.0);
+  EXPECT_NE(t.resolved_text.find("detection_skin = 0"), std::string::npos) << t.resolved_text;
+  EXPECT_EQ(read_scene_string(t.resolved_text, "r.toml").solver.detection_skin, 0.0);
+}
+
 TEST(SceneReader, ForceDrivenWallNeedsMass) {
   const std::string text = replace(kFull, "mass = 10.0\n", "");
   const auto d = errors_of(text);

@@ -47,11 +47,12 @@ class CellList {
   /// each disk scans the cells its own reach r_i + r_max + alert covers, each pair once.
   void find_pairs(const bodies::DiskStore& disks, Index n, const geometry::PeriodicBox& box,
                   Real alert, std::vector<DiskPair>& out);
-  /// Finds (disk, wall piece) pairs with gap < alert, using the cells of the last find_pairs.
-  /// A polyline's interior vertex belongs to the piece that starts there.
+  /// Finds (disk, wall piece) pairs with gap < alert, using the cells of the last find_pairs,
+  /// from whose positions no disk has moved more than `slack` (m). A polyline's interior
+  /// vertex belongs to the piece that starts there. Sorted by (disk, wall, piece).
   void find_wall_pairs(const bodies::DiskStore& disks, Index n,
                        const std::vector<bodies::Wall>& walls, const geometry::PeriodicBox& box,
-                       Real alert, std::vector<WallPair>& out) const;
+                       Real alert, std::vector<WallPair>& out, Real slack = 0) const;
 
   /// Distance tests of the last find_pairs (candidates examined, pairs found or not).
   std::int64_t tests() const { return tests_; }

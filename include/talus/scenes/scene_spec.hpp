@@ -119,6 +119,10 @@ struct SolverSpec {
   Real alert_distance = -1.0;          ///< m; < 0: default 0.1 * smallest disk radius
   std::string kernel = "auto";         ///< "auto" (specialised to the scene's features) or "full"
   std::string lost_disks = "stop";     ///< "stop": a disk leaving the scene's region stops the run
+  /// m: the detection keeps the pairs within alert + skin and reuses them while no disk has
+  /// moved far enough to matter (serial runs; the pairs are the same); < 0: the alert
+  /// distance; 0: a new detection every step.
+  Real detection_skin = -1.0;
 };
 
 /// Domain decomposition settings of a parallel run (ignored on one rank).

@@ -16,6 +16,7 @@
 #include "talus/contacts/contact_list.hpp"
 #include "talus/contacts/law_table.hpp"
 #include "talus/detection/cell_list.hpp"
+#include "talus/detection/verlet_pairs.hpp"
 #include "talus/geometry/periodic_box.hpp"
 #include "talus/solver/coupling.hpp"
 #include "talus/solver/nlgs.hpp"
@@ -28,6 +29,9 @@ struct StepSettings {
   Real theta = 0.5;             ///< theta in [0.5, 1]
   Real alert_distance = 0;      ///< m, > 0
   Vec2 gravity = Vec2::Zero();  ///< m/s^2
+  /// m: margin of the reused detection candidates (detection/verlet_pairs.hpp; serial runs
+  /// only, the pairs are the same); 0: a new detection every step.
+  Real detection_skin = 0;
 };
 
 /// What happened in one step; a row of the observables.
@@ -226,6 +230,7 @@ class Simulation {
   contacts::KeyIndex prev_index_;        // their keys, for the warm start
   std::vector<char> prev_matched_;
   detection::CellList cells_;
+  detection::VerletPairs verlet_;  // the pairs' candidates, reused between detections
   std::vector<detection::DiskPair> pairs_;
   std::vector<detection::WallPair> wall_pairs_;
   SolverBodies bodies_;        // velocities and inverse masses, disks then walls
