@@ -103,7 +103,7 @@ set(TALUS_MODULES core parallel h5 geometry geology bodies detection laws contac
                   scenes analysis prep io protocols problem app)
 # The modules that may call MPI directly (MPI_ names, <mpi.h>), also checked by
 # tools/check_layers.py; the others go through parallel/ or a solver::Coupling.
-set(TALUS_MPI_MODULES parallel domain io app)
+set(TALUS_MPI_MODULES parallel domain io)
 
 # What every module compiles and links with: the public headers, the external libraries and
 # their definitions (the same flags for every translation unit).

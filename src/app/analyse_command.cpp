@@ -102,6 +102,7 @@
 #include "talus/h5/hdf5_file.hpp"
 #include "talus/io/run_file.hpp"
 #include "talus/io/run_layout.hpp"
+#include "talus/parallel/environment.hpp"
 
 namespace talus::app {
 
@@ -831,10 +832,8 @@ void add_analyse_command(CLI::App& talus, Command& chosen) {
   c->callback([&chosen, options] {
     chosen.needs_mpi = true;
     chosen.handles_signals = false;
-    chosen.run = [options](MPI_Comm comm) {
-      int rank = 0;
-      MPI_Comm_rank(comm, &rank);
-      return rank == 0 ? analyse_file(*options) : 0;
+    chosen.run = [options](parallel::Comm comm) {
+      return parallel::rank(comm) == 0 ? analyse_file(*options) : 0;
     };
   });
 }

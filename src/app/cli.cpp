@@ -202,7 +202,7 @@ void add_scene_commands(CLI::App& talus, Command& chosen, const std::string& com
     c->callback([&chosen, options, name] {
       chosen.needs_mpi = true;
       chosen.handles_signals = name != "check";
-      chosen.run = [options, name](MPI_Comm comm) {
+      chosen.run = [options, name](parallel::Comm comm) {
         try {
           return name == "check" ? check_scene(*options, comm) : run_scene(*options, comm);
         } catch (const std::exception& e) {
@@ -220,7 +220,7 @@ void add_scene_commands(CLI::App& talus, Command& chosen, const std::string& com
 Command print_command(std::function<void(std::ostream&)> print) {
   Command c;
   c.needs_mpi = false;
-  c.run = [print](MPI_Comm) {
+  c.run = [print](parallel::Comm) {
     if (launcher_rank() == 0) {
       print(std::cout);
       std::cout.flush();

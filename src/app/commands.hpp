@@ -4,7 +4,7 @@
 // Command behind, which main() runs, with MPI when it needs it.
 #pragma once
 
-#include <mpi.h>
+#include "talus/parallel/environment.hpp"
 
 #include <CLI/CLI.hpp>
 #include <functional>
@@ -17,8 +17,8 @@ namespace talus::app {
 /// What a parsed sub-command does.
 struct Command {
   /// Runs it; returns the exit status (0 ok, 2 bad input, 1 run-time failure). Collective over
-  /// `comm` when `needs_mpi`; otherwise MPI is not started and `comm` is MPI_COMM_NULL.
-  std::function<int(MPI_Comm comm)> run;
+  /// `comm` when `needs_mpi`; otherwise MPI is not started and `comm` is parallel::no_comm().
+  std::function<int(parallel::Comm comm)> run;
   bool needs_mpi = true;
   /// run, prepare: the signal handlers (run_driver.hpp) go in before MPI starts.
   bool handles_signals = false;

@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
     return talus::app::usage_error(e.what(), given);
   }
   if (!command.run) return talus::app::usage_error("no command given");
-  if (!command.needs_mpi) return command.run(MPI_COMM_NULL);
+  if (!command.needs_mpi) return command.run(talus::parallel::no_comm());
   // run and prepare: handlers before MPI starts, so that a scheduler's early SIGTERM is kept
   // for the first step's checkpoint (the other commands keep the default: a signal ends them).
   if (command.handles_signals) talus::app::install_signal_handlers();

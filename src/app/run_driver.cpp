@@ -150,7 +150,7 @@ std::string output_taken_message(const fs::path& out_file) {
 
 }  // namespace
 
-int check_scene(const RunOptions& options, MPI_Comm comm) {
+int check_scene(const RunOptions& options, parallel::Comm comm) {
   (void)comm;
   try {
     const scenes::SceneSpec spec = read_scene(options.scene_path, options.overrides);
@@ -237,10 +237,8 @@ void install_signal_handlers() {
   std::signal(SIGUSR1, on_checkpoint_signal);
 }
 
-int run_scene(const RunOptions& options, MPI_Comm comm) {
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
+int run_scene(const RunOptions& options, parallel::Comm comm) {
+  const int rank = parallel::rank(comm), size = parallel::size(comm);
   scenes::SceneSpec spec;
   protocols::ProtocolRun run;
   fs::path out_file;
@@ -313,7 +311,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
     }
     if (!warning.empty()) log::warning(warning);
     int head[2] = {code, static_cast<int>(message.size())};
-    MPI_Bcast(head, 2, MPI_INT, 0, comm);
+    parallel::broadcast(head, 2, comm);
     if (head[0] != 0) {
       if (rank == 0) log::error(message);
       if (head[0] == 2 && rank == 0)
@@ -530,7 +528,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
           !last && ((options.checkpoint_steps > 0 && k % options.checkpoint_steps == 0) ||
                     (checkpoint_seconds > 0 && elapsed - last_checkpoint >= checkpoint_seconds));
       int flags[3] = {g_stop_signal.load(), g_checkpoint_signal.load(), due ? 1 : 0};
-      if (size > 1) MPI_Allreduce(MPI_IN_PLACE, flags, 3, MPI_INT, MPI_MAX, comm);
+      if (size > 1) parallel::max_in_place(flags, 3, comm);
       const int stop_signal = flags[0];
       // (Before a stop's extra frame below: the continued run must not hold it.)
       if (!last && (flags[0] != 0 || flags[1] != 0 || flags[2] != 0))
@@ -571,10 +569,7 @@ int run_scene(const RunOptions& options, MPI_Comm comm) {
       files.overwrite = options.overwrite || resumed_step >= 0;
       std::string error = rank == 0 ? write_summary(*protocol, files) : std::string();
       if (error.empty()) error = protocol->write_files(files, rank);
-      int len = static_cast<int>(error.size());
-      MPI_Bcast(&len, 1, MPI_INT, 0, comm);
-      error.resize(static_cast<std::size_t>(len));
-      if (len > 0) MPI_Bcast(error.data(), len, MPI_CHAR, 0, comm);
+      parallel::broadcast(error, comm);
       if (!error.empty()) {
         log::error(error);
         return 1;

@@ -13,6 +13,7 @@
 #include "talus/problem/problem_file.hpp"
 #include "talus/problem/trace.hpp"
 #ifdef TALUS_HAVE_PETSC
+#include "talus/parallel/environment.hpp"
 #include "talus/problem/petsc_tao.hpp"
 #endif
 
@@ -38,7 +39,7 @@ int usage(const std::string& m, int rank) {
   return rank == 0 ? usage_error(m, "solve") : 2;
 }
 
-int solve(SolveOptions o, MPI_Comm comm);
+int solve(SolveOptions o, parallel::Comm comm);
 
 }  // namespace
 
@@ -136,16 +137,14 @@ void add_solve_command(CLI::App& talus, Command& chosen) {
   c->callback([&chosen, o] {
     chosen.needs_mpi = true;
     chosen.handles_signals = false;
-    chosen.run = [o](MPI_Comm comm) { return solve(*o, comm); };
+    chosen.run = [o](parallel::Comm comm) { return solve(*o, comm); };
   });
 }
 
 namespace {
 
-int solve(SolveOptions o, MPI_Comm comm) {
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
+int solve(SolveOptions o, parallel::Comm comm) {
+  const int rank = parallel::rank(comm), size = parallel::size(comm);
 #ifndef TALUS_HAVE_PETSC
   if (o.method == "tao")
     return usage("--method tao: this talus was built without PETSc (see tools/setup.sh)", rank);

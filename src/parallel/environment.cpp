@@ -127,4 +127,19 @@ void max_in_place(double* values, int n, Comm comm) {
   MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_DOUBLE, MPI_MAX, comm);
 }
 
+void max_in_place(int* values, int n, Comm comm) {
+  MPI_Allreduce(MPI_IN_PLACE, values, n, MPI_INT, MPI_MAX, comm);
+}
+
+void broadcast(int* values, int n, Comm comm) {
+  MPI_Bcast(values, n, MPI_INT, 0, comm);
+}
+
+void broadcast(std::string& text, Comm comm) {
+  int len = static_cast<int>(text.size());
+  MPI_Bcast(&len, 1, MPI_INT, 0, comm);
+  text.resize(static_cast<std::size_t>(len));
+  if (len > 0) MPI_Bcast(text.data(), len, MPI_CHAR, 0, comm);
+}
+
 }  // namespace talus::parallel

@@ -1,7 +1,7 @@
 // The `talus run` loop: builds the scene, steps it, writes the output and progress lines.
 #pragma once
 
-#include <mpi.h>
+#include "talus/parallel/environment.hpp"
 
 #include <string>
 #include <vector>
@@ -36,8 +36,8 @@ struct RunOptions {
 /// kept for the first step's end. main() installs them first of all, for run and prepare.
 void install_signal_handlers();
 
-int run_scene(const RunOptions& options, MPI_Comm comm);
+int run_scene(const RunOptions& options, parallel::Comm comm);
 /// Validates a scene (reads it, builds it) without running or writing anything.
-int check_scene(const RunOptions& options, MPI_Comm comm);
+int check_scene(const RunOptions& options, parallel::Comm comm);
 
 }  // namespace talus::app

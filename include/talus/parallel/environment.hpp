@@ -5,6 +5,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace talus::parallel {
@@ -31,6 +32,10 @@ class Environment {
 /// The communicator type, for the modules that hold or pass on a communicator without calling
 /// MPI themselves (only the modules of TALUS_MPI_MODULES in CMakeLists.txt call MPI).
 using Comm = MPI_Comm;
+/// No communicator (a command that runs without MPI is handed it).
+inline Comm no_comm() {
+  return MPI_COMM_NULL;
+}
 /// This rank's number in `comm`, and the number of ranks of `comm`.
 int rank(Comm comm);
 int size(Comm comm);
@@ -48,6 +53,10 @@ void sum_in_place(double* values, int n, Comm comm);
 void sum_in_place(int* values, int n, Comm comm);
 void min_in_place(int* values, int n, Comm comm);
 void max_in_place(double* values, int n, Comm comm);
+void max_in_place(int* values, int n, Comm comm);
+/// Rank 0's `n` values, or its string, on every rank (collective).
+void broadcast(int* values, int n, Comm comm);
+void broadcast(std::string& text, Comm comm);
 /// Replaces `values` by the concatenation of every rank's, in rank order (collective).
 void all_gather(std::vector<std::int64_t>& values, Comm comm);
 
