@@ -138,10 +138,12 @@ seed = 5
 [sample.relaxation]
 dt = 1e-3
 [biaxial]
+# Long enough that no task ends before the signal (at 0.03 the p = 2e6 task of an idle machine
+# ended at 26 s, 1 s before it: "no checkpoint-requeue-resume cycle").
 pressure = 1e6
 v_max = 2.0
 ramp_time = 0.1
-axial_strain = 0.03
+axial_strain = 0.06
 average_steps = 50
 confine_max_steps = 100000
 [solver]
