@@ -50,6 +50,22 @@ auto lists(S& s) {
 
 }  // namespace
 
+const char* const kMembraneListNames[4] = {"left membrane", "right membrane",
+                                           "loose disks of the left wall",
+                                           "loose disks of the right wall"};
+
+std::optional<DiskOnTwoLists> disk_on_two_lists(const PreparedSample& s) {
+  std::vector<int> owner(s.radius.size(), -1);
+  const auto ids = lists(s);
+  for (int l = 0; l < static_cast<int>(ids.size()); ++l)
+    for (GlobalId g : *ids[static_cast<std::size_t>(l)]) {
+      int& o = owner[static_cast<std::size_t>(g)];
+      if (o >= 0) return DiskOnTwoLists{g, o, l};
+      o = l;
+    }
+  return std::nullopt;
+}
+
 void write_sample(const std::string& path, const PreparedSample& s) {
   TALUS_REQUIRE(s.position.size() == s.radius.size(), "write_sample: positions and radii differ");
   h5::write_file_atomically(path, [&](const Writer& w) {
@@ -73,13 +89,11 @@ PreparedSample read_sample(const std::string& path) {
   const auto n = static_cast<std::int64_t>(s.radius.size());
   if (!s.periodic && (s.membrane_left.size() < 2 || s.membrane_right.size() < 2))
     r.bad("a membrane chain has fewer than 2 disks");
-  std::vector<char> used(s.radius.size(), 0);
   for (const auto* chain : ids)
-    for (std::int64_t g : *chain) {
+    for (std::int64_t g : *chain)
       if (g < 0 || g >= n) r.bad("membrane disk id " + std::to_string(g) + " out of range");
-      if (used[static_cast<std::size_t>(g)]++)
-        r.bad("disk " + std::to_string(g) + " is listed twice in the membranes");
-    }
+  if (const auto twice = disk_on_two_lists(s))
+    r.bad("disk " + std::to_string(twice->disk) + " is listed twice in the membranes");
   return s;
 }
 

@@ -104,26 +104,16 @@ class Preparation final : public Protocol {
   /// reach the top wall between the side walls) is refused before anything is written: the
   /// file would not load.
   void check_membranes_disjoint() const {
-    const std::pair<const char*, const std::vector<GlobalId>*> lists[] = {
-        {"left membrane", &sample_.membrane_left},
-        {"right membrane", &sample_.membrane_right},
-        {"loose disks of the left wall", &sample_.loose_left},
-        {"loose disks of the right wall", &sample_.loose_right}};
-    std::vector<int> owner(radii_.size(), -1);
-    for (int l = 0; l < 4; ++l)
-      for (GlobalId g : *lists[l].second) {
-        int& o = owner[static_cast<std::size_t>(g)];
-        if (o >= 0) {
-          std::ostringstream os;
-          os << "membranes: disk " << g << " is on the " << lists[o].first << " and on the "
-             << lists[l].first << " after " << steps_
-             << " relaxation steps: the walks along the two walls met (the sample does not "
-                "fill the box up to the top wall); relax it longer "
-                "(sample.relaxation.min_steps, static_velocity); no sample was written";
-          throw RuntimeError(os.str());
-        }
-        o = l;
-      }
+    const auto twice = prep::disk_on_two_lists(sample_);
+    if (!twice) return;
+    std::ostringstream os;
+    os << "membranes: disk " << twice->disk << " is on the "
+       << prep::kMembraneListNames[twice->first] << " and on the "
+       << prep::kMembraneListNames[twice->second] << " after " << steps_
+       << " relaxation steps: the walks along the two walls met (the sample does not fill the "
+          "box up to the top wall); relax it longer (sample.relaxation.min_steps, "
+          "static_velocity); no sample was written";
+    throw RuntimeError(os.str());
   }
 
   std::vector<Observable> observables() const override {

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,17 @@ struct PreparedSample {
   std::string preparation;      ///< the resolved [sample] section (TOML) that made it
   std::string talus_version;    ///< version+hash of the talus that made it
 };
+
+/// A disk on two of a sample's membrane lists (membrane_left, membrane_right, loose_left,
+/// loose_right: `first` < `second`, in that order), which no sample may have.
+struct DiskOnTwoLists {
+  GlobalId disk = -1;
+  int first = 0, second = 0;
+};
+/// The lists' names in messages, in that order ("left membrane", ...).
+extern const char* const kMembraneListNames[4];
+/// The first disk on two lists, or nullopt. Every id must be in [0, number of disks).
+std::optional<DiskOnTwoLists> disk_on_two_lists(const PreparedSample& sample);
 
 /// Writes the sample to `path` (through "<path>.tmp"). Serial: call on one rank only.
 /// Throws RuntimeError on an I/O failure (the temporary file is removed).
