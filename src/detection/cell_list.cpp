@@ -105,13 +105,11 @@ void CellList::find_pairs(const bodies::DiskStore& disks, Index n, const geometr
   const Real* __restrict cys = cell_y_.data();
   const Real* __restrict crs = cell_r_.data();
   const Index* __restrict start = cell_start_.data();
-  // One candidate (cell positions a, b): the same arithmetic as disk_pair_close.
+  // One candidate (cell positions a, b).
   auto test = [&](Index a, Index b) {
-    Real dx = cxs[a] - cxs[b];
-    if (periodic_) dx = minimum_image_x(dx, length);
-    const Real dy = cys[a] - cys[b];
-    const Real reach = crs[a] + crs[b] + alert;
-    if (dx * dx + dy * dy < reach * reach) {
+    Real dx, dy;
+    if (pair_within(cxs[a], cys[a], crs[a], cxs[b], cys[b], crs[b], alert, periodic_, length, dx,
+                    dy)) {
       const Index i = cell_items_[a], j = cell_items_[b];
       const Vec2 branch(dx, dy);
       out.push_back(i < j ? DiskPair{i, j, branch} : DiskPair{j, i, -branch});

@@ -20,7 +20,7 @@ void VerletPairs::find_pairs(CellList& cells, const bodies::DiskStore& disks, In
   // A pair outside the candidates was at least r_i + r_j + alert_built + skin apart, so it is
   // still beyond r_i + r_j + alert while twice the largest displacement stays below
   // alert_built + skin - alert (less a margin for the rounding of the distances).
-  bool build = !valid_ || n != n_;
+  bool build = !valid_ || static_cast<std::size_t>(n) != gid_built_.size();
   const auto& gid = disks.global_id();
   if (!build) {
     // The same disks in the same places (a change the caller did not announce rebuilds too).
@@ -45,21 +45,18 @@ void VerletPairs::find_pairs(CellList& cells, const bodies::DiskStore& disks, In
     r_max_ = 0;
     for (Index k = 0; k < n; ++k) r_max_ = std::max(r_max_, r[k]);
     alert_built_ = alert;
-    n_ = n;
     moved_ = 0;
     valid_ = true;
     ++builds_;
   }
-  // The candidates within this step's alert distance: the test of CellList::find_pairs
-  // (branch x_i - x_j, minimum image along x, reach r_i + r_j + alert), in the candidates'
-  // (i, j) order.
+  // The candidates within this step's alert distance, by the cell list's own test, in the
+  // candidates' (i, j) order.
   out.clear();
   for (const DiskPair& p : candidates_) {
-    Real dx = x[p.i].x() - x[p.j].x();
-    if (periodic) dx = minimum_image_x(dx, length);
-    const Real dy = x[p.i].y() - x[p.j].y();
-    const Real reach = r[p.i] + r[p.j] + alert;
-    if (dx * dx + dy * dy < reach * reach) out.push_back({p.i, p.j, Vec2(dx, dy)});
+    Real dx, dy;
+    if (pair_within(x[p.i].x(), x[p.i].y(), r[p.i], x[p.j].x(), x[p.j].y(), r[p.j], alert, periodic,
+                    length, dx, dy))
+      out.push_back({p.i, p.j, Vec2(dx, dy)});
   }
 }
 

@@ -40,6 +40,19 @@ inline Real minimum_image_x(Real dx, Real length) {
   return std::abs(q) < 0.5 ? dx : dx - length * std::round(q);
 }
 
+/// The detection's pair test, one arithmetic for every caller (the cell list's scan, the reused
+/// candidates of verlet_pairs.hpp, which must find the same pairs bit for bit): the branch
+/// (dx, dy) = x_a - x_b, with the minimum image along x in a periodic box of that length, and
+/// whether the centres are nearer than r_a + r_b + alert.
+inline bool pair_within(Real xa, Real ya, Real ra, Real xb, Real yb, Real rb, Real alert,
+                        bool periodic, Real length, Real& dx, Real& dy) {
+  dx = xa - xb;
+  if (periodic) dx = minimum_image_x(dx, length);
+  dy = ya - yb;
+  const Real reach = ra + rb + alert;
+  return dx * dx + dy * dy < reach * reach;
+}
+
 class CellList {
  public:
   /// Finds the disk pairs among disks [0, n) with gap < alert (m). Output sorted by (i, j).

@@ -36,7 +36,6 @@ class VerletPairs {
  private:
   Real skin_ = 0;
   bool valid_ = false;
-  Index n_ = 0;
   Real alert_built_ = 0, r_max_ = 0, moved_ = 0;
   std::vector<Vec2> x_built_;
   std::vector<GlobalId> gid_built_;
