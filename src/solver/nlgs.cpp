@@ -39,54 +39,104 @@ inline Real w_norm2(const ContactSolve& c, Real dn, Real dt, Real ds) {
          c.wrr * ds * ds;
 }
 
-/// One contact update of the sweep kernel: the exact local solve with the other contacts
-/// frozen, then the bodies' velocities. Without the W_nt coupling the rows are solved in the
-/// incremental form N' = max(-Na, N - u_n / W_nn), T' = clamp(T - u_t / W_tt, +-mu (N' + Na))
-/// from the current local velocities u (impulses included), multiplying by the stored
-/// reciprocals: a division on the chain from one update to the next costs several times a
-/// product's latency.
-template <bool Rolling, bool Cohesion, bool Coupled, bool Measure>
-inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict w,
-                           const Vec2* __restrict im, const Real* __restrict ii, Real relaxation,
-                           SweepMeasures& m) {
+/// The kernel's template code: one bit per feature. kCoupled: some contacts need the general
+/// local solve (needs_general), chosen per contact; kGeneral: every contact takes it (the
+/// all-features reference kernel, NlgsSettings::force_full_kernel).
+enum KernelBit : unsigned {
+  kRolling = 1u << 0,
+  kCohesion = 1u << 1,
+  kCoupled = 1u << 2,
+  kGeneral = 1u << 3
+};
+constexpr unsigned kKernelBits = 4;
+
+/// Whether contact c needs the general local solve: a coupled block (W_nt != 0, a contact
+/// with a dynamic wall of unequal axis masses whose normal is not along an axis) or an
+/// impact from an open gap (ContactSolve::open_shift). Every other contact, on such a wall
+/// too (a flat wall's normal along its axis gives W_nt = 0 exactly), takes the fast form.
+inline bool needs_general(const ContactSolve& c) {
+  return c.wnt != 0 || c.open_shift != -std::numeric_limits<Real>::infinity();
+}
+
+/// The exact local solve of contact c with the others frozen, from the bodies' current
+/// velocities (its own impulse included), for W_nt = 0 and no impact switch: the rows in the
+/// incremental form N' = max(-Na, N - u_n / W_nn), T' = clamp(T - u_t / W_tt, +-mu (N' + Na)),
+/// multiplying by the stored reciprocals (a division on the chain from one update to the
+/// next costs several times a product's latency).
+template <bool Rolling, bool Cohesion>
+inline laws::LocalImpulse fast_local(const ContactSolve& c, const Vec2* __restrict v,
+                                     const Real* __restrict w) {
   const Index i = c.i, j = c.j;
   const Vec2 t = perp_cw(c.n);
   const Vec2 dv = v[i] - v[j];
   laws::LocalImpulse r;
-  if constexpr (!Coupled) {
-    const Real un = dv.dot(c.n) + c.shift_n;  // current local velocities
-    const Real ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] + c.shift_t;
-    r.n = laws::SignoriniNormal::increment<Cohesion>(c, un);
-    const Real nn = Cohesion ? r.n + c.na : r.n;
-    if constexpr (Rolling) {
-      // The 2x2 box QP over (T, S) takes the free velocities (this contact's T, S removed).
-      const Real ur = w[i] - w[j] + c.shift_r;
-      laws::box_qp_2x2_reciprocal(
-          c.wtt, c.wtr, c.inv_wtt, c.inv_wrr, c.inv_det_tr, ut - c.wtt * c.rt - c.wtr * c.rs,
-          ur - c.wtr * c.rt - c.wrr * c.rs, c.mu * nn, c.mu_r_l * nn, r.t, r.s);
-    } else {
-      r.t = laws::CoulombFriction::increment(c, ut, nn);
-    }
+  const Real un = dv.dot(c.n) + c.shift_n;  // current local velocities
+  const Real ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] + c.shift_t;
+  r.n = laws::SignoriniNormal::increment<Cohesion>(c, un);
+  const Real nn = Cohesion ? r.n + c.na : r.n;
+  if constexpr (Rolling) {
+    // The 2x2 box QP over (T, S) takes the free velocities (this contact's T, S removed).
+    const Real ur = w[i] - w[j] + c.shift_r;
+    laws::box_qp_2x2_reciprocal(c.wtt, c.wtr, c.inv_wtt, c.inv_wrr, c.inv_det_tr,
+                                ut - c.wtt * c.rt - c.wtr * c.rs, ur - c.wtr * c.rt - c.wrr * c.rs,
+                                c.mu * nn, c.mu_r_l * nn, r.t, r.s);
   } else {
-    // Current local velocities, then the free part (without this contact's impulse).
-    laws::LocalProblem p;
-    p.wnn = c.wnn;
-    p.wtt = c.wtt;
-    p.wnt = c.wnt;
-    p.un = dv.dot(c.n) - c.wnn * c.rn - c.wnt * c.rt + c.shift_n;
-    p.ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] - c.wtt * c.rt - c.wnt * c.rn + c.shift_t;
-    if constexpr (Rolling) {
-      p.wtr = c.wtr;
-      p.wrr = c.wrr;
-      p.ut -= c.wtr * c.rs;
-      p.ur = w[i] - w[j] - c.wtr * c.rt - c.wrr * c.rs + c.shift_r;
-      p.mu_r_l = c.mu_r_l;
-    }
-    p.mu = c.mu;
-    if constexpr (Cohesion) p.na = c.na;
-    p.open_shift = c.open_shift;
-    r = laws::solve_local<Rolling, true>(p);
+    r.t = laws::CoulombFriction::increment(c, ut, nn);
   }
+  return r;
+}
+
+/// The same solution by laws::solve_local, from the free velocities (this contact's impulse
+/// removed): the W_nt fixed point and the impact switch.
+template <bool Rolling, bool Cohesion>
+inline laws::LocalImpulse general_local(const ContactSolve& c, const Vec2* __restrict v,
+                                        const Real* __restrict w) {
+  const Index i = c.i, j = c.j;
+  const Vec2 t = perp_cw(c.n);
+  const Vec2 dv = v[i] - v[j];
+  laws::LocalProblem p;
+  p.wnn = c.wnn;
+  p.wtt = c.wtt;
+  p.wnt = c.wnt;
+  p.un = dv.dot(c.n) - c.wnn * c.rn - c.wnt * c.rt + c.shift_n;
+  p.ut = dv.dot(t) + c.ri * w[i] + c.rj * w[j] - c.wtt * c.rt - c.wnt * c.rn + c.shift_t;
+  if constexpr (Rolling) {
+    p.wtr = c.wtr;
+    p.wrr = c.wrr;
+    p.ut -= c.wtr * c.rs;
+    p.ur = w[i] - w[j] - c.wtr * c.rt - c.wrr * c.rs + c.shift_r;
+    p.mu_r_l = c.mu_r_l;
+  }
+  p.mu = c.mu;
+  if constexpr (Cohesion) p.na = c.na;
+  p.open_shift = c.open_shift;
+  return laws::solve_local<Rolling, true>(p);
+}
+
+/// The local solution the kernel of template code `Code` takes for contact c.
+template <unsigned Code>
+inline laws::LocalImpulse local_impulse(const ContactSolve& c, const Vec2* __restrict v,
+                                        const Real* __restrict w) {
+  constexpr bool Rolling = (Code & kRolling) != 0;
+  constexpr bool Cohesion = (Code & kCohesion) != 0;
+  if constexpr ((Code & kGeneral) != 0) {
+    return general_local<Rolling, Cohesion>(c, v, w);
+  } else if constexpr ((Code & kCoupled) != 0) {
+    if (needs_general(c)) return general_local<Rolling, Cohesion>(c, v, w);
+  }
+  return fast_local<Rolling, Cohesion>(c, v, w);
+}
+
+/// One contact update of the sweep kernel: the exact local solve with the other contacts
+/// frozen, then the bodies' velocities.
+template <unsigned Code, bool Measure>
+inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict w,
+                           const Vec2* __restrict im, const Real* __restrict ii, Real relaxation,
+                           SweepMeasures& m) {
+  constexpr bool Rolling = (Code & kRolling) != 0;
+  const Index i = c.i, j = c.j;
+  const Vec2 t = perp_cw(c.n);
+  laws::LocalImpulse r = local_impulse<Code>(c, v, w);
   if (relaxation != 1.0) {
     r.n = (1 - relaxation) * c.rn + relaxation * r.n;
     r.t = (1 - relaxation) * c.rt + relaxation * r.t;
@@ -114,25 +164,21 @@ inline void update_contact(ContactSolve& c, Vec2* __restrict v, Real* __restrict
   }
 }
 
-/// The kernel's template code: one bit per feature (KernelFeatures).
-enum KernelBit : unsigned { kRolling = 1u << 0, kCohesion = 1u << 1, kCoupled = 1u << 2 };
-constexpr unsigned kKernelBits = 3;
-
-constexpr unsigned kernel_code(const KernelFeatures& f) {
-  return (f.rolling ? kRolling : 0u) | (f.cohesion ? kCohesion : 0u) | (f.coupled ? kCoupled : 0u);
+/// The template code of a solve's kernel: the scene's features (the law parts its pair laws
+/// use, laws/registry.hpp, and the walls), or the all-features kernel when forced.
+constexpr unsigned kernel_code(const NlgsSettings& s, const KernelFeatures& f) {
+  if (s.force_full_kernel) return kRolling | kCohesion | kCoupled | kGeneral;
+  return (f.rolling ? kRolling : 0u) | (f.cohesion ? kCohesion : 0u) |
+         (f.coupled || f.impacts ? kCoupled : 0u);
 }
 
-/// The sweep kernel. The template code is the scene's features (the law parts its pair laws
-/// use, laws/registry.hpp, and the walls), so that a frictional, non-cohesive scene runs the
-/// shortest loop (no rolling row, no adhesion loads). Contacts are taken in the order of
+/// The sweep kernel of template code `Code`, so that a frictional, non-cohesive scene runs
+/// the shortest loop (no rolling row, no adhesion loads). Contacts are taken in the order of
 /// `order` (Nlgs::schedule: the list order's Gauss-Seidel sweep, with independent neighbours
 /// swapped so the core can overlap consecutive updates), or in list order when it is null.
 template <unsigned Code, bool Measure>
 SweepMeasures sweep_kernel(std::vector<ContactSolve>& contacts, SolverBodies& bodies,
                            const std::uint32_t* order, Real relaxation) {
-  constexpr bool Rolling = (Code & kRolling) != 0;
-  constexpr bool Cohesion = (Code & kCohesion) != 0;
-  constexpr bool Coupled = (Code & kCoupled) != 0;
   SweepMeasures m;
   Vec2* __restrict v = bodies.v.data();
   Real* __restrict w = bodies.w.data();
@@ -142,10 +188,10 @@ SweepMeasures sweep_kernel(std::vector<ContactSolve>& contacts, SolverBodies& bo
   const std::size_t n = contacts.size();
   if (order) {
     for (std::size_t k = 0; k < n; ++k)
-      update_contact<Rolling, Cohesion, Coupled, Measure>(c[order[k]], v, w, im, ii, relaxation, m);
+      update_contact<Code, Measure>(c[order[k]], v, w, im, ii, relaxation, m);
   } else {
     for (std::size_t k = 0; k < n; ++k)
-      update_contact<Rolling, Cohesion, Coupled, Measure>(c[k], v, w, im, ii, relaxation, m);
+      update_contact<Code, Measure>(c[k], v, w, im, ii, relaxation, m);
   }
   return m;
 }
@@ -154,7 +200,7 @@ using KernelFn = SweepMeasures (*)(std::vector<ContactSolve>&, SolverBodies&, co
                                    Real);
 
 /// Every combination of features, instantiated from the feature bits: entry `code` is the
-/// kernel of kernel_code(f) == code.
+/// kernel of template code `code`.
 template <bool Measure, unsigned... Code>
 constexpr std::array<KernelFn, sizeof...(Code)> kernel_table(
     std::integer_sequence<unsigned, Code...>) {
@@ -162,18 +208,28 @@ constexpr std::array<KernelFn, sizeof...(Code)> kernel_table(
 }
 
 template <bool Measure>
-KernelFn pick_kernel(const KernelFeatures& f) {
+KernelFn pick_kernel(unsigned code) {
   // One dispatch per sweep.
   static constexpr auto table =
       kernel_table<Measure>(std::make_integer_sequence<unsigned, 1u << kKernelBits>{});
-  return table[kernel_code(f)];
+  return table[code];
 }
 
-KernelFeatures effective(const NlgsSettings& s, const KernelFeatures& f) {
-  // The impact switch is in the full kernel's local solve only (restitution is not a
-  // feature of the thesis's scenes: they keep the specialised kernels).
-  if (s.force_full_kernel || f.impacts) return KernelFeatures{true, true, true, f.impacts};
-  return f;
+/// The residual's sums over the contacts with the local solution of template code `Code`:
+/// the sweep's own arithmetic (so that a converged sweep's iterate has zero residual to
+/// round-off of the same operations).
+template <unsigned Code>
+void residual_pass(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+                   double& num, double& den) {
+  constexpr bool Rolling = (Code & kRolling) != 0;
+  const Vec2* v = bodies.v.data();
+  const Real* w = bodies.w.data();
+  for (const ContactSolve& c : contacts) {
+    const laws::LocalImpulse r = local_impulse<Code>(c, v, w);
+    const Real dn = r.n - c.rn, dtt = r.t - c.rt, ds = (Rolling ? r.s : 0.0) - c.rs;
+    num += w_norm2(c, dn, dtt, ds);
+    den += w_norm2(c, c.rn, c.rt, c.rs);
+  }
 }
 
 }  // namespace
@@ -186,12 +242,13 @@ Nlgs::Nlgs(NlgsSettings settings, KernelFeatures features)
 }
 
 std::string Nlgs::kernel_name() const {
-  const KernelFeatures f = effective(settings_, features_);
-  if (f.rolling && f.cohesion && f.coupled) return f.impacts ? "full+impacts" : "full";
+  const KernelFeatures& f = features_;
+  if (settings_.force_full_kernel) return f.impacts ? "full+impacts" : "full";
   std::string name = "frictional";
   if (f.rolling) name += "+rolling";
   if (f.cohesion) name += "+cohesion";
   if (f.coupled) name += "+coupled";
+  if (f.impacts) name += "+impacts";
   return name;
 }
 
@@ -252,40 +309,26 @@ void Nlgs::schedule(const std::vector<ContactSolve>& contacts, const SolverBodie
 }
 
 Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies) {
-  return pick_kernel<false>(effective(settings_, features_))(contacts, bodies, nullptr,
-                                                             settings_.relaxation)
+  return pick_kernel<false>(kernel_code(settings_, features_))(contacts, bodies, nullptr,
+                                                               settings_.relaxation)
       .sum_n;
 }
 
 Real Nlgs::sweep(std::vector<ContactSolve>& contacts, SolverBodies& bodies,
                  const std::vector<std::uint32_t>& order) {
   TALUS_REQUIRE(order.size() == contacts.size(), "NLGS sweep order of another contact list");
-  return pick_kernel<false>(effective(settings_, features_))(contacts, bodies, order.data(),
-                                                             settings_.relaxation)
+  return pick_kernel<false>(kernel_code(settings_, features_))(contacts, bodies, order.data(),
+                                                               settings_.relaxation)
       .sum_n;
 }
 
 namespace {
 
-/// The exact local solution r* of contact c with the others frozen (the residual's).
+/// The exact local solution r* of contact c with the others frozen, as the sweep computes it
+/// (the fast form, or the general solve for the contacts that need it), with the adhesion.
 laws::LocalImpulse local_solution(const ContactSolve& c, const SolverBodies& bodies, bool roll) {
-  const Vec2 t = perp_cw(c.n);
-  const Vec2 dv = bodies.v[c.i] - bodies.v[c.j];
-  laws::LocalProblem p;
-  p.wnn = c.wnn;
-  p.wnt = c.wnt;
-  p.wtt = c.wtt;
-  p.wtr = c.wtr;
-  p.wrr = c.wrr;
-  p.un = dv.dot(c.n) - c.wnn * c.rn - c.wnt * c.rt + c.shift_n;
-  p.ut = dv.dot(t) + c.ri * bodies.w[c.i] + c.rj * bodies.w[c.j] - c.wtt * c.rt - c.wnt * c.rn -
-         c.wtr * c.rs + c.shift_t;
-  p.ur = bodies.w[c.i] - bodies.w[c.j] - c.wtr * c.rt - c.wrr * c.rs + c.shift_r;
-  p.mu = c.mu;
-  p.mu_r_l = c.mu_r_l;
-  p.na = c.na;
-  p.open_shift = c.open_shift;
-  return laws::solve_local(p, roll);
+  return roll ? local_impulse<kRolling | kCohesion | kCoupled>(c, bodies.v.data(), bodies.w.data())
+              : local_impulse<kCohesion | kCoupled>(c, bodies.v.data(), bodies.w.data());
 }
 
 }  // namespace
@@ -294,15 +337,14 @@ void Nlgs::residual_sums(const std::vector<ContactSolve>& contacts, const Solver
                          bool rolling, double& num, double& den) {
   // Natural-map residual in the local W-norm: for each contact, the exact local solution
   // r* with the other contacts frozen; the residual is zero exactly when r = r* everywhere.
+  // The sweep's arithmetic (local_impulse), with the adhesion and the per-contact choice of
+  // the general solve: one pass specialised to rolling or not.
   num = 0;
   den = 0;
-  for (const ContactSolve& c : contacts) {
-    const bool roll = rolling && c.mu_r_l > 0;
-    const laws::LocalImpulse r = local_solution(c, bodies, roll);
-    const Real dn = r.n - c.rn, dtt = r.t - c.rt, ds = (roll ? r.s : 0.0) - c.rs;
-    num += w_norm2(c, dn, dtt, ds);
-    den += w_norm2(c, c.rn, c.rt, c.rs);
-  }
+  if (rolling)
+    residual_pass<kRolling | kCohesion | kCoupled>(contacts, bodies, num, den);
+  else
+    residual_pass<kCohesion | kCoupled>(contacts, bodies, num, den);
 }
 
 void Nlgs::lmgc90_sums(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
@@ -371,9 +413,10 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     std::shuffle(perm.begin(), perm.end(), rng);
     list.permute(perm);
   }
-  const KernelFeatures f = effective(settings_, features_);
-  const KernelFn plain = pick_kernel<false>(f);
-  const KernelFn measured = pick_kernel<true>(f);
+  const unsigned code = kernel_code(settings_, features_);
+  const KernelFn plain = pick_kernel<false>(code);
+  const KernelFn measured = pick_kernel<true>(code);
+  const bool rolling = (code & kRolling) != 0;
   // Sums over all ranks (identity in a serial run), so that every rank takes the same
   // decisions from the same global numbers: ratios are formed after the reduction.
   auto reduce = [&](double* v, int n) {
@@ -415,7 +458,7 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
   int residual_at = 0;       // the sweep whose residual report.residual holds (0: none)
   auto residual_now = [&](int s, bool& at_floor) {
     double sums[2];
-    residual_sums(contacts, bodies, f.rolling, sums[0], sums[1]);
+    residual_sums(contacts, bodies, rolling, sums[0], sums[1]);
     reduce(sums, 2);
     residual_at = s;
     at_floor = sums[0] <= floor_energy;
@@ -473,7 +516,7 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
         break;
       case Criterion::lmgc90: {
         Lmgc90Sums ls;
-        lmgc90_sums(contacts, bodies, f.rolling, ls);
+        lmgc90_sums(contacts, bodies, rolling, ls);
         double sum[7] = {ls.n, ls.wrwr, ls.dvdv, ls.dvdvrr, ls.wrr, ls.dvor, ls.change};
         double mx[2] = {ls.max_dvdv, ls.max_dvdvrr};
         reduce(sum, 7);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "talus/core/log.hpp"
+#include "talus/solver/delassus.hpp"
 #include "talus/solver/nlgs.hpp"
 #include "talus/solver/simulation.hpp"
 
@@ -319,6 +320,75 @@ TEST(Nlgs, SpecialisedAndFullKernelsAgreeWithRollingAndCohesion) {
   for (std::size_t k = 0; k < c1.size(); ++k)
     diff = std::max(diff, std::abs(c1.solve()[k].rn - c3.solve()[k].rn));
   EXPECT_GT(diff, 0.0);
+}
+
+// A scene with a dynamic wall of unequal axis masses takes the fast local solve for every
+// contact whose block is uncoupled (W_nt = 0) and the general one for the others, chosen per
+// contact: the same solution and the same iterates (to round-off) as the all-features kernel,
+// which takes the general solve everywhere. Bodies with unequal axis masses here are some of
+// the disks, so that many contacts at all angles are coupled.
+TEST(Nlgs, CoupledContactsTakeTheGeneralSolveOneByOne) {
+  talus::contacts::PairLaw law = frictional_law();
+  law.rolling_friction = 0.1;
+  law.bond_strength = 5e3;
+  Problem p = settled_problem(120, law, 60, 4);
+  const Index n_heavy = 40;  // the first disks: twice the mass along y
+  for (Index k = 0; k < n_heavy; ++k) p.bodies.inv_mass[k].y() *= 0.5;
+  int coupled = 0, uncoupled = 0, axis_wall = 0;
+  for (auto& c : p.contacts.solve()) {
+    talus::solver::set_delassus_block(c, p.bodies.inv_mass[c.i], p.bodies.inv_mass[c.j],
+                                      p.bodies.inv_inertia[c.i], p.bodies.inv_inertia[c.j]);
+    if (c.wnt != 0) {
+      ++coupled;
+    } else {
+      ++uncoupled;
+      // A heavy disk on the floor or a side wall: normal along an axis, W_nt = 0 exactly.
+      axis_wall += c.i < n_heavy && c.j >= static_cast<Index>(p.bodies.size()) - 3;
+    }
+  }
+  ASSERT_GT(coupled, 40);
+  ASSERT_GT(uncoupled, 100);
+  EXPECT_GT(axis_wall, 0);
+  p.features.coupled = true;
+  EXPECT_EQ(Nlgs(NlgsSettings{}, p.features).kernel_name(), "frictional+rolling+cohesion+coupled");
+  NlgsSettings s = tight(Criterion::residual, 1e-7);
+  ContactList c1, c2;
+  SolverBodies b1, b2;
+  const SolveReport r1 = solve_copy(p, s, c1, b1);
+  s.force_full_kernel = true;
+  const SolveReport r2 = solve_copy(p, s, c2, b2);
+  EXPECT_TRUE(r1.converged);
+  EXPECT_TRUE(r2.converged);
+  expect_same_solution(c1, b1, c2, b2, 1e-6);
+  ContactList d1 = p.contacts, d2 = p.contacts;
+  SolverBodies e1 = p.bodies, e2 = p.bodies;
+  Nlgs spec(tight(), p.features);
+  NlgsSettings fs = tight();
+  fs.force_full_kernel = true;
+  Nlgs full(fs, p.features);
+  for (int k = 0; k < 10; ++k) {
+    const Real s1 = spec.sweep(d1.solve(), e1);
+    const Real s2 = full.sweep(d2.solve(), e2);
+    EXPECT_NEAR(s1, s2, 1e-12 * std::abs(s1)) << "sweep " << k;
+  }
+  expect_same_solution(d1, e1, d2, e2, 1e-12);
+  // The residual of the dispatching kernel's iterate, with the general solve's value.
+  EXPECT_NEAR(Nlgs::residual(d1.solve(), e1, true), Nlgs::residual(d2.solve(), e2, true),
+              1e-9 * Nlgs::residual(d2.solve(), e2, true));
+  // Treating the coupled contacts as uncoupled (the fast form ignores W_nt) is not the same
+  // solution: the per-contact choice matters.
+  Problem q = p;
+  q.features.coupled = false;
+  ContactList c3;
+  SolverBodies b3;
+  talus::log::Level old = talus::log::level();
+  talus::log::set_level(talus::log::Level::quiet);
+  solve_copy(q, tight(Criterion::sum_n, 1e-10), c3, b3);
+  talus::log::set_level(old);
+  Real diff = 0;
+  for (std::size_t k = 0; k < c1.size(); ++k)
+    diff = std::max(diff, std::abs(c1.solve()[k].rt - c3.solve()[k].rt));
+  EXPECT_GT(diff, 1e-6 * std::abs(c1.solve()[0].rn) + 1e-12);
 }
 
 TEST(Nlgs, ConvergenceMeasuresGoToZero) {

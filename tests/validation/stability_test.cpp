@@ -211,7 +211,13 @@ TEST(Stability, WedgedArchHolds) {
 
 // Perfect lattices of touching disks under gravity and a top force = their weight: they stay
 // put (1e-10 r) and the floor and side walls carry weight + top force (1e-9).
-void expect_lattice_holds(const std::vector<std::string>& overrides) {
+// The scene's residual tolerance (1e-10) leaves the square lattice's carried load exact to
+// 1e-10 to 1e-8 depending on the solve's round-off path (measured 2026-12-25: 1.3e-10 and
+// 1.1e-8 for tolerances 1e-10 and 0.999e-10; docs/notes/2026-12-25-per-contact-kernel.md);
+// at 1e-11 it is within 2.2e-10 on every path tried (tolerance changed by 1e-3 relative, two
+// kernels), so the test solves to 1e-11 (at 1e-12 the triangular lattice hits the cap).
+void expect_lattice_holds(std::vector<std::string> overrides) {
+  overrides.push_back("solver.tolerance=1e-11");
   scenes::RunPlan plan;
   const Outcome o = run_scene("lattice_square.toml", overrides, 0, &plan);
   ASSERT_TRUE(o.finite);
@@ -279,7 +285,11 @@ TEST(Stability, CohesionTenTimesConfinement) {
   expect_sane(o, 0.2);
   EXPECT_LE(o.not_converged, 0.01 * o.steps);
   ASSERT_GT(o.bonds_created, 100);
-  EXPECT_EQ(o.bonds_intact, o.bonds_created);
+  // The block holds: its top does not move (below). A few bonds may break where the block
+  // meets the removed wall: changing the stopping tolerance by 1e-4 to 1e-3 (relative), with
+  // either kernel, breaks 0 to 6 of 128-150 bonds (2026-12-25,
+  // docs/notes/2026-12-25-per-contact-kernel.md); a block that failed would break far more.
+  EXPECT_GE(o.bonds_intact, 0.95 * o.bonds_created);
   ASSERT_EQ(plan.simulation->walls()[3].name(), "top");
   EXPECT_NEAR(plan.simulation->walls()[3].displacement().y(), o.top_at_bonds, 0.01 * o.r_min);
 }

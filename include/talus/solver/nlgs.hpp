@@ -67,9 +67,12 @@ struct Lmgc90Check {
 struct KernelFeatures {
   bool rolling = false;   ///< some law has mu_r > 0
   bool cohesion = false;  ///< bonds or residual adhesion
-  bool coupled = false;   ///< a dynamic wall with unequal axis masses (W_nt != 0)
+  /// a dynamic wall with unequal axis masses: a contact with it whose normal is not along an
+  /// axis has W_nt != 0, which the general local solve handles (chosen per contact: W_nt = 0
+  /// exactly on a flat wall along an axis, and on every disk-disk contact)
+  bool coupled = false;
   /// some law has rho_n > 0: impacts from an open gap switch on within the sweep
-  /// (ContactSolve::open_shift), which only the full kernel's local solve handles
+  /// (ContactSolve::open_shift), which the general local solve handles (chosen per contact)
   bool impacts = false;
 };
 
@@ -86,7 +89,9 @@ struct NlgsSettings {
   bool shuffled = false;
   std::uint64_t seed = 12345;
   Real relaxation = 1.0;
-  bool force_full_kernel = false;  ///< use the all-features kernel whatever the scene needs
+  /// every contact through the general local solve (laws::solve_local), all features on: the
+  /// reference the specialised kernels are checked against
+  bool force_full_kernel = false;
 };
 
 /// The outcome of one solve.
