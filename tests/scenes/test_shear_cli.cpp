@@ -394,3 +394,47 @@ TEST(ShearCli, WindowedCoordinationDoesNotDependOnTheTimeStep) {
   EXPECT_LT(z_step, 0.97) << r.output;
   fs::remove_all(dir);
 }
+
+TEST(ShearCli, FloatingParticlesAreFewAtLowFrictionAndMostAtHigh) {
+  // Thesis section 4.3.3 (issue 14, part 5): in medium S1 (mu_s 0.4, mu_r 0) "almost all
+  // particles belong to the load-bearing skeleton"; in S2 (mu_s 0.7, mu_r 0.5) "most are
+  // floating" and the skeleton is thin columns, so its compacity nu' is far lower. One
+  // 300-disk sample of input/shear_small.toml sheared to gamma = 0.3 in each medium, contact
+  // snapshots every 0.2 s with the scene's 5 ms force windows, the skeleton of talus analyse.
+  // Measured 2026-12-25: floating 0.21 and 0.60, nu' 0.72 and 0.40 (the 600-disk scene, two
+  // samples, gamma 0.4-1: 0.26-0.27 and 0.66-0.74; docs/notes/2026-12-25-shear-floating-s1-s2.md).
+  const fs::path dir = talus_test::scratch("scli", "s1s2");
+  const std::string scene = std::string(TALUS_SOURCE_DIR) + "/input/shear_small.toml";
+  const std::string sample = " --set sample.count=300 --set sample.width=15 --set sample.file=" +
+                             (dir / "s300.sample.h5").string() + " --set output.progress_seconds=0";
+  Result r = shell(kTalus + " prepare " + scene + sample);
+  ASSERT_EQ(r.status, 0) << r.output;
+  double floating[2] = {0, 0}, nu[2] = {0, 0}, z[2] = {0, 0};
+  const char* media[2][3] = {{"S1", "0.4", "0"}, {"S2", "0.7", "0.5"}};
+  for (int m = 0; m < 2; ++m) {
+    const fs::path out = dir / media[m][0];
+    r = shell(kTalus + " run " + scene + sample + " --set laws.0.friction=" + media[m][1] +
+              " --set laws.0.rolling_friction=" + media[m][2] +
+              " --set shear.gamma=0.3 --set output.frame_every=400 --set output.contacts_every=400"
+              " -o " +
+              out.string());
+    ASSERT_EQ(r.status, 0) << r.output;
+    r = shell(kTalus + " analyse " + (out / "shear_small.h5").string() + " --frames all");
+    ASSERT_EQ(r.status, 0) << r.output;
+    r = shell(std::string(TALUS_PYTHON) + " " + TALUS_SOURCE_DIR +
+              "/tests/scenes/skeleton_means.py " + (out / "shear_small.h5").string());
+    ASSERT_EQ(r.status, 0) << r.output;
+    int snapshots = 0;
+    ASSERT_EQ(std::sscanf(r.output.c_str(), "floating %lf nu_skeleton %lf z %lf snapshots %d",
+                          &floating[m], &nu[m], &z[m], &snapshots),
+              4)
+        << r.output;
+    EXPECT_GE(snapshots, 10) << r.output;
+  }
+  EXPECT_LT(floating[0], 0.35) << "S1";
+  EXPECT_GT(floating[1], 0.5) << "S2";
+  EXPECT_GT(floating[1] - floating[0], 0.25);
+  EXPECT_LT(nu[1], nu[0] - 0.2);
+  EXPECT_LT(z[1], z[0]);
+  fs::remove_all(dir);
+}
