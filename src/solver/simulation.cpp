@@ -275,8 +275,10 @@ void Simulation::update_contacts() {
   info.reserve(pairs_.size() + wall_pairs_.size());
 
   auto add = [&](Index i, Index j_body, Index wall, Index piece, const Geometry& g) {
-    ContactInfo& ci = info.emplace_back();
-    ContactSolve& cs = solve.emplace_back();
+    // Filled on the stack, then appended: value-initialising the records in place cost more
+    // than the copy (a string store into lines the list has not touched for a step).
+    ContactInfo ci;
+    ContactSolve cs;
     const Index di = i;
     ci.wall = wall;
     ci.piece = piece;
@@ -313,6 +315,8 @@ void Simulation::update_contacts() {
       ci.window_rt = prev.info()[p].window_rt;
       ci.window_rs = prev.info()[p].window_rs;
     }
+    info.push_back(ci);
+    solve.push_back(cs);
   };
 
   const Index n_owned = disks_.n_local();
@@ -585,7 +589,19 @@ const StepReport& Simulation::step() {
       // A line is one-sided: the signed distance along its normal.
       gap = (w.shape() == bodies::Wall::Shape::line ? d.dot(w.line_normal()) : d.norm()) - c.ri;
     } else {
-      gap = min_image(box_, disks_.position()[c.i] - disks_.position()[c.j]).norm() - c.ri - c.rj;
+      // Only an overlap can raise the maximum, which starts at 0: the root is taken for the
+      // pairs nearer than their radii' sum (with a margin over the squares' rounding), the
+      // others' gap is positive. The same maximum, a root for about half the contacts.
+      // (In scalars: min_image's write of one lane of a vector it then reads whole stalled
+      // the store forwarding, a fifth of the step outside the solve.)
+      const Vec2& xi = disks_.position()[c.i];
+      const Vec2& xj = disks_.position()[c.j];
+      Real dx = xi.x() - xj.x();
+      const Real dy = xi.y() - xj.y();
+      if (box_.periodic()) dx = detection::minimum_image_x(dx, box_.length());
+      const Real d2 = dx * dx + dy * dy, reach = c.ri + c.rj;
+      if (!(d2 < reach * reach * (1 + 1e-12))) continue;
+      gap = std::sqrt(d2) - c.ri - c.rj;
     }
     max_pen = std::max(max_pen, -gap);
   }
