@@ -205,11 +205,16 @@ void Decomposition::migrate(solver::Simulation& sim, bool general) {
     MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPI_INT, MPI_MAX, comm_);
     general = any != 0;
   }
-  // Contacts travel with their disk i.
-  std::vector<std::vector<std::size_t>> contacts_of(n);
-  for (std::size_t c = 0; c < list.size(); ++c) {
-    const Index i = list.solve()[c].i;
-    if (i >= 0 && i < n) contacts_of[i].push_back(c);
+  // Contacts travel with their disk i. Most steps no disk leaves: then neither the contacts'
+  // owners nor a new list are needed (they were a twelfth of a one-sweep step's work).
+  bool leaving = false;
+  for (Index k = 0; k < n && !leaving; ++k) leaving = dest[k] != rank_;
+  std::vector<std::vector<std::size_t>> contacts_of(leaving ? n : 0);
+  if (leaving) {
+    for (std::size_t c = 0; c < list.size(); ++c) {
+      const Index i = list.solve()[c].i;
+      if (i >= 0 && i < n) contacts_of[i].push_back(c);
+    }
   }
   const int n_dest = general ? size_ : static_cast<int>(neighbours_.size());
   auto slot = [&](int r) -> int {
@@ -219,8 +224,8 @@ void Decomposition::migrate(solver::Simulation& sim, bool general) {
   };
   std::vector<std::vector<double>> disk_out(n_dest), contact_out(n_dest);
   std::vector<char> keep(n, 1);
-  std::vector<char> keep_contact(list.size(), 1);
-  for (Index k = 0; k < n; ++k) {
+  std::vector<char> keep_contact(leaving ? list.size() : 0, 1);
+  for (Index k = 0; leaving && k < n; ++k) {
     if (dest[k] == rank_) continue;
     keep[k] = 0;
     const int s = slot(dest[k]);
@@ -263,9 +268,13 @@ void Decomposition::migrate(solver::Simulation& sim, bool general) {
     in = parallel::exchange(neighbours_, out, comm_, 7202);
   }
 
-  // Keep what stays, add what arrived.
+  // Keep what stays, add what arrived (nothing to do when nothing left or arrived: the owned
+  // disks and the list stand as they are, in the same order).
+  bool arriving = false;
+  for (const auto& buf : in) arriving = arriving || buf.size() > 1;
+  if (!leaving && !arriving) return;
   d.keep_owned(keep);
-  {
+  if (leaving) {
     contacts::ContactList kept;
     for (std::size_t c = 0; c < list.size(); ++c) {
       if (!keep_contact[c]) continue;
