@@ -276,7 +276,7 @@ void Simulation::update_contacts() {
 
   auto add = [&](Index i, Index j_body, Index wall, Index piece, const Geometry& g) {
     // Filled on the stack, then appended: value-initialising the records in place cost more
-    // than the copy (a string store into lines the list has not touched for a step).
+    // than the copy (a `rep stos` into lines the list has not touched for a step).
     ContactInfo ci;
     ContactSolve cs;
     const Index di = i;

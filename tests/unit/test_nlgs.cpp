@@ -174,6 +174,24 @@ void expect_same_solution(const ContactList& a, const SolverBodies& ba, const Co
   }
 }
 
+/// Ten sweeps of the scene's kernel and of the all-features kernel from the same start: the
+/// same iterates to round-off. The two final iterates are left in d1, e1 and d2, e2.
+void expect_same_iterates_as_full(const Problem& p, ContactList& d1, SolverBodies& e1,
+                                  ContactList& d2, SolverBodies& e2) {
+  d1 = d2 = p.contacts;
+  e1 = e2 = p.bodies;
+  Nlgs spec(tight(), p.features);
+  NlgsSettings fs = tight();
+  fs.force_full_kernel = true;
+  Nlgs full(fs, p.features);
+  for (int k = 0; k < 10; ++k) {
+    const Real s1 = spec.sweep(d1.solve(), e1);
+    const Real s2 = full.sweep(d2.solve(), e2);
+    EXPECT_NEAR(s1, s2, 1e-12 * std::abs(s1)) << "sweep " << k;
+  }
+  expect_same_solution(d1, e1, d2, e2, 1e-12);
+}
+
 }  // namespace
 
 TEST(Nlgs, ProblemIsDenseAndFrictional) {
@@ -211,18 +229,9 @@ TEST(Nlgs, SpecialisedAndFullKernelsGiveTheSameSolution) {
   EXPECT_TRUE(r2.converged);
   expect_same_solution(c1, b1, c2, b2, 1e-8);
   // Sweep by sweep as well: the same iterates from the same start.
-  ContactList d1 = p.contacts, d2 = p.contacts;
-  SolverBodies e1 = p.bodies, e2 = p.bodies;
-  Nlgs spec(tight(), p.features);
-  NlgsSettings fs = tight();
-  fs.force_full_kernel = true;
-  Nlgs full(fs, p.features);
-  for (int k = 0; k < 10; ++k) {
-    const Real s1 = spec.sweep(d1.solve(), e1);
-    const Real s2 = full.sweep(d2.solve(), e2);
-    EXPECT_NEAR(s1, s2, 1e-12 * std::abs(s1)) << "sweep " << k;
-  }
-  expect_same_solution(d1, e1, d2, e2, 1e-12);
+  ContactList d1, d2;
+  SolverBodies e1, e2;
+  expect_same_iterates_as_full(p, d1, e1, d2, e2);
 }
 
 // The sweep's schedule swaps only updates on disjoint moving bodies: a permutation that keeps
@@ -360,18 +369,9 @@ TEST(Nlgs, CoupledContactsTakeTheGeneralSolveOneByOne) {
   EXPECT_TRUE(r1.converged);
   EXPECT_TRUE(r2.converged);
   expect_same_solution(c1, b1, c2, b2, 1e-6);
-  ContactList d1 = p.contacts, d2 = p.contacts;
-  SolverBodies e1 = p.bodies, e2 = p.bodies;
-  Nlgs spec(tight(), p.features);
-  NlgsSettings fs = tight();
-  fs.force_full_kernel = true;
-  Nlgs full(fs, p.features);
-  for (int k = 0; k < 10; ++k) {
-    const Real s1 = spec.sweep(d1.solve(), e1);
-    const Real s2 = full.sweep(d2.solve(), e2);
-    EXPECT_NEAR(s1, s2, 1e-12 * std::abs(s1)) << "sweep " << k;
-  }
-  expect_same_solution(d1, e1, d2, e2, 1e-12);
+  ContactList d1, d2;
+  SolverBodies e1, e2;
+  expect_same_iterates_as_full(p, d1, e1, d2, e2);
   // The residual of the dispatching kernel's iterate, with the general solve's value.
   EXPECT_NEAR(Nlgs::residual(d1.solve(), e1, true), Nlgs::residual(d2.solve(), e2, true),
               1e-9 * Nlgs::residual(d2.solve(), e2, true));
