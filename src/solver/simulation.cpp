@@ -231,15 +231,12 @@ void Simulation::update_contacts() {
   if (coupling_) coupling_->max(&v_max, 1);
   const Real alert = std::max(detection_distance_for(v_max), min_detection_);
   detection_distance_ = alert;
-  // A parallel run's ghosts are exchanged every step (their local indices change): there the
-  // cell list detects every step; a serial run reuses its candidates (the same pairs).
-  if (coupling_) {
-    cells_.find_pairs(disks_, n_disks, box_, alert, pairs_);
-    cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_);
-  } else {
-    verlet_.find_pairs(cells_, disks_, n_disks, box_, alert, pairs_);
-    cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_, verlet_.moved());
-  }
+  // The candidates are reused while the same disks (owned, then ghosts) sit at the same local
+  // indices and none has moved far enough (VerletPairs checks both): in a parallel run the
+  // ghosts are exchanged every step, in the same order while the same disks are in the ghost
+  // layer, so the reuse holds between changes of that layer or of the owners. The same pairs.
+  verlet_.find_pairs(cells_, disks_, n_disks, box_, alert, pairs_);
+  cells_.find_wall_pairs(disks_, n_disks, walls_, box_, alert, wall_pairs_, verlet_.moved());
 
   // Previous contacts, found by key for the warm start and the bonds. The candidates come in
   // the order of the last step's list but for the contacts that appeared or went, so the

@@ -29,8 +29,9 @@ struct StepSettings {
   Real theta = 0.5;             ///< theta in [0.5, 1]
   Real alert_distance = 0;      ///< m, > 0
   Vec2 gravity = Vec2::Zero();  ///< m/s^2
-  /// m: margin of the reused detection candidates (detection/verlet_pairs.hpp; serial runs
-  /// only, the pairs are the same); 0: a new detection every step.
+  /// m: margin of the reused detection candidates (detection/verlet_pairs.hpp; in a parallel
+  /// run while the ghost layer holds the same disks; the pairs are the same); 0: a new
+  /// detection every step.
   Real detection_skin = 0;
 };
 
