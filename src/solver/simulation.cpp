@@ -39,9 +39,11 @@ KernelFeatures features_of(const contacts::LawTable& laws, const std::vector<bod
 
 /// box.minimum_image(d), the same value without a call to std::round for a difference that is
 /// already the nearest image (see detection::minimum_image_x).
-inline Vec2 min_image(const geometry::PeriodicBox& box, Vec2 d) {
-  if (box.periodic()) d.x() = detection::minimum_image_x(d.x(), box.length());
-  return d;
+/// Built from scalars: writing one lane of the vector and then reading it whole stalled the
+/// store forwarding (a fifth of the step outside the solve in the end-of-step overlap loop).
+inline Vec2 min_image(const geometry::PeriodicBox& box, const Vec2& d) {
+  const Real dx = box.periodic() ? detection::minimum_image_x(d.x(), box.length()) : d.x();
+  return Vec2(dx, d.y());
 }
 
 /// Position of disk j's image nearest to disk i: x_i - branch.
@@ -589,14 +591,9 @@ const StepReport& Simulation::step() {
       // Only an overlap can raise the maximum, which starts at 0: the root is taken for the
       // pairs nearer than their radii' sum (with a margin over the squares' rounding), the
       // others' gap is positive. The same maximum, a root for about half the contacts.
-      // (In scalars: min_image's write of one lane of a vector it then reads whole stalled
-      // the store forwarding, a fifth of the step outside the solve.)
-      const Vec2& xi = disks_.position()[c.i];
-      const Vec2& xj = disks_.position()[c.j];
-      Real dx = xi.x() - xj.x();
-      const Real dy = xi.y() - xj.y();
-      if (box_.periodic()) dx = detection::minimum_image_x(dx, box_.length());
-      const Real d2 = dx * dx + dy * dy, reach = c.ri + c.rj;
+      const Real d2 =
+          min_image(box_, disks_.position()[c.i] - disks_.position()[c.j]).squaredNorm();
+      const Real reach = c.ri + c.rj;
       if (!(d2 < reach * reach * (1 + 1e-12))) continue;
       gap = std::sqrt(d2) - c.ri - c.rj;
     }
