@@ -265,6 +265,16 @@ if(TALUS_INSTALL)
 endif()
 
 # ---- tests and benchmarks -------------------------------------------------------------------
+# The MPI traffic counter (tools/mpi_traffic.c): a PMPI library to preload into a run, which
+# writes each rank's MPI calls, bytes and seconds (tools/comm_model.py, docs/performance.md).
+if(TALUS_BUILD_BENCHMARKS)
+  add_library(talus_mpi_traffic MODULE tools/mpi_traffic.c)
+  target_link_libraries(talus_mpi_traffic PRIVATE MPI::MPI_C talus_warnings)
+  set_target_properties(talus_mpi_traffic PROPERTIES PREFIX "lib" C_STANDARD 11)
+  # Preloaded into other programs: never instrumented (a sanitizer runtime must come first).
+  target_compile_options(talus_mpi_traffic PRIVATE -fno-sanitize=all)
+  target_link_options(talus_mpi_traffic PRIVATE -fno-sanitize=all)
+endif()
 if(TALUS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

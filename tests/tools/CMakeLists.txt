@@ -92,3 +92,11 @@ set_tests_properties(tools.accelerogram PROPERTIES LABELS tools TIMEOUT 300)
 add_test(NAME tools.toe_stability
          COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_toe_stability.py)
 set_tests_properties(tools.toe_stability PROPERTIES LABELS tools TIMEOUT 300)
+# The MPI traffic counter (tools/mpi_traffic.c, preloaded into a 2-rank run) and the
+# communication model (tools/comm_model.py) on synthetic measurements.
+if(TARGET talus_mpi_traffic)
+  add_test(NAME tools.comm_model
+           COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/test_comm_model.py
+                   --talus $<TARGET_FILE:talus> --lib $<TARGET_FILE:talus_mpi_traffic>)
+  set_tests_properties(tools.comm_model PROPERTIES LABELS "tools;mpi" TIMEOUT 300)
+endif()
