@@ -38,6 +38,8 @@ using protocols::read_scene;
 
 namespace {
 
+/// Steps between the ranks' agreements on signals and time-due checkpoints (run_scene).
+constexpr std::int64_t kPollSteps = 10;
 std::atomic<int> g_stop_signal{0};
 std::atomic<int> g_checkpoint_signal{0};
 extern "C" void on_stop_signal(int sig) {
@@ -523,12 +525,21 @@ int run_scene(const RunOptions& options, parallel::Comm comm) {
         log::info(os.str());
       }
       // A signal may reach one rank only (mpirun, a scheduler): every rank stops, or
-      // checkpoints, together; so does a checkpoint that one rank's clock says is due.
+      // checkpoints, together; so does a checkpoint that one rank's clock says is due. In a
+      // parallel run the ranks agree on these every kPollSteps steps (a collective per step
+      // costs more than the step's own reductions at scale), at a checkpoint step and at the
+      // last; a signal is acted on within kPollSteps steps.
+      const bool step_due = options.checkpoint_steps > 0 && k % options.checkpoint_steps == 0;
       const bool due =
-          !last && ((options.checkpoint_steps > 0 && k % options.checkpoint_steps == 0) ||
-                    (checkpoint_seconds > 0 && elapsed - last_checkpoint >= checkpoint_seconds));
+          !last &&
+          (step_due || (checkpoint_seconds > 0 && elapsed - last_checkpoint >= checkpoint_seconds));
       int flags[3] = {g_stop_signal.load(), g_checkpoint_signal.load(), due ? 1 : 0};
-      if (size > 1) parallel::max_in_place(flags, 3, comm);
+      if (size > 1) {
+        if (k % kPollSteps == 0 || step_due || last)
+          parallel::max_in_place(flags, 3, comm);
+        else
+          flags[0] = flags[1] = flags[2] = 0;  // this rank's flags wait for the next poll
+      }
       const int stop_signal = flags[0];
       // (Before a stop's extra frame below: the continued run must not hold it.)
       if (!last && (flags[0] != 0 || flags[1] != 0 || flags[2] != 0))

@@ -131,6 +131,8 @@ Real Decomposition::ghost_reach(const solver::Simulation& sim) {
   }
   for (const auto& w : sim.walls()) m[1] = std::max(m[1], w.velocity().norm());
   max(m, 2);
+  speed_max_ = m[1];
+  speed_max_fresh_ = true;
   const Real detect = sim.detection_distance_for(m[1]);
   return (2 * m[0] + std::max(detect, sim.bond_reach(m[0]))) * (1 + 1e-9);
 }
@@ -179,32 +181,41 @@ void Decomposition::build_ghosts(solver::Simulation& sim) {
   }
 }
 
-void Decomposition::migrate(solver::Simulation& sim, bool general) {
-  bodies::DiskStore& d = sim.disks();
-  contacts::ContactList& list = sim.mutable_contacts();
-  d.clear_ghosts();
+bool Decomposition::find_destinations(const solver::Simulation& sim) {
+  const bodies::DiskStore& d = sim.disks();
   const Index n = d.n_local();
-  std::vector<int> dest(n);
+  dest_.resize(static_cast<std::size_t>(n));
   bool far = false;
   for (Index k = 0; k < n; ++k) {
-    dest[k] = partition_.owner_of(d.position()[k]);
-    if (dest[k] < 0) {
+    dest_[k] = partition_.owner_of(d.position()[k]);
+    if (dest_[k] < 0) {
       std::ostringstream os;
       os << "disk " << d.global_id()[k] << " has no owner (position " << d.position()[k].x() << ", "
          << d.position()[k].y() << ")";
       throw RuntimeError(os.str());
     }
-    if (!general && dest[k] != rank_ &&
-        !std::binary_search(neighbours_.begin(), neighbours_.end(), dest[k]))
+    if (dest_[k] != rank_ && !std::binary_search(neighbours_.begin(), neighbours_.end(), dest_[k]))
       far = true;
   }
-  if (!general) {
-    // A disk that jumped past the neighbours (a very fast disk) needs the general path;
-    // every rank must take the same path.
-    int any = far ? 1 : 0;
-    MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPI_INT, MPI_MAX, comm_);
-    general = any != 0;
+  return far;
+}
+
+void Decomposition::migrate(solver::Simulation& sim, bool general, bool found) {
+  bodies::DiskStore& d = sim.disks();
+  contacts::ContactList& list = sim.mutable_contacts();
+  if (!found) {
+    const bool far = find_destinations(sim);
+    if (!general) {
+      // A disk that jumped past the neighbours (a very fast disk) needs the general path;
+      // every rank must take the same path.
+      int any = far ? 1 : 0;
+      MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPI_INT, MPI_MAX, comm_);
+      general = any != 0;
+    }
   }
+  d.clear_ghosts();
+  const Index n = d.n_local();
+  const std::vector<int>& dest = dest_;
   // Contacts travel with their disk i. Most steps no disk leaves: then neither the contacts'
   // owners nor a new list are needed (they were a twelfth of a one-sweep step's work).
   bool leaving = false;
@@ -309,7 +320,7 @@ void Decomposition::repartition(solver::Simulation& sim, bool initial) {
     }
   }
   partition_ = recursive_bisection(points, weights, comm_);
-  migrate(sim, true);
+  migrate(sim, true, false);
 }
 
 void Decomposition::distribute(solver::Simulation& sim) {
@@ -422,9 +433,74 @@ void Decomposition::build_interface(const solver::Simulation& sim, solver::Solve
       wall_copy_mass_.push_back(sim.walls()[w].mass() / size_);
     }
   }
+  // The reference of the deferred gluing: any value common to all ranks; each gluing sets it
+  // to the mean (the step's first gluing, before its sweeps, does). Reset every step, so that
+  // it never carries state from one step to the next (a restart continues bit-identically).
+  wall_ref_.assign(dynamic_walls_.size(), Vec2::Zero());
 }
 
 void Decomposition::average_interface(solver::SolverBodies& bodies, double& glue) {
+  average_disks(bodies, glue);
+  // Dynamic walls: one copy per rank, glued by a reduction.
+  if (dynamic_walls_.empty()) return;
+  std::vector<double> v(2 * dynamic_walls_.size());
+  for (std::size_t a = 0; a < dynamic_walls_.size(); ++a) {
+    v[2 * a] = bodies.v[dynamic_walls_[a]].x();
+    v[2 * a + 1] = bodies.v[dynamic_walls_[a]].y();
+  }
+  sum(v.data(), static_cast<int>(v.size()));
+  for (std::size_t a = 0; a < dynamic_walls_.size(); ++a) {
+    const Vec2 mean = Vec2(v[2 * a], v[2 * a + 1]) / size_;
+    glue += wall_copy_mass_[a] * (bodies.v[dynamic_walls_[a]] - mean).squaredNorm();
+    bodies.v[dynamic_walls_[a]] = mean;
+    wall_ref_[a] = mean;
+  }
+}
+
+int Decomposition::wall_glue_values() const {
+  return static_cast<int>(kWallGlueValues * dynamic_walls_.size());
+}
+
+void Decomposition::average_interface_deferred(solver::SolverBodies& bodies, double& glue,
+                                               double* walls) {
+  average_disks(bodies, glue);
+  // Per wall: its velocity (summed, the mean is the same sum over size_ as in
+  // average_interface) and its change d from the last glued mean, common to all ranks, with
+  // |d|^2: sum_r |v_r - mean|^2 = sum_r |d_r|^2 - |sum_r d_r|^2 / size_ without the
+  // cancellation of |v|^2 terms.
+  for (std::size_t a = 0; a < dynamic_walls_.size(); ++a) {
+    const Vec2 v = bodies.v[dynamic_walls_[a]];
+    const Vec2 d = v - wall_ref_[a];
+    double* out = walls + kWallGlueValues * a;
+    out[0] = v.x();
+    out[1] = v.y();
+    out[2] = d.x();
+    out[3] = d.y();
+    out[4] = d.squaredNorm();
+  }
+}
+
+double Decomposition::glue_walls(solver::SolverBodies& bodies, const double* summed) {
+  double glue = 0;
+  for (std::size_t a = 0; a < dynamic_walls_.size(); ++a) {
+    const double* in = summed + kWallGlueValues * a;
+    const Vec2 mean = Vec2(in[0], in[1]) / size_;
+    const Vec2 sum_d(in[2], in[3]);
+    glue += wall_copy_mass_[a] * std::max(0.0, in[4] - sum_d.squaredNorm() / size_);
+    bodies.v[dynamic_walls_[a]] = mean;
+    wall_ref_[a] = mean;
+  }
+  return glue;
+}
+
+bool Decomposition::take_speed_max(Real& v_max) {
+  if (!speed_max_fresh_) return false;
+  speed_max_fresh_ = false;
+  v_max = speed_max_;
+  return true;
+}
+
+void Decomposition::average_disks(solver::SolverBodies& bodies, double& glue) {
   const std::size_t nq = neighbours_.size();
   // Copies -> owners: fixed sizes known from the plan.
   // Buffers sized once per step in build_interface; no allocation per sweep.
@@ -524,26 +600,47 @@ void Decomposition::average_interface(solver::SolverBodies& bodies, double& glue
       bodies.v[k] = Vec2(to_copies[q][3 * a], to_copies[q][3 * a + 1]);
       bodies.w[k] = to_copies[q][3 * a + 2];
     }
-
-  // Dynamic walls: one copy per rank, glued by a reduction.
-  if (!dynamic_walls_.empty()) {
-    std::vector<double> v(2 * dynamic_walls_.size());
-    for (std::size_t a = 0; a < dynamic_walls_.size(); ++a) {
-      v[2 * a] = bodies.v[dynamic_walls_[a]].x();
-      v[2 * a + 1] = bodies.v[dynamic_walls_[a]].y();
-    }
-    sum(v.data(), static_cast<int>(v.size()));
-    for (std::size_t a = 0; a < dynamic_walls_.size(); ++a) {
-      const Vec2 mean = Vec2(v[2 * a], v[2 * a + 1]) / size_;
-      glue += wall_copy_mass_[a] * (bodies.v[dynamic_walls_[a]] - mean).squaredNorm();
-      bodies.v[dynamic_walls_[a]] = mean;
-    }
-  }
 }
 
-void Decomposition::end_step(solver::Simulation& sim) {
+namespace {
+
+/// The reduction of Decomposition::sum_and_max: values[0] holds the count of sums (the same
+/// on every rank), the sums follow, then the maxima.
+void sum_then_max(void* in, void* inout, int* len, MPI_Datatype*) {
+  const double* a = static_cast<const double*>(in);
+  double* b = static_cast<double*>(inout);
+  const int n_sum = static_cast<int>(a[0]);
+  for (int k = 1; k <= n_sum; ++k) b[k] += a[k];
+  for (int k = n_sum + 1; k < *len; ++k) b[k] = std::max(b[k], a[k]);
+}
+
+}  // namespace
+
+void Decomposition::sum_and_max(std::vector<double>& values, int n_sum) {
+  static MPI_Op op = MPI_OP_NULL;  // created once, kept to the end of the process
+  if (op == MPI_OP_NULL) MPI_Op_create(&sum_then_max, /*commute=*/1, &op);
+  values.insert(values.begin(), static_cast<double>(n_sum));
+  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, op,
+                comm_);
+  values.erase(values.begin());
+}
+
+void Decomposition::end_step(solver::Simulation& sim, std::vector<double>& sums,
+                             std::vector<double>& maxima) {
   ++steps_;
-  migrate(sim, false);
+  speed_max_fresh_ = false;  // the velocities have changed: the next begin_step finds it anew
+  // One reduction: the simulation's observables and whether a disk jumped past the
+  // neighbours (then every rank migrates by the general path).
+  const bool far = find_destinations(sim);
+  std::vector<double> all;
+  all.reserve(sums.size() + maxima.size() + 2);
+  all.insert(all.end(), sums.begin(), sums.end());
+  all.insert(all.end(), maxima.begin(), maxima.end());
+  all.push_back(far ? 1.0 : 0.0);
+  sum_and_max(all, static_cast<int>(sums.size()));
+  std::copy(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(sums.size()), sums.begin());
+  std::copy(all.begin() + static_cast<std::ptrdiff_t>(sums.size()), all.end() - 1, maxima.begin());
+  migrate(sim, all.back() != 0, true);
   if (steps_ % settings_.check_every == 0) {
     // Load: 1 + contacts per owned disk, the sweep's cost.
     double load = static_cast<double>(sim.disks().n_local()) + 2.0 * sim.contacts().size();

@@ -110,7 +110,7 @@ void ProblemDdm::begin_step(solver::Simulation&) {
 void ProblemDdm::build_interface(const solver::Simulation&, solver::SolverBodies&) {
   throw RuntimeError("ProblemDdm couples the sweeps of a saved problem, not a time step");
 }
-void ProblemDdm::end_step(solver::Simulation&) {
+void ProblemDdm::end_step(solver::Simulation&, std::vector<double>&, std::vector<double>&) {
   throw RuntimeError("ProblemDdm couples the sweeps of a saved problem, not a time step");
 }
 

@@ -468,6 +468,9 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
   // Sweeps between checks need no communication besides the gluing: the local sums of
   // the last two sweeps are kept and reduced, with the other measures, at the check.
   Real sum_prev_global = global[1];
+  const int n_wall_glue = coupling ? coupling->wall_glue_values() : 0;
+  std::vector<double> wall_glue(static_cast<std::size_t>(n_wall_glue));
+  std::vector<double> check_sums(5 + static_cast<std::size_t>(n_wall_glue));
   double local_prev = 0, local_now = 0;
   for (const auto& c : contacts) local_now += c.rn;
   for (int s = 1; s <= settings_.max_sweeps; ++s) {
@@ -479,7 +482,14 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     const SweepMeasures m = check ? measured(contacts, bodies, order, settings_.relaxation)
                                   : plain(contacts, bodies, order, settings_.relaxation);
     double glue = 0;
-    if (coupling) coupling->average_interface(bodies, glue);
+    // The dynamic walls' gluing rides on the check's reduction (or has its own without one).
+    if (coupling) {
+      coupling->average_interface_deferred(bodies, glue, wall_glue.data());
+      if (!check && n_wall_glue > 0) {
+        reduce(wall_glue.data(), n_wall_glue);
+        coupling->glue_walls(bodies, wall_glue.data());
+      }
+    }
     report.sweeps = s;
     local_prev = local_now;
     local_now = m.sum_n;
@@ -490,9 +500,16 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
       sum_prev_global = m.sum_n;
     }
     if (!check) continue;
-    double sums[5] = {local_prev, local_now, m.dr_w_dr, m.r_w_r, glue};
+    double* sums = check_sums.data();
+    sums[0] = local_prev;
+    sums[1] = local_now;
+    sums[2] = m.dr_w_dr;
+    sums[3] = m.r_w_r;
+    sums[4] = glue;
     if (coupling) {
-      reduce(sums, 5);
+      std::copy(wall_glue.begin(), wall_glue.end(), sums + 5);
+      reduce(sums, 5 + n_wall_glue);
+      if (n_wall_glue > 0) sums[4] += coupling->glue_walls(bodies, sums + 5);
       change = std::abs(sums[1] - sums[0]);
       report.crit_sum_n = sums[1] != 0 ? change / std::abs(sums[1]) : (change == 0 ? 0.0 : 1.0);
     }

@@ -230,7 +230,8 @@ void Simulation::update_contacts() {
   for (Index k = 0; k < n_disks; ++k) v2_max = std::max(v2_max, v_minus_[k].squaredNorm());
   for (const auto& w : walls_) v2_max = std::max(v2_max, w.velocity().squaredNorm());
   Real v_max = std::sqrt(v2_max);
-  if (coupling_) coupling_->max(&v_max, 1);
+  // In a parallel run the ghosts' reach, just before, took the same maximum over the ranks.
+  if (coupling_ && !coupling_->take_speed_max(v_max)) coupling_->max(&v_max, 1);
   const Real alert = std::max(detection_distance_for(v_max), min_detection_);
   detection_distance_ = alert;
   // The candidates are reused while the same disks (owned, then ghosts) sit at the same local
@@ -529,19 +530,17 @@ const StepReport& Simulation::step() {
   unflip_links();
 
   // Wall reactions: what the disks exert on each wall over the step (N/m), each contact
-  // counted once on the rank that owns it, then summed over the ranks.
-  std::vector<double> reactions(2 * walls_.size(), 0.0);
+  // counted once on the rank that owns it; summed over the ranks at the end of the step,
+  // with the other observables (nothing in between reads them).
+  const std::size_t n_reactions = 2 * walls_.size();
+  std::vector<double> sums(n_reactions + 8, 0.0);
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
     const ContactInfo& ci = contacts_.info()[k];
     if (ci.wall < 0) continue;
     const Vec2 f = contact_force(k);
-    reactions[2 * ci.wall] -= f.x();
-    reactions[2 * ci.wall + 1] -= f.y();
+    sums[2 * ci.wall] -= f.x();
+    sums[2 * ci.wall + 1] -= f.y();
   }
-  if (coupling_ && !reactions.empty())
-    coupling_->sum(reactions.data(), static_cast<int>(reactions.size()));
-  for (std::size_t w = 0; w < walls_.size(); ++w)
-    walls_[w].reaction() = Vec2(reactions[2 * w], reactions[2 * w + 1]);
 
   integrate();
   rupture_bonds();
@@ -603,30 +602,35 @@ const StepReport& Simulation::step() {
   report_.bonds_broken_tension = broken_tension_;
   report_.bonds_broken_sliding = broken_sliding_;
   report_.bonds_broken_rolling = broken_rolling_;
-  if (coupling_) {
-    // Global observables: sums over the ranks (each contact and disk counted once).
-    double sums[8] = {static_cast<double>(report_.n_contacts),
-                      static_cast<double>(report_.n_active),
-                      report_.kinetic_energy,
-                      static_cast<double>(report_.bonds_intact),
-                      static_cast<double>(report_.bonds_broken_tension),
-                      static_cast<double>(report_.bonds_broken_sliding),
-                      static_cast<double>(report_.bonds_broken_rolling),
-                      static_cast<double>(report_.links)};
-    coupling_->sum(sums, 8);
-    coupling_->max(&report_.max_penetration, 1);
-    report_.n_contacts = static_cast<std::int64_t>(sums[0]);
-    report_.n_active = static_cast<std::int64_t>(sums[1]);
-    report_.kinetic_energy = sums[2];
-    report_.bonds_intact = static_cast<std::int64_t>(sums[3]);
-    report_.bonds_broken_tension = static_cast<std::int64_t>(sums[4]);
-    report_.bonds_broken_sliding = static_cast<std::int64_t>(sums[5]);
-    report_.bonds_broken_rolling = static_cast<std::int64_t>(sums[6]);
-    report_.links = static_cast<std::int64_t>(sums[7]);
-  }
-  report_.kinetic_energy += wall_energy;  // walls are on every rank: counted once
   check_finite();
-  if (coupling_) coupling_->end_step(*this);
+  if (coupling_) {
+    // Global observables: sums over the ranks (each contact and disk counted once), in the
+    // coupling's end-of-step reduction.
+    double* o = sums.data() + n_reactions;
+    o[0] = static_cast<double>(report_.n_contacts);
+    o[1] = static_cast<double>(report_.n_active);
+    o[2] = report_.kinetic_energy;
+    o[3] = static_cast<double>(report_.bonds_intact);
+    o[4] = static_cast<double>(report_.bonds_broken_tension);
+    o[5] = static_cast<double>(report_.bonds_broken_sliding);
+    o[6] = static_cast<double>(report_.bonds_broken_rolling);
+    o[7] = static_cast<double>(report_.links);
+    std::vector<double> maxima{report_.max_penetration};
+    coupling_->end_step(*this, sums, maxima);
+    o = sums.data() + n_reactions;
+    report_.max_penetration = maxima[0];
+    report_.n_contacts = static_cast<std::int64_t>(o[0]);
+    report_.n_active = static_cast<std::int64_t>(o[1]);
+    report_.kinetic_energy = o[2];
+    report_.bonds_intact = static_cast<std::int64_t>(o[3]);
+    report_.bonds_broken_tension = static_cast<std::int64_t>(o[4]);
+    report_.bonds_broken_sliding = static_cast<std::int64_t>(o[5]);
+    report_.bonds_broken_rolling = static_cast<std::int64_t>(o[6]);
+    report_.links = static_cast<std::int64_t>(o[7]);
+  }
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    walls_[w].reaction() = Vec2(sums[2 * w], sums[2 * w + 1]);
+  report_.kinetic_energy += wall_energy;  // walls are on every rank: counted once
   return report_;
 }
 

@@ -188,10 +188,11 @@ TEST(Decomposition, OneStepOnDenseSampleSolvesTheSameProblem) {
   EXPECT_NEAR(floor_p, floor_s, 2 * scatter);
 }
 
-TEST(Decomposition, ColumnFloorReactionIsTheWeight) {
-  // 40 unit disks stacked exactly touching on a floor: RCB cuts the column along y, so its
-  // contacts are split across the ranks. After one converged step from rest every contact
-  // carries the weight above it and the floor carries the whole weight, counted once.
+namespace {
+
+/// 40 unit disks stacked exactly touching on a floor (density 1, gravity 10), with `walls`
+/// added and the step solved to the residual `tolerance`.
+std::string column_scene(const std::string& walls, const std::string& tolerance) {
   std::string toml = R"(
 gravity = [0.0, -10.0]
 [[materials]]
@@ -207,15 +208,27 @@ shape = "line"
 points = [[0.0, 0.0]]
 normal = [0.0, 1.0]
 material = "grain"
+)" + walls + R"(
 [solver]
 dt = 1e-3
 steps = 1
 criterion = "residual"
-tolerance = 1e-12
+tolerance = )" + tolerance +
+                     R"(
 max_sweeps = 200000
 )";
   for (int k = 0; k < 40; ++k)
     toml += "[[disks]]\nx = 0.0\ny = " + std::to_string(1.0 + 2.0 * k) + "\nradius = 1.0\n";
+  return toml;
+}
+
+}  // namespace
+
+TEST(Decomposition, ColumnFloorReactionIsTheWeight) {
+  // 40 unit disks stacked exactly touching on a floor: RCB cuts the column along y, so its
+  // contacts are split across the ranks. After one converged step from rest every contact
+  // carries the weight above it and the floor carries the whole weight, counted once.
+  const std::string toml = column_scene("", "1e-12");
   auto run = make_run(toml, true);
   const auto& rep = run->sim().step();
   EXPECT_TRUE(rep.solve.converged);
@@ -432,4 +445,71 @@ TEST(Decomposition, ForceWindowSumsMoveWithTheirContactsAcrossRepartitions) {
   if (world_size() > 1) {
     EXPECT_GT(run->decomposition->repartitions(), 0);
   }
+}
+
+TEST(Decomposition, WallGluingRidingOnTheCheckEqualsItsOwnReduction) {
+  // The solver's sweeps glue a dynamic wall's copies through the convergence check's
+  // reduction (average_interface_deferred + glue_walls); average_interface does it with a
+  // reduction of its own. On the same bodies, with every rank's copy of the lid moved by its
+  // own amount, both give the same velocities bit for bit and the same gluing error, which is
+  // sum_r m/P |v_r - mean|^2 computed by hand from every rank's copy.
+  const std::string toml = column_scene(R"(
+[[walls]]
+name = "lid"
+shape = "line"
+points = [[0.0, 80.0]]
+normal = [0.0, -1.0]
+material = "grain"
+mass = 30.0
+drive_y = { kind = "force", value = -50.0 }
+)",
+                                        "1e-4");
+  auto run = make_run(toml, true);
+  if (!run->decomposition) GTEST_SKIP() << "needs 2 or more ranks";
+  talus::domain::Decomposition& dec = *run->decomposition;
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  const int size = world_size();
+  bool checked = false;
+  run->sim().set_problem_hook([&](const talus::solver::Simulation& sim,
+                                  const talus::contacts::ContactList&,
+                                  const talus::solver::SolverBodies& bodies) {
+    const Index lid = sim.disks().size() + 1;
+    ASSERT_EQ(dec.wall_glue_values(), 5);  // one dynamic wall
+    talus::solver::SolverBodies a = bodies, b = bodies;
+    const Vec2 kick(0.01 * (rank + 1), -0.02 * (rank * rank + 1));
+    a.v[lid] += kick;
+    b.v[lid] += kick;
+    // By hand: every rank's copy, the mean, the mass-weighted squared jumps.
+    std::vector<double> all(2 * size, 0.0);
+    all[2 * rank] = a.v[lid].x();
+    all[2 * rank + 1] = a.v[lid].y();
+    MPI_Allreduce(MPI_IN_PLACE, all.data(), 2 * size, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    Vec2 mean = Vec2::Zero();
+    for (int r = 0; r < size; ++r) mean += Vec2(all[2 * r], all[2 * r + 1]);
+    mean /= size;
+    double expected = 0;
+    for (int r = 0; r < size; ++r)
+      expected += 30.0 / size * (Vec2(all[2 * r], all[2 * r + 1]) - mean).squaredNorm();
+
+    double glue_a = 0;
+    dec.average_interface(a, glue_a);
+    glue_a = global_sum(glue_a);
+    double glue_b = 0;
+    std::vector<double> walls(5);
+    dec.average_interface_deferred(b, glue_b, walls.data());
+    MPI_Allreduce(MPI_IN_PLACE, walls.data(), 5, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    glue_b = global_sum(glue_b) + dec.glue_walls(b, walls.data());
+    for (std::size_t k = 0; k < a.v.size(); ++k) {
+      EXPECT_EQ(a.v[k], b.v[k]) << "body " << k;
+      EXPECT_EQ(a.w[k], b.w[k]) << "body " << k;
+    }
+    EXPECT_GT(expected, 1e-5);
+    EXPECT_NEAR(glue_a, expected, 1e-10 * expected);
+    EXPECT_NEAR(glue_b, expected, 1e-10 * expected);
+    checked = true;
+  });
+  const auto& rep = run->sim().step();
+  EXPECT_TRUE(rep.solve.converged);
+  EXPECT_TRUE(checked);
 }

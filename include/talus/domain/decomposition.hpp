@@ -47,7 +47,13 @@ class Decomposition final : public solver::Coupling {
   void begin_step(solver::Simulation& sim) override;
   void build_interface(const solver::Simulation& sim, solver::SolverBodies& bodies) override;
   void average_interface(solver::SolverBodies& bodies, double& glue) override;
-  void end_step(solver::Simulation& sim) override;
+  int wall_glue_values() const override;
+  void average_interface_deferred(solver::SolverBodies& bodies, double& glue,
+                                  double* walls) override;
+  double glue_walls(solver::SolverBodies& bodies, const double* summed) override;
+  bool take_speed_max(Real& v_max) override;
+  void end_step(solver::Simulation& sim, std::vector<double>& sums,
+                std::vector<double>& maxima) override;
 
   int rank() const { return rank_; }
   int size() const { return size_; }
@@ -74,10 +80,20 @@ class Decomposition final : public solver::Coupling {
   void repartition(solver::Simulation& sim, bool initial);
   /// Moves the owned disks whose owner changed; `general` uses all-to-all (after a
   /// repartition), otherwise neighbours only.
-  void migrate(solver::Simulation& sim, bool general);
+  /// `found`: find_destinations() has run on the current positions and `general` holds
+  /// for every rank; otherwise they are found here (with a reduction when !general).
+  void migrate(solver::Simulation& sim, bool general, bool found);
+  /// Fills dest_ with the owner of each owned disk; true when one lies beyond the
+  /// neighbours. Throws for a disk that no box holds.
+  bool find_destinations(const solver::Simulation& sim);
   void update_neighbours();
   void build_ghosts(solver::Simulation& sim);
   Real ghost_reach(const solver::Simulation& sim);
+  /// The interface disks' part of the gluing (point-to-point with the neighbours).
+  void average_disks(solver::SolverBodies& bodies, double& glue);
+  /// Sums over the ranks the first `n_sum` of `values` and takes the maximum of the others,
+  /// in one reduction.
+  void sum_and_max(std::vector<double>& values, int n_sum);
   Real distance_to_box(const Vec2& x, const Box& b) const;
 
   MPI_Comm comm_;
@@ -103,6 +119,11 @@ class Decomposition final : public solver::Coupling {
   std::vector<MPI_Request> requests_;
   std::vector<Index> dynamic_walls_;  ///< solver indices of dynamic walls
   std::vector<Real> wall_copy_mass_;
+  std::vector<int> dest_;       ///< per owned disk: its owner, from find_destinations
+  std::vector<Vec2> wall_ref_;  ///< per dynamic wall: its last glued velocity
+  static constexpr int kWallGlueValues = 5;
+  Real speed_max_ = 0;            ///< the last ghost_reach's global largest speed
+  bool speed_max_fresh_ = false;  ///< not yet handed out by take_speed_max
   std::int64_t repartitions_ = 0;
   std::int64_t steps_ = 0;
   Real last_imbalance_ = 1;

@@ -51,7 +51,7 @@ class ProblemDdm final : public solver::Coupling {
   void begin_step(solver::Simulation&) override;
   void build_interface(const solver::Simulation&, solver::SolverBodies&) override;
   void average_interface(solver::SolverBodies& bodies, double& glue) override;
-  void end_step(solver::Simulation&) override;
+  void end_step(solver::Simulation&, std::vector<double>&, std::vector<double>&) override;
 
  private:
   parallel::Comm comm_;
