@@ -4,6 +4,8 @@
     talus prepare input/biaxial.toml            # once: prepared/biaxial.sample.h5
     /usr/bin/python3 tools/biaxial_thesis.py run [--jobs 2] [--only CASE ...] [--bin talus]
     /usr/bin/python3 tools/biaxial_thesis.py collect [--out docs/bench/biaxial_thesis] [--suffix S]
+    /usr/bin/python3 tools/biaxial_thesis.py ensemble [--out docs/bench/biaxial_thesis_ensemble]
+    /usr/bin/python3 tools/biaxial_thesis.py pairs [--out docs/bench/biaxial_thesis_pairs]
 
 Run from the folder that holds prepared/ (the repository's root, or a scratch folder with a
 link to it). `run` starts every case below that has no finished run under ./runs/CASE (one
@@ -27,6 +29,12 @@ dt = 2e-4 s (the thesis: 5e-5). Check cases repeat the first 2 % of eps1 of the 
 runs at the thesis's wall speed, at half the time step and with a 5 times tighter stopping
 tolerance, to show that none changes the answer; one at 5 m/s with a 0.2 s ramp shows what
 a too fast start does (the inertia of the ramp raises the peak).
+
+`ensemble` fits several samples together (every sample with its three pressures done);
+`pairs` measures the cement's share of the peak from the `_peak` cases, the cemented and the
+cohesionless material on the same sample at the same pressure (p = 1, 2, 4 MN/m, to
+eps1 = 0.1), c = (sigma1_cem - sigma1_nocem) / (2 sqrt K_p), and pairs the ensemble's runs
+the same way.
 """
 import argparse
 import csv
@@ -115,6 +123,23 @@ for _seed in SEEDS:
 CASES["ch5_p16_v2.5_dt1e-4"] = {**CASES["ch5_p16"], **FAST, "solver.dt": 1e-4,
                                 "biaxial.average_steps": 1000}
 CASES["ch5_p16_v2.5_tol1e-4"] = {**CASES["ch5_p16"], **FAST, "solver.tolerance": 1e-4}
+# The cement's share of the peak, paired: the cemented and the cohesionless material on the
+# same sample at the same pressure, to eps1 = 0.1 (past the peak and its softening), at
+# p = 1, 2, 4 MN/m (the thesis's chapter-3 pressures below its chapter-5 ones, where
+# 2 c sqrt(K_p) is a larger share of sigma1). `pairs` reads them; _sN: on sample N.
+PEAK = {"biaxial.axial_strain": 0.1}
+for _p in (1, 2, 4):
+    for _name, _mat in (("ch5", CH5), ("nocem", NOCEM)):
+        CASES[f"{_name}_p{_p}_v2.5_peak"] = {**_mat, **FAST, **PEAK, "biaxial.pressure": _p * 1e6}
+        for _seed in SEEDS:
+            CASES[f"{_name}_p{_p}_v2.5_peak_s{_seed}"] = {
+                **CASES[f"{_name}_p{_p}_v2.5_peak"], **seed_settings(_seed)}
+# The thesis's own solve: the sum_n rule at 5e-4 without the residual guard (talus's default
+# guard 1e-3 keeps sweeping a step whose law residual is above it), at this study's time step
+# and at the thesis's (5e-5 s), against ch5_p4_v2.5_peak.
+CASES["ch5_p4_v2.5_peak_noguard"] = {**CASES["ch5_p4_v2.5_peak"], "solver.residual_guard": 0.0}
+CASES["ch5_p4_v2.5_peak_noguard_dt5e-5"] = {**CASES["ch5_p4_v2.5_peak_noguard"],
+                                            "solver.dt": 5e-5, "biaxial.average_steps": 2000}
 THESIS = {"phi_P": 38.5, "phi_R": 26.2, "c_P": 88e3, "c_R": 13e3, "psi": 15.0}
 
 
@@ -507,6 +532,138 @@ def plot(rows, out):
     fig.savefig(out, dpi=90)
 
 
+# ---- pairs: the cement's share of the peak ------------------------------------------------
+PAIR_PRESSURES = (1, 2, 4)
+
+
+def pairs(args):
+    """The cemented and the cohesionless material on the same samples (the _peak cases): per
+    pressure, the cement's share of the peak, c = (sigma1_cem - sigma1_nocem) / (2 sqrt K_p)
+    with K_p = (1 + sin phi) / (1 - sin phi) of the cohesionless peak (the cement taken not to
+    change phi); per sample, the Mohr-Coulomb envelopes of both over p = 1, 2, 4 MN/m and the
+    difference of their intercepts, which cancels the envelope's curvature common to both."""
+    import numpy as np
+    import mohr_coulomb as mc
+    K = lambda phi: (1 + math.sin(math.radians(phi))) / (1 - math.sin(math.radians(phi)))  # noqa
+    samples = []
+    for seed in (1,) + SEEDS:
+        suffix = "_v2.5_peak" + ("" if seed == 1 else f"_s{seed}")
+        rows = []
+        for p in PAIR_PRESSURES:
+            sc, sn = summary_of(f"ch5_p{p}{suffix}"), summary_of(f"nocem_p{p}{suffix}")
+            if not (sc and sn and sc.get("completed") and sn.get("completed")):
+                continue
+            pc, pn = sc.get("peak"), sn.get("peak")
+            if not (pc and pn):
+                continue
+            k = K(pn["phi_deg"])
+            d = pc["sigma1"] - pn["sigma1"]
+            rows.append({"p": p * 1e6, "phi_cem": pc["phi_deg"], "phi_nocem": pn["phi_deg"],
+                         "sigma1_cem": pc["sigma1"], "sigma1_nocem": pn["sigma1"],
+                         "sigma2": pc["sigma2"], "dsigma1": d, "c_pair": d / (2 * math.sqrt(k)),
+                         "eps_q_cem": pc["eps_q"], "eps_q_nocem": pn["eps_q"],
+                         "psi_cem": (sc.get("dilatancy") or {}).get("psi_deg"),
+                         "psi_nocem": (sn.get("dilatancy") or {}).get("psi_deg")})
+        if not rows:
+            continue
+        entry = {"sample": seed, "rows": rows}
+        if len(rows) >= 2:
+            fits = {}
+            for mat in ("cem", "nocem"):
+                f = mc.fit_envelope([r[f"sigma1_{mat}"] for r in rows], [r["sigma2"] for r in rows])
+                fits[mat] = {"phi_deg": f["phi_deg"], "c": f["c"]}
+            fits["c_difference"] = fits["cem"]["c"] - fits["nocem"]["c"]
+            entry["fits"] = fits
+        samples.append(entry)
+    if not samples:
+        print("pairs: no finished pair of _peak runs under ./runs")
+        return 1
+    # The ensemble's samples (p = 4, 8, 16 MN/m, to eps1 = 0.15; peak angles only, sigma1 = K p)
+    earlier = []
+    if args.ensemble and os.path.exists(args.ensemble):
+        ens = json.load(open(args.ensemble))["materials"]
+        for sc, sn in zip(ens["cemented"]["samples"], ens["cohesionless"]["samples"]):
+            for p_key in sorted(sc["runs"], key=float):
+                rc, rn = sc["runs"][p_key], sn["runs"].get(p_key)
+                if not rn:
+                    continue
+                p = float(p_key) * 1e6
+                kc, kn = K(rc["peak_phi_deg"]), K(rn["peak_phi_deg"])
+                earlier.append({"sample": sc["seed"], "p": p, "phi_cem": rc["peak_phi_deg"],
+                                "phi_nocem": rn["peak_phi_deg"], "dsigma1": p * (kc - kn),
+                                "c_pair": p * (kc - kn) / (2 * math.sqrt(kn))})
+    c_all = [r["c_pair"] for e in samples for r in e["rows"]]
+    c_by_p = {p: [r["c_pair"] for e in samples for r in e["rows"] if r["p"] == p * 1e6]
+              for p in PAIR_PRESSURES}
+    diff = [e["fits"]["c_difference"] for e in samples if "fits" in e]
+
+    def stats(x):
+        x = np.asarray(x, float)
+        if len(x) == 0:
+            return None
+        sd = float(x.std(ddof=1)) if len(x) > 1 else None
+        return {"n": len(x), "mean": float(x.mean()), "sd": sd,
+                "se": sd / math.sqrt(len(x)) if sd is not None else None}
+    out = {"thesis": THESIS, "samples": samples, "ensemble_pairs": earlier,
+           "c_pair_ensemble": stats([r["c_pair"] for r in earlier]),
+           "c_pair_all": stats(c_all + [r["c_pair"] for r in earlier]), "c_pair": stats(c_all),
+           "c_pair_by_pressure": {str(p): stats(v) for p, v in c_by_p.items()},
+           "c_envelope_difference": stats(diff)}
+    with open(args.out + ".json", "w") as f:
+        json.dump(out, f, indent=1)
+    with open(args.out + ".md", "w") as f:
+        f.write("Generated by `tools/biaxial_thesis.py pairs` from the `_peak` runs (eps1 to 0.1, "
+                "2.5 m/s, dt 2e-4): the cemented material of Table 5.1 and the same material "
+                "without cement on the same sample at the same pressure. c per pair = "
+                "(sigma1 cemented - sigma1 cohesionless) / (2 sqrt K_p), K_p of the cohesionless "
+                "peak.\n\n")
+        f.write("| sample | p (MN/m) | peak phi cemented (eps_q) | cohesionless (eps_q) | "
+                "sigma1 cemented / cohesionless (MN/m) | difference (kN/m) | c (kN/m) | psi "
+                "cemented / cohesionless |\n|---|---|---|---|---|---|---|---|\n")
+        for e in samples:
+            for r in e["rows"]:
+                psi = (f"{r['psi_cem']:.1f} / {r['psi_nocem']:.1f}"
+                       if r["psi_cem"] is not None and r["psi_nocem"] is not None else "")
+                f.write(f"| {e['sample']} | {r['p'] / 1e6:g} | {r['phi_cem']:.2f} "
+                        f"({r['eps_q_cem']:.3f}) | {r['phi_nocem']:.2f} ({r['eps_q_nocem']:.3f}) | "
+                        f"{r['sigma1_cem'] / 1e6:.3f} / {r['sigma1_nocem'] / 1e6:.3f} | "
+                        f"{r['dsigma1'] / 1e3:.0f} | {r['c_pair'] / 1e3:.0f} | {psi} |\n")
+        f.write("\n| sample | envelope cemented: phi, c | cohesionless: phi, c | c difference "
+                "(kN/m) |\n|---|---|---|---|\n")
+        for e in samples:
+            if "fits" not in e:
+                continue
+            ft = e["fits"]
+            f.write(f"| {e['sample']} | {ft['cem']['phi_deg']:.2f}, {ft['cem']['c'] / 1e3:.0f} | "
+                    f"{ft['nocem']['phi_deg']:.2f}, {ft['nocem']['c'] / 1e3:.0f} | "
+                    f"{ft['c_difference'] / 1e3:.0f} |\n")
+        f.write("\n")
+
+        def line(label, st):
+            if not st:
+                return ""
+            sd = f", sd {st['sd'] / 1e3:.0f}, se {st['se'] / 1e3:.0f}" if st["sd"] is not None else ""
+            return f"- {label}: {st['mean'] / 1e3:.0f} kN/m (n {st['n']}{sd})\n"
+        f.write(line("c per pair, all pressures", out["c_pair"]))
+        for p in PAIR_PRESSURES:
+            f.write(line(f"c per pair at p = {p} MN/m", out["c_pair_by_pressure"][str(p)]))
+        f.write(line("c from the envelopes' difference, per sample", out["c_envelope_difference"]))
+        if earlier:
+            f.write("\nThe same pairs in the four-sample ensemble (`biaxial_thesis_ensemble.json`, "
+                    "p = 4, 8, 16 MN/m, sigma1 = K_p p from its peak angles):\n\n| sample | p "
+                    "(MN/m) | peak phi cemented / cohesionless | c (kN/m) |\n|---|---|---|---|\n")
+            for r in earlier:
+                f.write(f"| {r['sample']} | {r['p'] / 1e6:g} | {r['phi_cem']:.2f} / "
+                        f"{r['phi_nocem']:.2f} | {r['c_pair'] / 1e3:.0f} |\n")
+            f.write("\n")
+            f.write(line("c per pair, the ensemble", out["c_pair_ensemble"]))
+            f.write(line("c per pair, every pair above", out["c_pair_all"]))
+        f.write(f"- thesis (Table 5.1, envelope over 4, 8, 16 MN/m): c_P = {THESIS['c_P'] / 1e3:g} "
+                "kN/m\n")
+    print(open(args.out + ".md").read())
+    return 0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="what", required=True)
@@ -523,7 +680,15 @@ def main():
                        "and pooled Mohr-Coulomb fits, a fixed residual window, the spread")
     e.add_argument("--out", default=os.path.join(REPO, "docs", "bench",
                                                  "biaxial_thesis_ensemble"))
+    q = sub.add_parser("pairs", help="the cement's share of the peak: cemented against "
+                       "cohesionless on the same samples (the _peak cases)")
+    q.add_argument("--out", default=os.path.join(REPO, "docs", "bench", "biaxial_thesis_pairs"))
+    q.add_argument("--ensemble", default=os.path.join(REPO, "docs", "bench",
+                                                      "biaxial_thesis_ensemble.json"),
+                   help="also pair the cemented and cohesionless runs of this ensemble")
     a = ap.parse_args()
+    if a.what == "pairs":
+        return pairs(a)
     if a.what == "ensemble":
         return ensemble(a)
     if a.what == "run":
