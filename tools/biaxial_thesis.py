@@ -545,6 +545,8 @@ def pairs(args):
     import numpy as np
     import mohr_coulomb as mc
     K = lambda phi: (1 + math.sin(math.radians(phi))) / (1 - math.sin(math.radians(phi)))  # noqa
+    # the cement's cohesion from the peak sigma1 it adds at the cohesionless peak's K_p
+    c_of = lambda dsigma1, phi_nocem: dsigma1 / (2 * math.sqrt(K(phi_nocem)))  # noqa
     samples = []
     for seed in (1,) + SEEDS:
         suffix = "_v2.5_peak" + ("" if seed == 1 else f"_s{seed}")
@@ -556,11 +558,10 @@ def pairs(args):
             pc, pn = sc.get("peak"), sn.get("peak")
             if not (pc and pn):
                 continue
-            k = K(pn["phi_deg"])
             d = pc["sigma1"] - pn["sigma1"]
             rows.append({"p": p * 1e6, "phi_cem": pc["phi_deg"], "phi_nocem": pn["phi_deg"],
                          "sigma1_cem": pc["sigma1"], "sigma1_nocem": pn["sigma1"],
-                         "sigma2": pc["sigma2"], "dsigma1": d, "c_pair": d / (2 * math.sqrt(k)),
+                         "sigma2": pc["sigma2"], "dsigma1": d, "c_pair": c_of(d, pn["phi_deg"]),
                          "eps_q_cem": pc["eps_q"], "eps_q_nocem": pn["eps_q"],
                          "psi_cem": (sc.get("dilatancy") or {}).get("psi_deg"),
                          "psi_nocem": (sn.get("dilatancy") or {}).get("psi_deg")})
@@ -588,10 +589,10 @@ def pairs(args):
                 if not rn:
                     continue
                 p = float(p_key) * 1e6
-                kc, kn = K(rc["peak_phi_deg"]), K(rn["peak_phi_deg"])
+                d = p * (K(rc["peak_phi_deg"]) - K(rn["peak_phi_deg"]))
                 earlier.append({"sample": sc["seed"], "p": p, "phi_cem": rc["peak_phi_deg"],
-                                "phi_nocem": rn["peak_phi_deg"], "dsigma1": p * (kc - kn),
-                                "c_pair": p * (kc - kn) / (2 * math.sqrt(kn))})
+                                "phi_nocem": rn["peak_phi_deg"], "dsigma1": d,
+                                "c_pair": c_of(d, rn["peak_phi_deg"])})
     c_all = [r["c_pair"] for e in samples for r in e["rows"]]
     c_by_p = {p: [r["c_pair"] for e in samples for r in e["rows"] if r["p"] == p * 1e6]
               for p in PAIR_PRESSURES}

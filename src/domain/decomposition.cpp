@@ -440,21 +440,14 @@ void Decomposition::build_interface(const solver::Simulation& sim, solver::Solve
 }
 
 void Decomposition::average_interface(solver::SolverBodies& bodies, double& glue) {
-  average_disks(bodies, glue);
-  // Dynamic walls: one copy per rank, glued by a reduction.
-  if (dynamic_walls_.empty()) return;
-  std::vector<double> v(2 * dynamic_walls_.size());
-  for (std::size_t a = 0; a < dynamic_walls_.size(); ++a) {
-    v[2 * a] = bodies.v[dynamic_walls_[a]].x();
-    v[2 * a + 1] = bodies.v[dynamic_walls_[a]].y();
-  }
-  sum(v.data(), static_cast<int>(v.size()));
-  for (std::size_t a = 0; a < dynamic_walls_.size(); ++a) {
-    const Vec2 mean = Vec2(v[2 * a], v[2 * a + 1]) / size_;
-    glue += wall_copy_mass_[a] * (bodies.v[dynamic_walls_[a]] - mean).squaredNorm();
-    bodies.v[dynamic_walls_[a]] = mean;
-    wall_ref_[a] = mean;
-  }
+  // The walls' gluing of the sweeps (average_interface_deferred, glue_walls) with a reduction
+  // of its own; their gluing error, a global sum, counts as rank 0's share.
+  std::vector<double> walls(static_cast<std::size_t>(wall_glue_values()));
+  average_interface_deferred(bodies, glue, walls.data());
+  if (walls.empty()) return;
+  sum(walls.data(), static_cast<int>(walls.size()));
+  const double wall_glue = glue_walls(bodies, walls.data());
+  if (rank_ == 0) glue += wall_glue;
 }
 
 int Decomposition::wall_glue_values() const {
@@ -616,13 +609,18 @@ void sum_then_max(void* in, void* inout, int* len, MPI_Datatype*) {
 
 }  // namespace
 
-void Decomposition::sum_and_max(std::vector<double>& values, int n_sum) {
+void Decomposition::sum_and_max(std::vector<double>& sums, std::vector<double>& maxima) {
   static MPI_Op op = MPI_OP_NULL;  // created once, kept to the end of the process
   if (op == MPI_OP_NULL) MPI_Op_create(&sum_then_max, /*commute=*/1, &op);
-  values.insert(values.begin(), static_cast<double>(n_sum));
-  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, op,
-                comm_);
-  values.erase(values.begin());
+  std::vector<double> all;
+  all.reserve(1 + sums.size() + maxima.size());
+  all.push_back(static_cast<double>(sums.size()));
+  all.insert(all.end(), sums.begin(), sums.end());
+  all.insert(all.end(), maxima.begin(), maxima.end());
+  MPI_Allreduce(MPI_IN_PLACE, all.data(), static_cast<int>(all.size()), MPI_DOUBLE, op, comm_);
+  const auto mid = all.begin() + 1 + static_cast<std::ptrdiff_t>(sums.size());
+  std::copy(all.begin() + 1, mid, sums.begin());
+  std::copy(mid, all.end(), maxima.begin());
 }
 
 void Decomposition::end_step(solver::Simulation& sim, std::vector<double>& sums,
@@ -631,16 +629,11 @@ void Decomposition::end_step(solver::Simulation& sim, std::vector<double>& sums,
   speed_max_fresh_ = false;  // the velocities have changed: the next begin_step finds it anew
   // One reduction: the simulation's observables and whether a disk jumped past the
   // neighbours (then every rank migrates by the general path).
-  const bool far = find_destinations(sim);
-  std::vector<double> all;
-  all.reserve(sums.size() + maxima.size() + 2);
-  all.insert(all.end(), sums.begin(), sums.end());
-  all.insert(all.end(), maxima.begin(), maxima.end());
-  all.push_back(far ? 1.0 : 0.0);
-  sum_and_max(all, static_cast<int>(sums.size()));
-  std::copy(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(sums.size()), sums.begin());
-  std::copy(all.begin() + static_cast<std::ptrdiff_t>(sums.size()), all.end() - 1, maxima.begin());
-  migrate(sim, all.back() != 0, true);
+  maxima.push_back(find_destinations(sim) ? 1.0 : 0.0);
+  sum_and_max(sums, maxima);
+  const bool far = maxima.back() != 0;
+  maxima.pop_back();
+  migrate(sim, far, true);
   if (steps_ % settings_.check_every == 0) {
     // Load: 1 + contacts per owned disk, the sweep's cost.
     double load = static_cast<double>(sim.disks().n_local()) + 2.0 * sim.contacts().size();

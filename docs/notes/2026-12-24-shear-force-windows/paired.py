@@ -62,8 +62,8 @@ def measures(folder):
     return out
 
 
-def main():
-    runs = sys.argv[1] if len(sys.argv) > 1 else "runs"
+def read_runs(runs):
+    """measures() of every analysed run under `runs` (seedN_dtDT), keyed (seed, dt)."""
     rows = {}
     for name in sorted(os.listdir(runs)):
         if not name.startswith("seed") or not os.path.exists(
@@ -71,6 +71,12 @@ def main():
             continue
         seed, dt = name.split("_dt")
         rows[(seed, float(dt))] = measures(os.path.join(runs, name))
+    return rows
+
+
+def main():
+    runs = sys.argv[1] if len(sys.argv) > 1 else "runs"
+    rows = read_runs(runs)
     keys = ("Z_win", "floating", "nu_skel", "Z_step", "dF_5ms", "dF_step", "mu_star")
     print("| seed | dt | " + " | ".join(keys) + " |")
     print("|---|---|" + "---|" * len(keys))

@@ -23,13 +23,7 @@ def main():
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     runs = args[0] if args else "runs"
     out_json = sys.argv[sys.argv.index("--json") + 1] if "--json" in sys.argv else None
-    rows = {}
-    for name in sorted(os.listdir(runs)):
-        if not name.startswith("seed") or not os.path.exists(
-                os.path.join(runs, name, "shear_small.analysis.h5")):
-            continue
-        seed, dt = name.split("_dt")
-        rows[(seed, float(dt))] = paired.measures(os.path.join(runs, name))
+    rows = paired.read_runs(runs)
     dts = sorted({dt for _, dt in rows})
     fine = dts[0]
     print("| seed | dt | " + " | ".join(KEYS) + " |")

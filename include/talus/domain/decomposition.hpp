@@ -91,9 +91,8 @@ class Decomposition final : public solver::Coupling {
   Real ghost_reach(const solver::Simulation& sim);
   /// The interface disks' part of the gluing (point-to-point with the neighbours).
   void average_disks(solver::SolverBodies& bodies, double& glue);
-  /// Sums over the ranks the first `n_sum` of `values` and takes the maximum of the others,
-  /// in one reduction.
-  void sum_and_max(std::vector<double>& values, int n_sum);
+  /// Sums `sums` over the ranks and takes the maxima of `maxima`, in place, in one reduction.
+  void sum_and_max(std::vector<double>& sums, std::vector<double>& maxima);
   Real distance_to_box(const Vec2& x, const Box& b) const;
 
   MPI_Comm comm_;
