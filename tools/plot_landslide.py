@@ -11,8 +11,10 @@ v_lim = failure_velocity sqrt(|g| <d>) the run's failure limit (scene [landslide
 after the failure:
 
   static          from the start to the failure: summary/landslide failure_time (the first of
-                  10 steps in a row with v_mean > v_lim; -1: no failure, the whole run is
-                  static); without a summary the same rule is applied to v_mean here.
+                  a streak of at least 10 steps with v_mean > v_lim in which the mean
+                  displacement mean_slip passes failure_displacement <d>, default 0.1; -1: no
+                  failure, the whole run is static); without a summary the same rule is
+                  applied here (to v_mean alone for files without mean_slip).
   destabilisation from the failure to the first of 10 steps in a row with
                   v_mean >= max(0.1 V, 10 v_lim), or, if earlier, the first step with half the
                   disks or more weakened (observable weakened_disks): the mass creeps while the
@@ -100,13 +102,31 @@ def first_run(mask, start, hold):
     return None
 
 
+def failure_index(v_mean, v_lim, hold=HOLD_STEPS, slip=None, slip_limit=0.0):
+    """talus's failure rule: the first row of a streak of at least `hold` rows with
+    v_mean > v_lim within which slip (the mean displacement, one value per row; None: not
+    checked) passes slip_limit; None if there is none."""
+    start, count = 0, 0
+    for i, v in enumerate(v_mean):
+        if v > v_lim:
+            if count == 0:
+                start = i
+            count += 1
+            if count >= hold and (slip is None or slip[i] > slip_limit):
+                return start
+        else:
+            count = 0
+    return None
+
+
 def detect_phases(t, v_mean, weakened, n_disks, v_lim, failure_time=None, deposit_time=None,
                   rest_steps=200, t_start=None, hold=HOLD_STEPS, avalanche=AVALANCHE_FRACTION,
-                  decay=DECAY_FRACTION):
+                  decay=DECAY_FRACTION, slip=None, slip_limit=0.0):
     """The four phases of a landslide run from its mean-speed history (module docstring).
 
     t, v_mean, weakened: one value per observables row (s, m/s, count); v_lim (m/s);
-    failure_time: the summary's (s; < 0: no failure; None: recomputed from v_mean);
+    failure_time: the summary's (s; < 0: no failure; None: recomputed from v_mean and, when
+    given, slip against slip_limit: failure_index);
     deposit_time: the summary's (s; None or < 0: recomputed); t_start: the run's start (s;
     default t[0], the first row, which is after the first step). Returns {"phases": [(name,
     start, end)], "peak_mean_speed", "at_rest"}, a phase that did not happen (None, None)."""
@@ -119,7 +139,7 @@ def detect_phases(t, v_mean, weakened, n_disks, v_lim, failure_time=None, deposi
     none = {"phases": [("static", t0, t_end)] + [(p, None, None) for p in PHASES[1:]],
             "peak_mean_speed": float(v.max()) if n else 0.0, "at_rest": True}
     if failure_time is None:
-        i_fail = first_run(v > v_lim, 0, hold)
+        i_fail = failure_index(v, v_lim, hold, slip, slip_limit)
     elif failure_time < 0:
         i_fail = None
     else:
@@ -327,9 +347,12 @@ def main(argv=None):
         else None
     level = col("water_level")
     weak = col("weakened_disks") if "weakened_disks" in o else None
+    slip = col("mean_slip") if "mean_slip" in o else None
     found = detect_phases(t, col("v_mean"), weak, len(r), v_lim, failure_time, deposit_time,
                           int(ls.get("rest_steps", 200)),
-                          t_start=float(f["particles/disks/position/time"][0]))
+                          t_start=float(f["particles/disks/position/time"][0]), slip=slip,
+                          slip_limit=float(ls.get("failure_displacement", 0.1)) *
+                          float(np.mean(2 * r)))
     phases = found["phases"]
     prefix = a.prefix or os.path.splitext(a.run)[0]
 

@@ -166,7 +166,8 @@ std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReade
   LandslideSpec& v = *spec;
   r.check_keys({"water_time", "water_level", "unit_weight", "weakening_distance",
                 "weakened_friction", "weakening", "weakening_start", "weakening_levels",
-                "failure_velocity", "rest_steps", "summary", "earthquake", "erosion"});
+                "failure_velocity", "failure_displacement", "avalanche_tolerance", "rest_steps",
+                "summary", "earthquake", "erosion"});
   if (!r.root_has("slope"))
     r.error_here(
         "needs the [slope] section that made the prepared slope (the run starts from "
@@ -215,6 +216,8 @@ std::shared_ptr<scenes::ProtocolSection> read_landslide_section(io::SectionReade
   if (auto t = r.table("earthquake")) read_earthquake(*t, scene, v.earthquake);
   if (auto t = r.table("erosion")) read_erosion(*t, v.erosion);
   r.real("failure_velocity", v.failure_velocity, gt(0));
+  r.real("failure_displacement", v.failure_displacement, ge(0));
+  r.real("avalanche_tolerance", v.avalanche_tolerance, ge(0));
   r.integer("rest_steps", v.rest_steps, ge(0));
   r.string("summary", v.summary);
   return spec;
@@ -237,6 +240,8 @@ std::string LandslideSpec::resolved_toml() const {
     os << "\nweakening_start = " << toml_real(weakening_start)
        << "\nweakening_levels = " << io::toml_integer(weakening_levels);
   os << "\nfailure_velocity = " << toml_real(failure_velocity)
+     << "\nfailure_displacement = " << toml_real(failure_displacement)
+     << "\navalanche_tolerance = " << toml_real(avalanche_tolerance)
      << "\nrest_steps = " << io::toml_integer(rest_steps)
      << "\nsummary = " << io::toml_string(summary) << "\n";
   if (earthquake.on) {
@@ -330,6 +335,11 @@ class Landslide final : public Protocol {
     // The coming step's water table, base acceleration and buoyancies; the disks' weakening
     // levels from their displacements (never back).
     erode(sim);
+    // After the failure, the avalanche's tolerance (set here, so that a restart past the
+    // failure has it too).
+    if (fail_time_ >= 0 && spec_.avalanche_tolerance > 0 &&
+        sim.nlgs_settings().tolerance != spec_.avalanche_tolerance)
+      sim.set_solver_tolerance(spec_.avalanche_tolerance);
     const Real t = sim.time() + sim.step_settings().dt;
     level_ = spec_.level_at(t);
     base_acc_ = spec_.base_acceleration(t);
@@ -407,22 +417,39 @@ class Landslide final : public Protocol {
       log::info(os.str());
       return true;
     }
-    // Failure: the mass's mean speed above the limit for kFailureSteps steps in a row (a few
-    // loose disks, or the first step's settling of the contacts, are not a failure); dated at
-    // the first of them.
+    // Failure: the mass's mean speed above the limit for kFailureSteps steps in a row or more
+    // (a few loose disks, or the first step's settling of the contacts, are not a failure),
+    // and within that streak its mean displacement past failure_displacement <d> (a local
+    // collapse that comes to rest is not one either); dated at the first step of the streak.
     if (fail_time_ < 0) {
-      const bool moving = v_mean_ > spec_.failure_velocity * v_ref_;
+      const Real v_lim = spec_.failure_velocity * v_ref_;
+      const bool moving = v_mean_ > v_lim;
       if (moving && moving_.count == 0) {
         streak_time_ = sim.time();
         streak_level_ = level_;
       }
-      if (moving_.observe(moving)) {
+      const bool was_streak = moving_.count >= moving_.needed;
+      const bool streak = moving_.observe(moving);
+      if (streak && mean_slip_ > spec_.failure_displacement * mean_d_) {
         fail_time_ = streak_time_;
         fail_level_ = streak_level_;
         std::ostringstream os;
         os << "the slope fails at t = " << fail_time_ << " s, water level " << fail_level_
-           << " m (mean speed above " << spec_.failure_velocity * v_ref_ << " m/s for "
-           << moving_.needed << " steps)";
+           << " m (mean speed above " << v_lim << " m/s from then on, for " << moving_.count
+           << " steps so far; mean displacement " << mean_slip_ << " m > "
+           << spec_.failure_displacement * mean_d_ << " m)";
+        log::info(os.str());
+        if (spec_.avalanche_tolerance > 0) {
+          std::ostringstream ts;
+          ts << "from the next step on the solve's tolerance is " << spec_.avalanche_tolerance
+             << " (landslide.avalanche_tolerance)";
+          log::info(ts.str());
+        }
+      } else if (was_streak && !moving) {
+        std::ostringstream os;
+        os << "motion from t = " << streak_time_ << " s (water level " << streak_level_
+           << " m) stopped at t = " << sim.time() << " s with a mean displacement of " << mean_slip_
+           << " m (<= " << spec_.failure_displacement * mean_d_ << " m): not a failure";
         log::info(os.str());
       }
     }
@@ -462,6 +489,7 @@ class Landslide final : public Protocol {
         {"v_max", "m s-1", [this] { return v_max_; }},
         {"v_mean", "m s-1", [this] { return v_mean_; }},
         {"v_front", "m s-1", [this] { return v_front_; }},
+        {"mean_slip", "m", [this] { return mean_slip_; }},
         {"front_x", "m", [this] { return front_; }},
         {"centre_x", "m", [this] { return centre_.x(); }},
         {"centre_y", "m", [this] { return centre_.y(); }},
@@ -565,8 +593,8 @@ class Landslide final : public Protocol {
   /// The observables after a step (collective).
   void measure(solver::Simulation& sim) {
     const auto& d = sim.disks();
-    // Sums: mass, m v^2, m |v|, m x, m y, weakened, submerged, U; maxima: |v|, front.
-    double s[8] = {0, 0, 0, 0, 0, 0, local_submerged_, local_u_};
+    // Sums: mass, m v^2, m |v|, m x, m y, weakened, submerged, U, m D; maxima: |v|, front.
+    double s[9] = {0, 0, 0, 0, 0, 0, local_submerged_, local_u_, 0};
     double mx[2] = {0, -std::numeric_limits<double>::infinity()};
     for (Index k = 0; k < d.n_local(); ++k) {
       const Real m = d.mass()[k], v = d.velocity()[k].norm();
@@ -576,10 +604,13 @@ class Landslide final : public Protocol {
       s[3] += m * d.position()[k].x();
       s[4] += m * d.position()[k].y();
       s[5] += weak_.full(d.material()[k]) ? 1 : 0;
+      s[8] +=
+          m *
+          (d.position()[k] - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm();
       mx[0] = std::max(mx[0], v);
       mx[1] = std::max(mx[1], d.position()[k].x() + d.radius()[k]);
     }
-    global_sum(sim, s, 8);
+    global_sum(sim, s, 9);
     if (sim.coupling()) sim.coupling()->max(mx, 2);
     v_rms_ = s[0] > 0 ? std::sqrt(s[1] / s[0]) : 0;
     v_mean_ = s[0] > 0 ? s[2] / s[0] : 0;
@@ -589,6 +620,7 @@ class Landslide final : public Protocol {
     u_sr_ = s[7];
     v_max_ = mx[0];
     mass_ = s[0];
+    mean_slip_ = s[0] > 0 ? s[8] / s[0] : 0;
     const Real dt = sim.time() - prev_time_;
     if (mass_ > 0) {  // no disk left (all eroded): the front and the centre stay where they were
       v_front_ = dt > 0 ? (mx[1] - prev_front_) / dt : 0;
@@ -618,7 +650,7 @@ class Landslide final : public Protocol {
   double local_u_ = 0, local_submerged_ = 0;
   Real u_sr_ = 0, forces_[3][2] = {{0, 0}, {0, 0}, {0, 0}};
   Real v_rms_ = 0, v_mean_ = 0, v_max_ = 0, v_front_ = 0, front_ = 0, front0_ = 0;
-  Real prev_front_ = 0, prev_time_ = 0, mass_ = 0;
+  Real prev_front_ = 0, prev_time_ = 0, mass_ = 0, mean_slip_ = 0;
   Vec2 centre_ = Vec2::Zero();
   Real weakened_ = 0, submerged_ = 0;
   Real fail_time_ = -1, fail_level_ = 0, peak_max_ = 0, peak_mean_ = 0;

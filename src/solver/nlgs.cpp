@@ -234,6 +234,11 @@ void residual_pass(const std::vector<ContactSolve>& contacts, const SolverBodies
 
 }  // namespace
 
+void Nlgs::set_tolerance(Real tolerance) {
+  TALUS_REQUIRE(tolerance > 0, "NLGS tolerance must be > 0");
+  settings_.tolerance = tolerance;
+}
+
 Nlgs::Nlgs(NlgsSettings settings, KernelFeatures features)
     : settings_(settings), features_(features) {
   TALUS_REQUIRE(settings_.tolerance > 0, "NLGS tolerance must be > 0");

@@ -442,6 +442,50 @@ TEST(LandslideCli, TheRunEndsAtTheDepositAfterTheFailure) {
   fs::remove_all(dir);
 }
 
+TEST(LandslideCli, AMotionThatStopsBeforeTheMassHasMovedIsNotAFailure) {
+  // The slab of the limit-equilibrium test with its end wall 5 cm past the toe: as the water
+  // rises the slab slides (its mean speed above the limit for hundreds of steps), hits the
+  // wall after a few centimetres and stops. With failure_displacement 0.2 <d> (13 cm) that
+  // is not a failure and the run goes on to solver.duration; with 0.02 <d> (1.3 cm) it is,
+  // and the run ends at the deposit against the wall.
+  const fs::path dir = talus_test::scratch("landslide", "arrest");
+  std::string geo = kSlab;
+  const std::string end = "[[80, -10], [80, 30]]";
+  ASSERT_NE(geo.find(end), std::string::npos);
+  geo.replace(geo.find(end), end.size(), "[[60.05, -10], [60.05, 30]]");
+  std::ofstream(dir / "slab.geojson") << geo;
+  std::ofstream(dir / "slab.toml") << kSlabScene;
+  Result r = shell("cd " + dir.string() + " && " + kTalus + " prepare slab.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto summary = [&](const std::string& run) {
+    std::ifstream in(dir / run / "talus.summary.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const std::string common =
+      " --set solver.duration=36.0 --set 'landslide.water_time=[0.0, 40.0]'"
+      " --set 'landslide.water_level=[0.0, 4.0]' --set landslide.failure_displacement=";
+  r = shell("cd " + dir.string() + " && " + kTalus + " run slab.toml -o stopped" + common + "0.2");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("not a failure"), std::string::npos) << r.output;
+  std::string sum = summary("stopped");
+  EXPECT_NE(sum.find("\"failed\": false"), std::string::npos) << sum;
+  const auto slip = rows(dir / "stopped" / "talus.h5", "mean_slip");
+  ASSERT_EQ(slip.size(), 18000u);  // to solver.duration
+  EXPECT_GT(slip.back(), 0.01);    // it did move ...
+  EXPECT_LT(slip.back(), 0.13);    // ... less than the limit
+  r = shell("cd " + dir.string() + " && " + kTalus + " run slab.toml -o failed" + common + "0.02");
+  ASSERT_EQ(r.status, 0) << r.output;
+  sum = summary("failed");
+  EXPECT_NE(sum.find("\"failed\": true"), std::string::npos) << sum;
+  const double h = talus_test::json_number(sum, "failure_water_level"),
+               deposit = talus_test::json_number(sum, "deposit_time");
+  EXPECT_GT(h, 1.5) << sum;  // the slab's own failure (2.4 m on the open toe), not the start's
+  EXPECT_LT(deposit, 35.0) << sum;  // then at rest against the wall: the run ends
+  fs::remove_all(dir);
+}
+
 TEST(LandslideCli, LinearWeakeningLowersTheFrictionWithSlipAndTheFramesShowIt) {
   // The incline's disk with the linear law: mu_SR falls from 0.3 at D = 0.5 m to 0 at D_c =
   // 2 m in 16 levels (level j: mu = 0.3 (1 - j/16), j the nearest level below 16 until D > D_c).

@@ -229,6 +229,22 @@ class PlotLandslide(unittest.TestCase):
         self.assertEqual(got["phases"][3][1:], (None, None))
         self.assertFalse(got["at_rest"])
 
+    def test_failure_needs_the_mean_displacement_within_the_streak(self):
+        tool = load_tool()
+        t = np.arange(1, 3001) * DT
+        # A burst at 2-2.2 s that moves the mass 2 cm, then a slide from 10 s on.
+        v = np.where(((t >= 2) & (t < 2.2 - DT / 2)) | (t >= 10), 0.1, 0.0)
+        slip = np.cumsum(v) * DT
+        self.assertAlmostEqual(tool.failure_index(v, 0.05), int(round(2 / DT)) - 1)
+        i = tool.failure_index(v, 0.05, slip=slip, slip_limit=0.05)
+        self.assertAlmostEqual(t[i], 10.0, delta=DT)
+        got = tool.detect_phases(t, v, None, 10, 0.05, slip=slip, slip_limit=0.05)
+        self.assertAlmostEqual(got["phases"][0][2], 10.0, delta=DT)
+        # A limit the burst passes: the burst is the failure.
+        i = tool.failure_index(v, 0.05, slip=slip, slip_limit=0.005)
+        self.assertAlmostEqual(t[i], 2.0, delta=DT)
+        self.assertIsNone(tool.failure_index(v, 0.05, slip=slip, slip_limit=1e9))
+
     def test_per_disk_datasets_used_when_present(self):
         run = os.path.join(self.dir, "ls.h5")
         built = write_run(run)

@@ -24,10 +24,14 @@
 //   (N' normal, T tangential), U_SR the pore-pressure resultant (the sum of the buoyancies,
 //   consistent with the field), N_SR = N' + U, T_SR / N'_SR; the mass's largest, mean and front
 //   speeds, its front and centre of mass, the weakened and submerged disk counts.
-// - the summary: the water level at failure (the first of 10 consecutive steps with a
-//   mass-weighted mean speed above failure_velocity sqrt(g <d>)), the peak speeds, the run-out
-//   of the front; the run ends at the deposit (the mass at rest again for rest_steps steps)
-//   or at solver.duration.
+// - the summary: the water level at failure (the first of a streak of steps with a
+//   mass-weighted mean speed above failure_velocity sqrt(g <d>) in which the mass-weighted
+//   mean displacement passes failure_displacement <d>: a burst of motion that stops before
+//   is not a failure), the peak speeds, the run-out of the front; the run ends at the deposit
+//   (the mass at rest again for rest_steps steps) or at solver.duration;
+// - after the failure the solve may take another tolerance (avalanche_tolerance): the static
+//   phase needs a tight solve (a loose one creeps the bonds with SR to rupture), the
+//   avalanche's collisions are costly to solve tightly.
 #pragma once
 
 #include <memory>
@@ -73,7 +77,12 @@ struct LandslideSpec final : scenes::ProtocolSection {
     /// The window at time t: false before the first time.
     bool window(Real t, Vec2& lo, Vec2& hi) const;
   } erosion;
-  Real failure_velocity = 1e-2;  ///< failure: mean speed above this sqrt(g <d>)
+  Real failure_velocity = 1e-2;  ///< failure: mean speed above this sqrt(g <d>) ...
+  /// ... for at least 10 steps in a row, during which the mass-weighted mean displacement
+  /// since the prepared slope passes this <d>.
+  Real failure_displacement = 0.1;
+  /// The solver's tolerance after the failure (0: solver.tolerance throughout).
+  Real avalanche_tolerance = 0.0;
   /// After the failure, the run ends at the deposit: the mean speed below the same limit for
   /// this many steps in a row (0: the run lasts solver.duration).
   std::int64_t rest_steps = 200;

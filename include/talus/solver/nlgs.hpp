@@ -116,6 +116,8 @@ class Nlgs {
  public:
   Nlgs(NlgsSettings settings, KernelFeatures features);
   const NlgsSettings& settings() const { return settings_; }
+  /// A new stopping tolerance from the next solve on (> 0).
+  void set_tolerance(Real tolerance);
   const KernelFeatures& features() const { return features_; }
   /// Changes the features the kernel must handle (e.g. when membrane links are added).
   void set_features(const KernelFeatures& features) { features_ = features; }

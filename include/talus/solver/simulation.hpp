@@ -164,6 +164,9 @@ class Simulation {
   const geometry::PeriodicBox& box() const { return box_; }
   const StepSettings& step_settings() const { return step_settings_; }
   const NlgsSettings& nlgs_settings() const { return nlgs_.settings(); }
+  /// The solve's stopping tolerance from the next step on (a protocol's phase; every rank
+  /// alike).
+  void set_solver_tolerance(Real tolerance) { nlgs_.set_tolerance(tolerance); }
   /// Name of the sweep kernel picked for this scene, e.g. "frictional", "full".
   std::string kernel_name() const { return nlgs_.kernel_name(); }
 
