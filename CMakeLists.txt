@@ -198,7 +198,7 @@ foreach(module IN LISTS TALUS_MODULES)
 endforeach()
 
 # The app module: the talus executable (command line, run loop, talus solve).
-talus_module(app EXECUTABLE talus USES core parallel h5 contacts domain scenes analysis io
+talus_module(app EXECUTABLE talus USES core parallel h5 contacts solver domain scenes analysis io
              protocols problem)
 target_link_libraries(talus PRIVATE CLI11::CLI11)
 set_target_properties(talus PROPERTIES EXPORT_NAME talus_exe)

@@ -27,6 +27,7 @@
 #include "talus/protocols/preparation.hpp"
 #include "talus/protocols/registry.hpp"
 #include "talus/scenes/build.hpp"
+#include "talus/solver/methods.hpp"
 
 namespace talus::app {
 
@@ -253,6 +254,17 @@ int run_scene(const RunOptions& options, parallel::Comm comm) {
                        " exists; talus does not replace it: pass --overwrite or change " +
                        protocols::preparation_product_key(spec));
     run = protocols::make_protocol_run(spec, options.prepare, rank, size);
+    if (const auto method = solver::find_method(spec.solver.method)) {
+      if (!method->parallel && size > 1)
+        throw InputError(options.scene_path + ": solver.method = \"" + spec.solver.method +
+                         "\" runs on one rank only (this run has " + std::to_string(size) +
+                         "): run it serially or set solver.method = \"nlgs\"");
+      if (method->method == solver::Method::apgd && run.plan.simulation->laws().any_restitution())
+        throw InputError(options.scene_path +
+                         ": solver.method = \"apgd\": the scene has a law with restitution_n > 0, "
+                         "whose impacts from an open gap are not a convex set of impulses; set "
+                         "solver.method = \"nlgs\"");
+    }
     window_steps = force_window_steps(run.plan);
     // The disk list of the scene is not needed any more: free it before the run.
     std::vector<scenes::DiskSpec>().swap(spec.file_disks);

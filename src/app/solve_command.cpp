@@ -33,6 +33,8 @@ struct SolveOptions {
   /// warm: the saved warm start; cold: zero impulses; else a solution file's impulses
   std::string start = "warm";
   bool frictionless = false;  ///< solve the problem with mu_s = mu_r = 0
+  int shift_every = 1;        ///< apgd: the De Saxce shift's period
+  bool no_restart = false;    ///< apgd: no gradient restart
 };
 
 int usage(const std::string& m, int rank) {
@@ -54,9 +56,11 @@ void add_solve_command(CLI::App& talus, Command& chosen) {
   c->add_option("PROBLEM.h5", o->problem, "the contact problem file")->required()->type_name("");
   choices(c->add_option("--method", o->method,
                         "nlgs: fixed order (on several ranks: the parallel DDM-NLGS); shuffled: "
-                        "one random order; relaxed: over-relaxation --omega; tao: PETSc/Tao "
-                        "global solver (bound-constrained QP, Tresca fixed point for friction)"),
-          {"nlgs", "shuffled", "relaxed", "tao"});
+                        "one random order; relaxed: over-relaxation --omega; apgd: accelerated "
+                        "projected gradient (Nesterov, adaptive step, gradient restart, De Saxce "
+                        "shift for friction; one rank); tao: PETSc/Tao global solver "
+                        "(bound-constrained QP, Tresca fixed point for friction)"),
+          {"nlgs", "shuffled", "relaxed", "apgd", "tao"});
   c->add_option("--tolerance", o->trace_settings.tolerance,
                 "stop when the contact-law residual is below T (> 0)")
       ->type_name("T")
@@ -72,6 +76,13 @@ void add_solve_command(CLI::App& talus, Command& chosen) {
   c->add_option("--omega", o->omega, "relaxed: the over-relaxation factor W, in (0, 2)")
       ->type_name("W")
       ->check(number("a number in (0, 2)", [](double x) { return x > 0 && x < 2; }));
+  c->add_option("--shift-every", o->shift_every,
+                "apgd: iterations between updates of the De Saxce shift (1: at every iteration's "
+                "extrapolated point; K > 1: frozen for K iterations, momentum restarted)")
+      ->type_name("K")
+      ->transform(integer("a whole number >= 1",
+                          [](double x) { return x >= 1 && x == std::floor(x) && x < 2e9; }));
+  c->add_flag("--no-restart", o->no_restart, "apgd: no gradient restart of the momentum");
   c->add_option("--seed", o->seed, "shuffled: the seed of the random order (>= 0)")
       ->type_name("S")
       ->transform(integer("a number >= 0", [](double x) { return x >= 0 && x < 1.8e19; }));
@@ -217,6 +228,11 @@ int solve(SolveOptions o, parallel::Comm comm) {
       }
       result = problem::trace_tao(p, refp, ts, comm);
 #endif
+    } else if (o.method == "apgd") {
+      solver::ApgdSettings as;
+      as.shift_every = o.shift_every;
+      as.restart = !o.no_restart;
+      result = problem::trace_apgd(p, refp, as, o.trace_settings, comm);
     } else {
       problem::NlgsVariant v;
       v.name = o.label;

@@ -412,6 +412,7 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
      << "\n";
   // Written only when not the default, so that a resolved scene (and the checkpoint hash of
   // runs started before the key existed) stays the same for the default.
+  if (v.method != scenes::SolverSpec{}.method) os << "method = " << quote(v.method) << "\n";
   if (v.lost_disks != "stop") os << "lost_disks = " << quote(v.lost_disks) << "\n";
   if (v.detection_skin != scenes::SolverSpec{}.detection_skin)
     os << "detection_skin = " << format_real(v.detection_skin) << "\n";

@@ -25,6 +25,7 @@
 #include "scene_checks.hpp"
 #include "talus/core/error.hpp"
 #include "talus/laws/registry.hpp"
+#include "talus/solver/methods.hpp"
 
 namespace talus::io {
 
@@ -1010,9 +1011,9 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   }
   const std::string path = "solver";
   check_keys(*t, path,
-             {"dt", "theta", "steps", "duration", "tolerance", "criterion", "residual_guard",
-              "max_sweeps", "min_sweeps", "check_every", "order", "seed", "relaxation",
-              "alert_distance", "kernel", "lost_disks", "detection_skin"});
+             {"dt", "theta", "steps", "duration", "method", "tolerance", "criterion",
+              "residual_guard", "max_sweeps", "min_sweeps", "check_every", "order", "seed",
+              "relaxation", "alert_distance", "kernel", "lost_disks", "detection_skin"});
   auto& v = s.solver;
   real(*t, "dt", path, v.dt, gt(0));
   real(*t, "theta", path, v.theta, closed(0.5, 1));
@@ -1022,8 +1023,26 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   if (steps_ok && duration_ok && v.steps == 0 && !(v.duration > 0) && !protocol) {
     error(loc_of(t->source()), path, "set steps > 0 or duration > 0 (the run has no length)");
   }
+  if (std::string m; string(*t, "method", path, m)) {
+    if (solver::find_method(m)) {
+      v.method = m;
+    } else {
+      std::string list;
+      for (const solver::MethodEntry& e : solver::kMethods)
+        list += (list.empty() ? "\"" : ", \"") + std::string(e.name) + "\"";
+      error_at(*t->get("method"), join_path(path, "method"),
+               "unknown value \"" + m + "\" (expected one of " + list + ")");
+    }
+  }
   real(*t, "tolerance", path, v.tolerance, gt(0));
   choice(*t, "criterion", path, v.criterion, {"sum_n", "quad", "residual", "lmgc90"});
+  if (v.method == "apgd") {
+    // APGD stops on the contact-law residual only; NLGS's sweep options do not apply to it.
+    if (t->contains("criterion") && v.criterion != "residual")
+      error_at(*t->get("criterion"), join_path(path, "criterion"),
+               "solver.method = \"apgd\" stops on the residual only (got \"" + v.criterion +
+                   "\"): set criterion = \"residual\" or method = \"nlgs\"");
+  }
   real(*t, "residual_guard", path, v.residual_guard, ge(0));
   const bool max_ok = integer32(*t, "max_sweeps", path, v.max_sweeps, ge(1));
   if (integer32(*t, "min_sweeps", path, v.min_sweeps, ge(1)) && v.min_sweeps > v.max_sweeps &&
@@ -1039,6 +1058,18 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
   real(*t, "alert_distance", path, v.alert_distance);
   choice(*t, "kernel", path, v.kernel, {"auto", "full"});
   choice(*t, "lost_disks", path, v.lost_disks, {"stop", "ignore"});
+  if (v.method == "apgd") {
+    // NLGS's sweep settings that would change what an APGD run means (the residual guard,
+    // with criterion "residual", is unused by either method).
+    const bool shuffled = v.order == "shuffled", relaxed = v.relaxation != 1.0,
+               full = v.kernel == "full";
+    for (const auto& [key, bad] : {std::pair{"order", shuffled}, std::pair{"relaxation", relaxed},
+                                   std::pair{"kernel", full}})
+      if (bad && t->contains(key))
+        error_at(*t->get(key), join_path(path, key),
+                 "is a setting of NLGS's sweeps; solver.method = \"apgd\" has none: remove it "
+                 "or set method = \"nlgs\"");
+  }
   real(*t, "detection_skin", path, v.detection_skin);
 }
 

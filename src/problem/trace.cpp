@@ -162,6 +162,74 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
   return out;
 }
 
+TraceResult trace_apgd(const ContactProblem& p, const Solution* reference,
+                       const solver::ApgdSettings& apgd, const TraceSettings& settings,
+                       parallel::Comm comm) {
+  TraceResult out;
+  out.ranks = parallel::size(comm);
+  if (out.ranks > 1)
+    throw InputError("--method apgd runs on one rank only (this solve has " +
+                     std::to_string(out.ranks) + "): run it without mpiexec -n");
+  std::vector<ContactSolve> contacts = p.contacts;
+  solver::SolverBodies bodies;
+  solver::Apgd solver(apgd, p.features);
+  solver.start(contacts, p.free, bodies);
+  Sampler sample(settings.sample_growth);
+  Progress progress;
+  const Solution zero = zero_solution(p);
+  const Real nan = std::numeric_limits<Real>::quiet_NaN();
+  double seconds = 0;
+  std::vector<Real> before;
+  for (std::int64_t it = 1; it <= settings.max_iterations; ++it) {
+    const bool take = sample(it) || it == settings.max_iterations;
+    if (take) {
+      before.resize(3 * contacts.size());
+      for (std::size_t q = 0; q < contacts.size(); ++q) {
+        before[3 * q] = contacts[q].rn;
+        before[3 * q + 1] = contacts[q].rt;
+        before[3 * q + 2] = contacts[q].rs;
+      }
+    }
+    const double t0 = now();
+    solver.iterate(contacts, bodies);  // the velocities are rebuilt from the impulses each time
+    seconds += now() - t0;
+    if (!take) continue;
+    // The criteria of this iteration's change, as trace_nlgs's of a sweep.
+    double sum_prev = 0, sum_n = 0, dwd = 0, rwr = 0;
+    for (std::size_t q = 0; q < contacts.size(); ++q) {
+      const ContactSolve& c = contacts[q];
+      sum_prev += before[3 * q];
+      sum_n += c.rn;
+      dwd += w_norm2(c, c.rn - before[3 * q], c.rt - before[3 * q + 1], c.rs - before[3 * q + 2]);
+      rwr += w_norm2(c, c.rn, c.rt, c.rs);
+    }
+    TracePoint tp;
+    tp.iteration = it;
+    tp.outer = solver.restarts();
+    tp.seconds = seconds;
+    tp.sum_n = sum_n != 0 ? std::abs(sum_n - sum_prev) / std::abs(sum_n) : 0.0;
+    tp.quad = rwr > 0 ? std::sqrt(dwd / rwr) : std::sqrt(dwd);
+    tp.error = errors(p, contacts, bodies, reference ? *reference : zero);
+    if (!reference) tp.error.impulse = tp.error.velocity = nan;
+    out.points.push_back(tp);
+    progress.report(tp);
+    if (tp.error.residual < settings.tolerance) {
+      out.converged = true;
+      break;
+    }
+    if (seconds > settings.max_seconds) break;
+  }
+  out.solution = solution_of(contacts, bodies);
+  out.solution.method = "apgd";
+  out.solution.residual = out.points.empty() ? 0 : out.points.back().error.residual;
+  out.solution.iterations = out.points.empty() ? 0 : out.points.back().iteration;
+  std::ostringstream os;
+  os << solver.restarts() << " restarts, " << solver.backtracks()
+     << " step halvings, last Lipschitz estimate " << solver.lipschitz();
+  out.note = os.str();
+  return out;
+}
+
 void write_trace_csv(const std::string& path, const std::string& label, int ranks,
                      const std::string& problem, const std::vector<TracePoint>& points) {
   std::ostringstream f;

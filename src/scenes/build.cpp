@@ -148,6 +148,7 @@ solver::StepSettings step_settings(const SceneSpec& spec, Real r_min) {
 
 solver::NlgsSettings nlgs_settings(const SolverSpec& s) {
   solver::NlgsSettings nlgs;
+  nlgs.method = solver::find_method(s.method).value_or(solver::kMethods[0]).method;
   nlgs.criterion = s.criterion == "quad"       ? solver::Criterion::quad
                    : s.criterion == "residual" ? solver::Criterion::residual
                    : s.criterion == "lmgc90"   ? solver::Criterion::lmgc90

@@ -234,6 +234,24 @@ void residual_pass(const std::vector<ContactSolve>& contacts, const SolverBodies
 
 }  // namespace
 
+void round_off_sums(const std::vector<ContactSolve>& contacts, const SolverBodies& bodies,
+                    std::vector<Real>& speed, double sums[4]) {
+  // Each body's speed once (a body has about four contacts): the same values as per contact.
+  speed.resize(bodies.size());
+  for (std::size_t k = 0; k < bodies.size(); ++k) speed[k] = bodies.v[k].norm();
+  sums[0] = static_cast<double>(contacts.size());
+  sums[1] = sums[2] = sums[3] = 0;
+  for (const auto& c : contacts) {
+    sums[1] += c.rn;
+    const std::size_t i = static_cast<std::size_t>(c.i), j = static_cast<std::size_t>(c.j);
+    const Real u = speed[i] + speed[j] + c.ri * std::abs(bodies.w[i]) +
+                   c.rj * std::abs(bodies.w[j]) + std::abs(c.shift_n) + std::abs(c.shift_t);
+    const Real p = u * c.inv_wnn + std::abs(c.rn) + std::abs(c.rt);
+    sums[2] += p;
+    sums[3] += p * p * c.wnn;
+  }
+}
+
 Nlgs::Nlgs(NlgsSettings settings, KernelFeatures features)
     : settings_(settings), features_(features) {
   TALUS_REQUIRE(settings_.tolerance > 0, "NLGS tolerance must be > 0");
@@ -427,25 +445,13 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
   // p = u / W_nn that changes its relative velocity by the bodies' own speeds u, plus the
   // warm start's |N| + |T|, and its energy p^2 W_nn. Velocities are known to round-off of u,
   // impulses to round-off of p.
-  // Each body's speed once (a body has about four contacts): the same values as per contact.
-  std::vector<Real>& speed = speeds_;
-  speed.resize(bodies.size());
-  for (std::size_t k = 0; k < bodies.size(); ++k) speed[k] = bodies.v[k].norm();
-  double global[4] = {static_cast<double>(contacts.size()), 0, 0, 0};
-  for (const auto& c : contacts) {
-    global[1] += c.rn;
-    const std::size_t i = static_cast<std::size_t>(c.i), j = static_cast<std::size_t>(c.j);
-    const Real u = speed[i] + speed[j] + c.ri * std::abs(bodies.w[i]) +
-                   c.rj * std::abs(bodies.w[j]) + std::abs(c.shift_n) + std::abs(c.shift_t);
-    const Real p = u * c.inv_wnn + std::abs(c.rn) + std::abs(c.rt);
-    global[2] += p;
-    global[3] += p * p * c.wnn;
-  }
+  double global[4];
+  round_off_sums(contacts, bodies, speeds_, global);
   reduce(global, 4);
   if (global[0] == 0) {
     report.converged = true;
-    report.not_converged_steps = not_converged_;
-    report.guard_extended_steps = guard_extended_;
+    report.not_converged_steps = counters_.not_converged;
+    report.guard_extended_steps = counters_.guard_extended;
     return report;
   }
   const Real floor_impulse = kRoundOffFloor * global[2];
@@ -560,19 +566,19 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
   }
   // Extended: the chosen measure held before the step stopped (or never stopped).
   if (criterion_sweeps > 0 && !(report.converged && criterion_sweeps == report.sweeps))
-    ++guard_extended_;
+    ++counters_.guard_extended;
   if (residual_at != report.sweeps) {
     bool at_floor = false;
     residual_now(report.sweeps, at_floor);
   }
   if (!report.converged) {
-    ++not_converged_;
+    ++counters_.not_converged;
     // The first ones are reported one by one; after that they are counted (observables
     // and progress lines) so a long run's log stays readable.
     constexpr std::int64_t kReported = 10;
-    if (not_converged_ > kReported) {
-      report.not_converged_steps = not_converged_;
-      report.guard_extended_steps = guard_extended_;
+    if (counters_.not_converged > kReported) {
+      report.not_converged_steps = counters_.not_converged;
+      report.guard_extended_steps = counters_.guard_extended;
       return report;
     }
     std::ostringstream os;
@@ -585,15 +591,15 @@ SolveReport Nlgs::solve(contacts::ContactList& list, SolverBodies& bodies, std::
     if (coupling) os << ", gluing " << report.gluing;
     os << ", tolerance " << settings_.tolerance;
     if (guarded) os << ", residual guard " << settings_.residual_guard;
-    os << "); " << not_converged_ << " non-converged step(s) so far"
-       << (not_converged_ == kReported ? "; further ones are only counted" : "");
+    os << "); " << counters_.not_converged << " non-converged step(s) so far"
+       << (counters_.not_converged == kReported ? "; further ones are only counted" : "");
     if (coupling)
       log::global_warning(os.str());
     else
       log::warning(os.str());
   }
-  report.not_converged_steps = not_converged_;
-  report.guard_extended_steps = guard_extended_;
+  report.not_converged_steps = counters_.not_converged;
+  report.guard_extended_steps = counters_.guard_extended;
   return report;
 }
 

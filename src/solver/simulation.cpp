@@ -74,7 +74,8 @@ Simulation::Simulation(bodies::DiskStore disks, std::vector<bodies::Wall> walls,
       laws_(std::move(laws)),
       box_(box),
       step_settings_(step),
-      nlgs_(nlgs, features_of(laws_, walls_)) {
+      nlgs_(nlgs, features_of(laws_, walls_)),
+      apgd_(apgd_settings(nlgs), features_of(laws_, walls_)) {
   TALUS_REQUIRE(step_settings_.dt > 0, "time step must be > 0");
   TALUS_REQUIRE(step_settings_.theta >= 0.5 && step_settings_.theta <= 1.0,
                 "theta must be in [0.5, 1]");
@@ -106,6 +107,7 @@ void Simulation::start_force_window() {
 
 void Simulation::refresh_kernel() {
   nlgs_.set_features(features_of(laws_, walls_));
+  apgd_.set_features(features_of(laws_, walls_));
 }
 
 void Simulation::set_laws(contacts::LawTable laws) {
@@ -526,7 +528,12 @@ const StepReport& Simulation::step() {
 
   if (problem_hook_) problem_hook_(*this, contacts_, bodies_);
   report_ = StepReport{};
-  report_.solve = nlgs_.solve(contacts_, bodies_, step_index_ + 1, coupling_);
+  if (nlgs_.settings().method == Method::apgd) {
+    TALUS_REQUIRE(coupling_ == nullptr, "solver.method = \"apgd\" runs on one rank only");
+    report_.solve = apgd_.solve(contacts_, bodies_, step_index_ + 1, nlgs_.counters());
+  } else {
+    report_.solve = nlgs_.solve(contacts_, bodies_, step_index_ + 1, coupling_);
+  }
   unflip_links();
 
   // Wall reactions: what the disks exert on each wall over the step (N/m), each contact

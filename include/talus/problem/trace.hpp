@@ -9,6 +9,7 @@
 
 #include "talus/parallel/environment.hpp"
 #include "talus/problem/contact_problem.hpp"
+#include "talus/solver/apgd.hpp"
 
 namespace talus::problem {
 
@@ -56,6 +57,13 @@ struct TraceResult {
 /// Collective over comm.
 TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
                        const NlgsVariant& variant, const TraceSettings& settings,
+                       parallel::Comm comm);
+
+/// APGD (solver/apgd.hpp) from the problem's warm start, serial: one row per sample as
+/// trace_nlgs (iteration = APGD iterations, outer = momentum restarts so far). Throws
+/// InputError on more than one rank of `comm`.
+TraceResult trace_apgd(const ContactProblem& p, const Solution* reference,
+                       const solver::ApgdSettings& apgd, const TraceSettings& settings,
                        parallel::Comm comm);
 
 /// Zero impulses and the free velocities: a stand-in reference when there is none (only

@@ -107,6 +107,7 @@ struct SolverSpec {
   Real theta = 0.5;                    ///< theta of the Moreau-Jean scheme, in [0.5, 1]
   std::int64_t steps = 0;              ///< number of steps (0: use duration)
   Real duration = 0.0;                 ///< s (used when steps == 0)
+  std::string method = "nlgs";         ///< solver/methods.hpp: "nlgs" (default) or "apgd"
   Real tolerance = 1e-4;               ///< stopping tolerance of the chosen criterion
   std::string criterion = "residual";  ///< "residual" (default), "sum_n" (thesis), "quad", "lmgc90"
   Real residual_guard = 1e-3;          ///< sum_n, quad: also need residual <= guard (0: off)

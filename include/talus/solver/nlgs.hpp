@@ -14,6 +14,7 @@
 #include "talus/core/archive.hpp"
 #include "talus/core/types.hpp"
 #include "talus/solver/coupling.hpp"
+#include "talus/solver/methods.hpp"
 
 namespace talus::solver {
 
@@ -76,7 +77,11 @@ struct KernelFeatures {
   bool impacts = false;
 };
 
+/// The settings of a step's solve. `method` chooses the solver (solver/methods.hpp); the
+/// stopping settings (tolerance, the caps, check_every) hold for every method, the sweep
+/// order, relaxation and kernel for NLGS only.
 struct NlgsSettings {
+  Method method = Method::nlgs;
   Criterion criterion = Criterion::residual;
   Real tolerance = 1e-4;
   /// With the sum_n or quad criterion, a step also needs its contact-law residual (the
@@ -112,6 +117,21 @@ struct SolveReport {
 /// step whose measures are below it has converged whatever the relative tolerance.
 constexpr Real kRoundOffFloor = 1024 * std::numeric_limits<Real>::epsilon();
 
+/// The step's scales behind the absolute floor, summed over this rank's contacts: [0] the
+/// number of contacts, [1] sum N (the warm start), [2] sum p and [3] sum p^2 W_nn, with per
+/// contact p = u / W_nn + |N| + |T| (u: the bodies' speeds at the contact plus the shifts),
+/// the impulse that changes its relative velocity by the bodies' own speeds. A change of sum N
+/// below kRoundOffFloor * sums[2], or a W-norm sum below kRoundOffFloor^2 * sums[3], is
+/// round-off. `speed` is scratch. Shared by every method, so that they stop alike.
+void round_off_sums(const std::vector<contacts::ContactSolve>& contacts, const SolverBodies& bodies,
+                    std::vector<Real>& speed, double sums[4]);
+
+/// The run's counts of steps, whichever method solves them (checkpointed with Nlgs).
+struct StepCounters {
+  std::int64_t not_converged = 0;   ///< steps that reached the iteration cap
+  std::int64_t guard_extended = 0;  ///< steps the residual guard made sweep longer
+};
+
 class Nlgs {
  public:
   Nlgs(NlgsSettings settings, KernelFeatures features);
@@ -123,8 +143,10 @@ class Nlgs {
   /// Saves or loads the run's counters (the features follow from the scene's laws and walls).
   void checkpoint(core::Archive& ar) {
     ar.tag("nlgs");
-    ar(not_converged_, guard_extended_);
+    ar(counters_.not_converged, counters_.guard_extended);
   }
+  /// The run's step counters (shared with the other methods, solver/methods.hpp).
+  StepCounters& counters() { return counters_; }
 
   /// Solves the contact problem in place: impulses in `contacts`, velocities in `bodies`
   /// (which must hold the free velocities plus the current impulses' contribution).
@@ -167,8 +189,7 @@ class Nlgs {
  private:
   NlgsSettings settings_;
   KernelFeatures features_;
-  std::int64_t not_converged_ = 0;
-  std::int64_t guard_extended_ = 0;
+  StepCounters counters_;
   std::vector<std::uint32_t> order_;         // the sweep order of the current list
   std::vector<std::int64_t> schedule_ends_;  // schedule(): moving bodies per contact
   std::vector<Real> speeds_;                 // solve(): |v| of each body, for the scales

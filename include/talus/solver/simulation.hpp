@@ -18,6 +18,7 @@
 #include "talus/detection/cell_list.hpp"
 #include "talus/detection/verlet_pairs.hpp"
 #include "talus/geometry/periodic_box.hpp"
+#include "talus/solver/apgd.hpp"
 #include "talus/solver/coupling.hpp"
 #include "talus/solver/nlgs.hpp"
 
@@ -226,6 +227,7 @@ class Simulation {
   geometry::PeriodicBox box_;
   StepSettings step_settings_;
   Nlgs nlgs_;
+  Apgd apgd_;  // used when the settings' method is apgd (its counters are nlgs_'s)
   contacts::ContactList contacts_;
   contacts::ContactList prev_contacts_;  // last step's contacts while the new list is built
   contacts::KeyIndex prev_index_;        // their keys, for the warm start
