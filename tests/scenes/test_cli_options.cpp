@@ -117,7 +117,7 @@ TEST(CliOptions, EveryCommandHasItsHelp) {
        {"Usage: talus analyse [OPTIONS] RUN.h5", "-o,--output OUT.h5", "--frames last|all|K",
         "(default: last)", "--overwrite"}},
       {"solve",
-       {"Usage: talus solve [OPTIONS] PROBLEM.h5", "--method nlgs|shuffled|relaxed|tao",
+       {"Usage: talus solve [OPTIONS] PROBLEM.h5", "--method nlgs|shuffled|relaxed|apgd|tao",
         "(default: nlgs)", "--tolerance T", "(default: 1e-10)", "--max-iterations N",
         "(default: 100000)", "--omega W", "(default: 1.3)", "--tao-scaling jacobi|none",
         "--start warm|cold|SOL.h5", "--rebuild-every K", "(default: 1000)"}},
@@ -199,7 +199,7 @@ TEST(CliOptions, BadCommandLinesExit2NamingTheOption) {
       {"run " + scene + " --checkpoint-minutes=-1", "--checkpoint-minutes"},
       {"run " + scene + " --checkpoint-steps 2.5", "--checkpoint-steps"},
       {"run " + scene + " --save-problem 3,x", "--save-problem"},
-      {"solve p.h5 --method magic", "--method: needs nlgs, shuffled, relaxed or tao"},
+      {"solve p.h5 --method magic", "--method: needs nlgs, shuffled, relaxed, apgd or tao"},
       {"solve p.h5 --tolerance abc", "--tolerance: needs a number > 0"},
       {"solve p.h5 --omega 2.5", "--omega"},
       {"run", "SCENE.toml is required"},
@@ -288,7 +288,7 @@ TEST(CliOptions, BashCompletionCompletes) {
   EXPECT_EQ(complete("talus ru"), "run\n");
   EXPECT_EQ(complete("talus an"), "analyse analyze\n");
   EXPECT_EQ(complete("talus run --check"), "--checkpoint-minutes --checkpoint-steps\n");
-  EXPECT_EQ(complete("talus solve --method ''"), "nlgs shuffled relaxed tao\n");
+  EXPECT_EQ(complete("talus solve --method ''"), "nlgs shuffled relaxed apgd tao\n");
   EXPECT_EQ(complete("talus run ''"), "a.toml\n");
   EXPECT_EQ(complete("talus analyse ''"), "b.h5\n");
   EXPECT_EQ(complete("talus completion ''"), "bash\n");
