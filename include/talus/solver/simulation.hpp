@@ -18,6 +18,7 @@
 #include "talus/detection/cell_list.hpp"
 #include "talus/detection/verlet_pairs.hpp"
 #include "talus/geometry/periodic_box.hpp"
+#include "talus/solver/apgd.hpp"
 #include "talus/solver/coupling.hpp"
 #include "talus/solver/nlgs.hpp"
 
@@ -166,7 +167,10 @@ class Simulation {
   const NlgsSettings& nlgs_settings() const { return nlgs_.settings(); }
   /// The solve's stopping tolerance from the next step on (a protocol's phase; every rank
   /// alike).
-  void set_solver_tolerance(Real tolerance) { nlgs_.set_tolerance(tolerance); }
+  void set_solver_tolerance(Real tolerance) {
+    nlgs_.set_tolerance(tolerance);
+    apgd_.set_tolerance(tolerance);
+  }
   /// Name of the sweep kernel picked for this scene, e.g. "frictional", "full".
   std::string kernel_name() const { return nlgs_.kernel_name(); }
 
@@ -229,6 +233,7 @@ class Simulation {
   geometry::PeriodicBox box_;
   StepSettings step_settings_;
   Nlgs nlgs_;
+  Apgd apgd_;  // used when the settings' method is apgd (its counters are nlgs_'s)
   contacts::ContactList contacts_;
   contacts::ContactList prev_contacts_;  // last step's contacts while the new list is built
   contacts::KeyIndex prev_index_;        // their keys, for the warm start
