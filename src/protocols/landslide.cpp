@@ -310,6 +310,8 @@ class Landslide final : public Protocol {
   }
 
   std::string name() const override { return "landslide"; }
+  /// The run's step cap: a summary after it (or after the deposit) is of a completed run.
+  void set_planned_steps(std::int64_t n) { planned_steps_ = n; }
 
   void start(solver::Simulation& sim) override {
     double bonds = static_cast<double>(sim.create_bonds());
@@ -409,12 +411,14 @@ class Landslide final : public Protocol {
   }
 
   bool after_step(solver::Simulation& sim) override {
+    last_step_ = sim.step_index();
     measure(sim);
     if (!(mass_ > 0)) {
       std::ostringstream os;
       os << "no disk is left at t = " << sim.time() << " s (the erosion removed all "
          << static_cast<std::int64_t>(eroded_[0]) << "): the run ends";
       log::info(os.str());
+      ended_ = true;
       return true;
     }
     // Failure: the mass's mean speed above the limit for kFailureSteps steps in a row or more
@@ -530,7 +534,10 @@ class Landslide final : public Protocol {
 
   std::optional<Summary> summary() const override {
     core::Json f = core::Json::object();
-    f.set("completed", true);
+    // Completed: at the deposit, with no disk left or at the run's last step (a run stopped
+    // by a signal is not).
+    f.set("completed",
+          ended_ || deposit_time_ >= 0 || (planned_steps_ > 0 && last_step_ >= planned_steps_));
     f.set("disks", static_cast<std::int64_t>(slope_.radius.size()));
     f.set("failed", fail_time_ >= 0);
     f.set("failure_time", fail_time_ >= 0 ? core::Json(fail_time_) : core::Json());
@@ -659,6 +666,8 @@ class Landslide final : public Protocol {
   Real streak_time_ = 0, streak_level_ = 0;
   QuietSteps resting_{1, 0};  ///< after the failure: consecutive steps with the mass at rest
   Real deposit_time_ = -1;
+  std::int64_t planned_steps_ = 0, last_step_ = 0;
+  bool ended_ = false;              ///< the run ended here (no disk left)
   double eroded_[2] = {0, 0};       ///< disks and mass removed so far
   double eroded_step_[2] = {0, 0};  ///< ... before the last step
 };
@@ -758,9 +767,11 @@ ProtocolRun make_landslide(const scenes::SceneSpec& scene, int rank, int n_ranks
   run.plan.output = scene.output;
   run.plan.parallel = scene.parallel;
   run.material_names = std::move(names);
-  run.protocol = std::make_unique<Landslide>(
+  auto landslide = std::make_unique<Landslide>(
       *spec, std::move(slope), std::move(weak),
       std::vector<LineFrame>{frames[0], frames[1], frames[2]}, scene.gravity);
+  landslide->set_planned_steps(run.plan.n_steps);
+  run.protocol = std::move(landslide);
   return run;
 }
 

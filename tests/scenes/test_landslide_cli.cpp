@@ -410,6 +410,69 @@ TEST(LandslideCli, SlabOnAPlanarRuptureSurfaceFailsAtTheLimitEquilibriumWaterLev
   fs::remove_all(dir);
 }
 
+TEST(LandslideCli, ACementedSlabBelowItsLimitHoldsAtTheLandslideScenesTolerance) {
+  // The slab of the limit-equilibrium test (limit h_w = 2.35 m) under a water table that rises
+  // to 2.2 m over 40 s and stays, 80 s at dt 4e-3, solved with the shipped landslide scenes'
+  // tolerance (input/landslide_small.toml): it stays where it is (mean displacement < 1 mm).
+  // Solved to 1e-4, the same slab creeps (0.1 mm after 10 s, 4 mm after 38 s), its bonds with
+  // SR break one after another and it fails at h_w = 2.15 m, below its limit: a loose solve's
+  // residual velocities add up over the static phase's thousands of steps
+  // (docs/notes/2026-12-25-landslide-tolerance.md, where the small slope's failure level moves
+  // from 5.0 m at 1e-3 to none at 1e-6).
+  double tolerance = 0;
+  {
+    std::ifstream in(std::string(TALUS_SOURCE_DIR) + "/input/landslide_small.toml");
+    bool solver = false;
+    for (std::string line; std::getline(in, line);) {
+      if (!line.empty() && line[0] == '[') solver = line.rfind("[solver]", 0) == 0;
+      if (solver && line.rfind("tolerance", 0) == 0)
+        tolerance = std::stod(line.substr(line.find('=') + 1));
+    }
+  }
+  ASSERT_GT(tolerance, 0);
+  const fs::path dir = talus_test::scratch("landslide", "creep");
+  std::ofstream(dir / "slab.geojson") << kSlab;
+  std::ofstream(dir / "slab.toml") << kSlabScene;
+  Result r = shell("cd " + dir.string() + " && " + kTalus + " prepare slab.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto run = [&](const std::string& out, double tol) {
+    std::ostringstream cmd;
+    cmd << "cd " << dir.string() << " && " << kTalus << " run slab.toml -o " << out
+        << " --set solver.dt=4e-3 --set solver.duration=80.0 --set solver.tolerance=" << tol
+        << " --set 'landslide.water_time=[0.0, 40.0]' --set 'landslide.water_level=[0.0, 2.2]'";
+    const Result res = shell(cmd.str());
+    EXPECT_EQ(res.status, 0) << res.output;
+    std::ifstream in(dir / out / "talus.summary.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  std::string sum = run("scene", tolerance);
+  EXPECT_NE(sum.find("\"failed\": false"), std::string::npos) << "tolerance " << tolerance << sum;
+  const auto slip = rows(dir / "scene" / "talus.h5", "mean_slip");
+  ASSERT_EQ(slip.size(), 20000u);
+  std::printf("slab below its limit, tolerance %g: mean displacement %.3g m after 80 s\n",
+              tolerance, slip.back());
+  EXPECT_LT(slip.back(), 1e-3);  // measured 1.2e-4 m at 1e-6
+  sum = run("loose", 1e-4);
+  EXPECT_NE(sum.find("\"failed\": true"), std::string::npos) << sum;
+  // Stopped by a signal before its end, the run's summary says it did not complete.
+  // (SIGTERM once its output file exists: the run's signal handler is in place by then.)
+  r = shell("cd " + dir.string() + " && (" + kTalus +
+            " run slab.toml -o signal --set solver.dt=4e-3 --set solver.duration=80.0"
+            " --set solver.tolerance=1e-6 & pid=$!; for i in $(seq 600); do"
+            " [ -e signal/talus.h5.tmp ] && break; sleep 0.05; done; sleep 1; kill -TERM $pid;"
+            " wait $pid; echo \"stopped: $?\")");
+  EXPECT_NE(r.output.find("stopped: 1"), std::string::npos) << r.output;
+  {
+    std::ifstream in(dir / "signal" / "talus.summary.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    EXPECT_NE(ss.str().find("\"completed\": false"), std::string::npos) << ss.str() << r.output;
+  }
+  fs::remove_all(dir);
+}
+
 TEST(LandslideCli, TheRunEndsAtTheDepositAfterTheFailure) {
   // The disk of the incline, not weakened (D_c 100 m), slides at g (sin 30 - 0.3 cos 30) down
   // to the end wall, stops there (no restitution) and the run ends rest_steps = 200 steps
@@ -471,6 +534,7 @@ TEST(LandslideCli, AMotionThatStopsBeforeTheMassHasMovedIsNotAFailure) {
   EXPECT_NE(r.output.find("not a failure"), std::string::npos) << r.output;
   std::string sum = summary("stopped");
   EXPECT_NE(sum.find("\"failed\": false"), std::string::npos) << sum;
+  EXPECT_NE(sum.find("\"completed\": true"), std::string::npos) << sum;  // to its duration
   const auto slip = rows(dir / "stopped" / "talus.h5", "mean_slip");
   ASSERT_EQ(slip.size(), 18000u);  // to solver.duration
   EXPECT_GT(slip.back(), 0.01);    // it did move ...

@@ -38,9 +38,26 @@ std::string read_file(const fs::path& p) {
 
 using talus_test::json_number;
 
-Result prepare(const fs::path& dir, int ranks, const std::string& extra = "") {
+Result prepare(const fs::path& dir, int ranks, const std::string& extra = "",
+               const std::string& scene = kScene) {
   return shell("cd " + dir.string() + " && " + kMpi + "-n " + std::to_string(ranks) + " " + kTalus +
-               " prepare " + kScene + " " + extra);
+               " prepare " + scene + " " + extra);
+}
+
+/// The small slope's scene in `dir` with SR at its peak strength, bonded to the layers as the
+/// full slope's input/landslide.toml has it (the shipped small scene has SR at its residual
+/// strength): the preparation then measures both lines' strength.
+std::string peak_sr_scene(const fs::path& dir) {
+  std::string t = read_file(kScene);
+  const std::string sr = "b = \"SR\"\nfriction = 0.3\n";
+  const auto at = t.find(sr);
+  EXPECT_NE(at, std::string::npos) << "no SR law in " << kScene;
+  if (at != std::string::npos) t.insert(at + sr.size(), "bond_strength = 2.0e5\n");
+  fs::create_directories(dir / "landslide");
+  fs::copy_file(kSection, dir / "landslide" / "monocline_small.geojson",
+                fs::copy_options::overwrite_existing);
+  std::ofstream(dir / "landslide_small.toml") << t;
+  return (dir / "landslide_small.toml").string();
 }
 
 /// Checks a prepared small slope against the geometry and the laws of its scene.
@@ -96,11 +113,12 @@ void check_slope(const talus::prep::PreparedSlope& s) {
 }  // namespace
 
 TEST(SlopeCli, SmallSlopeSettlesToRestCementedByLayerAtOneAndTwoRanks) {
+  // With SR at its peak (bonded), so that both lines' strength is measured.
   talus::prep::PreparedSlope at[2];
   std::string summary[2];
   for (int ranks : {1, 2}) {
     const fs::path dir = talus_test::scratch("slope", "ranks" + std::to_string(ranks));
-    const Result p = prepare(dir, ranks);
+    const Result p = prepare(dir, ranks, "", peak_sr_scene(dir));
     ASSERT_EQ(p.status, 0) << p.output;
     EXPECT_NE(p.output.find("settled in"), std::string::npos) << p.output;
     EXPECT_NE(p.output.find("  hold  step 500/500"), std::string::npos) << "no progress\n"
