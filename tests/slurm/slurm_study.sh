@@ -172,8 +172,13 @@ job=${job%%;*}
 echo "slurm_study: array job $job, tasks $TASKS, --time=1 --signal=B:TERM@$SIGNAL_AT"
 # slurmctld holds a requeued job for about two minutes (Reason=BeginTime) before it may start
 # again; the test lets it start at once, as a cluster would after that delay.
-while squeue -h -j "$job" 2>/dev/null | grep -q .; do
+# The array has ended when squeue lists none of its tasks three polls in a row (6 s): a
+# requeued task, or a controller busy on a loaded machine, can be missing from one answer
+# (the full suite saw the array "end" with a task requeued and never resumed).
+empty=0
+while ((empty < 3)); do
   (($(date +%s) - t0 < 900)) || fail "the array did not finish in 15 minutes: $(squeue -j "$job")"
+  if squeue -h -j "$job" 2>/dev/null | grep -q .; then empty=0; else empty=$((empty + 1)); fi
   for held in $(squeue -h -j "$job" -t PD -o '%i %r' 2>/dev/null | awk '$2 == "BeginTime" {print $1}'); do
     scontrol update JobId="$held" StartTime=now >/dev/null 2>&1 || true
   done
