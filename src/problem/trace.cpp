@@ -28,6 +28,16 @@ Real w_norm2(const ContactSolve& c, Real dn, Real dt, Real ds) {
          c.wrr * ds * ds;
 }
 
+/// The impulses (N, T, S per contact) before an iteration, to measure what it changes.
+void snapshot(const std::vector<ContactSolve>& contacts, std::vector<Real>& before) {
+  before.resize(3 * contacts.size());
+  for (std::size_t q = 0; q < contacts.size(); ++q) {
+    before[3 * q] = contacts[q].rn;
+    before[3 * q + 1] = contacts[q].rt;
+    before[3 * q + 2] = contacts[q].rs;
+  }
+}
+
 }  // namespace
 
 void Progress::report(const TracePoint& tp) {
@@ -95,14 +105,7 @@ TraceResult trace_nlgs(const ContactProblem& p, const Solution* reference,
   const Real nan = std::numeric_limits<Real>::quiet_NaN();
   for (std::int64_t it = 1; it <= settings.max_iterations; ++it) {
     const bool take = sample(it) || it == settings.max_iterations;
-    if (take) {
-      before.resize(3 * contacts.size());
-      for (std::size_t q = 0; q < contacts.size(); ++q) {
-        before[3 * q] = contacts[q].rn;
-        before[3 * q + 1] = contacts[q].rt;
-        before[3 * q + 2] = contacts[q].rs;
-      }
-    }
+    if (take) snapshot(contacts, before);
     const double t0 = now();
     const Real sum_n = nlgs.sweep(contacts, bodies, order);
     double glue = 0;
@@ -182,14 +185,7 @@ TraceResult trace_apgd(const ContactProblem& p, const Solution* reference,
   std::vector<Real> before;
   for (std::int64_t it = 1; it <= settings.max_iterations; ++it) {
     const bool take = sample(it) || it == settings.max_iterations;
-    if (take) {
-      before.resize(3 * contacts.size());
-      for (std::size_t q = 0; q < contacts.size(); ++q) {
-        before[3 * q] = contacts[q].rn;
-        before[3 * q + 1] = contacts[q].rt;
-        before[3 * q + 2] = contacts[q].rs;
-      }
-    }
+    if (take) snapshot(contacts, before);
     const double t0 = now();
     solver.iterate(contacts, bodies);  // the velocities are rebuilt from the impulses each time
     seconds += now() - t0;
