@@ -356,8 +356,7 @@ class Landslide final : public Protocol {
       const int m = mat[k];
       const int b = weak_.base[static_cast<std::size_t>(m)];
       if (weak_.weakens(b)) {
-        const Real slip =
-            (d.position()[k] - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm();
+        const Real slip = slip_of(d, static_cast<std::size_t>(k));
         int target = 0;
         if (slip > dc)
           target = weak_.levels;
@@ -401,7 +400,7 @@ class Landslide final : public Protocol {
       const std::size_t i = removed ? k - n_owned : k;
       const Vec2& x = d.position()[i];
       const Real r = d.radius()[i];
-      v[0][k] = (x - slope_.position[static_cast<std::size_t>(d.global_id()[i])]).norm();
+      v[0][k] = slip_of(d, i);
       v[1][k] = removed ? 0.0 : area_under_water(x, r) / (kPi * r * r);
       v[2][k] = static_cast<double>(weak_.level[static_cast<std::size_t>(d.material()[i])]) /
                 weak_.levels;
@@ -590,6 +589,11 @@ class Landslide final : public Protocol {
 
   /// The area of a disk (centre x, radius r) below the water table, its circular segment. A
   /// table at or below SR (h_w <= 0) is a dry slope: the disks resting on SR, a hair into it,
+  /// D: a disk's displacement from where it was in the prepared slope (m).
+  Real slip_of(const bodies::DiskStore& d, std::size_t k) const {
+    return (d.position()[k] - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm();
+  }
+
   /// have no slivers under water.
   Real area_under_water(const Vec2& x, Real r) const {
     if (!(level_ > 0)) return 0;
@@ -611,9 +615,7 @@ class Landslide final : public Protocol {
       s[3] += m * d.position()[k].x();
       s[4] += m * d.position()[k].y();
       s[5] += weak_.full(d.material()[k]) ? 1 : 0;
-      s[8] +=
-          m *
-          (d.position()[k] - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm();
+      s[8] += m * slip_of(d, static_cast<std::size_t>(k));
       mx[0] = std::max(mx[0], v);
       mx[1] = std::max(mx[1], d.position()[k].x() + d.radius()[k]);
     }

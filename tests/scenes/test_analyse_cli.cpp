@@ -25,12 +25,7 @@ const std::string kPython = TALUS_PYTHON;
 const std::string kSmall = std::string(TALUS_SOURCE_DIR) + "/input/small.toml";
 using talus_test::kMpi;
 
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using talus_test::read_file;
 
 /// Checks an analysis file against its run; prints "OK <frames>" on success.
 const char* kCheck = R"PY(

@@ -22,12 +22,7 @@ using talus_test::shell;
 using talus_test::kMpi;
 const std::string kTalus = TALUS_BINARY;
 
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using talus_test::read_file;
 
 /// A tiny biaxial scene in `dir` (sample file and outputs inside it).
 fs::path write_scene(const fs::path& dir, double axial_strain) {

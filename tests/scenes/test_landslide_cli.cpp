@@ -23,6 +23,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using talus_test::read_file;
 using talus_test::Result;
 using talus_test::shell;
 
@@ -362,13 +363,7 @@ TEST(LandslideCli, SlabOnAPlanarRuptureSurfaceFailsAtTheLimitEquilibriumWaterLev
   ASSERT_EQ(r.status, 0) << r.output;
   ASSERT_NE(r.output.find(": stable"), std::string::npos) << r.output;
   const auto s = talus::prep::read_slope((dir / "slab.slope.h5").string());
-  std::string prep;
-  {
-    std::ifstream in(dir / "slab.slope.settle.summary.json");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    prep = ss.str();
-  }
+  const std::string prep = read_file(dir / "slab.slope.settle.summary.json");
   const double length = talus_test::json_number(prep, "length", "\"name\": \"SR\""),
                c = talus_test::json_number(prep, "cohesion", "\"name\": \"SR\"");
   ASSERT_TRUE(std::isfinite(length) && std::isfinite(c)) << prep;
@@ -391,13 +386,7 @@ TEST(LandslideCli, SlabOnAPlanarRuptureSurfaceFailsAtTheLimitEquilibriumWaterLev
   const double h_le = lo;
   r = shell("cd " + dir.string() + " && " + kTalus + " run slab.toml -o run");
   ASSERT_EQ(r.status, 0) << r.output;
-  std::string sum;
-  {
-    std::ifstream in(dir / "run" / "talus.summary.json");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    sum = ss.str();
-  }
+  const std::string sum = read_file(dir / "run" / "talus.summary.json");
   const double h = talus_test::json_number(sum, "failure_water_level");
   ASSERT_TRUE(std::isfinite(h)) << sum;
   std::printf("slab: failure at h_w = %.3f m, limit equilibrium %.3f m (ratio %.3f)\n", h, h_le,
@@ -442,10 +431,7 @@ TEST(LandslideCli, ACementedSlabBelowItsLimitHoldsAtTheLandslideScenesTolerance)
         << " --set 'landslide.water_time=[0.0, 40.0]' --set 'landslide.water_level=[0.0, 2.2]'";
     const Result res = shell(cmd.str());
     EXPECT_EQ(res.status, 0) << res.output;
-    std::ifstream in(dir / out / "talus.summary.json");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
+    return read_file(dir / out / "talus.summary.json");
   };
   std::string sum = run("scene", tolerance);
   EXPECT_NE(sum.find("\"failed\": false"), std::string::npos) << "tolerance " << tolerance << sum;
@@ -464,12 +450,8 @@ TEST(LandslideCli, ACementedSlabBelowItsLimitHoldsAtTheLandslideScenesTolerance)
             " [ -e signal/talus.h5.tmp ] && break; sleep 0.05; done; sleep 1; kill -TERM $pid;"
             " wait $pid; echo \"stopped: $?\")");
   EXPECT_NE(r.output.find("stopped: 1"), std::string::npos) << r.output;
-  {
-    std::ifstream in(dir / "signal" / "talus.summary.json");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    EXPECT_NE(ss.str().find("\"completed\": false"), std::string::npos) << ss.str() << r.output;
-  }
+  sum = read_file(dir / "signal" / "talus.summary.json");
+  EXPECT_NE(sum.find("\"completed\": false"), std::string::npos) << sum << r.output;
   fs::remove_all(dir);
 }
 
@@ -489,13 +471,7 @@ TEST(LandslideCli, TheRunEndsAtTheDepositAfterTheFailure) {
             " -o run");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("the mass is at rest at t = "), std::string::npos) << r.output;
-  std::string sum;
-  {
-    std::ifstream in(dir / "run" / "talus.summary.json");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    sum = ss.str();
-  }
+  const std::string sum = read_file(dir / "run" / "talus.summary.json");
   const double g = 9.81, th = talus::kPi / 6, a = g * (std::sin(th) - 0.3 * std::cos(th));
   const double travel = (20.0 - slope.radius[0] - slope.position[0].x()) / std::cos(th);
   const double t_hit = std::sqrt(2 * travel / a),
@@ -521,10 +497,7 @@ TEST(LandslideCli, AMotionThatStopsBeforeTheMassHasMovedIsNotAFailure) {
   Result r = shell("cd " + dir.string() + " && " + kTalus + " prepare slab.toml");
   ASSERT_EQ(r.status, 0) << r.output;
   const auto summary = [&](const std::string& run) {
-    std::ifstream in(dir / run / "talus.summary.json");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
+    return read_file(dir / run / "talus.summary.json");
   };
   const std::string common =
       " --set solver.duration=36.0 --set 'landslide.water_time=[0.0, 40.0]'"

@@ -29,12 +29,7 @@ const std::string kScene = std::string(TALUS_SOURCE_DIR) + "/input/landslide_sma
 const std::string kSection =
     std::string(TALUS_SOURCE_DIR) + "/input/landslide/monocline_small.geojson";
 
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using talus_test::read_file;
 
 using talus_test::json_number;
 
@@ -44,20 +39,27 @@ Result prepare(const fs::path& dir, int ranks, const std::string& extra = "",
                " prepare " + scene + " " + extra);
 }
 
+/// The small slope's scene with its first `from` replaced by `to`, written as `dir`/`name` beside
+/// a copy of its cross-section; returns its path.
+std::string write_variant(const fs::path& dir, const std::string& name, const std::string& from,
+                          const std::string& to) {
+  std::string t = read_file(kScene);
+  const auto at = t.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) t.replace(at, from.size(), to);
+  fs::create_directories(dir / "landslide");
+  fs::copy_file(kSection, dir / "landslide" / "monocline_small.geojson",
+                fs::copy_options::overwrite_existing);
+  std::ofstream(dir / name) << t;
+  return (dir / name).string();
+}
+
 /// The small slope's scene in `dir` with SR at its peak strength, bonded to the layers as the
 /// full slope's input/landslide.toml has it (the shipped small scene has SR at its residual
 /// strength): the preparation then measures both lines' strength.
 std::string peak_sr_scene(const fs::path& dir) {
-  std::string t = read_file(kScene);
   const std::string sr = "b = \"SR\"\nfriction = 0.3\n";
-  const auto at = t.find(sr);
-  EXPECT_NE(at, std::string::npos) << "no SR law in " << kScene;
-  if (at != std::string::npos) t.insert(at + sr.size(), "bond_strength = 2.0e5\n");
-  fs::create_directories(dir / "landslide");
-  fs::copy_file(kSection, dir / "landslide" / "monocline_small.geojson",
-                fs::copy_options::overwrite_existing);
-  std::ofstream(dir / "landslide_small.toml") << t;
-  return (dir / "landslide_small.toml").string();
+  return write_variant(dir, "landslide_small.toml", sr, sr + "bond_strength = 2.0e5\n");
 }
 
 /// Checks a prepared small slope against the geometry and the laws of its scene.
@@ -164,17 +166,7 @@ TEST(SlopeCli, SlopeProblemsAreClearInputErrorsAndWriteNothing) {
   const fs::path dir = talus_test::scratch("slope", "errors");
   const std::string scene_text = read_file(kScene);
   const auto variant = [&](const std::string& name, const std::string& from,
-                           const std::string& to) {
-    std::string t = scene_text;
-    const auto at = t.find(from);
-    EXPECT_NE(at, std::string::npos) << from;
-    if (at != std::string::npos) t.replace(at, from.size(), to);
-    fs::create_directories(dir / "landslide");
-    fs::copy_file(kSection, dir / "landslide" / "monocline_small.geojson",
-                  fs::copy_options::overwrite_existing);
-    std::ofstream(dir / name) << t;
-    return (dir / name).string();
-  };
+                           const std::string& to) { return write_variant(dir, name, from, to); };
   const auto expect_error = [&](const std::string& scene, const std::string& extra,
                                 const std::string& message) {
     const Result r =
