@@ -24,6 +24,9 @@ Index DiskStore::add(GlobalId global_id, const Vec2& position, Real radius, Real
   global_id_.push_back(global_id);
   external_force_.push_back(Vec2::Zero());
   external_torque_.push_back(0.0);
+  order_key_.push_back(0.0);
+  by_id_ = by_id_ && (n_local_ == 0 || global_id > global_id_[n_local_ - 1]);
+  id_index_valid_ = false;
   return n_local_++;
 }
 
@@ -41,7 +44,8 @@ void DiskRecord::pack(std::vector<double>& out) const {
                              mass,
                              inertia,
                              external_torque,
-                             static_cast<double>(material)};
+                             static_cast<double>(material),
+                             order_key};
   out.insert(out.end(), v, v + kPacked);
 }
 
@@ -58,6 +62,7 @@ DiskRecord DiskRecord::unpack(const double* in) {
   r.inertia = in[11];
   r.external_torque = in[12];
   r.material = static_cast<int>(in[13]);
+  r.order_key = in[14];
   return r;
 }
 
@@ -74,6 +79,7 @@ DiskRecord DiskStore::record(Index k) const {
   r.inertia = inertia_[k];
   r.external_torque = external_torque_[k];
   r.material = material_[k];
+  r.order_key = order_key_[k];
   return r;
 }
 
@@ -96,12 +102,15 @@ Index DiskStore::add_ghost(const DiskRecord& r) {
   push(global_id_, r.global_id);
   push(external_force_, r.external_force);
   push(external_torque_, r.external_torque);
+  push(order_key_, r.order_key);
   return size() - 1;
 }
 
 Index DiskStore::add_owned(const DiskRecord& r) {
   TALUS_REQUIRE(n_local_ == size(), "owned disks must be added before ghosts");
   add_ghost(r);
+  by_id_ = by_id_ && r.order_key == 0 && (n_local_ == 0 || r.global_id > global_id_[n_local_ - 1]);
+  id_index_valid_ = false;
   return n_local_++;
 }
 
@@ -118,6 +127,7 @@ void DiskStore::clear_ghosts() {
   global_id_.resize(n);
   external_force_.resize(n);
   external_torque_.resize(n);
+  order_key_.resize(n);
 }
 
 void DiskStore::keep_owned(const std::vector<char>& keep) {
@@ -126,19 +136,56 @@ void DiskStore::keep_owned(const std::vector<char>& keep) {
   for (Index k = 0; k < n_local_; ++k)
     if (keep[k]) kept.add_owned(record(k));
   *this = std::move(kept);
-  sort_owned_by_global_id();
+  sort_owned();
 }
 
-void DiskStore::sort_owned_by_global_id() {
+void DiskStore::sort_owned() {
   TALUS_REQUIRE(n_local_ == size(), "clear the ghosts before sorting");
   std::vector<Index> order(n_local_);
   std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(),
-            [&](Index a, Index b) { return global_id_[a] < global_id_[b]; });
-  if (std::is_sorted(order.begin(), order.end())) return;
-  DiskStore sorted;
-  for (Index k : order) sorted.add_owned(record(k));
-  *this = std::move(sorted);
+  std::sort(order.begin(), order.end(), [&](Index a, Index b) {
+    return order_key_[a] < order_key_[b] ||
+           (order_key_[a] == order_key_[b] && global_id_[a] < global_id_[b]);
+  });
+  if (!std::is_sorted(order.begin(), order.end())) {
+    DiskStore sorted;
+    for (Index k : order) sorted.add_owned(record(k));
+    *this = std::move(sorted);
+  }
+  owned_changed();
+}
+
+void DiskStore::owned_changed() {
+  by_id_ = std::all_of(order_key_.begin(), order_key_.begin() + n_local_,
+                       [](Real key) { return key == 0; }) &&
+           std::is_sorted(global_id_.begin(), global_id_.begin() + n_local_);
+  id_index_valid_ = false;
+}
+
+Index DiskStore::find_owned(GlobalId g) const {
+  if (by_id_) {
+    const auto end = global_id_.begin() + n_local_;
+    const auto it = std::lower_bound(global_id_.begin(), end, g);
+    return it != end && *it == g ? static_cast<Index>(it - global_id_.begin()) : -1;
+  }
+  if (!id_index_valid_) {
+    id_index_.resize(static_cast<std::size_t>(n_local_));
+    for (Index k = 0; k < n_local_; ++k)
+      id_index_[static_cast<std::size_t>(k)] = {global_id_[k], k};
+    std::sort(id_index_.begin(), id_index_.end());
+    id_index_valid_ = true;
+  }
+  const auto it =
+      std::lower_bound(id_index_.begin(), id_index_.end(), std::pair<GlobalId, Index>{g, -1});
+  return it != id_index_.end() && it->first == g ? it->second : -1;
+}
+
+void DiskStore::reorder_owned(const std::vector<Real>& keys) {
+  TALUS_REQUIRE(n_local_ == size(), "clear the ghosts before reordering");
+  TALUS_REQUIRE(keys.size() == static_cast<std::size_t>(n_local_),
+                "reorder_owned: one key per owned disk");
+  std::copy(keys.begin(), keys.end(), order_key_.begin());
+  sort_owned();
 }
 
 Real DiskStore::min_radius() const {

@@ -303,7 +303,7 @@ void Decomposition::migrate(solver::Simulation& sim, bool general, bool found) {
     for (; o + kContactPacked <= buf.size(); o += kContactPacked)
       unpack_contact(buf.data() + o, list);
   }
-  d.sort_owned_by_global_id();
+  d.sort_owned();
 }
 
 void Decomposition::repartition(solver::Simulation& sim, bool initial) {
@@ -361,14 +361,11 @@ void Decomposition::build_interface(const solver::Simulation& sim, solver::Solve
   const auto gids_in = parallel::exchange(neighbours_, gids_up, comm_, 7203);
   multiplicity_.assign(n, 1);
   owned_shared_.assign(nq, {});
-  const auto& gid = d.global_id();
   for (std::size_t q = 0; q < nq; ++q) {
     for (std::int64_t g : gids_in[q]) {
-      const auto it = std::lower_bound(gid.begin(), gid.begin() + n_local, g);
-      TALUS_REQUIRE(it != gid.begin() + n_local && *it == g,
-                    "rank " << neighbours_[q] << " copies disk " << g << " that rank " << rank_
-                            << " does not own");
-      const Index k = static_cast<Index>(it - gid.begin());
+      const Index k = d.find_owned(g);
+      TALUS_REQUIRE(k >= 0, "rank " << neighbours_[q] << " copies disk " << g << " that rank "
+                                    << rank_ << " does not own");
       owned_shared_[q].push_back(k);
       ++multiplicity_[k];
     }

@@ -416,6 +416,8 @@ std::string emit_scene_toml(const scenes::SceneSpec& s) {
   if (v.lost_disks != "stop") os << "lost_disks = " << quote(v.lost_disks) << "\n";
   if (v.detection_skin != scenes::SolverSpec{}.detection_skin)
     os << "detection_skin = " << format_real(v.detection_skin) << "\n";
+  if (v.reorder_every != scenes::SolverSpec{}.reorder_every)
+    os << "reorder_every = " << integer(v.reorder_every) << "\n";
   os << "\n[bonds]\ncreate = " << (s.bonds.enabled ? "true" : "false")
      << "\nat_step = " << integer(s.bonds.at_step) << "\n";
   os << "\n[parallel]\nimbalance_threshold = " << format_real(s.parallel.imbalance_threshold)

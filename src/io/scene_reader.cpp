@@ -1010,10 +1010,11 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
     return;
   }
   const std::string path = "solver";
-  check_keys(*t, path,
-             {"dt", "theta", "steps", "duration", "method", "tolerance", "criterion",
-              "residual_guard", "max_sweeps", "min_sweeps", "check_every", "order", "seed",
-              "relaxation", "alert_distance", "kernel", "lost_disks", "detection_skin"});
+  check_keys(
+      *t, path,
+      {"dt", "theta", "steps", "duration", "method", "tolerance", "criterion", "residual_guard",
+       "max_sweeps", "min_sweeps", "check_every", "order", "seed", "relaxation", "alert_distance",
+       "kernel", "lost_disks", "detection_skin", "reorder_every"});
   auto& v = s.solver;
   real(*t, "dt", path, v.dt, gt(0));
   real(*t, "theta", path, v.theta, closed(0.5, 1));
@@ -1071,6 +1072,7 @@ void Reader::read_solver(const toml::table& root, SceneSpec& s) {
                  "or set method = \"nlgs\"");
   }
   real(*t, "detection_skin", path, v.detection_skin);
+  integer(*t, "reorder_every", path, v.reorder_every, ge(-1));
 }
 
 void Reader::read_misc(const toml::table& root, SceneSpec& s) {

@@ -143,6 +143,8 @@ solver::StepSettings step_settings(const SceneSpec& spec, Real r_min) {
   if (step.alert_distance <= 0) step.alert_distance = 0.1 * (r_min > 0 ? r_min : 1.0);
   step.detection_skin =
       spec.solver.detection_skin < 0 ? step.alert_distance : spec.solver.detection_skin;
+  step.reorder_every = spec.solver.reorder_every < 0 ? solver::StepSettings::kReorderAuto
+                                                     : spec.solver.reorder_every;
   return step;
 }
 

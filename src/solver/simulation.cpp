@@ -8,6 +8,7 @@
 #include "talus/core/error.hpp"
 #include "talus/core/log.hpp"
 #include "talus/detection/cell_list.hpp"
+#include "talus/geometry/z_order.hpp"
 #include "talus/laws/cement_bond.hpp"
 #include "talus/laws/membrane_link.hpp"
 #include "talus/laws/registry.hpp"
@@ -493,6 +494,20 @@ const StepReport& Simulation::step() {
   const Real dt = step_settings_.dt, theta = step_settings_.theta;
   const Real t_mid = time_ + theta * dt, t_end = time_ + dt;
 
+  // Locality: the disks along a Z-order curve at the steps StepSettings::reorder_every says
+  // (a function of the step and the state only, so a restarted run reorders where the
+  // uninterrupted one did).
+  const std::int64_t every = step_settings_.reorder_every;
+  if (every == StepSettings::kReorderAuto) {
+    if (step_index_ % StepSettings::kReorderAutoEvery == 0) {
+      double n = static_cast<double>(disks_.n_local());
+      if (coupling_) coupling_->sum(&n, 1);
+      if (n >= static_cast<double>(StepSettings::kReorderAutoDisks)) reorder_disks();
+    }
+  } else if (every > 0 && step_index_ % every == 0) {
+    reorder_disks();
+  }
+
   // The force window of the next windowed contact snapshot starts window_length_ steps
   // before it (set_force_windows).
   if (window_length_ > 1 && window_every_ > 0 &&
@@ -910,9 +925,22 @@ std::int64_t Simulation::remove_disks(const std::vector<GlobalId>& ids) {
 }
 
 void Simulation::finish_merge(bool keep_counts) {
-  disks_.sort_owned_by_global_id();
+  disks_.sort_owned();
   reattach_contacts();
   if (!keep_counts) broken_tension_ = broken_sliding_ = broken_rolling_ = 0;
+}
+
+void Simulation::reorder_disks() {
+  disks_.clear_ghosts();  // rebuilt by the step (a parallel run's first step finds some)
+  Real r_max = disks_.max_radius();
+  if (coupling_) coupling_->max(&r_max, 1);
+  if (!(r_max > 0)) return;  // no disk anywhere
+  std::vector<Real> keys(static_cast<std::size_t>(disks_.n_local()));
+  for (Index k = 0; k < disks_.n_local(); ++k)
+    keys[static_cast<std::size_t>(k)] = geometry::z_order_key(disks_.position()[k], 2 * r_max);
+  disks_.reorder_owned(keys);
+  reattach_contacts();
+  ++reorders_;
 }
 
 void Simulation::reattach_contacts() {

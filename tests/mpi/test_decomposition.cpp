@@ -513,3 +513,38 @@ drive_y = { kind = "force", value = -50.0 }
   EXPECT_TRUE(rep.solve.converged);
   EXPECT_TRUE(checked);
 }
+
+TEST(Decomposition, ReorderedDisksMigrateConserveAndReproduceBitForBit) {
+  // The disks of every rank reordered along the Z curve every 5 steps while they migrate: each
+  // disk owned once, count, mass and momentum conserved, every rank's disks in key order, and
+  // a fixed rank count bit-reproducible.
+  std::vector<double> a, b;
+  for (auto* out : {&a, &b}) {
+    auto run = make_run(kGas, true, {"solver.reorder_every=5"});
+    auto& sim = run->sim();
+    stir(sim);
+    double p0[2] = {0, 0}, m0 = 0;
+    for (Index k = 0; k < sim.disks().n_local(); ++k) {
+      m0 += sim.disks().mass()[k];
+      p0[0] += sim.disks().mass()[k] * sim.disks().velocity()[k].x();
+      p0[1] += sim.disks().mass()[k] * sim.disks().velocity()[k].y();
+    }
+    for (int s = 0; s < 60; ++s) sim.step();
+    EXPECT_EQ(sim.reorders(), 12);
+    const auto& d = sim.disks();
+    for (Index k = 1; k < d.n_local(); ++k) EXPECT_LE(d.order_key()[k - 1], d.order_key()[k]);
+    double p1[2] = {0, 0}, m1 = 0;
+    for (Index k = 0; k < d.n_local(); ++k) {
+      m1 += d.mass()[k];
+      p1[0] += d.mass()[k] * d.velocity()[k].x();
+      p1[1] += d.mass()[k] * d.velocity()[k].y();
+    }
+    EXPECT_NEAR(global_sum(m1), global_sum(m0), 1e-12 * global_sum(m0));
+    const double scale = global_sum(m0) * 5.0;
+    EXPECT_NEAR(global_sum(p1[0]), global_sum(p0[0]), 1e-10 * scale);
+    EXPECT_NEAR(global_sum(p1[1]), global_sum(p0[1]), 1e-10 * scale);
+    *out = gather_state(d, 400);
+    for (int g = 0; g < 400; ++g) EXPECT_EQ((*out)[7 * g], 1.0) << "disk " << g << " owned once";
+  }
+  EXPECT_EQ(a, b);  // bitwise
+}

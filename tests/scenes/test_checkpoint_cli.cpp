@@ -68,30 +68,46 @@ class CheckpointCli : public ::testing::Test {
   fs::path dir_;
 };
 
+namespace {
+
+/// A run that fails at step 2000 after checkpoints at steps 700 (confinement) and 1400
+/// (shear), restarted, against the uninterrupted run, with `extra` settings at `ranks` ranks.
+void expect_restart_is_bit_identical(const fs::path& dir, const std::string& ranks,
+                                     const std::string& extra, const std::string& name) {
+  SCOPED_TRACE(ranks + " rank(s) " + extra);
+  const std::string mpi = kMpi + "-n " + ranks + " ";
+  Result r = run(dir, mpi, extra + "-o full" + name);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string part = "part" + name;
+  r = run(dir,
+          "TALUS_TEST_FAIL_RANK=" + std::string(ranks == "1" ? "0" : "1") +
+              " TALUS_TEST_FAIL_STEP=2000 " + mpi,
+          extra + "-o " + part + " --checkpoint-steps 700");
+  EXPECT_NE(r.status, 0) << r.output;
+  const fs::path ck = dir / part / "tiny.checkpoint";
+  EXPECT_TRUE(fs::exists(ck / "step-000000000700" / "state.h5")) << r.output;
+  EXPECT_TRUE(fs::exists(ck / "step-000000001400" / "output.h5")) << r.output;
+  EXPECT_FALSE(fs::exists(dir / part / "tiny.h5"));
+  r = run(dir, mpi, extra + "-o " + part + " --restart");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed from the checkpoint of step 1400"), std::string::npos)
+      << r.output;
+  expect_same_run(dir / ("full" + name), dir / part);
+  EXPECT_FALSE(fs::exists(ck)) << "a completed run keeps no checkpoint";
+}
+
+}  // namespace
+
 TEST_F(CheckpointCli, RestartAfterAFailureIsBitIdenticalAtOneAndTwoRanks) {
-  for (const std::string ranks : {"1", "2"}) {
-    SCOPED_TRACE(ranks + " rank(s)");
-    const std::string mpi = kMpi + "-n " + ranks + " ";
-    Result r = run(dir_, mpi, "-o full" + ranks);
-    ASSERT_EQ(r.status, 0) << r.output;
-    // Checkpoints at steps 700 (confinement) and 1400 (shear); a failure at step 2000.
-    const std::string part = "part" + ranks;
-    r = run(dir_,
-            "TALUS_TEST_FAIL_RANK=" + std::string(ranks == "1" ? "0" : "1") +
-                " TALUS_TEST_FAIL_STEP=2000 " + mpi,
-            "-o " + part + " --checkpoint-steps 700");
-    EXPECT_NE(r.status, 0) << r.output;
-    const fs::path ck = dir_ / part / "tiny.checkpoint";
-    EXPECT_TRUE(fs::exists(ck / "step-000000000700" / "state.h5")) << r.output;
-    EXPECT_TRUE(fs::exists(ck / "step-000000001400" / "output.h5")) << r.output;
-    EXPECT_FALSE(fs::exists(dir_ / part / "tiny.h5"));
-    r = run(dir_, mpi, "-o " + part + " --restart");
-    ASSERT_EQ(r.status, 0) << r.output;
-    EXPECT_NE(r.output.find("resumed from the checkpoint of step 1400"), std::string::npos)
-        << r.output;
-    expect_same_run(dir_ / ("full" + ranks), dir_ / part);
-    EXPECT_FALSE(fs::exists(ck)) << "a completed run keeps no checkpoint";
-  }
+  for (const std::string ranks : {"1", "2"})
+    expect_restart_is_bit_identical(dir_, ranks, "", ranks);
+}
+
+TEST_F(CheckpointCli, RestartBetweenReorderingsOfTheDisksIsBitIdentical) {
+  // The disks stored along the Z curve every 300 steps (issue 19, item 3): the checkpoints at
+  // steps 700 and 1400 fall between two reorderings, the keys and the order travel in them.
+  for (const std::string ranks : {"1", "2"})
+    expect_restart_is_bit_identical(dir_, ranks, "--set solver.reorder_every=300 ", "z" + ranks);
 }
 
 TEST_F(CheckpointCli, SigtermCheckpointsAndTheRestartCompletesTheSameRun) {

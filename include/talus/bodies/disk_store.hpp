@@ -3,6 +3,7 @@
 // masses kg/m, inertia kg m^2/m, forces N/m, torques N.
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include "talus/core/archive.hpp"
@@ -10,13 +11,16 @@
 
 namespace talus::bodies {
 
-/// Everything about one disk, for migration and ghost exchange (14 doubles when packed).
+/// Everything about one disk, for migration and ghost exchange (15 doubles when packed).
 struct DiskRecord {
   GlobalId global_id = 0;
   Vec2 position = Vec2::Zero(), velocity = Vec2::Zero(), external_force = Vec2::Zero();
   Real angle = 0, omega = 0, radius = 0, mass = 0, inertia = 0, external_torque = 0;
   int material = 0;
-  static constexpr int kPacked = 14;
+  /// Storage order: the owned disks are kept sorted by (order_key, global_id); 0 until the
+  /// run reorders its disks (solver::Simulation::reorder_disks: a Z-order key of the position).
+  Real order_key = 0;
+  static constexpr int kPacked = 15;
   void pack(std::vector<double>& out) const;
   /// Reads kPacked doubles at `in`.
   static DiskRecord unpack(const double* in);
@@ -37,10 +41,17 @@ class DiskStore {
   /// Removes every ghost.
   void clear_ghosts();
   /// Keeps the owned disks whose `keep` flag is set (ghosts must have been cleared), in
-  /// increasing global-id order.
+  /// storage order (sort_owned).
   void keep_owned(const std::vector<char>& keep);
-  /// Sorts the owned disks by global id (ghosts must have been cleared).
-  void sort_owned_by_global_id();
+  /// Sorts the owned disks into storage order, by (order key, global id): by global id while
+  /// every key is 0 (ghosts must have been cleared).
+  void sort_owned();
+  /// Sets the owned disks' order keys (n_local() values) and sorts them by the new keys.
+  void reorder_owned(const std::vector<Real>& keys);
+  /// Local index of the owned disk with global id g, or -1: a binary search while the owned
+  /// disks are stored by id (no reordering), else through an index by id built at the first
+  /// look-up after a change of the owned disks.
+  Index find_owned(GlobalId g) const;
 
   /// Owned disks (indices [0, n_local)).
   Index n_local() const { return n_local_; }
@@ -64,6 +75,7 @@ class DiskStore {
   /// owned disks; the ghosts get it with their records.
   std::vector<int>& material() { return material_; }
   const std::vector<GlobalId>& global_id() const { return global_id_; }
+  const std::vector<Real>& order_key() const { return order_key_; }
   /// Imposed external force (N/m) and torque (N), constant over the run unless changed.
   std::vector<Vec2>& external_force() { return external_force_; }
   const std::vector<Vec2>& external_force() const { return external_force_; }
@@ -78,9 +90,10 @@ class DiskStore {
 
   /// Saves or loads the whole store (checkpoints are taken between steps, without ghosts).
   void checkpoint(core::Archive& ar) {
-    ar.tag("disks");
+    ar.tag("disks-2");  // 2: with the order keys
     ar(n_local_, position_, velocity_, external_force_, angle_, omega_, radius_, mass_, inertia_,
-       external_torque_, material_, global_id_);
+       external_torque_, material_, global_id_, order_key_);
+    if (ar.loading()) owned_changed();
   }
 
  private:
@@ -89,6 +102,12 @@ class DiskStore {
   std::vector<Real> angle_, omega_, radius_, mass_, inertia_, external_torque_;
   std::vector<int> material_;
   std::vector<GlobalId> global_id_;
+  std::vector<Real> order_key_;
+  // find_owned: whether the owned disks are in increasing id order, else an index by id.
+  bool by_id_ = true;
+  mutable bool id_index_valid_ = false;
+  mutable std::vector<std::pair<GlobalId, Index>> id_index_;
+  void owned_changed();
 };
 
 }  // namespace talus::bodies

@@ -124,6 +124,9 @@ struct SolverSpec {
   /// moved far enough to matter (serial runs; the pairs are the same); < 0: the alert
   /// distance; 0: a new detection every step.
   Real detection_skin = -1.0;
+  /// Steps between two reorderings of the disks along a Z-order curve (locality of the sweeps
+  /// at large sizes); 0: never; -1: every 1000 steps when the run has at least 50 000 disks.
+  std::int64_t reorder_every = -1;
 };
 
 /// Domain decomposition settings of a parallel run (ignored on one rank).

@@ -34,6 +34,12 @@ struct StepSettings {
   /// run while the ghost layer holds the same disks; the pairs are the same); 0: a new
   /// detection every step.
   Real detection_skin = 0;
+  /// Steps between two reorderings of the disks along a Z-order curve (reorder_disks), at the
+  /// steps that are multiples of it; 0: never; kReorderAuto: every kReorderAutoEvery steps
+  /// when the run holds at least kReorderAutoDisks disks at that step.
+  std::int64_t reorder_every = 0;
+  static constexpr std::int64_t kReorderAuto = -1, kReorderAutoEvery = 1000,
+                                kReorderAutoDisks = 50000;
 };
 
 /// What happened in one step; a row of the observables.
@@ -88,6 +94,13 @@ class Simulation {
   /// they were (velocities zeroed) are kept in removed_disks() on this rank for the output,
   /// checkpointed with the state. Returns the number removed over all ranks.
   std::int64_t remove_disks(const std::vector<GlobalId>& ids);
+  /// Stores the owned disks along a Z-order curve over cells of twice the largest radius (the
+  /// same curve on every rank), so that the sweeps and the detection reach neighbours with
+  /// locality; the contacts are re-attached to the new indices. Between steps; the results
+  /// change only by the sweep order. Called by step() as StepSettings::reorder_every says.
+  void reorder_disks();
+  /// Disk reorderings so far in this process (reorder_disks).
+  std::int64_t reorders() const { return reorders_; }
   /// The disks this rank removed (owned entries only), in removal order.
   const bodies::DiskStore& removed_disks() const { return removed_; }
 
@@ -228,6 +241,7 @@ class Simulation {
 
   bodies::DiskStore disks_;
   bodies::DiskStore removed_;  // removed by remove_disks, for the output
+  std::int64_t reorders_ = 0;
   std::vector<bodies::Wall> walls_;
   contacts::LawTable laws_;
   geometry::PeriodicBox box_;
