@@ -240,30 +240,13 @@ TEST(Decomposition, ColumnFloorReactionIsTheWeight) {
 
 namespace {
 
-const char* kGas = R"(
-[[materials]]
-name = "grain"
-[[laws]]
-a = "grain"
-b = "grain"
-friction = 0.3
-[[generate]]
-box = [0.0, 40.0, 0.0, 40.0]
-count = 400
-d_min = 1.0
-d_max = 2.0
-material = "grain"
-seed = 11
-[periodic]
-x_min = 0.0
-x_max = 40.0
-[solver]
-dt = 1e-2
-steps = 1
-tolerance = 1e-6
-criterion = "quad"
-max_sweeps = 500
-)";
+const std::string kGasFile = std::string(TALUS_SOURCE_DIR) + "/tests/data/periodic_gas.toml";
+const std::string kGas = [] {
+  std::ifstream in(kGasFile);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}();
 
 /// Gives every disk a velocity from its global id (the same on every rank count).
 void stir(talus::solver::Simulation& sim) {

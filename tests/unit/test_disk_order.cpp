@@ -121,39 +121,12 @@ TEST(DiskOrder, TheStoreKeepsKeyThenIdOrderThroughRemovalsRecordsAndCheckpoints)
   EXPECT_EQ(back.order_key(), d.order_key());
 }
 
-namespace {
-
-// 400 disks generated in random order in a periodic box, stirred: collisions in every step.
-const char* kGas = R"(
-[[materials]]
-name = "grain"
-[[laws]]
-a = "grain"
-b = "grain"
-friction = 0.3
-[[generate]]
-box = [0.0, 40.0, 0.0, 40.0]
-count = 400
-d_min = 1.0
-d_max = 2.0
-material = "grain"
-seed = 11
-[periodic]
-x_min = 0.0
-x_max = 40.0
-[solver]
-dt = 1e-2
-steps = 1
-tolerance = 1e-10
-criterion = "quad"
-max_sweeps = 5000
-)";
-
-}  // namespace
-
 TEST(DiskOrder, AReorderedRunSolvesTheSameStepsAndIsReproducible) {
   auto make = [](const std::string& every) {
-    auto spec = talus::io::read_scene_string(kGas, "gas.toml", {"solver.reorder_every=" + every});
+    // tests/data/periodic_gas.toml, solved tightly: the states compare to 1e-6 below.
+    auto spec = talus::io::read_scene(
+        std::string(TALUS_SOURCE_DIR) + "/tests/data/periodic_gas.toml",
+        {"solver.reorder_every=" + every, "solver.tolerance=1e-10", "solver.max_sweeps=5000"});
     auto plan = talus::scenes::build_run(spec);
     auto& d = plan.simulation->disks();
     for (Index k = 0; k < d.n_local(); ++k) {
