@@ -25,8 +25,7 @@ Index DiskStore::add(GlobalId global_id, const Vec2& position, Real radius, Real
   external_force_.push_back(Vec2::Zero());
   external_torque_.push_back(0.0);
   order_key_.push_back(0.0);
-  by_id_ = by_id_ && (n_local_ == 0 || global_id > global_id_[n_local_ - 1]);
-  id_index_valid_ = false;
+  owned_changed();
   return n_local_++;
 }
 
@@ -109,8 +108,7 @@ Index DiskStore::add_ghost(const DiskRecord& r) {
 Index DiskStore::add_owned(const DiskRecord& r) {
   TALUS_REQUIRE(n_local_ == size(), "owned disks must be added before ghosts");
   add_ghost(r);
-  by_id_ = by_id_ && r.order_key == 0 && (n_local_ == 0 || r.global_id > global_id_[n_local_ - 1]);
-  id_index_valid_ = false;
+  owned_changed();
   return n_local_++;
 }
 
@@ -155,25 +153,21 @@ void DiskStore::sort_owned() {
   owned_changed();
 }
 
-void DiskStore::owned_changed() {
-  by_id_ = std::all_of(order_key_.begin(), order_key_.begin() + n_local_,
-                       [](Real key) { return key == 0; }) &&
-           std::is_sorted(global_id_.begin(), global_id_.begin() + n_local_);
-  id_index_valid_ = false;
-}
-
 Index DiskStore::find_owned(GlobalId g) const {
-  if (by_id_) {
-    const auto end = global_id_.begin() + n_local_;
+  const auto end = global_id_.begin() + n_local_;
+  if (lookup_ == Lookup::stale) {
+    lookup_ = std::is_sorted(global_id_.begin(), end) ? Lookup::by_id : Lookup::indexed;
+    id_index_.clear();
+    if (lookup_ == Lookup::indexed) {
+      id_index_.resize(static_cast<std::size_t>(n_local_));
+      for (Index k = 0; k < n_local_; ++k)
+        id_index_[static_cast<std::size_t>(k)] = {global_id_[k], k};
+      std::sort(id_index_.begin(), id_index_.end());
+    }
+  }
+  if (lookup_ == Lookup::by_id) {
     const auto it = std::lower_bound(global_id_.begin(), end, g);
     return it != end && *it == g ? static_cast<Index>(it - global_id_.begin()) : -1;
-  }
-  if (!id_index_valid_) {
-    id_index_.resize(static_cast<std::size_t>(n_local_));
-    for (Index k = 0; k < n_local_; ++k)
-      id_index_[static_cast<std::size_t>(k)] = {global_id_[k], k};
-    std::sort(id_index_.begin(), id_index_.end());
-    id_index_valid_ = true;
   }
   const auto it =
       std::lower_bound(id_index_.begin(), id_index_.end(), std::pair<GlobalId, Index>{g, -1});

@@ -587,13 +587,13 @@ class Landslide final : public Protocol {
     eroded_[1] += eroded_step_[1];
   }
 
-  /// The area of a disk (centre x, radius r) below the water table, its circular segment. A
-  /// table at or below SR (h_w <= 0) is a dry slope: the disks resting on SR, a hair into it,
   /// D: a disk's displacement from where it was in the prepared slope (m).
   Real slip_of(const bodies::DiskStore& d, std::size_t k) const {
     return (d.position()[k] - slope_.position[static_cast<std::size_t>(d.global_id()[k])]).norm();
   }
 
+  /// The area of a disk (centre x, radius r) below the water table, its circular segment. A
+  /// table at or below SR (h_w <= 0) is a dry slope: the disks resting on SR, a hair into it,
   /// have no slivers under water.
   Real area_under_water(const Vec2& x, Real r) const {
     if (!(level_ > 0)) return 0;

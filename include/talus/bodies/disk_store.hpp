@@ -3,6 +3,7 @@
 // masses kg/m, inertia kg m^2/m, forces N/m, torques N.
 #pragma once
 
+#include <cstdint>
 #include <utility>
 #include <vector>
 
@@ -48,9 +49,9 @@ class DiskStore {
   void sort_owned();
   /// Sets the owned disks' order keys (n_local() values) and sorts them by the new keys.
   void reorder_owned(const std::vector<Real>& keys);
-  /// Local index of the owned disk with global id g, or -1: a binary search while the owned
-  /// disks are stored by id (no reordering), else through an index by id built at the first
-  /// look-up after a change of the owned disks.
+  /// Local index of the owned disk with global id g, or -1: a binary search over the ids while
+  /// the owned disks are stored by id (no reordering), else over an index by id; which one is
+  /// decided, and the index built, at the first look-up after a change of the owned disks.
   Index find_owned(GlobalId g) const;
 
   /// Owned disks (indices [0, n_local)).
@@ -103,11 +104,12 @@ class DiskStore {
   std::vector<int> material_;
   std::vector<GlobalId> global_id_;
   std::vector<Real> order_key_;
-  // find_owned: whether the owned disks are in increasing id order, else an index by id.
-  bool by_id_ = true;
-  mutable bool id_index_valid_ = false;
+  // find_owned, derived at its first look-up after a change of the owned disks: a binary
+  // search over the ids while they are increasing, else over an index by id.
+  enum class Lookup : std::uint8_t { stale, by_id, indexed };
+  mutable Lookup lookup_ = Lookup::stale;
   mutable std::vector<std::pair<GlobalId, Index>> id_index_;
-  void owned_changed();
+  void owned_changed() { lookup_ = Lookup::stale; }
 };
 
 }  // namespace talus::bodies
